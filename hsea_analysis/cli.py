@@ -1,0 +1,119 @@
+"""The ``hsea-report`` command line: report (default), ``check`` and ``params``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .params import ParameterError, Params, load_params
+
+__all__ = ["main", "UserError"]
+
+DEFAULT_OUT = "hsea_report_out"
+
+
+class UserError(Exception):
+    """A mistake of the user's (bad path, bad option): printed without a traceback, exit 2."""
+
+
+def _params_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--params", metavar="FILE", default=None,
+                   help="TOML parameter file (default: the paper's set shipped with the package)")
+
+
+def _parser_report() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="hsea-report",
+        description="Build the full analysis (HTML, PDF and summary.json) of the HSEA controller. "
+                    "Subcommands: 'hsea-report check' runs the derivation checks, "
+                    "'hsea-report params' prints the parameter table.",
+    )
+    _params_arg(p)
+    p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
+                   help=f"output folder (default: ./{DEFAULT_OUT})")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--no-cache", action="store_true", help="recompute every stage")
+    return p
+
+
+def _parser_check() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="hsea-report check",
+        description="Re-derive the paper's equations and print the verification ledger. "
+                    "Exits 0 when every check ran, 1 when any could not be computed.")
+    _params_arg(p)
+    p.add_argument("--json", metavar="FILE", default=None,
+                   help='write {"checks": [...]} to FILE')
+    return p
+
+
+def _parser_params() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="hsea-report params",
+        description="Print the resolved parameter table: name, SI value, unit, source or assumption.")
+    _params_arg(p)
+    return p
+
+
+def format_params_table(params: Params) -> str:
+    """Plain-text parameter table (one row per entry)."""
+    rows = [("name", "value (SI)", "unit", "source / assumed")]
+    for e in params.entries:
+        origin = f"source: {e.source}" if e.source else f"ASSUMED: {e.assumed}" if e.assumed else "-"
+        rows.append((f"{e.section}.{e.name}", f"{e.value:.6g}", e.unit or "1", origin))
+    w = [max(len(r[i]) for r in rows) for i in range(3)]
+    lines = [f"{r[0]:<{w[0]}}  {r[1]:>{w[1]}}  {r[2]:<{w[2]}}  {r[3]}" for r in rows]
+    lines.insert(1, "-" * (sum(w) + 6 + 16))
+    head = f"{params.title}\n({params.source_path})\n"
+    return head + "\n".join(lines)
+
+
+def _cmd_params(argv: list[str]) -> int:
+    args = _parser_params().parse_args(argv)
+    params = load_params(args.params)
+    print(format_params_table(params))
+    return 0
+
+
+def _cmd_check(argv: list[str]) -> int:
+    args = _parser_check().parse_args(argv)
+    params = load_params(args.params)
+    from .ledger import run_checks, format_ledger, write_ledger_json
+
+    checks = run_checks(params)
+    print(format_ledger(checks))
+    if args.json:
+        write_ledger_json(checks, Path(args.json))
+    failed = [c for c in checks if c.error]
+    return 1 if failed else 0
+
+
+def _cmd_report(argv: list[str]) -> int:
+    args = _parser_report().parse_args(argv)
+    params = load_params(args.params)
+    from .report import build_report
+
+    out = build_report(params, Path(args.out), quiet=args.quiet, use_cache=not args.no_cache)
+    print(f"wrote {out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``hsea-report``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    commands = {"check": _cmd_check, "params": _cmd_params}
+    try:
+        if argv and argv[0] in commands:
+            return commands[argv[0]](argv[1:])
+        return _cmd_report(argv)
+    except (ParameterError, UserError) as exc:
+        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hsea-report: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
