@@ -1,0 +1,198 @@
+"""Parameter model: loading, units, validation, and the CLI's handling of bad files."""
+
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hsea_analysis.cli import main
+from hsea_analysis.params import (
+    ParameterError,
+    Plant,
+    load_params,
+    paper_params,
+    parse_params,
+    to_si,
+)
+
+PAPER_TOML = (Path(__file__).parents[1] / "hsea_analysis" / "paper.toml").read_text()
+
+
+def _mutate(old: str, new: str) -> str:
+    """The paper's file with one line's text replaced (the old text must be present)."""
+    if old not in PAPER_TOML:
+        raise KeyError(old)
+    return PAPER_TOML.replace(old, new, 1)
+
+
+# ------------------------------------------------------------------ units against hand values
+
+
+@pytest.mark.parametrize(
+    "raw, unit, expected",
+    [
+        ("10 N/mm", "N/m", 1.0e4),
+        ("7e8 Pa", "Pa", 7.0e8),
+        ("700 MPa", "Pa", 7.0e8),
+        ("7 bar", "Pa", 7.0e5),
+        ("2.3758e-3 m^2", "m^2", 2.3758e-3),
+        ("23.758 cm^2", "m^2", 2.3758e-3),
+        ("1 cm^3/revolution", "m^3/rad", 1e-6 / (2 * math.pi)),
+        ("2.4e-11 m^5/(N*s)", "m^5/(N*s)", 2.4e-11),
+        ("50 mm", "m", 0.05),
+        ("1 ms", "s", 1e-3),
+        (3, "kg", 3.0),
+        (2.5e-3, "m^2", 2.5e-3),
+    ],
+)
+def test_unit_conversion_against_hand_values(raw, unit, expected):
+    assert to_si(raw, unit, "x") == pytest.approx(expected, rel=1e-12)
+
+
+def test_paper_values_in_si():
+    p = paper_params()
+    assert p.plant.K_s == pytest.approx(1.0e4, rel=1e-12)
+    assert p.controller.beta_e == pytest.approx(7.0e8, rel=1e-12)
+    assert p.plant.D_p == pytest.approx(2e-6 / (2 * math.pi), rel=1e-12)
+    assert p.K_es == pytest.approx(1e4 * 1e4 / 2e4, rel=1e-12)
+    assert p.run.substeps == 10 and isinstance(p.run.substeps, int)
+
+
+def test_every_entry_has_source_or_assumption():
+    p = paper_params()
+    names = {f"{e.section}.{e.name}" for e in p.entries}
+    assert len(names) == len(p.entries)
+    for e in p.entries:
+        assert bool(e.source) != bool(e.assumed), f"{e.section}.{e.name} needs exactly one"
+    assumed = {f"{e.section}.{e.name}" for e in p.entries if e.assumed}
+    # the values the paper never states must be marked as assumed
+    for key in ("plant.D_p", "plant.x_lim1", "plant.x_lim2", "plant.beta_e",
+                "environment.K_e_rigid", "reference.F_max", "run.t_final"):
+        assert key in assumed
+
+
+def test_round_trip_through_a_file(tmp_path):
+    f = tmp_path / "mine.toml"
+    f.write_text(PAPER_TOML)
+    a, b = load_params(f), paper_params()
+    assert a == b
+    assert a.as_dict() == b.as_dict()
+    assert a.source_sha256 == b.source_sha256
+
+
+def test_replace_revalidates():
+    p = paper_params()
+    q = p.replace("environment", K_e=2e4)
+    assert q.environment.K_e == 2e4 and p.environment.K_e == 1e4
+    with pytest.raises(ParameterError, match="K_e must be > 0"):
+        p.replace("environment", K_e=-1.0)
+    with pytest.raises(ParameterError, match="V1"):
+        p.replace("plant", x_lim1=0.09)
+
+
+# ------------------------------------------------------------------ the volume check at both ends
+
+
+def test_volume_check_at_both_stroke_ends():
+    pl = paper_params().plant
+    # V1 = V_A0 - A1 x_lim1 reaches zero at x_lim1 = V_A0/A1 = 81.0 mm
+    x1 = pl.V_A0 / pl.A1
+    # V2 = V_B0 - A2 x_lim1 reaches zero at x_lim1 = V_B0/A2 = 324 mm
+    x2 = pl.V_B0 / pl.A2
+    assert x1 == pytest.approx(0.080983, rel=1e-4) and x2 == pytest.approx(0.323977, rel=1e-4)
+    ok = _mutate('x_lim1 = { value = "50 mm"', f'x_lim1 = {{ value = "{0.999 * x1 * 1e3} mm"')
+    parse_params(ok)
+    bad1 = _mutate('x_lim1 = { value = "50 mm"', f'x_lim1 = {{ value = "{1.001 * x1 * 1e3} mm"')
+    with pytest.raises(ParameterError, match=r"V1 = V_A0 - A1\*x_lim1 .* not positive"):
+        parse_params(bad1)
+    # shrink V_B0 so that chamber B is the one that empties, at the +x_lim1 end
+    bad2 = _mutate('V_B0   = { value = "5.702e-4 m^3"', 'V_B0   = { value = "0.8e-4 m^3"')
+    with pytest.raises(ParameterError, match=r"V2 = V_B0 - A2\*x_lim1 .* not positive"):
+        parse_params(bad2)
+    assert isinstance(pl, Plant)
+
+
+# ------------------------------------------------------------------ malformed files
+
+MALFORMED = [
+    ("not-toml", _mutate("[impedance]", "[impedance"), r"not valid TOML.*line"),
+    ("unknown-key-typo", _mutate("K_s    =", "K_ss   ="), r"unknown key 'plant.K_ss'.*did you mean 'K_s'"),
+    ("unknown-section", _mutate("[impedance]", "[impedence]"), r"unknown section or key 'impedence'.*did you mean 'impedance'"),
+    ("missing-key", re.sub(r"(?m)^m_load .*\n", "", PAPER_TOML), r"missing key 'plant.m_load'.*mass"),
+    ("missing-section", PAPER_TOML.split("[run]")[0], r"missing section \[run\]"),
+    ("wrong-dimension", _mutate('"10 N/mm"', '"3 kg"'), r"plant.K_s expects a stiffness \(N/m\); got '3 kg'"),
+    ("wrong-dimension-pressure", _mutate('beta_e = { value = "7e8 Pa"', 'beta_e = { value = "7e8 m"'), r"controller.beta_e expects a pressure \(Pa\)"),
+    ("unparsable-unit", _mutate('"20 kg"', '"20 kilobananas"'), r"plant.m_cyl expects a mass.*could not read '20 kilobananas'"),
+    ("non-finite", _mutate('"100 kg"', '"inf kg"'), r"plant.m_load must be finite"),
+    ("nan-number", _mutate('K_t = { value = "250 N/m"', "K_t = { value = nan"), r"impedance.K_t must be finite"),
+    ("non-positive", _mutate('"2000 N*s/m"', '"-2000 N*s/m"'), r"plant.B_cyl must be > 0"),
+    ("zero-area", _mutate('"1.76e-3 m^2"', '"0 m^2"'), r"plant.A2 must be > 0"),
+    ("negative-gain", _mutate('k1   = { value = "100 1/s"', 'k1   = { value = "-100 1/s"'), r"drc.k1 must be > 0"),
+    ("volume-nonpositive", _mutate('x_lim1 = { value = "50 mm"', 'x_lim1 = { value = "90 mm"'), r"chamber volume V1"),
+    ("wrong-type", _mutate('"10 kg"', "[10]"), r"impedance.M_t expects a mass.*got list"),
+    ("boolean", _mutate('"1e4 N/m"', "true"), r"environment.K_e expects a stiffness.*boolean"),
+    ("unknown-entry-field", _mutate('source = "eq. (35)" }', 'sorce = "eq. (35)" }'), r"unknown field 'impedance.M_t.sorce'.*did you mean 'source'"),
+    ("entry-without-value", _mutate('{ value = "10 kg", source = "eq. (35)" }', '{ source = "eq. (35)" }'), r"'impedance.M_t' is a table without 'value'"),
+    ("bad-substeps", _mutate("substeps = { value = 10", "substeps = { value = 2.5"), r"run.substeps must be a whole number"),
+    ("bad-sign", _mutate("sign = { value = -1, assumed = \"eq. (37)", "sign = { value = 3, assumed = \"eq. (37)"), r"pid_position.sign must be \+1 or -1"),
+    ("title-not-text", _mutate('title = "Nie', 'title = 3\n#"Nie'), r"'title' must be text"),
+    ("x_e-outside", _mutate('x_e       = { value = "0 m"', 'x_e       = { value = "0.5 m"'), r"environment.x_e .* outside the load travel"),
+]
+
+
+@pytest.mark.parametrize("name, text, pattern", MALFORMED, ids=[m[0] for m in MALFORMED])
+def test_malformed_file_gives_clear_error(tmp_path, capsys, name, text, pattern):
+    f = tmp_path / f"{name}.toml"
+    f.write_text(text)
+    with pytest.raises(ParameterError, match=pattern) as info:
+        load_params(f)
+    assert str(f) in str(info.value)  # the message names the file
+    # the command line prints the same message, no traceback, and exits 2
+    code = main(["params", "--params", str(f)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "Traceback" not in err and re.search(pattern, err)
+
+
+def test_every_malformed_case_is_distinct():
+    assert len(MALFORMED) >= 15
+    assert len({m[2] for m in MALFORMED}) == len(MALFORMED)
+
+
+def test_missing_file_is_a_user_error(capsys):
+    assert main(["params", "--params", "/nonexistent/hsea.toml"]) == 2
+    assert "parameter file not found" in capsys.readouterr().err
+
+
+def test_params_command_prints_sources_and_assumptions(capsys):
+    assert main(["params"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"plant\.K_s\s+10000\s+N/m\s+source: Table 1", out)
+    assert re.search(r"plant\.D_p\s+3\.1831e-07\s+m\^3/rad\s+ASSUMED", out)
+    assert out.count("\n") > len(paper_params().entries)
+
+
+def test_console_script_help_for_every_subcommand():
+    for args in ([], ["check"], ["params"]):
+        r = subprocess.run([sys.executable, "-m", "hsea_analysis.cli", *args, "--help"],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        assert "--params" in r.stdout
+
+
+def test_example_user_file_in_reports_loads():
+    f = Path(__file__).parents[1] / "reports" / "my_actuator.toml"
+    p = load_params(f)
+    assert p.plant.D_p != paper_params().plant.D_p  # it really is a different actuator
+
+
+def test_readme_lists_every_assumed_value():
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    for e in paper_params().entries:
+        if e.assumed:
+            assert f"`{e.section}.{e.name}`" in readme, f"README does not list {e.section}.{e.name}"
