@@ -1,0 +1,16 @@
+"""Control laws of the paper, one module per law, all with the call shape ``law(t, x, c, r, fe, P, cdot)``.
+
+* ``drc`` -- C1, backstepping DRC (9)-(13) inside the impedance loop (27);
+* ``pid_impedance`` -- C2, position PID (37) on ``x_c = x_r + x_p``;
+* ``force_pid`` -- C3, direct force PID (38);
+* ``pid_position`` -- C4, position PID on ``x_r`` without the impedance model;
+* ``impedance`` -- the impedance filter (26)/(35); ``adaptive`` -- the estimator (22) and ``x_r`` (28).
+
+The laws are compiled with numba and take the packed parameter vector of
+:func:`hsea_analysis.controllers._layout.pack`.
+"""
+
+__all__ = ["CONTROLLERS", "CONTROLLER_MODULES"]
+
+CONTROLLERS = ("C1", "C2", "C3", "C4")
+CONTROLLER_MODULES = {"C1": "drc", "C2": "pid_impedance", "C3": "force_pid", "C4": "pid_position"}

@@ -1,0 +1,367 @@
+"""Closed-loop time simulation of the HSEA under C1-C4 -> labelled results; no plotting.
+
+The plant (8) is integrated by classical RK4 with ``run.substeps`` steps per control period
+``run.dt``; the control law is sampled at ``t_k = k dt`` and held (zero-order hold), or evaluated
+continuously (``continuous=True``).  The compiled core is :mod:`hsea_analysis._sim_kernel`.
+
+A run that reaches a stroke end-stop (6)/(7), produces a non-finite state or lets ``|F_1|`` exceed
+``F_div`` stops there and raises :class:`SimulationError` (or, with ``on_failure="flag"``, returns a
+result with ``failed=True`` and the same message): nothing is clipped silently.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _sim_kernel as _k
+from .controllers import CONTROLLERS
+from .controllers._layout import CTRL_STATE_NAMES, NC, P_NAMES, idx, pack
+from .params import Params
+from .plant import STATE_NAMES, STATE_UNITS
+
+__all__ = [
+    "SCENARIOS",
+    "SimulationError",
+    "SimulationResult",
+    "BatchResult",
+    "scenario_setup",
+    "simulate",
+    "simulate_batch",
+    "settling_time",
+]
+
+SCENARIOS = ("rigid", "adaptive", "variable", "known")
+AUG_STATE_NAMES = STATE_NAMES + CTRL_STATE_NAMES
+
+
+class SimulationError(RuntimeError):
+    """A run hit an end-stop, went non-finite or diverged; the message gives time and state."""
+
+    def __init__(self, message: str, result: "SimulationResult | None" = None):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One closed-loop run, sampled at the control instants.
+
+    Attributes
+    ----------
+    controller, scenario : str
+        ``"C1"``-``"C4"``; ``"rigid"``, ``"adaptive"``, ``"variable"`` or ``"known"``.
+    t : ndarray, shape (n,)
+        Sample times [s].
+    x : ndarray, shape (n, 5)
+        Plant state, columns :data:`hsea_analysis.plant.STATE_NAMES`.
+    c : ndarray, shape (n, 5)
+        Controller state, columns ``CTRL_STATE_NAMES`` (``x_p, v_p, integral, K_e_hat, B_e_hat``).
+    w_p : ndarray, shape (n,)
+        Pump speed command [rad/s] (held over the following period).
+    F_r, F_s, F_e, E : ndarray
+        Reference, spring and contact force and ``E = F_r - F_s`` [N].
+    K_e : ndarray
+        True environment stiffness [N/m] (steps in the variable case).
+    failed : bool
+        ``True`` if the run stopped early; ``message`` says why, when and in which state.
+    metrics : dict
+        ``rms_force_error_N``, ``max_force_error_N``, ``steady_state_error_N`` (mean ``|E|`` over
+        the last second), ``settling_time_s``, ``x_p_min_m``, ``x_p_max_m``, ``max_abs_w_p_rad_s``,
+        ``K_e_hat_final``, ``B_e_hat_final``.
+    """
+
+    controller: str
+    scenario: str
+    t: np.ndarray
+    x: np.ndarray
+    c: np.ndarray
+    w_p: np.ndarray
+    F_r: np.ndarray
+    F_s: np.ndarray
+    F_e: np.ndarray
+    E: np.ndarray
+    K_e: np.ndarray
+    failed: bool
+    message: str
+    metrics: dict
+    state_names: tuple = STATE_NAMES
+    state_units: tuple = STATE_UNITS
+    ctrl_state_names: tuple = CTRL_STATE_NAMES
+    options: dict = field(default_factory=dict)
+
+    @property
+    def x_p(self) -> np.ndarray:
+        """Impedance position perturbation ``x_p`` [m]."""
+        return self.c[:, CTRL_STATE_NAMES.index("x_p")]
+
+    @property
+    def K_e_hat(self) -> np.ndarray:
+        """Stiffness estimate [N/m]."""
+        return self.c[:, CTRL_STATE_NAMES.index("K_e_hat")]
+
+    @property
+    def B_e_hat(self) -> np.ndarray:
+        """Damping estimate [N s/m]."""
+        return self.c[:, CTRL_STATE_NAMES.index("B_e_hat")]
+
+    def state(self, name: str) -> np.ndarray:
+        """Plant or controller state column by name."""
+        if name in STATE_NAMES:
+            return self.x[:, STATE_NAMES.index(name)]
+        if name in CTRL_STATE_NAMES:
+            return self.c[:, CTRL_STATE_NAMES.index(name)]
+        raise ValueError(f"unknown state {name!r}; expected one of {AUG_STATE_NAMES}")
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Metrics of many runs of one controller and scenario over parameter sets.
+
+    ``metrics[name]`` is an array over runs (names of :data:`_sim_kernel.METRIC_NAMES`);
+    ``status`` 0 is success, other codes index :data:`_sim_kernel.STATUS_MESSAGES`.
+    """
+
+    controller: str
+    scenario: str
+    values: dict
+    metrics: dict
+    status: np.ndarray
+    fail_time: np.ndarray
+
+    @property
+    def failed(self) -> np.ndarray:
+        return self.status != 0
+
+
+def _ctrl_id(controller: str) -> int:
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {CONTROLLERS}; got {controller!r}")
+    return CONTROLLERS.index(controller) + 1
+
+
+def scenario_setup(params: Params, scenario: str = "rigid", **overrides):
+    """Packed parameters ``P`` and initial augmented state ``X0`` for a named scenario.
+
+    Parameters
+    ----------
+    params : Params
+        Parameter set.
+    scenario : {"rigid", "adaptive", "variable", "known"}
+        ``rigid``: ``K_e_rigid``, ``B_e_rigid``, estimates fixed at the true values (section 4.2).
+        ``adaptive``: ``K_e``, ``B_e``, estimator (22) from ``K_e_hat0``, ``B_e_hat0`` (Figs. 7-8).
+        ``variable``: as adaptive with ``K_e -> K_e_final`` at ``t_switch`` (Figs. 9-10).
+        ``known``: ``K_e``, ``B_e`` known exactly, no estimation (for comparison with the
+        linear analysis).
+    **overrides
+        Passed to :func:`hsea_analysis.controllers._layout.pack` (``K_e``, ``B_e``, ``form``,
+        ``d1_on``, ``drc_variant``, ``drc_robust``, ``beta_p``, ``beta_c``, ``D_p``, ``F_div``)
+        plus ``K_e_hat0``, ``B_e_hat0`` and ``x0`` (initial plant state).
+
+    Returns
+    -------
+    P : ndarray
+    X0 : ndarray, shape (10,)
+    """
+    if scenario not in SCENARIOS:
+        raise ValueError(f"scenario must be one of {SCENARIOS}; got {scenario!r}")
+    env, ad = params.environment, params.adaptation
+    ov = dict(overrides)
+    K_hat0 = ov.pop("K_e_hat0", None)
+    B_hat0 = ov.pop("B_e_hat0", None)
+    x0 = ov.pop("x0", None)
+    if scenario == "rigid":
+        kw = dict(K_e=env.K_e_rigid, B_e=env.B_e_rigid, adapt=False)
+    elif scenario == "known":
+        kw = dict(K_e=env.K_e, B_e=env.B_e, adapt=False)
+    elif scenario == "adaptive":
+        kw = dict(K_e=env.K_e, B_e=env.B_e, adapt=True)
+    else:
+        kw = dict(K_e=env.K_e, B_e=env.B_e, adapt=True, K_e_final=env.K_e_final,
+                  t_switch=env.t_switch)
+    kw.update(ov)
+    P = pack(params, **kw)
+    if K_hat0 is None:
+        K_hat0 = ad.K_e_hat0 if kw["adapt"] else P[idx("K_e")]
+    if B_hat0 is None:
+        B_hat0 = ad.B_e_hat0 if kw["adapt"] else P[idx("B_e")]
+    X0 = np.zeros(5 + NC)
+    if x0 is not None:
+        X0[:5] = np.asarray(x0, dtype=float)
+    X0[5 + CTRL_STATE_NAMES.index("K_e_hat")] = K_hat0
+    X0[5 + CTRL_STATE_NAMES.index("B_e_hat")] = B_hat0
+    return P, X0
+
+
+def settling_time(t, E, band: float, t_from: float) -> float:
+    """Time after ``t_from`` [s] from which ``|E| <= band`` for the rest of the run [s].
+
+    Returns 0.0 if ``|E|`` never leaves the band after ``t_from`` and ``nan`` if it is outside the
+    band at the last sample (never settles).
+    """
+    t = np.asarray(t)
+    out = np.abs(np.asarray(E)) > band
+    out &= t >= t_from
+    if not out.any():
+        return 0.0
+    last = int(np.nonzero(out)[0][-1])
+    if last == len(t) - 1:
+        return math.nan
+    return float(t[last + 1] - t_from)
+
+
+def _fail_message(status: int, fail: np.ndarray, controller: str, scenario: str, P) -> str:
+    t = fail[0]
+    st = ", ".join(f"{n}={v:.6g}" for n, v in zip(AUG_STATE_NAMES, fail[1:]))
+    what = _k.STATUS_MESSAGES[status]
+    lim = ""
+    if status == 1:
+        x = fail[1 + 1]
+        V1 = P[idx("V_A0")] + P[idx("A1")] * x
+        V2 = P[idx("V_B0")] - P[idx("A2")] * x
+        lim = (f" (x_lim1 = {P[idx('x_lim1')]:.4g} m; chamber volumes V1 = {V1:.4g} m^3, "
+               f"V2 = {V2:.4g} m^3 at the limit of (7))")
+    elif status == 2:
+        lim = f" (x_lim2 = {P[idx('x_lim2')]:.4g} m)"
+    elif status == 4:
+        lim = f" (F_div = {P[idx('F_div')]:.4g} N)"
+    return f"{controller}/{scenario}: {what}{lim} at t = {t:.6g} s; state: {st}"
+
+
+def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
+             continuous: bool = False, dt: float | None = None, t_final: float | None = None,
+             substeps: int | None = None, on_failure: str = "raise",
+             settle_band: float | None = None, **overrides) -> SimulationResult:
+    """Simulate one closed loop.
+
+    Parameters
+    ----------
+    params : Params
+        Parameter set.
+    controller : {"C1", "C2", "C3", "C4"}
+        Control law (section 4.1.1).
+    scenario : str
+        See :func:`scenario_setup`.
+    continuous : bool
+        Evaluate the law at every RK4 stage instead of sampling it with a zero-order hold.
+    dt, t_final : float, optional
+        Control period and run length [s]; default ``params.run``.
+    substeps : int, optional
+        RK4 steps per control period; default ``params.run.substeps``.
+    on_failure : {"raise", "flag"}
+        Raise :class:`SimulationError` on an end-stop, NaN or divergence, or return the partial
+        result with ``failed=True``.
+    settle_band : float, optional
+        Band for the settling time [N]; default 1 % of ``reference.F_max``.
+    **overrides
+        Passed to :func:`scenario_setup`.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if on_failure not in ("raise", "flag"):
+        raise ValueError(f"on_failure must be 'raise' or 'flag'; got {on_failure!r}")
+    ctrl = _ctrl_id(controller)
+    dt = params.run.dt if dt is None else float(dt)
+    t_final = params.run.t_final if t_final is None else float(t_final)
+    substeps = params.run.substeps if substeps is None else int(substeps)
+    if not dt > 0 or not t_final > 0 or substeps < 1:
+        raise ValueError(f"need dt > 0 s, t_final > 0 s and substeps >= 1; got dt={dt!r}, "
+                         f"t_final={t_final!r}, substeps={substeps!r}")
+    n = int(round(t_final / dt))
+    P, X0 = scenario_setup(params, scenario, **overrides)
+    T = np.empty(n + 1)
+    XL = np.full((n + 1, 5 + NC), np.nan)
+    WL = np.full(n + 1, np.nan)
+    M = np.empty(_k.N_METRICS)
+    fail = np.full(1 + 5 + NC, np.nan)
+    status, k_end = _k.run(ctrl, P, X0, dt, n, substeps, bool(continuous), T, XL, WL, M, fail)
+    m = k_end + 1
+    T, XL, WL = T[:m], XL[:m], WL[:m]
+    x, c = XL[:, :5], XL[:, 5:]
+    K_s = P[idx("K_s")]
+    from .reference import force_reference
+
+    F_r = force_reference(T, params.reference, order=0)[0]
+    K_e_t = np.where(T >= P[idx("t_switch")], P[idx("K_e_final")], P[idx("K_e")])
+    F_s = K_s * (x[:, 1] - x[:, 0])
+    F_e = K_e_t * (x[:, 0] - P[idx("x_e")]) + P[idx("B_e")] * x[:, 2]
+    E = F_r - F_s
+    failed = status != 0
+    message = _fail_message(status, fail, controller, scenario, P) if failed else "ok"
+    band = 0.01 * params.reference.F_max if settle_band is None else float(settle_band)
+    t_ramp_end = params.reference.t_start + params.reference.t_rise
+    metrics = {
+        "rms_force_error_N": float(M[0]),
+        "max_force_error_N": float(M[1]),
+        "steady_state_error_N": float(M[2]) if not failed else math.nan,
+        "settling_time_s": settling_time(T, E, band, t_ramp_end) if not failed else math.nan,
+        "settle_band_N": band,
+        "x_p_min_m": float(M[5]),
+        "x_p_max_m": float(M[6]),
+        "max_abs_w_p_rad_s": float(M[7]),
+        "K_e_hat_final": float(M[3]),
+        "B_e_hat_final": float(M[4]),
+    }
+    res = SimulationResult(
+        controller=controller, scenario=scenario, t=T, x=x, c=c, w_p=WL, F_r=F_r, F_s=F_s,
+        F_e=F_e, E=E, K_e=K_e_t, failed=failed, message=message, metrics=metrics,
+        options=dict(continuous=bool(continuous), dt=dt, t_final=t_final, substeps=substeps,
+                     P=dict(zip(P_NAMES, P.tolist()))))
+    if failed and on_failure == "raise":
+        raise SimulationError(message, res)
+    return res
+
+
+def simulate_batch(params: Params, controller: str = "C1", scenario: str = "adaptive", *,
+                   values: dict | None = None, continuous: bool = False,
+                   dt: float | None = None, t_final: float | None = None,
+                   substeps: int | None = None, **overrides) -> BatchResult:
+    """Run one controller/scenario over many parameter sets in parallel (numba ``prange``).
+
+    Parameters
+    ----------
+    values : dict of str -> array_like
+        Per-run values of packed-parameter slots (names of ``_layout.P_NAMES``, e.g.
+        ``{"K_e": np.logspace(3, 5, 1000)}``); all arrays must have the same length.  Setting
+        ``K_e`` in a scenario without estimation also sets the (known) estimate.
+    Other parameters as :func:`simulate`.
+
+    Returns
+    -------
+    BatchResult
+        Failed runs are reported in ``status`` (never dropped).
+    """
+    if not values:
+        raise ValueError("values must map at least one parameter slot to an array of run values")
+    ctrl = _ctrl_id(controller)
+    dt = params.run.dt if dt is None else float(dt)
+    t_final = params.run.t_final if t_final is None else float(t_final)
+    substeps = params.run.substeps if substeps is None else int(substeps)
+    n = int(round(t_final / dt))
+    P, X0 = scenario_setup(params, scenario, **overrides)
+    arrays = {k: np.asarray(v, dtype=float).ravel() for k, v in values.items()}
+    lens = {len(a) for a in arrays.values()}
+    if len(lens) != 1:
+        raise ValueError(f"all value arrays must have the same length; got {sorted(lens)}")
+    nrun = lens.pop()
+    Ps = np.tile(P, (nrun, 1))
+    X0s = np.tile(X0, (nrun, 1))
+    adapt = P[idx("adapt")] != 0.0
+    for k, a in arrays.items():
+        Ps[:, idx(k)] = a
+        if k == "K_e" and not adapt:
+            Ps[:, idx("K_e_final")] = a
+            X0s[:, 5 + CTRL_STATE_NAMES.index("K_e_hat")] = a
+        if k == "B_e" and not adapt:
+            X0s[:, 5 + CTRL_STATE_NAMES.index("B_e_hat")] = a
+    M = np.empty((nrun, _k.N_METRICS))
+    S = np.zeros(nrun, dtype=np.int64)
+    FAIL = np.full((nrun, 1 + 5 + NC), np.nan)
+    _k.batch(ctrl, Ps, X0s, dt, n, substeps, bool(continuous), M, S, FAIL)
+    metrics = {name: M[:, i].copy() for i, name in enumerate(_k.METRIC_NAMES)}
+    return BatchResult(controller=controller, scenario=scenario, values=arrays, metrics=metrics,
+                       status=S, fail_time=FAIL[:, 0])

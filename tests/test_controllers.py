@@ -1,0 +1,192 @@
+"""Control laws C1-C4, the impedance filter and the estimator against independent truths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+from hsea_analysis.controllers import _codegen, _layout, adaptive, drc, force_pid
+from hsea_analysis.controllers import pid_impedance, pid_position
+from hsea_analysis.controllers._common import hydraulics, reference
+from hsea_analysis.params import paper_params
+from hsea_analysis.plant import hydraulic_coefficients, plant_model
+from hsea_analysis.plant import rhs as plant_rhs
+from hsea_analysis.reference import force_reference
+
+P0 = paper_params()
+RNG = np.random.default_rng(20260613)
+
+
+def _random_point(rng):
+    x = np.array([rng.uniform(-5e-3, 5e-3), rng.uniform(-0.02, 0.02), rng.uniform(-0.05, 0.05),
+                  rng.uniform(-0.05, 0.05), rng.uniform(-500, 500)])
+    c = np.array([rng.uniform(-1e-3, 1e-3), rng.uniform(-1e-2, 1e-2), rng.uniform(-1e-3, 1e-3),
+                  rng.uniform(4e3, 2e4), rng.uniform(50, 400)])
+    r = np.array([rng.uniform(0, 100), rng.uniform(-100, 100), rng.uniform(-300, 300),
+                  rng.uniform(-1e3, 1e3)])
+    return x, c, r
+
+
+def test_generated_module_is_up_to_date():
+    committed = _codegen.GENERATED.read_text(encoding="utf-8")
+    assert committed == _codegen.generate()
+
+
+@pytest.mark.parametrize("variant", _codegen.VARIANTS)
+def test_generated_code_matches_sympy_at_random_points(variant):
+    exprs, s = _codegen.drc_expressions(variant)
+    syms = [s[a] for a in _codegen.ARGS]
+    f = sp.lambdify(syms, exprs, "mpmath")
+    P = _layout.pack(P0, drc_variant=variant)
+    for _ in range(20):
+        x, c, r = _random_point(RNG)
+        Kes = float(RNG.uniform(3e3, 9e3))
+        got = drc.drc_terms(x, c[0], c[1], r, Kes, P)
+        args = [*x, c[0], c[1], *r, Kes, P[_layout.X_E], P[_layout.M_CYL], P[_layout.B_CYL],
+                P[_layout.K_S], P[_layout.M_T], P[_layout.B_T], P[_layout.K_T], P[_layout.K1],
+                P[_layout.K2]]
+        want = [float(v) for v in f(*args)]
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-9)
+
+
+@pytest.mark.parametrize("variant", ["consistent", "backstepping"])
+def test_xdot5eq_is_the_time_derivative_along_a_trajectory(variant):
+    """Central difference of x5eq along an independently integrated trajectory (plant.rhs)."""
+    P = _layout.pack(P0, drc_variant=variant, d1_on=True)
+    m = plant_model(P0)
+    imp = P0.impedance
+    Kes = 4.0e3
+    t0, h = 1.3, 1e-6  # inside the ramp so that F_r''' != 0
+
+    def flow(t, y):
+        x, xp, vp = y[:5], y[5], y[6]
+        F = force_reference(t, P0.reference)
+        E = F[0] - m.K_s * (x[1] - x[0])
+        w = 37.0 * np.sin(50 * t)  # any pump input: x5eq must not depend on x5'
+        return np.r_[plant_rhs(t, x, w, m), vp, (E - imp.B_t * vp - imp.K_t * xp) / imp.M_t]
+
+    y0 = np.array([1e-3, 2e-2, 1e-2, 3e-2, 80.0, 2e-4, -1e-3])
+    sol = solve_ivp(flow, (t0, t0 + 2 * h), y0, method="DOP853", rtol=1e-12, atol=1e-14,
+                    dense_output=True)
+
+    def terms(t):
+        y = sol.sol(t)
+        r = np.asarray(force_reference(t, P0.reference), float)
+        return drc.drc_terms(y[:5], y[5], y[6], r, Kes, P)
+
+    tm = t0 + h
+    num = (terms(tm + h)[2] - terms(tm - h)[2]) / (2 * h)
+    exact = terms(tm)[3]
+    assert abs(num - exact) <= 1e-6 * max(1.0, abs(exact)), (num, exact)
+    # and z2 is d z1/dt + k1 z1 (9)
+    dz1 = (terms(tm + h)[0] - terms(tm - h)[0]) / (2 * h)
+    assert terms(tm)[1] == pytest.approx(dz1 + P0.drc.k1 * terms(tm)[0], rel=1e-6, abs=1e-9)
+
+
+def test_x5eq_never_depends_on_unmeasurable_derivatives():
+    for v in _codegen.VARIANTS:
+        (_, _, x5eq, _), s = _codegen.drc_expressions(v)
+        assert sp.diff(x5eq, s["x3"]) == 0 and sp.diff(x5eq, s["x5"]) == 0
+
+
+def test_compiled_hydraulics_and_reference_match_the_plant_module():
+    for form in ("derived", "printed"):
+        m = plant_model(P0, form=form)
+        P = _layout.pack(P0, form=form)
+        for x2 in RNG.uniform(-0.04, 0.04, 5):
+            np.testing.assert_allclose(hydraulics(x2, P0.plant.beta_e, P),
+                                       hydraulic_coefficients(x2, m), rtol=1e-13)
+    P = _layout.pack(P0)
+    r = np.empty(4)
+    for t in np.r_[RNG.uniform(0, 4, 30), 0.5, 2.5]:
+        np.testing.assert_allclose(reference(t, P, r), force_reference(t, P0.reference)[:, ...],
+                                   rtol=1e-11, atol=1e-9)
+
+
+def test_pid_laws_match_hand_written_formulas():
+    P = _layout.pack(P0, adapt=False)
+    pp, pf, K_s = P0.pid_position, P0.pid_force, P0.plant.K_s
+    for _ in range(10):
+        x, c, r = _random_point(RNG)
+        fe = np.array([RNG.uniform(0, 100), RNG.uniform(-50, 50)])
+        cd = np.zeros(5)
+        Kes = c[3] * K_s / (c[3] + K_s)
+        xr, xr1 = r[0] / Kes, r[1] / Kes
+        # C2: stabilising sign -1 -> w = kp (x_c - x_cyl) + ki * (-int e) + kd (x_c' - x_cyl')
+        w2 = pid_impedance.law(0.0, x, c, r, fe, P, cd)
+        e = x[1] - (xr + c[0])
+        want = -(pp.kp * e + pp.ki * c[2] + pp.kd * (x[3] - (xr1 + c[1])))
+        assert w2 == pytest.approx(want, rel=1e-12)
+        assert cd[2] == pytest.approx(e, rel=1e-12)
+        E = r[0] - K_s * (x[1] - x[0])
+        assert cd[1] == pytest.approx((E - 100 * c[1] - 250 * c[0]) / 10, rel=1e-12)
+        # C4: no impedance
+        w4 = pid_position.law(0.0, x, c, r, fe, P, cd)
+        e4 = x[1] - xr
+        assert w4 == pytest.approx(-(pp.kp * e4 + pp.ki * c[2] + pp.kd * (x[3] - xr1)), rel=1e-12)
+        assert cd[0] == 0 and cd[1] == 0
+        # C3: force PID, printed error F_e - F_r with the stabilising sign
+        w3 = force_pid.law(0.0, x, c, r, fe, P, cd)
+        assert w3 == pytest.approx(-(pf.kp * (fe[0] - r[0]) + pf.ki * c[2]
+                                     + pf.kd * (fe[1] - r[1])), rel=1e-12)
+
+
+def test_estimator_decreases_the_lyapunov_function_as_in_24():
+    P = _layout.pack(P0, adapt=True)
+    ad, env = P0.adaptation, P0.environment
+    Gamma = np.diag([1 / ad.gain_K, 1 / ad.gain_B])
+    for _ in range(10):
+        x, c, _ = _random_point(RNG)
+        phi = np.array([x[0] - env.x_e, x[2]])
+        F_e = env.K_e * phi[0] + env.B_e * phi[1]
+        dK, dB = adaptive.estimator_rates(x, F_e, c[3], c[4], P)
+        th = np.array([c[3] - env.K_e, c[4] - env.B_e])
+        Vdot = 2 * th @ Gamma @ np.array([dK, dB])
+        assert Vdot == pytest.approx(-2 * (phi @ th) ** 2, rel=1e-10, abs=1e-12)
+    P_off = _layout.pack(P0, adapt=False)
+    assert adaptive.estimator_rates(x, F_e, c[3], c[4], P_off) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("variant", ["consistent", "backstepping"])
+def test_drc_z_errors_decay_as_the_z_dynamics_predict(variant):
+    """Exact model (controller beta_e = plant beta_e), d1 off, continuous control.
+
+    Consistent: z1' = -k1 z1 + z2, z2' = -(k2/m) z2 + z3/m, z3' = -(k3+ks2) z3; backstepping adds
+    -z1 to z2' and -z2/m to z3'.  The simulated z(t) must follow expm(A t) z(0).
+    """
+    from hsea_analysis.simulate import simulate
+
+    beta = P0.plant.beta_e
+    x0 = [0.0, 2e-3, 0.0, 0.0, 30.0]  # piston displaced and pre-loaded: z(0) != 0
+    res = simulate(P0, "C1", "known", continuous=True, t_final=0.05, dt=1e-4, substeps=4,
+                   beta_c=beta, d1_on=False, drc_variant=variant, x0=x0)
+    P = _layout.pack(P0, beta_c=beta, d1_on=False, drc_variant=variant)
+    Kes = P0.K_es
+    r = np.empty(4)
+    Z = []
+    for k in range(len(res.t)):
+        reference(res.t[k], P, r)
+        z1, z2, x5eq, _ = drc.drc_terms(res.x[k], res.x_p[k], res.c[k, 1], r, Kes, P)
+        Z.append((z1, z2, res.x[k, 4] - x5eq))
+    Z = np.array(Z)
+    k1, k2, k3, m = P0.drc.k1, P0.drc.k2, P0.drc.k3, P0.plant.m_cyl
+    ks = abs(P0.drc.k3s2)
+    A = np.array([[-k1, 1, 0], [0, -k2 / m, 1 / m], [0, 0, -(k3 + ks)]])
+    if variant == "backstepping":
+        A[1, 0] = -1.0
+        A[2, 1] = -1.0 / m
+    pred = np.array([expm(A * t) @ Z[0] for t in res.t])
+    scale = np.abs(Z[0]) + 1e-12
+    err = np.max(np.abs(Z - pred) / scale, axis=0)
+    assert np.all(err < 1e-5), err
+    assert abs(Z[-1, 0]) < 0.1 * abs(Z[0, 0])  # and it does decay
+
+
+def test_pack_rejects_bad_options():
+    with pytest.raises(ValueError, match="drc_variant"):
+        _layout.pack(P0, drc_variant="nope")
+    with pytest.raises(ValueError, match="D_p must be > 0"):
+        _layout.pack(P0, D_p=-1.0)
