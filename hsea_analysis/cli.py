@@ -92,9 +92,15 @@ def _cmd_check(argv: list[str]) -> int:
 def _cmd_report(argv: list[str]) -> int:
     args = _parser_report().parse_args(argv)
     params = load_params(args.params)
-    from .report import build_report
+    from .report import ReportError, build_report
 
-    out = build_report(params, Path(args.out), quiet=args.quiet, use_cache=not args.no_cache)
+    try:
+        out = build_report(params, Path(args.out), quiet=args.quiet,
+                           use_cache=not args.no_cache)
+    except ReportError as exc:
+        print(f"hsea-report: error: {exc}\nhsea-report: the previous report in {args.out} "
+              f"(if any) was left unchanged", file=sys.stderr)
+        return 1
     print(f"wrote {out}")
     return 0
 

@@ -1,0 +1,124 @@
+"""The report's document model: format-neutral blocks that html.py and typst.py both render.
+
+Every section function returns a :class:`Section` made of these blocks, so the HTML and
+the PDF hold the same content by construction.  Text is plain text (never markup); each
+renderer escapes it for its own format.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = [
+    "Cell",
+    "Heading",
+    "Para",
+    "Notice",
+    "Math",
+    "Table",
+    "Figure",
+    "CheckBlock",
+    "Section",
+    "Block",
+]
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One table cell: plain ``text``, or LaTeX ``latex`` (typeset), with an optional style.
+
+    ``style`` is one of ``""``, ``"re"`` (replicated), ``"nre"`` (not replicated),
+    ``"unknown"``, ``"assumed"``, ``"mono"``.
+    """
+
+    text: str = ""
+    latex: str | None = None
+    style: str = ""
+
+
+@dataclass(frozen=True)
+class Heading:
+    """A sub-heading inside a section (level 2 or 3; level 1 is the section title)."""
+
+    text: str
+    level: int = 2
+
+
+@dataclass(frozen=True)
+class Para:
+    """A paragraph of plain text."""
+
+    text: str
+    style: str = ""
+
+
+@dataclass(frozen=True)
+class Notice:
+    """A highlighted box; ``kind`` is ``"unavailable"``, ``"warning"`` or ``"info"``."""
+
+    text: str
+    kind: str = "info"
+
+
+@dataclass(frozen=True)
+class Math:
+    """A displayed formula in LaTeX (the subset sympy's ``latex()`` and the ledger use)."""
+
+    latex: str
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table of cells; ``row_styles[i]`` styles the whole row i (e.g. ``"assumed"``)."""
+
+    header: tuple[str, ...]
+    rows: tuple[tuple[Cell, ...], ...]
+    caption: str = ""
+    row_styles: tuple[str, ...] = ()
+    widths: tuple[float, ...] = ()  # relative column widths (typst); empty = auto
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A figure as a complete, deterministic SVG document, with its caption."""
+
+    slug: str
+    caption: str
+    svg: str
+
+
+@dataclass(frozen=True)
+class CheckBlock:
+    """One ledger entry: claim, printed and derived forms side by side, verdict, evidence."""
+
+    id: str
+    equations: tuple[int, ...]
+    claim: str
+    verdict: str
+    mark: str          # "[Re]", "[¬Re]", "[?]" or "[error]"
+    printed: str       # LaTeX, may be ""
+    derived: str       # LaTeX, may be ""
+    evidence: str
+    consequence: str
+    error: str = ""
+
+
+Block = Heading | Para | Notice | Math | Table | Figure | CheckBlock
+
+
+@dataclass(frozen=True)
+class Section:
+    """One numbered section of the report.
+
+    ``status`` is ``"available"`` or ``"not-available"`` (its analysis module is not part
+    of this version).  ``json_key`` / ``json_value`` give its part of ``summary.json``
+    (``json_key`` empty: the section adds nothing there).
+    """
+
+    id: str
+    title: str
+    blocks: tuple = ()
+    status: str = "available"
+    json_key: str = ""
+    json_value: object = None
+    checks: tuple = field(default=(), repr=False)

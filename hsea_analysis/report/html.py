@@ -1,0 +1,162 @@
+"""Render the report's sections as ONE self-contained HTML file.
+
+Figures are inline SVG, math is MathML from latex2mathml (no scripts, no network), styles
+are inline; the file refers to nothing outside itself.  All text is escaped with
+:func:`html.escape`.  The output is a pure function of the sections: byte-identical for
+identical inputs.
+"""
+
+from __future__ import annotations
+
+import html as _html
+import re
+
+from .document import Cell, CheckBlock, Figure, Heading, Math, Notice, Para, Section, Table
+from .figures import prefix_svg_ids, strip_svg_prolog
+
+__all__ = ["render_html", "latex_to_mathml"]
+
+_CSS = """
+body{font-family:Georgia,'Times New Roman',serif;max-width:64rem;margin:2rem auto;padding:0 1rem;
+ line-height:1.45;color:#1a1a1a}
+h1{font-size:1.7rem;margin-bottom:.2rem}h2{border-bottom:1px solid #999;margin-top:2.2rem}
+h3{margin-top:1.4rem}h4{margin:1rem 0 .3rem}
+table{border-collapse:collapse;margin:.6rem 0;font-size:.86rem;width:100%}
+th,td{border:1px solid #bbb;padding:.2rem .4rem;vertical-align:top;text-align:left}
+th{background:#eee}tr.assumed td{background:#fff3c4}
+.re{color:#0a6b1f;font-weight:bold}.nre{color:#a1120f;font-weight:bold}
+.unknown{color:#6b5a00;font-weight:bold}.mono{font-family:'DejaVu Sans Mono',monospace;
+ font-size:.82rem;word-break:break-all}
+.notice{border-left:5px solid #888;background:#f3f3f3;padding:.5rem .8rem;margin:.8rem 0}
+.notice.unavailable{border-color:#b8860b;background:#fdf6e3}
+.notice.warning{border-color:#a1120f;background:#fbeaea}
+figure{margin:1rem 0}figure svg{max-width:100%;height:auto}
+figcaption{font-size:.9rem;color:#333}
+.check{border:1px solid #ccc;border-radius:4px;padding:.4rem .8rem;margin:.8rem 0}
+.check h4{margin:.2rem 0}.check .pd{display:grid;grid-template-columns:1fr 1fr;gap:.6rem}
+.check .pd div{overflow-x:auto}.small{font-size:.85rem;color:#444}
+code.latex{font-size:.8rem}nav ol{columns:2}footer{margin-top:3rem;font-size:.85rem;color:#444}
+"""
+
+
+def _e(text: str) -> str:
+    return _html.escape(str(text), quote=True)
+
+
+def latex_to_mathml(latex: str, display: str = "block") -> str:
+    """MathML for ``latex``; the escaped LaTeX source in <code> when it cannot be converted."""
+    from latex2mathml.converter import convert
+
+    if not latex.strip():
+        return '<span class="small">—</span>'
+    try:
+        out = convert(latex, display=display)
+    except Exception:  # latex2mathml raises assorted errors on unsupported input
+        return f'<code class="latex" title="not converted">{_e(latex)}</code>'
+    return out
+
+
+def _cell(c: Cell, tag: str = "td") -> str:
+    cls = f' class="{_e(c.style)}"' if c.style and c.style != "assumed" else ""
+    body = latex_to_mathml(c.latex, "inline") if c.latex else _e(c.text)
+    return f"<{tag}{cls}>{body}</{tag}>"
+
+
+def _table(t: Table) -> str:
+    out = ["<table>"]
+    if t.caption:
+        out.append(f"<caption>{_e(t.caption)}</caption>")
+    out.append("<thead><tr>" + "".join(f"<th>{_e(h)}</th>" for h in t.header) + "</tr></thead>")
+    out.append("<tbody>")
+    for i, row in enumerate(t.rows):
+        style = t.row_styles[i] if i < len(t.row_styles) else ""
+        cls = f' class="{_e(style)}"' if style else ""
+        out.append(f"<tr{cls}>" + "".join(_cell(c) for c in row) + "</tr>")
+    out.append("</tbody></table>")
+    return "\n".join(out)
+
+
+def _figure(f: Figure, n: int) -> str:
+    svg = prefix_svg_ids(strip_svg_prolog(f.svg), f"f{n}-")
+    return (f'<figure id="fig-{_e(f.slug)}">{svg}\n<figcaption>Figure {n}. {_e(f.caption)}'
+            f"</figcaption></figure>")
+
+
+def _check(c: CheckBlock) -> str:
+    style = {"[Re]": "re", "[¬Re]": "nre"}.get(c.mark, "unknown")
+    eqs = ", ".join(f"({e})" for e in c.equations)
+    parts = [f'<div class="check" id="check-{_e(c.id)}">',
+             f'<h4><span class="{style}">{_e(c.mark)}</span> <span class="mono">{_e(c.id)}'
+             f"</span>{' — eqs. ' + _e(eqs) if eqs else ''} — {_e(c.verdict)}</h4>",
+             f"<p><b>Claim.</b> {_e(c.claim)}</p>"]
+    if c.printed or c.derived:
+        parts.append('<div class="pd"><div><b>Printed</b>' + latex_to_mathml(c.printed) +
+                     '</div><div><b>Derived</b>' + latex_to_mathml(c.derived) + "</div></div>")
+    if c.evidence:
+        parts.append(f"<p><b>Evidence.</b> {_e(c.evidence)}</p>")
+    if c.consequence:
+        parts.append(f"<p><b>Consequence.</b> {_e(c.consequence)}</p>")
+    if c.error:
+        parts.append(f'<p class="nre"><b>Could not be computed:</b> {_e(c.error)}</p>')
+    parts.append("</div>")
+    return "\n".join(parts)
+
+
+def _block(b, counter: list[int]) -> str:
+    if isinstance(b, Heading):
+        lvl = min(max(b.level + 1, 3), 5)
+        return f"<h{lvl}>{_e(b.text)}</h{lvl}>"
+    if isinstance(b, Para):
+        cls = f' class="{_e(b.style)}"' if b.style else ""
+        return f"<p{cls}>{_e(b.text)}</p>"
+    if isinstance(b, Notice):
+        return f'<div class="notice {_e(b.kind)}">{_e(b.text)}</div>'
+    if isinstance(b, Math):
+        return latex_to_mathml(b.latex)
+    if isinstance(b, Table):
+        return _table(b)
+    if isinstance(b, Figure):
+        counter[0] += 1
+        return _figure(b, counter[0])
+    if isinstance(b, CheckBlock):
+        return _check(b)
+    raise TypeError(f"unknown block {type(b).__name__}")
+
+
+def render_html(title: str, subtitle: str, sections: list[Section], footer: str) -> str:
+    """The complete HTML document (a str) for ``sections``.
+
+    Parameters
+    ----------
+    title, subtitle : str
+        Plain text (escaped here), e.g. the parameter set's title.
+    sections : list of Section
+        In report order; each becomes a numbered ``<section id=...>`` with an ``<h2>``.
+    footer : str
+        Plain text for the page footer.
+    """
+    counter = [0]
+    body = []
+    nav = []
+    for i, s in enumerate(sections, 1):
+        nav.append(f'<li><a href="#{_e(s.id)}">{_e(s.title)}</a>'
+                   f"{' (not yet available)' if s.status != 'available' else ''}</li>")
+        body.append(f'<section id="{_e(s.id)}">\n<h2>{i}. {_e(s.title)}</h2>')
+        body.extend(_block(b, counter) for b in s.blocks)
+        body.append("</section>")
+    css = re.sub(r"\s*\n\s*", "", _CSS)
+    return "\n".join([
+        "<!DOCTYPE html>",
+        '<html lang="en">',
+        '<head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{_e(title)}</title>",
+        f"<style>{css}</style></head>",
+        "<body>",
+        f"<header><h1>{_e(title)}</h1><p class=\"small\">{_e(subtitle)}</p></header>",
+        "<nav><ol>" + "".join(nav) + "</ol></nav>",
+        *body,
+        f"<footer>{_e(footer)}</footer>",
+        "</body></html>",
+        "",
+    ])

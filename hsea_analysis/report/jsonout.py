@@ -1,0 +1,57 @@
+"""summary.json: sanitised, sorted, schema-validated serialisation of every section."""
+
+from __future__ import annotations
+
+import json
+import math
+from importlib import resources
+
+import numpy as np
+
+__all__ = ["to_jsonable", "dumps_summary", "load_schema", "validate_summary"]
+
+
+def to_jsonable(obj):
+    """Plain JSON types: numpy scalars/arrays converted, non-finite floats -> None, tuples -> lists.
+
+    ``None`` for a non-finite number follows the issues' convention (``gain_margin`` is null
+    when infinite); the sections that need the sign keep it in a field of their own.
+    """
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, complex):
+        return {"re": to_jsonable(obj.real), "im": to_jsonable(obj.imag)}
+    if obj is None or isinstance(obj, str):
+        return obj
+    raise TypeError(f"summary.json: cannot serialise {type(obj).__name__} {obj!r:.80}")
+
+
+def dumps_summary(summary: dict) -> str:
+    """Deterministic JSON text (sorted keys, no NaN, trailing newline)."""
+    return json.dumps(to_jsonable(summary), sort_keys=True, indent=1, ensure_ascii=False,
+                      allow_nan=False) + "\n"
+
+
+def load_schema() -> dict:
+    """The project's schema of summary.json (hsea_analysis/report/summary.schema.json)."""
+    text = resources.files("hsea_analysis.report").joinpath("summary.schema.json").read_text(
+        encoding="utf-8")
+    return json.loads(text)
+
+
+def validate_summary(data: dict) -> None:
+    """Raise ``jsonschema.ValidationError`` when ``data`` does not match the schema."""
+    import jsonschema
+
+    jsonschema.validate(data, load_schema(), cls=jsonschema.Draft202012Validator)

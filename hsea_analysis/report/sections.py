@@ -1,0 +1,489 @@
+"""The report's sections, one function each: Context -> Section (format-neutral blocks).
+
+Order of the report: summary, parameters, ledger, frequency, Lyapunov certificates,
+nonlinear simulations, linear against nonlinear validation, robustness, reproducibility.
+A section whose analysis module is absent from this version says so in a labelled block;
+no section invents a number.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import subprocess
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import numpy as np
+
+from ..checks import VERDICTS, Check
+from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, Table
+from .figures import figure_to_svg, reference_figure
+from .stages import Context
+
+__all__ = ["SECTION_ORDER", "build_sections", "verdict_mark", "MAX_TABLE_ROWS",
+           "DEPENDENCIES"]
+
+MAX_TABLE_ROWS = 24
+DEPENDENCIES = ("numpy", "scipy", "sympy", "control", "cvxpy", "clarabel", "scs", "matplotlib",
+                "pint", "rich", "typst", "latex2mathml", "numba", "jsonschema", "pypdf")
+
+_MARKS = {
+    "confirmed": ("[Re]", "re", "replicated: the printed statement is what the model gives"),
+    "erratum": ("[¬Re]", "nre", "not replicated as printed: the printed form is wrong; "
+                                "the corrected form is given"),
+    "gap": ("[¬Re]", "nre", "not replicated: the conclusion may hold but the printed "
+                            "argument does not establish it"),
+    "not-reproduced": ("[¬Re]", "nre", "not replicated: the toolkit's results do not "
+                                       "support the claim"),
+    "untestable": ("[?]", "unknown", "cannot be tested from what the paper gives"),
+}
+
+
+def verdict_mark(check: Check) -> tuple[str, str]:
+    """ReScience-style mark and style of a verdict: ``("[Re]", "re")``, ``("[¬Re]", "nre")``...
+
+    A check that could not be computed (``error`` set) is ``("[error]", "unknown")``.
+    """
+    if check.error:
+        return "[error]", "unknown"
+    mark, style, _ = _MARKS[check.verdict]
+    return mark, style
+
+
+# ----------------------------------------------------------------------------- formatting
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        if math.isnan(v):
+            return "NaN"
+        if math.isinf(v):
+            return "∞" if v > 0 else "−∞"
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        if all(isinstance(x, (int, float, np.number)) and not isinstance(x, bool) for x in v) \
+                and len(v) <= 6:
+            return "[" + ", ".join(_fmt(x) for x in v) + "]"
+        text = ", ".join(_fmt(x) for x in v[:6])
+        return f"[{text}{', …' if len(v) > 6 else ''}] ({len(v)} items)" if len(v) > 6 \
+            else f"[{text}]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_fmt(x)}" for k, x in list(v.items())[:6]) + \
+            (", …}" if len(v) > 6 else "}")
+    return str(v)
+
+
+def _is_scalar(v) -> bool:
+    return v is None or isinstance(v, (str, bool, int, float, np.number, np.bool_))
+
+
+def _label(key: str) -> str:
+    return str(key).replace("_", " ")
+
+
+def _rows_table(rows: list, caption: str) -> list:
+    """A list of dicts as a table (evenly decimated to MAX_TABLE_ROWS rows, said so)."""
+    cols: list[str] = []
+    nested: set[str] = set()
+    for r in rows:
+        for k, v in r.items():
+            flat = _is_scalar(v) or (isinstance(v, (list, tuple)) and
+                                     all(_is_scalar(x) for x in v))
+            if flat and k not in cols and k not in nested:
+                cols.append(k)
+            elif not flat:
+                nested.add(k)
+    cols = [c for c in cols if c not in nested]
+    n = len(rows)
+    idx = list(range(n)) if n <= MAX_TABLE_ROWS else \
+        sorted(set(np.linspace(0, n - 1, MAX_TABLE_ROWS).round().astype(int).tolist()))
+    body = tuple(tuple(Cell(_fmt(rows[i].get(c))) for c in cols) for i in idx)
+    blocks: list = [Table(tuple(cols), body, caption=caption)]
+    notes = []
+    if len(idx) < n:
+        notes.append(f"Showing {len(idx)} of {n} rows, evenly spaced; summary.json holds all.")
+    if nested:
+        notes.append(f"Nested fields ({', '.join(sorted(nested))}) are in summary.json.")
+    if notes:
+        blocks.append(Para(" ".join(notes), style="small"))
+    return blocks
+
+
+def json_blocks(obj, title: str = "", depth: int = 0) -> list:
+    """Format-neutral blocks showing a JSON-ready summary: scalars, row lists, sub-dicts."""
+    blocks: list = []
+    if isinstance(obj, dict):
+        scalars = [(k, v) for k, v in obj.items()
+                   if _is_scalar(v) or (isinstance(v, (list, tuple)) and
+                                        all(_is_scalar(x) for x in v))]
+        if title:
+            blocks.append(Heading(_label(title), level=min(3 + depth, 4)))
+        if scalars:
+            blocks.append(Table(("quantity", "value"),
+                                tuple((Cell(_label(k)), Cell(_fmt(v))) for k, v in scalars)))
+        scalar_keys = {k for k, _ in scalars}
+        for k, v in obj.items():
+            if k in scalar_keys:
+                continue
+            if isinstance(v, (list, tuple)) and v and all(isinstance(r, dict) for r in v):
+                blocks.append(Heading(_label(k), level=min(4 + depth, 4)))
+                blocks.extend(_rows_table(list(v), caption=""))
+            elif isinstance(v, dict):
+                blocks.extend(json_blocks(v, k, depth + 1) if depth < 2 else
+                              [Para(f"{_label(k)}: {_fmt(v)}")])
+            else:
+                blocks.append(Para(f"{_label(k)}: {_fmt(v)}"))
+    elif isinstance(obj, (list, tuple)) and obj and all(isinstance(r, dict) for r in obj):
+        if title:
+            blocks.append(Heading(_label(title), level=min(3 + depth, 4)))
+        blocks.extend(_rows_table(list(obj), caption=""))
+    else:
+        blocks.append(Para(f"{_label(title)}: {_fmt(obj)}" if title else _fmt(obj)))
+    return blocks
+
+
+def _check_block(c: Check) -> CheckBlock:
+    mark, _ = verdict_mark(c)
+    return CheckBlock(id=c.id, equations=tuple(c.equations), claim=c.claim, verdict=c.verdict,
+                      mark=mark, printed=c.printed, derived=c.derived, evidence=c.evidence,
+                      consequence=c.consequence, error=c.error)
+
+
+def _unavailable(what: str, reason: str) -> Notice:
+    return Notice(f"Not yet available in this version: {what}. Reason: {reason}. "
+                  f"Nothing in this section is estimated or filled in.", kind="unavailable")
+
+
+def _figure_blocks(figs) -> list:
+    return [Figure(slug, caption, svg) for slug, caption, svg in figs]
+
+
+# --- figure routing: which section shows which analysis figure (by slug)
+_VALIDATION_WORDS = ("valid", "empirical", "linear_vs", "lin_vs", "overlay", "ess_vs")
+_ROBUST_WORDS = ("robust", "mismatch", "beta_sweep", "d_p_sweep", "dp_sweep", "m_load_sweep")
+
+
+def _route(area: str, slug: str) -> str:
+    s = slug.lower()
+    if area == "simulation" and any(w in s for w in _VALIDATION_WORDS):
+        return "validation"
+    if area == "frequency" and any(w in s for w in _ROBUST_WORDS):
+        return "robustness"
+    return area
+
+
+def _figs_for(ctx: Context, area: str, section: str) -> list:
+    o = ctx.analysis(area)
+    return [f for f in o.figures if _route(area, f[0]) == section] if o.available else []
+
+
+def _section_checks(ctx: Context, area: str, heading: str = "Verdicts of this analysis"):
+    checks = ctx.checks_of(area)
+    if not checks:
+        return [], ()
+    return [Heading(heading, level=3)] + [_check_block(c) for c in checks], tuple(checks)
+
+
+# ----------------------------------------------------------------------------- sections
+
+
+def section_summary(ctx: Context) -> Section:
+    """Summary: one verdict per claim, [Re]/[¬Re] in the spirit of ReScience."""
+    checks = ctx.all_checks()
+    blocks: list = [Para(
+        "Each claim of the paper gets a verdict computed by the toolkit. [Re]: replicated "
+        "(the printed statement is what the model gives). [¬Re]: not replicated (erratum: the "
+        "printed form is wrong and the corrected form is given; gap: the printed argument does "
+        "not establish the conclusion; not-reproduced: the toolkit's results do not support "
+        "it). [?]: untestable from what the paper gives. [error]: the check could not be "
+        "computed.")]
+    missing = [(name, o.reason) for name in ("ledger", "frequency", "simulation", "lmi")
+               if not (o := ctx.analysis(name)).available]
+    if missing:
+        blocks.append(Notice(
+            "This summary is incomplete: the verdicts of " +
+            ", ".join(f"'{n}'" for n, _ in missing) +
+            " are not yet available in this version (their modules are absent).",
+            kind="unavailable"))
+    counts = {v: 0 for v in VERDICTS}
+    errors = 0
+    for c in checks:
+        counts[c.verdict] += 1
+        errors += bool(c.error)
+    count_rows = [(Cell(v), Cell(_MARKS[v][0], style=_MARKS[v][1]), Cell(str(counts[v])),
+                   Cell(_MARKS[v][2])) for v in VERDICTS]
+    if errors:
+        count_rows.append((Cell("could not be computed"), Cell("[error]", style="unknown"),
+                           Cell(str(errors)), Cell("the check raised; see its evidence")))
+    blocks.append(Table(("verdict", "mark", "claims", "meaning"), tuple(count_rows),
+                        caption=f"{len(checks)} claims checked.", widths=(1.2, 0.7, 0.6, 4)))
+    if checks:
+        rows = []
+        for c in checks:
+            mark, style = verdict_mark(c)
+            eqs = ", ".join(f"({e})" for e in c.equations) or "—"
+            rows.append((Cell(mark, style=style), Cell(c.id, style="mono"), Cell(eqs),
+                         Cell(c.claim), Cell(c.verdict), Cell(c.section)))
+        blocks.append(Table(("mark", "id", "eqs", "claim", "verdict", "from"), tuple(rows),
+                            caption="One verdict per claim.",
+                            widths=(0.6, 1.4, 0.8, 4, 1.0, 0.9)))
+    else:
+        blocks.append(Para("No verdicts: no analysis producing them is available."))
+    return Section("summary", "Summary", tuple(blocks), json_key="checks",
+                   json_value=[c.to_json() for c in checks], checks=tuple(checks))
+
+
+def section_parameters(ctx: Context) -> Section:
+    """Parameters and assumptions, with their sources; assumed values highlighted."""
+    p = ctx.params
+    blocks: list = [
+        Para(f"Parameter set: {p.title or '(untitled)'}"),
+        Para(f"File: {p.source_path}; sha256 {p.source_sha256}.", style="small"),
+        Para("Values are in SI. Rows marked ASSUMED hold values the paper never states; the "
+             "reason for each choice is given."),
+    ]
+    rows, styles = [], []
+    n_assumed = 0
+    for e in p.entries:
+        if e.assumed:
+            origin, style = f"ASSUMED: {e.assumed}", "assumed"
+            n_assumed += 1
+        elif e.source:
+            origin, style = f"source: {e.source}", ""
+        else:
+            origin, style = "—", ""
+        value = e.value if isinstance(e.value, str) else f"{e.value:.6g}"
+        rows.append((Cell(f"{e.section}.{e.name}", style="mono"), Cell(value),
+                     Cell(e.unit or "1"), Cell(e.doc), Cell(origin)))
+        styles.append(style)
+    blocks.append(Table(("name", "value (SI)", "unit", "meaning", "source or assumption"),
+                        tuple(rows), caption=f"{len(rows)} parameters, {n_assumed} assumed.",
+                        row_styles=tuple(styles), widths=(1.5, 0.9, 0.9, 1.6, 4.0)))
+    return Section("parameters", "Parameters and assumptions", tuple(blocks),
+                   json_key="parameters", json_value=p.as_dict())
+
+
+def section_ledger(ctx: Context) -> Section:
+    """The verification ledger: printed against derived, typeset, with the verdict."""
+    o = ctx.analysis("ledger")
+    if not o.available:
+        return Section("ledger", "Verification ledger",
+                       (_unavailable("the symbolic verification ledger", o.reason),),
+                       status="not-available")
+    checks = ctx.checks_of("ledger")
+    blocks: list = [Para(
+        "For each claim: what the paper prints and what the toolkit derives from the model, "
+        "side by side, with the residual or failing dimension that decided the verdict.")]
+    blocks += [_check_block(c) for c in checks]
+    return Section("ledger", "Verification ledger", tuple(blocks), checks=tuple(checks))
+
+
+def section_frequency(ctx: Context) -> Section:
+    """Frequency analysis: Bode across K_e, margins against K_e, pole map, passivity."""
+    o = ctx.analysis("frequency")
+    title = "Frequency analysis"
+    if not o.available:
+        return Section("frequency", title,
+                       (_unavailable("the frequency analysis (Bode plots across K_e, margins "
+                                     "against K_e, pole map, passivity)", o.reason),),
+                       status="not-available")
+    summary = ctx.summary_of("frequency")
+    blocks: list = []
+    figs = _figs_for(ctx, "frequency", "frequency")
+    if o.figures_note:
+        blocks.append(Notice(o.figures_note, kind="warning"))
+    blocks += _figure_blocks(figs)
+    shown = {k: v for k, v in summary.items() if k != "robustness"}
+    blocks += json_blocks(shown)
+    cb, checks = _section_checks(ctx, "frequency")
+    blocks += cb
+    return Section("frequency", title, tuple(blocks), json_key="frequency",
+                   json_value=summary, checks=checks)
+
+
+def section_lmi(ctx: Context) -> Section:
+    """Lyapunov certificates (cvxpy), each re-verified with numpy."""
+    o = ctx.analysis("lmi")
+    title = "Lyapunov certificates"
+    if not o.available:
+        return Section("lmi", title,
+                       (_unavailable("the Lyapunov certificates (decay rate of the backstepping "
+                                     "loop, robust stability over K_e, excitation of the "
+                                     "adaptation)", o.reason),),
+                       status="not-available")
+    summary = ctx.summary_of("lmi")
+    blocks: list = []
+    if o.figures_note:
+        blocks.append(Notice(o.figures_note, kind="warning"))
+    blocks += _figure_blocks(_figs_for(ctx, "lmi", "lmi"))
+    blocks += json_blocks(summary)
+    cb, checks = _section_checks(ctx, "lmi")
+    blocks += cb
+    return Section("lmi", title, tuple(blocks), json_key="lmi", json_value=summary,
+                   checks=checks)
+
+
+def _reference_block(ctx: Context) -> Figure:
+    from ..reference import force_reference
+
+    ref, run = ctx.params.reference, ctx.params.run
+    t = np.linspace(0.0, max(run.t_final, ref.t_start + ref.t_rise), 2001)
+    F = force_reference(t, ref, order=3)
+    svg = figure_to_svg(reference_figure(t, F))
+    return Figure("fig3-reference", "Fig. 3: force reference F_r and its first three "
+                  "derivatives (hsea_analysis.reference, septic smoothstep from 0 to "
+                  f"F_max = {ref.F_max:.4g} N over {ref.t_rise:.4g} s from "
+                  f"t = {ref.t_start:.4g} s).", svg)
+
+
+def section_simulation(ctx: Context) -> Section:
+    """Nonlinear simulations reproducing Figs. 3-10."""
+    o = ctx.analysis("simulation")
+    title = "Nonlinear simulations (Figs. 3–10)"
+    figs = _figs_for(ctx, "simulation", "simulation")
+    blocks: list = []
+    if not any("fig3" in f[0].lower() or "reference" in f[0].lower() for f in figs):
+        with ctx.progress.stage("figures: reference (Fig. 3)"):
+            blocks.append(_reference_block(ctx))
+    if not o.available:
+        blocks.append(_unavailable("the nonlinear closed-loop simulations of Figs. 4–10 "
+                                   "(controllers C1–C4, rigid, adaptive and variable "
+                                   "environment)", o.reason))
+        return Section("simulation", title, tuple(blocks), status="not-available")
+    summary = ctx.summary_of("simulation")
+    if o.figures_note:
+        blocks.append(Notice(o.figures_note, kind="warning"))
+    blocks += _figure_blocks(figs)
+    shown = {k: v for k, v in summary.items() if k != "validation"}
+    blocks += json_blocks(shown)
+    cb, checks = _section_checks(ctx, "simulation")
+    blocks += cb
+    return Section("simulation", title, tuple(blocks), json_key="simulation",
+                   json_value=summary, checks=checks)
+
+
+def section_validation(ctx: Context) -> Section:
+    """Linear against nonlinear validation, including the empirical frequency response."""
+    o = ctx.analysis("simulation")
+    title = "Linear against nonlinear validation"
+    if not o.available:
+        return Section("validation", title,
+                       (_unavailable("the comparison of the nonlinear simulator with the "
+                                     "linear analysis (steady-state error over K_e, small-"
+                                     "signal steps, empirical frequency response)",
+                                     o.reason),),
+                       status="not-available")
+    summary = ctx.summary_of("simulation")
+    blocks: list = _figure_blocks(_figs_for(ctx, "simulation", "validation"))
+    if "validation" in summary:
+        blocks += json_blocks(summary["validation"])
+    elif not blocks:
+        return Section("validation", title, (Notice(
+            "Not yet available in this version: the simulation module present here provides "
+            "no linear-against-nonlinear validation (its summary has no 'validation' field).",
+            kind="unavailable"),), status="not-available")
+    return Section("validation", title, tuple(blocks))
+
+
+def section_robustness(ctx: Context) -> Section:
+    """Robustness: bulk-modulus mismatch, m_load and D_p sweeps of the margins."""
+    o = ctx.analysis("frequency")
+    title = "Robustness"
+    if not o.available:
+        return Section("robustness", title,
+                       (_unavailable("the robustness sweeps (bulk-modulus mismatch, m_load, "
+                                     "pump displacement)", o.reason),),
+                       status="not-available")
+    summary = ctx.summary_of("frequency")
+    blocks: list = _figure_blocks(_figs_for(ctx, "frequency", "robustness"))
+    if "robustness" in summary:
+        blocks += json_blocks(summary["robustness"])
+    elif not blocks:
+        return Section("robustness", title, (Notice(
+            "Not yet available in this version: the frequency module present here provides "
+            "no robustness sweep (its summary has no 'robustness' field).",
+            kind="unavailable"),), status="not-available")
+    return Section("robustness", title, tuple(blocks))
+
+
+def _git_info() -> dict:
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
+                                capture_output=True, text=True, timeout=10)
+        if commit.returncode != 0:
+            return {"commit": None, "dirty": None}
+        status = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                 "--untracked-files=no"],
+                                capture_output=True, text=True, timeout=10)
+        return {"commit": commit.stdout.strip(),
+                "dirty": bool(status.stdout.strip()) if status.returncode == 0 else None}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+
+
+def reproducibility_info(ctx: Context) -> dict:
+    """Package version, git commit, parameter-file hash and dependency versions."""
+    from .. import __version__
+
+    deps = {}
+    for name in DEPENDENCIES:
+        try:
+            deps[name] = version(name)
+        except PackageNotFoundError:
+            deps[name] = None
+    git = _git_info()
+    return {
+        "package_version": __version__,
+        "git_commit": git["commit"],
+        "git_dirty": git["dirty"],
+        "parameter_file": ctx.params.source_path,
+        "parameter_file_sha256": ctx.params.source_sha256,
+        "python": platform.python_version(),
+        "dependencies": deps,
+    }
+
+
+def section_reproducibility(ctx: Context) -> Section:
+    """Reproducibility footer: what produced this report."""
+    info = reproducibility_info(ctx)
+    commit = info["git_commit"] or "none (not a git checkout)"
+    if info["git_dirty"]:
+        commit += " (working tree has uncommitted changes)"
+    rows = [("hsea_analysis version", info["package_version"]), ("git commit", commit),
+            ("parameter file", info["parameter_file"]),
+            ("parameter file sha256", info["parameter_file_sha256"]),
+            ("Python", info["python"])]
+    rows += [(name, v or "not installed") for name, v in info["dependencies"].items()]
+    table = Table(("item", "value"), tuple((Cell(a), Cell(b, style="mono")) for a, b in rows),
+                  widths=(1.5, 4))
+    return Section("reproducibility", "Reproducibility", (table,),
+                   json_key="reproducibility", json_value=info)
+
+
+SECTION_ORDER = (
+    ("summary", section_summary),
+    ("parameters", section_parameters),
+    ("ledger", section_ledger),
+    ("frequency", section_frequency),
+    ("lmi", section_lmi),
+    ("simulation", section_simulation),
+    ("validation", section_validation),
+    ("robustness", section_robustness),
+    ("reproducibility", section_reproducibility),
+)
+
+
+def build_sections(ctx: Context) -> list[Section]:
+    """Every section in report order; the summary is built last (it gathers all verdicts)."""
+    built = {sid: fn(ctx) for sid, fn in SECTION_ORDER if sid != "summary"}
+    built["summary"] = section_summary(ctx)
+    return [built[sid] for sid, _ in SECTION_ORDER]

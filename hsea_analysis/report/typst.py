@@ -1,0 +1,200 @@
+"""Render the report's sections to Typst and compile them to PDF, offline.
+
+Every piece of text enters the Typst source as a string literal (``#"..."``, with ``\\``
+and ``"`` escaped), never as markup, so ``#set``, ``$``, ``*``, ``_``, ``<`` or ``@`` in a
+parameter file cannot change the document.  Figures are SVG files next to the source;
+each LaTeX formula is typeset by matplotlib's mathtext into an SVG image (the source is
+shown in monospace when mathtext cannot parse it).  The compiler is the ``typst`` Python
+package with its embedded fonts only; no packages from the Typst registry are used.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from pathlib import Path
+
+from .document import Cell, CheckBlock, Figure, Heading, Math, Notice, Para, Section, Table
+from .figures import latex_to_svg
+
+__all__ = ["typst_string", "render_typst", "compile_pdf", "MathImages"]
+
+_STYLE_FILL = {"assumed": 'rgb("#fff3c4")'}
+_STYLE_TEXT = {"re": 'rgb("#0a6b1f")', "nre": 'rgb("#a1120f")', "unknown": 'rgb("#6b5a00")'}
+
+
+def typst_string(text: str) -> str:
+    """A Typst string literal holding ``text`` verbatim."""
+    s = str(text)
+    s = (s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+         .replace("\r", "\\r").replace("\t", "\\t"))
+    return f'"{s}"'
+
+
+def _t(text: str) -> str:
+    """Content block holding ``text`` as plain text."""
+    return f"[#{typst_string(text)}]"
+
+
+class MathImages:
+    """LaTeX -> SVG files for the PDF, content-addressed, with an optional cache."""
+
+    def __init__(self, root: Path, cache=None):
+        self.root = Path(root)
+        self.cache = cache
+        self.files: dict[str, str | None] = {}
+
+    def get(self, latex: str) -> str | None:
+        """File name (relative to root) of the typeset formula, or None if it cannot be."""
+        if latex in self.files:
+            return self.files[latex]
+        import matplotlib
+
+        digest = hashlib.sha256(latex.encode()).hexdigest()[:24]
+        key = None
+        svg = None
+        hit = False
+        if self.cache is not None:
+            key = self.cache.key("mathtext", latex, matplotlib.__version__)
+            hit, svg = self.cache.get(key, kind="math")
+        if not hit:
+            svg = latex_to_svg(latex)
+            if self.cache is not None:
+                self.cache.put(key, svg, kind="math")
+        name = None
+        if svg is not None:
+            name = f"math-{digest}.svg"
+            (self.root / name).write_text(svg, encoding="utf-8")
+        self.files[latex] = name
+        return name
+
+
+_SVG_WIDTH = re.compile(r'<svg[^>]*\bwidth="([0-9.]+)pt"')
+
+
+def _math(latex: str, images: MathImages, max_width_pt: float) -> str:
+    if not latex.strip():
+        return "[—]"
+    name = images.get(latex)
+    if name is None:
+        return f"[#raw({typst_string(latex)})]"
+    width = ""
+    m = _SVG_WIDTH.search((images.root / name).read_text(encoding="utf-8")[:2000])
+    if m and float(m.group(1)) > max_width_pt:
+        width = ", width: 100%"
+    return f'[#box(image("{name}"{width}))]'
+
+
+def _cell(c: Cell, images: MathImages, width_pt: float) -> str:
+    if c.latex:
+        return _math(c.latex, images, width_pt)
+    if c.style == "mono":
+        return f"[#text(font: \"DejaVu Sans Mono\", size: 6.5pt, {typst_string(c.text)})]"
+    if c.style in _STYLE_TEXT:
+        return f"[#text(fill: {_STYLE_TEXT[c.style]}, weight: \"bold\", {typst_string(c.text)})]"
+    return _t(c.text)
+
+
+def _table(t: Table, images: MathImages) -> str:
+    n = len(t.header)
+    widths = t.widths if len(t.widths) == n else (1,) * n
+    total = sum(widths)
+    cols = "(" + ", ".join(f"{w / total * 100:.2f}%" for w in widths) + ",)"
+    parts = [f"#block(width: 100%, breakable: true)[#text(size: 7.5pt)[#table(columns: {cols}, "
+             "inset: 3pt, stroke: 0.4pt + luma(170), "
+             "table.header(" + ", ".join(f"[*#{typst_string(h)}*]" for h in t.header) + "),"]
+    for i, row in enumerate(t.rows):
+        style = t.row_styles[i] if i < len(t.row_styles) else ""
+        fill = _STYLE_FILL.get(style)
+        cells = []
+        for j, c in enumerate(row):
+            body = _cell(c, images, 440 * widths[j] / total)
+            cells.append(f"table.cell(fill: {fill}){body}" if fill else body)
+        parts.append(", ".join(cells) + ",")
+    parts.append(")]]")
+    if t.caption:
+        parts.append(f"#text(size: 8pt, style: \"italic\")[#{typst_string(t.caption)}]")
+    return "\n".join(parts)
+
+
+def _check(c: CheckBlock, images: MathImages) -> str:
+    color = _STYLE_TEXT[{"[Re]": "re", "[¬Re]": "nre"}.get(c.mark, "unknown")]
+    eqs = ", ".join(f"({e})" for e in c.equations)
+    head = f"{c.id}{' — eqs. ' + eqs if eqs else ''} — {c.verdict}"
+    out = [f"#block(width: 100%, stroke: 0.4pt + luma(190), inset: 5pt, radius: 2pt, "
+           f"breakable: true)[",
+           f"#text(fill: {color}, weight: \"bold\", {typst_string(c.mark)}) "
+           f"#text(weight: \"bold\", {typst_string(head)})\\",
+           f"#text(size: 9pt)[*Claim.* #{typst_string(c.claim)}]"]
+    if c.printed or c.derived:
+        out.append("#grid(columns: (1fr, 1fr), gutter: 8pt, "
+                   f"[#text(size: 8pt)[*Printed*] \\ {_math(c.printed, images, 220)}], "
+                   f"[#text(size: 8pt)[*Derived*] \\ {_math(c.derived, images, 220)}])")
+    if c.evidence:
+        out.append(f"#text(size: 8.5pt)[*Evidence.* #{typst_string(c.evidence)}]")
+    if c.consequence:
+        out.append(f"#text(size: 8.5pt)[*Consequence.* #{typst_string(c.consequence)}]")
+    if c.error:
+        out.append(f"#text(size: 8.5pt, fill: {_STYLE_TEXT['nre']})[*Could not be computed:* "
+                   f"#{typst_string(c.error)}]")
+    out.append("]")
+    return "\n\n".join(out[:2]) + "\n\n" + "\n\n".join(out[2:-1]) + "\n" + out[-1]
+
+
+def _block(b, images: MathImages, figdir: Path, counter: list[int]) -> str:
+    if isinstance(b, Heading):
+        return f"#heading(level: {min(max(b.level, 2), 4)}, {_t(b.text)})"
+    if isinstance(b, Para):
+        size = ", size: 8.5pt" if b.style == "small" else ""
+        return f"#text({typst_string(b.text)}{size})" if size else f"#{typst_string(b.text)}"
+    if isinstance(b, Notice):
+        fill = {"unavailable": 'rgb("#fdf6e3")', "warning": 'rgb("#fbeaea")'}.get(
+            b.kind, "luma(243)")
+        return (f"#block(width: 100%, fill: {fill}, inset: 6pt, stroke: (left: 3pt + "
+                f"rgb(\"#b8860b\")))[#{typst_string(b.text)}]")
+    if isinstance(b, Math):
+        return f"#align(center, {_math(b.latex, images, 440)})"
+    if isinstance(b, Table):
+        return _table(b, images)
+    if isinstance(b, Figure):
+        counter[0] += 1
+        name = f"fig-{counter[0]:03d}.svg"
+        (figdir / name).write_text(b.svg, encoding="utf-8")
+        return (f'#figure(image("{name}", width: 100%), caption: {_t(b.caption)})')
+    if isinstance(b, CheckBlock):
+        return _check(b, images)
+    raise TypeError(f"unknown block {type(b).__name__}")
+
+
+def render_typst(title: str, subtitle: str, sections: list[Section], root: Path,
+                 footer: str, cache=None) -> str:
+    """Typst source for ``sections``; writes figure and formula SVGs into ``root``."""
+    images = MathImages(root, cache)
+    counter = [0]
+    out = [
+        f"#set document(title: {typst_string(title)}, date: none)",
+        '#set page(paper: "a4", margin: (x: 1.8cm, y: 2cm), numbering: "1", '
+        f"footer: context [#text(size: 7pt, fill: luma(100))[#{typst_string(footer)} "
+        '#h(1fr) #counter(page).display("1")]])',
+        "#set text(size: 10pt)",
+        '#set heading(numbering: "1.1")',
+        "#set par(justify: false)",
+        "#show figure: set block(breakable: false)",
+        f"#align(center)[#text(size: 16pt, weight: \"bold\", {typst_string(title)})]",
+        f"#align(center)[#text(size: 9pt, {typst_string(subtitle)})]",
+        "#outline(depth: 1)",
+    ]
+    for s in sections:
+        out.append(f"#heading(level: 1, {_t(s.title)}) <{s.id}>")
+        out.extend(_block(b, images, root, counter) for b in s.blocks)
+    return "\n\n".join(out) + "\n"
+
+
+def compile_pdf(source: str, root: Path) -> bytes:
+    """Compile Typst ``source`` (with images under ``root``) to PDF bytes, offline."""
+    import typst
+
+    path = Path(root) / "report.typ"
+    path.write_text(source, encoding="utf-8")
+    return typst.compile(str(path), root=str(root), ignore_system_fonts=True,
+                         timestamp=0)
