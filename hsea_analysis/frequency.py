@@ -1,0 +1,1204 @@
+"""Frequency responses, margins, poles and passivity of the HSEA force loop over K_e sweeps.
+
+The loops analysed are
+
+* the **ideal inner loop** of Theorem 1 (Proposition 1's ``x_cyl = x_c``): the
+  impedance filter ``1/Z_t`` (26) closes a loop around the load-and-spring
+  ``G(s) = Z_e K_s / (Z_e + K_s)`` (31) through the force error ``E = F_r - F_s`` (25);
+* the same loop **sampled at** ``params.run.dt`` with a zero-order hold (ZOH) on
+  the commanded position and the impedance filter implemented digitally;
+* the **full-order** loop (the 5-state actuator with its inner controller), when
+  :mod:`hsea_analysis.linearize` provides it.
+
+Every sweep is vectorised: the loop is a batch of rational functions (polynomial
+coefficients as arrays, one row per parameter point) or of state-space models
+(stacked matrices), evaluated on a frequency grid for all points at once;
+crossovers are found from sign changes on the grid and refined by bisection on
+the exact function; poles are batched companion-matrix eigenvalues.  The
+margin definitions are python-control's (:func:`control.stability_margins`),
+so that the two can be compared point by point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from .checks import Check
+from .params import Params
+
+__all__ = [
+    "Margins",
+    "RationalBatch",
+    "StateSpaceBatch",
+    "IdealLoop",
+    "SampledLoop",
+    "PassivityResult",
+    "FrequencyAnalysis",
+    "ideal_loop",
+    "sampled_loop",
+    "margins",
+    "closed_loop_poles",
+    "routh_first_column",
+    "routh_stable",
+    "driving_point_impedance",
+    "passivity_ideal",
+    "passivity_statespace",
+    "kyp_passivity_certificate",
+    "default_K_e_grid",
+    "default_B_e_values",
+    "analyse",
+]
+
+# Refinement of a bracketed root or extremum, in log(omega): a few bisections to
+# isolate it, then Illinois regula-falsi steps (superlinear); 4 + 14 steps reach
+# the double-precision spacing from a bracket of one grid cell.
+_BISECT_STEPS = 4
+_ILLINOIS_STEPS = 14
+
+
+# ============================================================================ batches
+
+
+def _horner(c: np.ndarray, s: np.ndarray, deriv: bool = False):
+    """Evaluate polynomials ``c`` (rows, highest power first) at ``s`` (rows, points).
+
+    Returns ``p`` and, with ``deriv``, ``dp/ds``.
+    """
+    p = np.zeros(s.shape, dtype=complex) + c[:, :1]
+    dp = np.zeros(s.shape, dtype=complex)
+    for k in range(1, c.shape[1]):
+        if deriv:
+            dp = dp * s + p
+        p = p * s + c[:, k:k + 1]
+    return (p, dp) if deriv else p
+
+
+def _jw_split(c: np.ndarray):
+    """Real polynomials in w (highest power first) of ``Re c(jw)`` and ``Im c(jw)``."""
+    d = c.shape[1] - 1
+    k = np.arange(d, -1, -1)  # power of s of each column
+    re = np.where(k % 2 == 0, c * np.where((k // 2) % 2 == 0, 1.0, -1.0), 0.0)
+    im = np.where(k % 2 == 1, c * np.where(((k - 1) // 2) % 2 == 0, 1.0, -1.0), 0.0)
+    return re, im
+
+
+def _real_horner(c: np.ndarray, x: np.ndarray, deriv: bool):
+    p = np.zeros(x.shape) + c[:, :1]
+    dp = np.zeros(x.shape) if deriv else None
+    for k in range(1, c.shape[1]):
+        if deriv:
+            dp = dp * x + p
+        p = p * x + c[:, k:k + 1]
+    return p, dp
+
+
+def _eval_jw(c: np.ndarray, w: np.ndarray, deriv: bool):
+    """``c(jw)`` and ``d c(jw)/dw`` with real arithmetic (even and odd parts separately)."""
+    re, im = _jw_split(c)
+    r, dr = _real_horner(re, w, deriv)
+    i, di = _real_horner(im, w, deriv)
+    return r + 1j * i, (dr + 1j * di) if deriv else None
+
+
+def _polymul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise product of two batches of polynomials (highest power first)."""
+    a = np.atleast_2d(a)
+    b = np.atleast_2d(b)
+    n = max(a.shape[0], b.shape[0])
+    out = np.zeros((n, a.shape[1] + b.shape[1] - 1))
+    for i in range(a.shape[1]):
+        out[:, i:i + b.shape[1]] += a[:, i:i + 1] * b
+    return out
+
+
+def _polyadd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise sum of two batches of polynomials, aligned at the constant term."""
+    a = np.atleast_2d(a)
+    b = np.atleast_2d(b)
+    w = max(a.shape[1], b.shape[1])
+    n = max(a.shape[0], b.shape[0])
+    out = np.zeros((n, w))
+    out[:, w - a.shape[1]:] += a
+    out[:, w - b.shape[1]:] += b
+    return out
+
+
+def _roots(c: np.ndarray) -> np.ndarray:
+    """Roots of each row of ``c`` (leading coefficient non-zero) by companion eigenvalues."""
+    c = np.atleast_2d(np.asarray(c, dtype=float))
+    n, d1 = c.shape
+    deg = d1 - 1
+    if deg < 1:
+        return np.zeros((n, 0), dtype=complex)
+    if np.any(c[:, 0] == 0):
+        raise ValueError("polynomial batch has a zero leading coefficient; trim it first")
+    comp = np.zeros((n, deg, deg))
+    comp[:, 0, :] = -c[:, 1:] / c[:, :1]
+    if deg > 1:
+        comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
+    return np.linalg.eigvals(comp)
+
+
+@dataclass(frozen=True)
+class RationalBatch:
+    """A batch of SISO transfer functions ``num(s)/den(s)`` (or of ``z`` when ``dt``).
+
+    Attributes
+    ----------
+    num, den : ndarray, shape (n, p+1) and (n, q+1)
+        Coefficients, highest power first, one row per parameter point.
+    dt : float or None
+        Sample time in s for a discrete-time batch; ``None`` for continuous time.
+    """
+
+    num: np.ndarray
+    den: np.ndarray
+    dt: float | None = None
+
+    @property
+    def n(self) -> int:
+        return self.den.shape[0]
+
+    def _var(self, w):
+        if self.dt is None:
+            return 1j * w, 1j * np.ones_like(w)
+        z = np.exp(1j * w * self.dt)
+        return z, 1j * self.dt * z
+
+    def response(self, w: np.ndarray, rows: np.ndarray | None = None, deriv: bool = False):
+        """Frequency response at ``w`` [rad/s]; ``w`` shape (n, m), or (k,) with ``rows``.
+
+        With ``deriv`` also returns ``dH/dw``.
+        """
+        num, den = (self.num, self.den) if rows is None else (self.num[rows], self.den[rows])
+        w = np.asarray(w, dtype=float)
+        flat = w.ndim == 1
+        if flat:
+            w = w[:, None]
+        if self.dt is None:
+            N, dN = _eval_jw(num, w, deriv)
+            D, dD = _eval_jw(den, w, deriv)
+        else:
+            s, ds = self._var(w)
+            N, dN = _horner(num, s, True) if deriv else (_horner(num, s), None)
+            D, dD = _horner(den, s, True) if deriv else (_horner(den, s), None)
+            if deriv:
+                dN, dD = dN * ds, dD * ds
+        with np.errstate(all="ignore"):
+            h = N / D
+            if not deriv:
+                return h[:, 0] if flat else h
+            dh = (dN * D - N * dD) / D ** 2
+        return (h[:, 0], dh[:, 0]) if flat else (h, dh)
+
+    def roots_for_grid(self) -> np.ndarray:
+        """Poles and zeros (rows, k) in the s-plane, used to place grid points."""
+        parts = []
+        for c in (self.num, self.den):
+            c = _trim(c)
+            if c.shape[1] > 1:
+                parts.append(_roots(c))
+        r = np.concatenate(parts, axis=1) if parts else np.zeros((self.n, 0), complex)
+        if self.dt is not None:
+            with np.errstate(all="ignore"):
+                r = np.log(r.astype(complex)) / self.dt
+        return r
+
+    def asymptotic_crossings(self) -> np.ndarray:
+        """Frequencies [rad/s] where the low- and high-frequency asymptotes of ``|H|`` equal 1.
+
+        ``H ~ (n_k/d_j) s^(k-j)`` below every break frequency and
+        ``(n_p/d_q) s^(p-q)`` above; gain crossovers can lie beyond the poles and
+        zeros when these gains are large, so the search grid must reach them.
+        """
+        if self.dt is not None:
+            return np.zeros(0)
+        out = []
+        for pick in (_lowest, _highest):
+            kn, cn = pick(self.num)
+            kd, cd = pick(self.den)
+            r = kn - kd
+            with np.errstate(all="ignore"):
+                w = np.abs(cn / cd) ** (-1.0 / r) if np.all(r != 0) else np.full(self.n, np.nan)
+            out.append(np.where(r != 0, w, np.nan))
+        return np.concatenate(out)
+
+    def to_control(self, i: int):
+        """Row ``i`` as a :class:`control.TransferFunction` (for cross-checks)."""
+        import control as ct
+
+        num = np.trim_zeros(self.num[i], "f")
+        return ct.tf(num if num.size else [0.0], np.trim_zeros(self.den[i], "f"),
+                     *(() if self.dt is None else (self.dt,)))
+
+
+def _lowest(c: np.ndarray):
+    """Power and coefficient of the lowest non-zero term of each row."""
+    d = c.shape[1] - 1
+    nz = c != 0
+    j = d - np.argmax(nz[:, ::-1], axis=1)  # column of lowest non-zero power
+    return d - j, c[np.arange(c.shape[0]), j]
+
+
+def _highest(c: np.ndarray):
+    """Power and coefficient of the highest non-zero term of each row."""
+    d = c.shape[1] - 1
+    j = np.argmax(c != 0, axis=1)
+    return d - j, c[np.arange(c.shape[0]), j]
+
+
+def _trim(c: np.ndarray) -> np.ndarray:
+    """Drop leading columns that are zero in every row."""
+    nz = np.nonzero(np.any(c != 0, axis=0))[0]
+    return c[:, nz[0]:] if nz.size else c[:, -1:]
+
+
+@dataclass(frozen=True)
+class StateSpaceBatch:
+    """A batch of SISO state-space models ``(A, B, C, D)``, continuous or discrete.
+
+    Attributes
+    ----------
+    A : ndarray, shape (n, k, k)
+    B : ndarray, shape (n, k, 1)
+    C : ndarray, shape (n, 1, k)
+    D : ndarray, shape (n, 1, 1)
+    dt : float or None
+        Sample time in s, ``None`` for continuous time.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float | None = None
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+    def response(self, w: np.ndarray, rows: np.ndarray | None = None, deriv: bool = False):
+        """Frequency response ``C (sI - A)^-1 B + D`` at ``w`` [rad/s] (and ``dH/dw``)."""
+        A, B, C, D = ((self.A, self.B, self.C, self.D) if rows is None else
+                      (self.A[rows], self.B[rows], self.C[rows], self.D[rows]))
+        w = np.asarray(w, dtype=float)
+        flat = w.ndim == 1
+        if flat:
+            w = w[:, None]
+        if self.dt is None:
+            s, ds = 1j * w, 1j * np.ones_like(w)
+        else:
+            s = np.exp(1j * w * self.dt)
+            ds = 1j * self.dt * s
+        k = A.shape[-1]
+        M = s[..., None, None] * np.eye(k) - A[:, None]
+        X = np.linalg.solve(M, np.broadcast_to(B[:, None], M.shape[:-1] + (1,)))
+        h = (C[:, None] @ X)[..., 0, 0] + D[:, None, 0, 0]
+        if not deriv:
+            return h[:, 0] if flat else h
+        Y = np.linalg.solve(M, X)
+        dh = -(C[:, None] @ Y)[..., 0, 0] * ds
+        return (h[:, 0], dh[:, 0]) if flat else (h, dh)
+
+    def roots_for_grid(self) -> np.ndarray:
+        """Open- and closed-loop eigenvalues in the s-plane, used to place grid points."""
+        lam = np.linalg.eigvals(self.A)
+        with np.errstate(all="ignore"):
+            Acl = self.A - self.B @ self.C / (1.0 + self.D)
+        lam = np.concatenate([lam, np.linalg.eigvals(Acl)], axis=1)
+        if self.dt is not None:
+            with np.errstate(all="ignore"):
+                lam = np.log(lam.astype(complex)) / self.dt
+        return lam
+
+    def closed_loop_A(self) -> np.ndarray:
+        """State matrix of the unity negative-feedback loop ``u = r - y``."""
+        return self.A - self.B @ self.C / (1.0 + self.D)
+
+    def to_control(self, i: int):
+        """Row ``i`` as a :class:`control.StateSpace` (for cross-checks)."""
+        import control as ct
+
+        return ct.ss(self.A[i], self.B[i], self.C[i], self.D[i],
+                     *(() if self.dt is None else (self.dt,)))
+
+
+# ============================================================================ grids and root search
+
+
+def _grid(batch, base_points_per_decade: int = 30) -> np.ndarray:
+    """Per-row sorted frequency grid [rad/s], shape (n, m).
+
+    A common log-spaced base grid spanning all break frequencies of the batch,
+    plus, for every pole and zero, points at its natural frequency and at
+    +-(0.25, 0.5, 1, 2, 4) times its real part, so that lightly damped
+    resonances narrower than the base spacing are not stepped over.
+    """
+    r = batch.roots_for_grid()
+    mag = np.abs(r)
+    ok = np.isfinite(mag) & (mag > 0)
+    if np.any(ok):
+        lo = np.min(mag[ok]) / 1e2
+        hi = np.max(mag[ok]) * 1e2
+    else:
+        lo, hi = 1e-3, 1e3
+    asym = getattr(batch, "asymptotic_crossings", None)
+    if asym is not None:
+        wa = asym()
+        wa = wa[np.isfinite(wa) & (wa > 0)]
+        if wa.size:
+            lo, hi = min(lo, wa.min() / 10), max(hi, wa.max() * 10)
+    if batch.dt is not None:
+        nyq = math.pi / batch.dt
+        hi = nyq * (1 - 1e-12)
+        lo = min(lo, nyq * 1e-6)
+    ndec = max(np.log10(hi / lo), 1.0)
+    base = np.geomspace(lo, hi, int(ndec * base_points_per_decade) + 1)
+    w0 = np.where(ok, np.abs(r.imag), 0.0)
+    w0 = np.where(w0 > 0, w0, np.where(ok, mag, 0.0))
+    sig = np.where(ok, np.abs(r.real), 0.0)
+    offs = np.array([0.0, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0, -4.0, 4.0])
+    extra = (w0[:, :, None] + offs * sig[:, :, None]).reshape(batch.n, -1)
+    extra = np.where((extra > lo) & (extra < hi), extra, lo)
+    g = np.concatenate([np.broadcast_to(base, (batch.n, base.size)), extra], axis=1)
+    return np.sort(g, axis=1)
+
+
+def _brackets(f: np.ndarray):
+    """Row and column indices ``j`` where ``f[:, j]`` and ``f[:, j+1]`` differ in sign."""
+    fin = np.isfinite(f)
+    sa = np.sign(f[:, :-1])
+    sb = np.sign(f[:, 1:])
+    hit = (sa * sb < 0) & fin[:, :-1] & fin[:, 1:]
+    return np.nonzero(hit)
+
+
+def _bisect(fun, rows, lo, hi, f_lo):
+    """Vectorised root refinement of ``fun(rows, w)`` over sign-change brackets ``[lo, hi]``.
+
+    A few bisection steps in log(w), then the Illinois variant of regula falsi,
+    which keeps the bracket and converges superlinearly to a simple root.
+    """
+    a = np.log(lo)
+    b = np.log(hi)
+    fa = np.asarray(f_lo, float)
+    s_lo = np.sign(fa)
+    for _ in range(_BISECT_STEPS):
+        mid = 0.5 * (a + b)
+        fm = fun(rows, np.exp(mid))
+        same = np.sign(fm) == s_lo
+        a = np.where(same, mid, a)
+        b = np.where(same, b, mid)
+    fa = fun(rows, np.exp(a))
+    fb = fun(rows, np.exp(b))
+    for _ in range(_ILLINOIS_STEPS):
+        with np.errstate(all="ignore"):
+            c = b - fb * (b - a) / (fb - fa)
+        inside = np.isfinite(c) & (c >= np.minimum(a, b)) & (c <= np.maximum(a, b))
+        c = np.where(fb == 0, b, np.where(inside, c, 0.5 * (a + b)))
+        fc = fun(rows, np.exp(c))
+        flip = np.sign(fc) != np.sign(fb)
+        a, fa = np.where(flip, b, a), np.where(flip, fb, 0.5 * fa)
+        b, fb = c, fc
+    return np.exp(b)
+
+
+def _group_min(rows, key, n):
+    """Index (into ``rows``) of the smallest ``key`` in each row, -1 where a row has none."""
+    out = np.full(n, -1)
+    if rows.size == 0:
+        return out
+    order = np.lexsort((key, rows))
+    r_sorted = rows[order]
+    first = np.ones(r_sorted.size, bool)
+    first[1:] = r_sorted[1:] != r_sorted[:-1]
+    out[r_sorted[first]] = order[first]
+    return out
+
+
+# ============================================================================ margins
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Margins of a batch of loop gains (python-control's definitions), one entry per row.
+
+    Attributes
+    ----------
+    gm : ndarray
+        Gain margin as a ratio, ``1/|L(j w_pc)|`` at the phase crossover whose
+        margin is closest to 1 in the log sense; ``inf`` when the Nyquist curve
+        never meets the negative real axis.
+    pm : ndarray
+        Phase margin, deg, ``mod(angle L(j w_gc), 360) - 180`` at the gain
+        crossover with the smallest ``|pm|``; ``inf`` when ``|L|`` never crosses 1.
+    sm : ndarray
+        Stability margin ``min |1 + L|`` over the interior local minima (w > 0);
+        ``inf`` when there is none.
+    wpc, wgc, wms : ndarray
+        The frequencies [rad/s] of ``gm``, ``pm`` and ``sm`` (``nan`` when absent).
+    sensitivity_peak : ndarray
+        ``max |S(jw)| = 1/min |1 + L|`` over all frequencies including the ends.
+    disk_margin : ndarray
+        Balanced (skew 0) disk margin ``alpha = 1/max |S - 1/2|``, frequencies
+        including the ends; ``w_disk`` its frequency.
+    disk_gain_margin_db, disk_phase_margin_deg : ndarray
+        The gain (dB) and phase (deg) ranges the disk guarantees:
+        ``20 log10((2 + alpha)/(2 - alpha))`` (``inf`` for ``alpha >= 2``) and
+        ``2 atan(alpha/2)``.
+    delay_margin : ndarray
+        Smallest pure delay [s] that destabilises the loop,
+        ``min_i (pm_i mod 360, in rad) / w_gc_i`` over all gain crossovers.
+    n_gain_crossovers, n_phase_crossovers : ndarray of int
+    """
+
+    gm: np.ndarray
+    pm: np.ndarray
+    sm: np.ndarray
+    wpc: np.ndarray
+    wgc: np.ndarray
+    wms: np.ndarray
+    sensitivity_peak: np.ndarray
+    disk_margin: np.ndarray
+    w_disk: np.ndarray
+    disk_gain_margin_db: np.ndarray
+    disk_phase_margin_deg: np.ndarray
+    delay_margin: np.ndarray
+    n_gain_crossovers: np.ndarray
+    n_phase_crossovers: np.ndarray
+    all_wgc: tuple = field(default=(), repr=False)
+    all_pm: tuple = field(default=(), repr=False)
+
+
+def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = None) -> Margins:
+    """Gain, phase, stability, disk and delay margins of every loop in ``batch``.
+
+    Parameters
+    ----------
+    batch : RationalBatch or StateSpaceBatch
+        The loop gains ``L`` (unity negative feedback).
+    grid : ndarray, shape (n, m), optional
+        Frequencies [rad/s] at which to look for sign changes; by default
+        :func:`_grid` of the batch.
+
+    Returns
+    -------
+    Margins
+
+    Notes
+    -----
+    Crossovers are the sign changes, on the grid, of ``log|L|`` (gain
+    crossover), of ``Im L / |L|`` restricted to ``Re L <= 0`` (phase crossover,
+    plus ``w = 0`` when ``L(0)`` is real and ``<= 0``, as python-control counts
+    it), and of ``d|1+L|/dw`` and ``d|S - 1/2|/dw`` (extrema); each is refined
+    by :data:`_BISECT_STEPS` bisections of the exact response.
+    """
+    n = batch.n
+    g = _grid(batch) if grid is None else np.asarray(grid, float)
+    H, dH = batch.response(g, deriv=True)
+    hr, hi, dr, di = H.real, H.imag, dH.real, dH.imag
+    mag2 = hr * hr + hi * hi
+
+    def resp(rows, w):
+        return batch.response(w, rows=rows)
+
+    def resp_d(rows, w):
+        return batch.response(w, rows=rows, deriv=True)
+
+    # --- gain crossovers |L| = 1
+    with np.errstate(all="ignore"):
+        fg = mag2 - 1.0
+    r, j = _brackets(fg)
+    wc = _bisect(lambda rr, w: np.log(np.abs(resp(rr, w))), r, g[r, j], g[r, j + 1], fg[r, j])
+    Lc = resp(r, wc)
+    ok = np.isfinite(Lc) & (np.abs(np.log(np.abs(Lc))) < 1e-6)
+    r_gc, wc, Lc = r[ok], wc[ok], Lc[ok]
+    pm_all = np.remainder(np.angle(Lc, deg=True), 360.0) - 180.0
+    i_pm = _group_min(r_gc, np.abs(pm_all), n)
+    has = i_pm >= 0
+    pm = np.full(n, np.inf)
+    wgc = np.full(n, np.nan)
+    pm[has] = pm_all[i_pm[has]]
+    wgc[has] = wc[i_pm[has]]
+    pm_pos = np.deg2rad(np.remainder(pm_all, 360.0))
+    i_dm = _group_min(r_gc, pm_pos / wc, n)
+    delay = np.full(n, np.inf)
+    delay[i_dm >= 0] = (pm_pos / wc)[i_dm[i_dm >= 0]]
+    n_gc = np.bincount(r_gc, minlength=n)
+
+    # --- phase crossovers Im L = 0 with Re L <= 0
+    with np.errstate(all="ignore"):
+        fp = hi
+    r, j = _brackets(fp)
+    w180 = _bisect(lambda rr, w: (lambda h: h.imag / np.abs(h))(resp(rr, w)), r,
+                   g[r, j], g[r, j + 1], fp[r, j])
+    L180 = resp(r, w180)
+    with np.errstate(all="ignore"):
+        ok = np.isfinite(L180) & (L180.real <= 0) & (np.abs(L180.imag) <= 1e-6 * np.abs(L180))
+    r_pc, w180, L180 = r[ok], w180[ok], L180[ok]
+    # w = 0 is a root of Im L(jw) for every real-rational L; python-control keeps it when L(0) <= 0
+    L0 = resp(np.arange(n), np.zeros(n))
+    zero_ok = np.isfinite(L0) & (L0.real <= 0)
+    r_pc = np.concatenate([r_pc, np.nonzero(zero_ok)[0]])
+    w180 = np.concatenate([w180, np.zeros(int(zero_ok.sum()))])
+    L180 = np.concatenate([L180, L0[zero_ok]])
+    with np.errstate(all="ignore"):
+        gm_all = 1.0 / np.abs(L180)
+        key = np.where(np.isfinite(gm_all), np.abs(np.log(gm_all)), np.inf)
+    i_gm = _group_min(r_pc, key, n)
+    gm = np.full(n, np.inf)
+    wpc = np.full(n, np.nan)
+    sel = i_gm >= 0
+    if key.size:
+        sel &= np.isfinite(key[np.maximum(i_gm, 0)])
+    gm[sel] = gm_all[i_gm[sel]]
+    wpc[sel] = w180[i_gm[sel]]
+    n_pc = np.bincount(r_pc, minlength=n)
+
+    # --- stability margin: interior minima of |1 + L|; derivative d|1+L|^2/dw = 2 Re(conj(1+L) L')
+    def dmod(rr, w):
+        h, dh = resp_d(rr, w)
+        return np.real(np.conj(1 + h) * dh)
+
+    fd = (1 + hr) * dr + hi * di
+    r, j = _brackets(fd)
+    up = fd[r, j] < 0  # derivative goes - to + : a minimum
+    r, j = r[up], j[up]
+    wst = _bisect(dmod, r, g[r, j], g[r, j + 1], fd[r, j])
+    sm_all = np.abs(1 + resp(r, wst))
+    i_sm = _group_min(r, sm_all, n)
+    sm = np.full(n, np.inf)
+    wms = np.full(n, np.nan)
+    sel = i_sm >= 0
+    sm[sel] = sm_all[i_sm[sel]]
+    wms[sel] = wst[i_sm[sel]]
+    with np.errstate(all="ignore"):
+        ends = np.minimum(np.abs(1 + H[:, 0]), np.abs(1 + H[:, -1]))
+        s_peak = 1.0 / np.minimum(sm, ends)
+
+    # --- balanced disk margin: max |S - 1/2| = max |1 - L| / (2 |1 + L|)
+    def ddisk(rr, w):
+        h, dh = resp_d(rr, w)
+        return np.real(-dh / (1 - h)) - np.real(dh / (1 + h))
+
+    with np.errstate(all="ignore"):
+        # sign of d/dw log(|1-L|/|1+L|) = -Re(L' conj(1-L))/|1-L|^2 - Re(L' conj(1+L))/|1+L|^2
+        p2 = (1 + hr) ** 2 + hi * hi
+        m2 = (1 - hr) ** 2 + hi * hi
+        fk = -((1 - hr) * dr - hi * di) * p2 - ((1 + hr) * dr + hi * di) * m2
+        Hend = H[:, [0, -1]]
+        dv = np.abs(1 - Hend) / (2 * np.abs(1 + Hend))
+    r, j = _brackets(fk)
+    down = fk[r, j] > 0  # + to - : a maximum
+    r, j = r[down], j[down]
+    wk = _bisect(ddisk, r, g[r, j], g[r, j + 1], fk[r, j])
+    hk = resp(r, wk)
+    with np.errstate(all="ignore"):
+        dk = np.abs(1 - hk) / (2 * np.abs(1 + hk))
+    # candidates: the refined interior maxima and the two ends of the grid
+    jmax = np.nanargmax(np.where(np.isfinite(dv), dv, -np.inf), axis=1)
+    peak = dv[np.arange(n), jmax]
+    w_disk = g[:, [0, -1]][np.arange(n), jmax]
+    i_dk = _group_min(r, -dk, n)
+    sel = i_dk >= 0
+    better = np.zeros(n, bool)
+    better[sel] = dk[i_dk[sel]] > peak[sel]
+    peak = np.where(better, np.where(sel, dk[np.maximum(i_dk, 0)], peak), peak)
+    w_disk = np.where(better, np.where(sel, wk[np.maximum(i_dk, 0)], w_disk), w_disk)
+    with np.errstate(all="ignore"):
+        alpha = 1.0 / peak
+        dgm = np.where(alpha < 2, 20 * np.log10((2 + alpha) / (2 - alpha)), np.inf)
+    dpm = np.rad2deg(2 * np.arctan(alpha / 2))
+
+    return Margins(gm=gm, pm=pm, sm=sm, wpc=wpc, wgc=wgc, wms=wms, sensitivity_peak=s_peak,
+                   disk_margin=alpha, w_disk=w_disk, disk_gain_margin_db=dgm,
+                   disk_phase_margin_deg=dpm, delay_margin=delay,
+                   n_gain_crossovers=n_gc, n_phase_crossovers=n_pc,
+                   all_wgc=tuple(wc[r_gc == i] for i in range(n)),
+                   all_pm=tuple(pm_all[r_gc == i] for i in range(n)))
+
+
+def bandwidth(batch: RationalBatch | StateSpaceBatch, dbdrop: float = -3.0,
+              grid: np.ndarray | None = None) -> np.ndarray:
+    """First frequency [rad/s] where ``|H|`` falls ``dbdrop`` dB below ``|H(0)|`` (per row).
+
+    Same definition as :func:`control.bandwidth`: ``nan`` for an infinite DC gain,
+    ``inf`` when the gain never drops that far.
+    """
+    if not dbdrop < 0:
+        raise ValueError(f"dbdrop must be a negative number of dB; got {dbdrop!r}")
+    n = batch.n
+    g = _grid(batch) if grid is None else grid
+    H = batch.response(g)
+    dc = np.abs(batch.response(np.zeros(n), rows=np.arange(n)))
+    lvl = dc * 10 ** (dbdrop / 20)
+    f = np.abs(H) - lvl[:, None]
+    below = f < 0
+    first = np.argmax(below, axis=1)
+    has = below[np.arange(n), first] & (first > 0) & np.isfinite(dc)
+    out = np.full(n, np.inf)
+    out[~np.isfinite(dc)] = np.nan
+    rows = np.nonzero(has)[0]
+    j = first[rows]
+    wb = _bisect(lambda rr, w: np.abs(batch.response(w, rows=rr)) - lvl[rr], rows,
+                 g[rows, j - 1], g[rows, j], f[rows, j - 1])
+    out[rows] = wb
+    return out
+
+
+# ============================================================================ poles and Routh
+
+
+def closed_loop_poles(char: np.ndarray) -> np.ndarray:
+    """Roots of each characteristic polynomial row (companion-matrix eigenvalues)."""
+    return _roots(_trim(np.atleast_2d(char)))
+
+
+def _dominant(poles: np.ndarray, dt: float | None = None):
+    """Max real part (s-plane), damping and natural frequency of the dominant pole or pair."""
+    s = poles if dt is None else np.log(poles.astype(complex)) / dt
+    i = np.argmax(s.real, axis=1)
+    p = s[np.arange(s.shape[0]), i]
+    wn = np.abs(p)
+    with np.errstate(all="ignore"):
+        zeta = np.where(wn > 0, -p.real / wn, 1.0)
+    zmin = np.min(np.where(np.abs(s) > 0, -s.real / np.abs(s), 1.0), axis=1)
+    return s.real.max(axis=1), zeta, wn, zmin
+
+
+def routh_first_column(char: np.ndarray) -> np.ndarray:
+    """First column of the Routh array of each row of ``char`` (highest power first).
+
+    Parameters
+    ----------
+    char : ndarray, shape (n, d+1)
+
+    Returns
+    -------
+    ndarray, shape (n, d+1)
+        The polynomial is Hurwitz iff every entry has the sign of the leading
+        coefficient.  A zero pivot (a marginal case) propagates ``nan``/``inf``,
+        which :func:`routh_stable` treats as not stable.
+    """
+    c = np.atleast_2d(np.asarray(char, float))
+    n, d1 = c.shape
+    width = (d1 + 1) // 2
+    r0 = np.zeros((n, width + 1))
+    r1 = np.zeros((n, width + 1))
+    r0[:, :len(range(0, d1, 2))] = c[:, 0::2]
+    r1[:, :len(range(1, d1, 2))] = c[:, 1::2]
+    col = [r0[:, 0], r1[:, 0]]
+    with np.errstate(all="ignore"):
+        for _ in range(d1 - 2):
+            r2 = np.zeros_like(r0)
+            r2[:, :-1] = (r1[:, :1] * r0[:, 1:] - r0[:, :1] * r1[:, 1:]) / r1[:, :1]
+            col.append(r2[:, 0])
+            r0, r1 = r1, r2
+    return np.stack(col[:d1], axis=1)
+
+
+def routh_stable(char: np.ndarray) -> np.ndarray:
+    """Routh-Hurwitz verdict per row: all first-column entries of one strict sign."""
+    col = routh_first_column(char)
+    sgn = np.sign(col[:, :1])
+    return np.all(np.isfinite(col) & (col * sgn > 0), axis=1)
+
+
+# ============================================================================ ideal loop
+
+
+def default_K_e_grid(n: int = 241, lo: float = 1e2, hi: float = 1e9) -> np.ndarray:
+    """Log-spaced environment stiffnesses [N/m] for the sweep (default 1e2-1e9, 241 points)."""
+    if n < 2 or not (0 < lo < hi):
+        raise ValueError(f"need n >= 2 and 0 < lo < hi; got n={n}, lo={lo}, hi={hi}")
+    return np.geomspace(lo, hi, n)
+
+
+def default_B_e_values(params: Params) -> tuple[float, ...]:
+    """Environment dampings [N s/m] for the sweep: 0.1, 1 and 10 times ``environment.B_e``.
+
+    When the file's ``B_e`` is 0, the sweep uses the undamped environment only.
+    """
+    b = params.environment.B_e
+    return (0.0,) if b == 0 else (0.1 * b, b, 10.0 * b)
+
+
+@dataclass(frozen=True)
+class IdealLoop:
+    """The ideal-inner-loop transfer functions for a batch of ``(K_e, B_e)`` points.
+
+    Every attribute is a :class:`RationalBatch` in ``s`` except the raw arrays.
+
+    Attributes
+    ----------
+    K_e, B_e : ndarray
+        Environment stiffness [N/m] and damping [N s/m] of each row.
+    G : RationalBatch
+        ``F_s/X_c = Z_e K_s / (Z_e + K_s)`` (31), the load-and-spring seen from the
+        commanded piston position.
+    L : RationalBatch
+        The loop gain ``G/Z_t`` broken at the force error ``E``.
+    S, T : RationalBatch
+        Sensitivity ``1/(1+L) = E/(F_r - G X_r)`` and complementary sensitivity ``L/(1+L)``.
+    Fs_Fr, E_Fr : RationalBatch
+        ``F_s/F_r`` and ``E/F_r`` with the feedforward ``x_r = F_r/K_es_hat`` (28).
+    char : ndarray, shape (n, 5)
+        Characteristic polynomial ``Z_t Z_e + K_s (Z_t + Z_e)``.
+    """
+
+    K_e: np.ndarray
+    B_e: np.ndarray
+    K_es_hat: np.ndarray
+    G: RationalBatch
+    L: RationalBatch
+    S: RationalBatch
+    T: RationalBatch
+    Fs_Fr: RationalBatch
+    E_Fr: RationalBatch
+    char: np.ndarray
+
+
+def ideal_loop(params: Params, K_e, B_e, K_es_hat=None) -> IdealLoop:
+    """Transfer functions of Theorem 1's loop (x_cyl = x_c) for each ``(K_e, B_e)``.
+
+    Parameters
+    ----------
+    params : Params
+        Uses ``plant.m_load``, ``plant.K_s`` and ``impedance`` (M_t, B_t, K_t).
+    K_e : array_like
+        Environment stiffness, N/m (broadcast against ``B_e``).
+    B_e : array_like
+        Environment damping, N s/m.
+    K_es_hat : array_like, optional
+        Series stiffness [N/m] used in the feedforward ``x_r = F_r/K_es_hat`` (28);
+        defaults to the true ``K_e K_s/(K_e + K_s)`` (29).
+
+    Returns
+    -------
+    IdealLoop
+
+    Notes
+    -----
+    With Proposition 1's ``x_cyl = x_c``, (30) gives the load equation
+    ``m_load s^2 X_l = K_s (X_c - X_l) - (B_e s + K_e) X_l`` (x_e = 0), hence
+    ``F_s = K_s (X_c - X_l) = Z_e K_s/(Z_e + K_s) X_c`` (31).  The controller is
+    ``X_c = X_r + E/Z_t`` (26)-(27) with ``E = F_r - F_s`` (25).  The only feedback
+    path is ``E -> 1/Z_t -> X_c -> G -> F_s -> -E``, so the loop is broken at the
+    force error ``E``: ``L = G/Z_t``; because the loop is scalar, breaking it at
+    ``x_c`` instead gives the same ``L``.  ``x_r`` is a feedforward and does not
+    enter ``L``.
+    """
+    K_e, B_e = np.broadcast_arrays(np.asarray(K_e, float).ravel(), np.asarray(B_e, float).ravel())
+    K_e = K_e.copy()
+    B_e = B_e.copy()
+    if np.any(K_e <= 0) or np.any(B_e < 0):
+        raise ValueError("K_e must be > 0 N/m and B_e >= 0 N*s/m; got "
+                         f"min K_e = {K_e.min():.3g}, min B_e = {B_e.min():.3g}")
+    m, Ks = params.plant.m_load, params.plant.K_s
+    imp = params.impedance
+    n = K_e.size
+    K_es = K_e * Ks / (K_e + Ks)
+    Kh = K_es if K_es_hat is None else np.broadcast_to(np.asarray(K_es_hat, float), (n,)).copy()
+    Ze = np.stack([np.full(n, m), B_e, K_e], axis=1)
+    ZeKs = Ze + np.array([0.0, 0.0, Ks])
+    Zt = np.broadcast_to(np.array([imp.M_t, imp.B_t, imp.K_t]), (n, 3))
+    num_G = Ks * Ze
+    char = _polyadd(_polymul(Zt, ZeKs), Ks * Ze)
+    num_S = _polymul(Zt, ZeKs)
+    ZtK = Zt + np.stack([np.zeros(n), np.zeros(n), Kh], axis=1)
+    num_F = _polymul(num_G, ZtK)
+    den_F = Kh[:, None] * char
+    # E/F_r = 1 - F_s/F_r = Z_t (K_h K_s + Z_e (K_h - K_s)) / (K_h char), written factored so
+    # that the DC term K_h K_s + K_e (K_h - K_s) (zero when K_h = K_es, eq. (29)) is not the
+    # difference of two large numbers
+    bracket = (Kh - Ks)[:, None] * Ze + np.stack([np.zeros(n), np.zeros(n), Kh * Ks], axis=1)
+    num_E = _polymul(Zt, bracket)
+    return IdealLoop(
+        K_e=K_e, B_e=B_e, K_es_hat=Kh,
+        G=RationalBatch(num_G, ZeKs),
+        L=RationalBatch(num_G, _polymul(Zt, ZeKs)),
+        S=RationalBatch(num_S, char),
+        T=RationalBatch(num_G, char),
+        Fs_Fr=RationalBatch(num_F, den_F),
+        E_Fr=RationalBatch(num_E, den_F),
+        char=char,
+    )
+
+
+def _loop_rows(K_e, B_e, mg: Margins, bw, poles, routh, dt=None) -> list[dict]:
+    """JSON rows of the sweep table."""
+    maxre, zeta, wn, zmin = _dominant(poles, dt)
+    stable = (maxre < 0) if dt is None else (np.max(np.abs(poles), axis=1) < 1)
+    rows = []
+    for i in range(len(K_e)):
+        gm = float(mg.gm[i])
+        row = {
+            "K_e": float(K_e[i]), "B_e": float(B_e[i]),
+            "gain_margin": None if not math.isfinite(gm) else gm,
+            "gain_margin_db": None if not math.isfinite(gm) else 20 * math.log10(gm),
+            "phase_crossover_rad_s": _num(mg.wpc[i]),
+            "phase_margin_deg": _num(mg.pm[i]),
+            "crossover_rad_s": _num(mg.wgc[i]),
+            "n_gain_crossovers": int(mg.n_gain_crossovers[i]),
+            "stability_margin": _num(mg.sm[i]),
+            "sensitivity_peak": _num(mg.sensitivity_peak[i]),
+            "disk_margin": _num(mg.disk_margin[i]),
+            "disk_gain_margin_db": _num(mg.disk_gain_margin_db[i]),
+            "disk_phase_margin_deg": _num(mg.disk_phase_margin_deg[i]),
+            "disk_margin_rad_s": _num(mg.w_disk[i]),
+            "delay_margin_s": _num(mg.delay_margin[i]),
+            "bandwidth_rad_s": _num(bw[i]),
+            "max_real_pole": float(maxre[i]),
+            "dominant_damping": float(zeta[i]),
+            "dominant_wn_rad_s": float(wn[i]),
+            "min_damping": float(zmin[i]),
+            "stable": bool(stable[i]),
+        }
+        if routh is not None:
+            row["routh_stable"] = bool(routh[i])
+        if dt is not None:
+            row["max_abs_z_pole"] = float(np.max(np.abs(poles[i])))
+        rows.append(row)
+    return rows
+
+
+def _num(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _sweep_points(params: Params, K_e, B_e_values):
+    K_e = default_K_e_grid() if K_e is None else np.asarray(K_e, float)
+    B_vals = default_B_e_values(params) if B_e_values is None else tuple(B_e_values)
+    KK, BB = np.meshgrid(K_e, np.asarray(B_vals, float), indexing="xy")
+    return KK.ravel(), BB.ravel()
+
+
+@dataclass(frozen=True)
+class IdealSweep:
+    """Margins, bandwidth, poles and Routh verdicts of the ideal loop over a sweep."""
+
+    loop: IdealLoop
+    margins: Margins
+    bandwidth: np.ndarray
+    poles: np.ndarray
+    routh: np.ndarray
+    rows: list
+
+
+def ideal_sweep(params: Params, K_e=None, B_e_values=None) -> IdealSweep:
+    """Evaluate the ideal loop on the ``K_e x B_e`` sweep (vectorised)."""
+    Kv, Bv = _sweep_points(params, K_e, B_e_values)
+    loop = ideal_loop(params, Kv, Bv)
+    mg = margins(loop.L)
+    bw = bandwidth(loop.T)
+    poles = closed_loop_poles(loop.char)
+    routh = routh_stable(loop.char)
+    rows = _loop_rows(Kv, Bv, mg, bw, poles, routh)
+    return IdealSweep(loop, mg, bw, poles, routh, rows)
+
+
+# ============================================================================ sampled loop
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, dt: float):
+    """Batched zero-order-hold discretisation ``(Ad, Bd)`` via the block matrix exponential."""
+    from scipy.linalg import expm
+
+    n, k, m = B.shape
+    M = np.zeros((n, k + m, k + m))
+    M[:, :k, :k] = A * dt
+    M[:, :k, k:] = B * dt
+    E = expm(M)
+    return E[:, :k, :k], E[:, :k, k:]
+
+
+def _tustin_filter(params: Params, dt: float, method: str):
+    """Discrete impedance filter ``X_p/E = 1/Z_t`` as ``(a, b, c, d)`` (controllable form)."""
+    imp = params.impedance
+    A = np.array([[0.0, 1.0], [-imp.K_t / imp.M_t, -imp.B_t / imp.M_t]])
+    B = np.array([[0.0], [1.0 / imp.M_t]])
+    C = np.array([[1.0, 0.0]])
+    if method == "zoh":
+        a, b = _zoh(A[None], B[None], dt)
+        return a[0], b[0], C, np.zeros((1, 1))
+    if method != "tustin":
+        raise ValueError(f"filter must be 'tustin' or 'zoh'; got {method!r}")
+    # bilinear (Tustin) map s = (2/T)(z - 1)/(z + 1), generalised-bilinear form with alpha = 1/2
+    ima = np.linalg.inv(np.eye(2) - 0.5 * dt * A)
+    Ad = ima @ (np.eye(2) + 0.5 * dt * A)
+    Bd = ima @ B * dt
+    Cd = C @ ima
+    Dd = 0.5 * C @ Bd
+    return Ad, Bd, Cd, Dd
+
+
+@dataclass(frozen=True)
+class SampledLoop:
+    """The ideal loop with the controller at ``dt``: ZOH plant, digital impedance filter.
+
+    Attributes
+    ----------
+    K_e, B_e : ndarray
+        Environment of each row.
+    dt : float
+        Sample time, s.
+    filter_method : str
+        ``"tustin"`` or ``"zoh"`` discretisation of ``1/Z_t``.
+    L : StateSpaceBatch
+        Discrete loop gain broken at the sampled force error ``E[k]``.
+    """
+
+    K_e: np.ndarray
+    B_e: np.ndarray
+    dt: float
+    filter_method: str
+    L: StateSpaceBatch
+
+
+def _load_spring_ss(params: Params, K_e: np.ndarray, B_e: np.ndarray):
+    """Continuous ``F_s/X_c`` of (31) as state space, states ``(x_load, xdot_load)``."""
+    m, Ks = params.plant.m_load, params.plant.K_s
+    n = K_e.size
+    A = np.zeros((n, 2, 2))
+    A[:, 0, 1] = 1.0
+    A[:, 1, 0] = -(K_e + Ks) / m
+    A[:, 1, 1] = -B_e / m
+    B = np.zeros((n, 2, 1))
+    B[:, 1, 0] = Ks / m
+    C = np.zeros((n, 1, 2))
+    C[:, 0, 0] = -Ks
+    D = np.full((n, 1, 1), Ks)
+    return A, B, C, D
+
+
+def sampled_loop(params: Params, K_e, B_e, dt: float | None = None,
+                 filter_method: str = "tustin") -> SampledLoop:
+    """The ideal impedance loop with a sampled controller (vectorised over ``(K_e, B_e)``).
+
+    Parameters
+    ----------
+    params : Params
+        ``run.dt`` is the default sample time.
+    K_e, B_e : array_like
+        Environment stiffness [N/m] and damping [N s/m].
+    dt : float, optional
+        Sample time, s.
+    filter_method : {"tustin", "zoh"}
+        How ``1/Z_t`` (26) is implemented digitally.  ``"tustin"`` (default)
+        maps the left half plane onto the unit disc, keeps the DC gain
+        ``1/K_t`` and acts on ``E[k]`` in the same period, which is how a
+        digital filter is normally coded; ``"zoh"`` is the step-invariant
+        equivalent, one sample later.
+
+    Returns
+    -------
+    SampledLoop
+
+    Notes
+    -----
+    The commanded position ``x_c[k]`` is held over ``[t_k, t_k+1)`` and, by
+    Proposition 1, the piston follows it; the load and spring are continuous
+    and are discretised exactly with the ZOH.  The controller samples the
+    spring force just before it updates ``x_c``, i.e. ``F_s(t_k^-) = K_s
+    (x_c[k-1] - x_load(t_k))``: the spring's direct feed-through ``K_s`` thus
+    acts one sample late, which the model carries as an extra state
+    ``x_c[k-1]``.
+    """
+    K_e, B_e = np.broadcast_arrays(np.asarray(K_e, float).ravel(), np.asarray(B_e, float).ravel())
+    K_e, B_e = K_e.copy(), B_e.copy()
+    T = params.run.dt if dt is None else float(dt)
+    if not T > 0:
+        raise ValueError(f"dt must be > 0 s; got {T!r}")
+    A, B, C, D = _load_spring_ss(params, K_e, B_e)
+    Ad, Bd = _zoh(A, B, T)
+    n = K_e.size
+    # plant with the measurement at t_k^-: states (x_load, xdot_load, x_c[k-1])
+    Ap = np.zeros((n, 3, 3))
+    Ap[:, :2, :2] = Ad
+    Bp = np.zeros((n, 3, 1))
+    Bp[:, :2] = Bd
+    Bp[:, 2, 0] = 1.0
+    Cp = np.concatenate([C, D], axis=2)
+    a, b, c, d = _tustin_filter(params, T, filter_method)
+    # series: E -> filter (a, b, c, d) -> x_c -> plant (Ap, Bp, Cp, 0) -> F_s
+    AL = np.zeros((n, 5, 5))
+    AL[:, :2, :2] = a
+    AL[:, 2:, :2] = Bp @ c
+    AL[:, 2:, 2:] = Ap
+    BL = np.zeros((n, 5, 1))
+    BL[:, :2] = b
+    BL[:, 2:] = Bp * d[0, 0]
+    CL = np.zeros((n, 1, 5))
+    CL[:, :, 2:] = Cp
+    DL = np.zeros((n, 1, 1))
+    return SampledLoop(K_e, B_e, T, filter_method, StateSpaceBatch(AL, BL, CL, DL, T))
+
+
+@dataclass(frozen=True)
+class SampledSweep:
+    """Margins and poles of the sampled loop over the sweep, with the continuous values."""
+
+    loop: SampledLoop
+    margins: Margins
+    poles: np.ndarray
+    rows: list
+
+
+def sampled_sweep(params: Params, ideal: "IdealSweep", filter_method: str = "tustin"
+                  ) -> SampledSweep:
+    """Evaluate :func:`sampled_loop` on the ideal sweep's points and compare."""
+    loop = sampled_loop(params, ideal.loop.K_e, ideal.loop.B_e, filter_method=filter_method)
+    mg = margins(loop.L)
+    poles = np.linalg.eigvals(loop.L.closed_loop_A())
+    rows = _loop_rows(loop.K_e, loop.B_e, mg, np.full(loop.K_e.size, np.nan), poles, None,
+                      dt=loop.dt)
+    for r, rc, dmi in zip(rows, ideal.rows, mg.delay_margin):
+        r.pop("bandwidth_rad_s")
+        r["delay_margin_samples"] = _num(dmi / loop.dt)
+        r["dt_s"] = loop.dt
+        r["filter"] = filter_method
+        for k in ("phase_margin_deg", "crossover_rad_s", "delay_margin_s", "disk_margin"):
+            a, b = r[k], rc[k]
+            r[f"delta_{k}"] = None if a is None or b is None else a - b
+    return SampledSweep(loop, mg, poles, rows)
+
+
+# ============================================================================ passivity
+
+
+def driving_point_impedance(params: Params) -> RationalBatch:
+    """Impedance ``Z(s) = F_env/V_load`` the environment sees, ideal inner loop.
+
+    Returns
+    -------
+    RationalBatch (one row)
+        ``Z(s) = m_load s + K_s Z_t / (s (Z_t + K_s))``.
+
+    Notes
+    -----
+    With the exogenous inputs at rest (``F_r = 0``, ``x_r`` fixed, ``x_e = 0``),
+    (25)-(27) give ``X_c = -F_s/Z_t`` and ``F_s = K_s (X_c - X_l)``, so
+    ``F_s = -K_s Z_t/(Z_t + K_s) X_l``; the load obeys
+    ``m_load s^2 X_l = F_s + F_env`` with ``F_env`` the force the environment
+    applies.  The controlled actuator is therefore the load mass in parallel
+    with the impedance model ``Z_t/s`` (a mass-damper-spring) in series with the
+    physical spring ``K_s/s``: ``Re Z(jw) = B_t (K_s/w)^2 / |K_s/(jw) + Z_t/(jw)|^2``,
+    non-negative exactly when ``B_t >= 0``.  The environment ``B_e s + K_e``
+    closes the loop with characteristic polynomial ``Z_t Z_e + K_s(Z_t + Z_e)``,
+    the same as :func:`ideal_loop`'s.
+    """
+    m, Ks = params.plant.m_load, params.plant.K_s
+    imp = params.impedance
+    Zt = np.array([[imp.M_t, imp.B_t, imp.K_t]])
+    ZtKs = Zt + np.array([[0.0, 0.0, Ks]])
+    # Z = (m s^2 (Zt + Ks) + Ks Zt) / (s (Zt + Ks))
+    num = _polyadd(_polymul(np.array([[m, 0.0, 0.0]]), ZtKs), Ks * Zt)
+    den = _polymul(np.array([[1.0, 0.0]]), ZtKs)
+    return RationalBatch(num, den)
+
+
+@dataclass(frozen=True)
+class PassivityResult:
+    """Positive-realness of a driving-point admittance ``Y = V/F`` of the controlled actuator.
+
+    Attributes
+    ----------
+    verdict : str
+        ``"passive"`` (Y stable and ``Re Y(jw) >= 0`` on the whole axis) or
+        ``"not passive"``.
+    bands : list of (float, float)
+        Frequency bands [rad/s] where ``Re Y(jw) < 0``.
+    min_re : float
+        Smallest ``Re Y(jw) / max|Y|`` found.
+    stable : bool
+        All poles of ``Y`` in the closed left half plane (simple on the axis).
+    w, re_Y : ndarray
+        The frequency grid [rad/s] and ``Re Y(jw)`` [m/(N s)] for plotting.
+    ispassive : bool or None
+        :func:`control.ispassive` on the same model (``None`` where it cannot run).
+    """
+
+    verdict: str
+    bands: list
+    min_re: float
+    stable: bool
+    w: np.ndarray
+    re_Y: np.ndarray
+    ispassive: bool | None
+    label: str = ""
+
+    def summary(self) -> dict:
+        return {"label": self.label, "verdict": self.verdict,
+                "bands_rad_s": [list(b) for b in self.bands],
+                "min_normalised_re_Y": self.min_re, "stable": self.stable,
+                "control_ispassive": self.ispassive}
+
+
+def _negative_bands(w, re, tol):
+    neg = re < -tol
+    bands = []
+    if np.any(neg):
+        edges = np.diff(np.concatenate([[0], neg.astype(int), [0]]))
+        starts = np.nonzero(edges == 1)[0]
+        ends = np.nonzero(edges == -1)[0] - 1
+        bands = [(float(w[s]), float(w[e])) for s, e in zip(starts, ends)]
+    return bands
+
+
+def _ispassive(sys) -> bool | None:
+    try:
+        import control as ct
+
+        return bool(ct.ispassive(sys))
+    except (ImportError, ModuleNotFoundError):
+        return None
+
+
+def passivity_ideal(params: Params, rel_tol: float = 1e-9, use_control: bool = True
+                    ) -> PassivityResult:
+    """Positive-realness of the ideal loop's port admittance ``Y = 1/Z`` (see
+    :func:`driving_point_impedance`), with the Colgate-Hogan reading.
+
+    ``Re Y(jw)`` is evaluated on a grid that covers every pole and zero; a band
+    is reported where ``Re Y < -rel_tol max|Y|``.  Stability of ``Y`` is checked
+    from its poles (companion eigenvalues of ``Z``'s numerator).
+    """
+    Z = driving_point_impedance(params)
+    Y = RationalBatch(Z.den, Z.num)
+    g = _grid(Y, 200)
+    w = g[0]
+    Yw = Y.response(g)[0]
+    re = Yw.real
+    scale = np.max(np.abs(Yw))
+    poles = _roots(_trim(Z.num))[0]
+    stable = bool(np.all(poles.real < 0))
+    bands = _negative_bands(w, re, rel_tol * scale)
+    verdict = "passive" if stable and not bands else "not passive"
+    isp = None
+    if use_control:
+        import control as ct
+
+        isp = _ispassive(ct.ss(Y.to_control(0)))
+    return PassivityResult(verdict, bands, float(np.min(re) / scale), stable, w, re, isp,
+                           label="ideal inner loop")
+
+
+def passivity_statespace(sys: StateSpaceBatch, label: str = "", rel_tol: float = 1e-9,
+                         use_control: bool = True) -> PassivityResult:
+    """Positive-realness of row 0 of a state-space admittance batch (frequency scan + poles)."""
+    g = _grid(sys, 200)[:1]
+    w = g[0]
+    Yw = sys.response(g)[0]
+    scale = np.max(np.abs(Yw))
+    re = Yw.real
+    lam = np.linalg.eigvals(sys.A[0])
+    stable = bool(np.all(lam.real < 0))
+    bands = _negative_bands(w, re, rel_tol * scale)
+    verdict = "passive" if stable and not bands else "not passive"
+    isp = _ispassive(sys.to_control(0)) if use_control else None
+    return PassivityResult(verdict, bands, float(np.min(re) / scale), stable, w, re, isp, label)

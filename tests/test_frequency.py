@@ -1,0 +1,291 @@
+"""Tests of hsea_analysis.frequency against python-control, closed forms and the symbolic ledger."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+
+from hsea_analysis import frequency as fr
+from hsea_analysis import paper_params
+
+RTOL = 1e-8
+
+
+@pytest.fixture(scope="module")
+def params():
+    return paper_params()
+
+
+@pytest.fixture(scope="module")
+def sweep(params):
+    # >= 200 log-spaced K_e over 1e2..1e9 and three B_e values (the default sweep)
+    return fr.ideal_sweep(params)
+
+
+def _rel(a, b):
+    if (np.isinf(a) and np.isinf(b) and np.sign(a) == np.sign(b)) or (np.isnan(a) and np.isnan(b)):
+        return 0.0
+    return abs(a - b) / max(abs(b), 1e-300)
+
+
+# ----------------------------------------------------------------------------- ideal loop
+
+
+def test_sweep_size(sweep):
+    K = np.unique(sweep.loop.K_e)
+    assert K.size >= 200 and K.min() <= 1e2 * (1 + 1e-12) and K.max() >= 1e9 * (1 - 1e-12)
+    assert np.unique(sweep.loop.B_e).size >= 3
+
+
+def test_transfer_functions_closed_form(params, sweep):
+    """The batched polynomials equal the block-diagram algebra of (25)-(31) at random s."""
+    rng = np.random.default_rng(0)
+    m, Ks = params.plant.m_load, params.plant.K_s
+    imp = params.impedance
+    idx = rng.choice(sweep.loop.K_e.size, 12, replace=False)
+    w = rng.uniform(0.1, 300.0, 12)
+    for i, wi in zip(idx, w):
+        s = 1j * wi
+        Ke, Be = sweep.loop.K_e[i], sweep.loop.B_e[i]
+        Ze = m * s**2 + Be * s + Ke
+        Zt = imp.M_t * s**2 + imp.B_t * s + imp.K_t
+        G = Ze * Ks / (Ze + Ks)
+        Kes = Ke * Ks / (Ke + Ks)
+        # solve the loop directly: F_s = G (F_r/Kes + E/Zt), E = F_r - F_s, with F_r = 1
+        Fs = G * (1 / Kes + 1 / Zt) / (1 + G / Zt)
+        rows = np.array([i])
+        ws = np.array([wi])
+        assert sweep.loop.L.response(ws, rows)[0] == pytest.approx(G / Zt, rel=1e-12)
+        assert sweep.loop.S.response(ws, rows)[0] == pytest.approx(1 / (1 + G / Zt), rel=1e-12)
+        assert sweep.loop.Fs_Fr.response(ws, rows)[0] == pytest.approx(Fs, rel=1e-12)
+        assert sweep.loop.E_Fr.response(ws, rows)[0] == pytest.approx(1 - Fs, rel=1e-9, abs=1e-12)
+
+
+def test_steady_state_error_is_zero(params, sweep):
+    """E/F_r vanishes at s = 0 under (28)-(29) (Theorem 1's e_ss = 0), and not for a wrong K_es."""
+    Ks = params.plant.K_s
+    scale = sweep.loop.K_e * Ks + sweep.loop.K_es_hat * Ks
+    assert np.all(np.abs(sweep.loop.E_Fr.num[:, -1]) <= 1e-12 * scale * params.impedance.K_t)
+    wrong = fr.ideal_loop(params, sweep.loop.K_e[:5], sweep.loop.B_e[:5],
+                          K_es_hat=0.9 * sweep.loop.K_es_hat[:5])
+    e0 = wrong.E_Fr.response(np.zeros(5), rows=np.arange(5))
+    # closed form with x_r = F_r/K_h: e_ss = K_t/(K_t + K_es) (1 - K_es/K_h)
+    Kes = sweep.loop.K_es_hat[:5]
+    K_t = params.impedance.K_t
+    np.testing.assert_allclose(e0.real, K_t / (K_t + Kes) * (1 - 1 / 0.9), rtol=1e-9)
+
+
+def test_frequency_response_matches_control(sweep):
+    w = np.geomspace(1e-2, 1e5, 300)
+    idx = np.arange(0, sweep.loop.K_e.size, 7)
+    ours = sweep.loop.L.response(np.broadcast_to(w, (idx.size, w.size)).copy(), rows=idx)
+    for k, i in enumerate(idx):
+        resp = ct.frequency_response(sweep.loop.L.to_control(i), w)
+        ref = resp.magnitude * np.exp(1j * resp.phase)
+        np.testing.assert_allclose(ours[k], ref, rtol=RTOL)
+
+
+def test_margins_match_control_everywhere(sweep):
+    """gm, pm, sm and their frequencies agree with control.stability_margins at every point."""
+    mg = sweep.margins
+    worst = 0.0
+    for i in range(sweep.loop.K_e.size):
+        gm, pm, sm, wpc, wgc, wms = ct.stability_margins(sweep.loop.L.to_control(i))
+        for a, b in ((mg.gm[i], gm), (mg.pm[i], pm), (mg.sm[i], sm), (mg.wpc[i], wpc),
+                     (mg.wgc[i], wgc)):
+            e = _rel(a, b)
+            worst = max(worst, e)
+            assert e <= RTOL, (i, sweep.loop.K_e[i], sweep.loop.B_e[i], a, b)
+        # the frequency of a flat minimum is conditioned as sqrt(eps)
+        assert _rel(mg.wms[i], wms) <= 1e-6
+    assert worst <= RTOL
+
+
+def test_bandwidth_matches_control(sweep):
+    for i in range(0, sweep.loop.K_e.size, 5):
+        assert _rel(sweep.bandwidth[i], ct.bandwidth(sweep.loop.T.to_control(i))) <= RTOL
+
+
+def test_disk_margin_matches_control_on_grid(sweep):
+    """python-control evaluates disk margins on a grid: ours (refined) is <= its grid value and
+    equal to it on a dense grid around the peak."""
+    for i in range(0, sweep.loop.K_e.size, 61):
+        L = sweep.loop.L.to_control(i)
+        w0 = sweep.margins.w_disk[i]
+        grid = np.concatenate([np.geomspace(1e-2, 1e5, 2000), w0 * (1 + np.linspace(-1e-4, 1e-4, 201))])
+        grid = np.sort(grid)
+        dm, dgm, dpm = ct.disk_margins(L, grid, skew=0.0)
+        assert sweep.margins.disk_margin[i] <= dm * (1 + 1e-12)
+        assert sweep.margins.disk_margin[i] == pytest.approx(dm, rel=1e-7)
+        assert sweep.margins.disk_phase_margin_deg[i] == pytest.approx(dpm, rel=1e-6)
+
+
+def test_poles_and_routh_agree(sweep, params):
+    p = sweep.poles
+    stable_poles = p.real.max(axis=1) < 0
+    np.testing.assert_array_equal(sweep.routh, stable_poles)
+    # poles are the roots of Z_t Z_e + K_s (Z_t + Z_e): residual check
+    m, Ks, imp = params.plant.m_load, params.plant.K_s, params.impedance
+    for i in range(0, p.shape[0], 50):
+        s = p[i]
+        Ze = m * s**2 + sweep.loop.B_e[i] * s + sweep.loop.K_e[i]
+        Zt = imp.M_t * s**2 + imp.B_t * s + imp.K_t
+        scale = np.abs(Zt * Ze) + Ks * (np.abs(Zt) + np.abs(Ze))
+        assert np.all(np.abs(Zt * Ze + Ks * (Zt + Ze)) <= 1e-9 * scale)
+        np.testing.assert_allclose(np.sort_complex(s), np.sort_complex(
+            ct.poles(ct.feedback(sweep.loop.L.to_control(i)))), rtol=1e-7)
+
+
+def test_routh_detects_instability():
+    # s^4 + s^3 + s^2 + 2 s + 1 has roots in the right half plane; (s+1)^4 does not
+    bad = np.array([[1.0, 1.0, 1.0, 2.0, 1.0]])
+    good = np.array([[1.0, 4.0, 6.0, 4.0, 1.0]])
+    assert not fr.routh_stable(bad)[0] and np.roots(bad[0]).real.max() > 0
+    assert fr.routh_stable(good)[0]
+
+
+def test_routh_agrees_with_symbolic_when_present(params, sweep):
+    """Compare with hsea_analysis.symbolic.routh_conditions_numeric if the ledger provides it."""
+    try:
+        from hsea_analysis import symbolic
+    except ImportError:
+        symbolic = None
+    if symbolic is None or not hasattr(symbolic, "routh_conditions_numeric"):
+        pytest.skip("hsea_analysis.symbolic.routh_conditions_numeric not available")
+    imp, pl = params.impedance, params.plant
+    for i in range(0, sweep.loop.K_e.size, 3):
+        cond = symbolic.routh_conditions_numeric(float(sweep.loop.K_e[i]), float(sweep.loop.B_e[i]),
+                                                 imp.M_t, imp.B_t, imp.K_t, pl.K_s, pl.m_load)
+        assert all(float(v) > 0 for v in cond.values()) == bool(sweep.routh[i])
+        # the coefficients it reports equal our characteristic polynomial's
+        if "a0" in cond:
+            assert float(cond["a0"]) == pytest.approx(sweep.loop.char[i, -1], rel=1e-12)
+
+
+def test_margins_on_known_loop():
+    """A textbook loop with a finite gain margin and a single crossover: L = 4/(s+1)^3."""
+    L = fr.RationalBatch(np.array([[0.0, 0.0, 0.0, 4.0]]), np.array([[1.0, 3.0, 3.0, 1.0]]))
+    mg = fr.margins(L)
+    # phase crossover at w = sqrt(3), |L| = 4/8 -> gm = 2
+    assert mg.gm[0] == pytest.approx(2.0, rel=1e-12)
+    assert mg.wpc[0] == pytest.approx(math.sqrt(3), rel=1e-12)
+    wc = math.sqrt(4 ** (2 / 3) - 1)
+    assert mg.wgc[0] == pytest.approx(wc, rel=1e-12)
+    assert mg.pm[0] == pytest.approx(180 - 3 * math.degrees(math.atan(wc)), rel=1e-12)
+    assert mg.delay_margin[0] == pytest.approx(math.radians(mg.pm[0]) / wc, rel=1e-12)
+
+
+# ----------------------------------------------------------------------------- sampled loop
+
+
+def _sampled_control_model(params, Ke, Be, dt):
+    """The same sampled loop built independently with python-control's c2d.
+
+    Returns the loop as one python-control system (for margins and poles) and a
+    function that evaluates it factor by factor (conditioning-safe reference).
+    """
+    m, Ks, imp = params.plant.m_load, params.plant.K_s, params.impedance
+    P = ct.ss([[0, 1], [-(Ke + Ks) / m, -Be / m]], [[0], [Ks / m]], [[-Ks, 0]], [[Ks]])
+    Pd = ct.c2d(P, dt, "zoh")
+    # spring force sampled at t_k^-: its feed-through acts one sample late
+    Pstrict = ct.ss(Pd.A, Pd.B, Pd.C, 0, dt)
+    Pm = Pstrict + ct.tf([Pd.D[0, 0]], [1, 0], dt)
+    Kd = ct.c2d(ct.tf([1], [imp.M_t, imp.B_t, imp.K_t]), dt, "tustin")
+
+    def evaluate(z):
+        # the Tustin filter as the exact bilinear substitution (c2d's tf route loses ~1e-7 near
+        # Nyquist); the plant factor from c2d's ZOH state space
+        z = np.atleast_1d(z)
+        sp = (2 / dt) * (z - 1) / (z + 1)
+        filt = 1 / (imp.M_t * sp**2 + imp.B_t * sp + imp.K_t)
+        return np.array([Pstrict(zi) + Pd.D[0, 0] / zi for zi in z]) * filt
+
+    return ct.ss(Pm * Kd), evaluate
+
+
+def test_sampled_loop_matches_control(params, sweep):
+    ss = fr.sampled_sweep(params, sweep)
+    dt = params.run.dt
+    w = np.geomspace(0.1, 0.99 * math.pi / dt, 200)
+    for i in range(0, sweep.loop.K_e.size, 90):
+        Lc, Leval = _sampled_control_model(params, sweep.loop.K_e[i], sweep.loop.B_e[i], dt)
+        ref = Leval(np.exp(1j * w * dt))
+        ours = ss.loop.L.response(w, rows=np.full(w.size, i))
+        np.testing.assert_allclose(ours, ref, rtol=RTOL)
+        z = np.exp(1j * ss.margins.wgc[i] * dt)
+        Lz = Leval(z)[0]
+        # python-control's own evaluation confirms our crossover and phase margin
+        assert abs(Lz) == pytest.approx(1.0, abs=1e-9)
+        assert np.remainder(np.angle(Lz, deg=True), 360) - 180 == pytest.approx(
+            ss.margins.pm[i], abs=1e-7)
+        if np.isfinite(ss.margins.gm[i]):
+            L180 = Leval(np.exp(1j * ss.margins.wpc[i] * dt))[0]
+            assert abs(L180.imag) <= 1e-9 * abs(L180) and L180.real < 0
+            assert 1 / abs(L180) == pytest.approx(ss.margins.gm[i], rel=RTOL)
+        # every genuine gain crossover python-control finds is one of ours
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            _, _, _, _, wc_pc, _ = ct.stability_margins(Lc, returnall=True)
+        for wpc in wc_pc:
+            if abs(abs(Leval(np.exp(1j * wpc * dt))[0]) - 1) < 1e-7:
+                assert np.min(np.abs(ss.margins.all_wgc[i] - wpc)) <= 1e-6 * wpc
+        # closed-loop poles
+        np.testing.assert_allclose(np.sort_complex(ss.poles[i]),
+                                   np.sort_complex(ct.poles(ct.feedback(Lc))), rtol=1e-7)
+
+
+def test_sampled_tends_to_continuous(params, sweep):
+    """As dt -> 0 the sampled margins converge to the continuous ones (first order in dt)."""
+    i = np.array([40])
+    K, B = sweep.loop.K_e[i], sweep.loop.B_e[i]
+    pm_c = sweep.margins.pm[i][0]
+    errs = []
+    for dt in (1e-3, 1e-4, 1e-5):
+        mg = fr.margins(fr.sampled_loop(params, K, B, dt=dt).L)
+        errs.append(abs(mg.pm[0] - pm_c))
+    assert errs[2] < errs[1] < errs[0]
+    assert errs[1] / errs[2] == pytest.approx(10, rel=0.2)
+
+
+# ----------------------------------------------------------------------------- passivity
+
+
+def test_driving_point_impedance_closed_form(params):
+    Z = fr.driving_point_impedance(params)
+    m, Ks, imp = params.plant.m_load, params.plant.K_s, params.impedance
+    w = np.geomspace(1e-2, 1e4, 50)
+    z = Z.response(w, rows=np.zeros(w.size, int))
+    s = 1j * w
+    Zt = imp.M_t * s**2 + imp.B_t * s + imp.K_t
+    np.testing.assert_allclose(z, m * s + Ks * Zt / (s * (Zt + Ks)), rtol=1e-12)
+    a, b = Ks / s, Zt / s
+    # Re Z is tiny beside |Z| ~ m w at high frequency: compare on the scale of |Z|
+    np.testing.assert_allclose(z.real, imp.B_t * (Ks / w) ** 2 / np.abs(a + b) ** 2,
+                               rtol=1e-9, atol=1e-13 * np.max(np.abs(z)))
+
+
+def test_coupled_poles_equal_loop_poles(params, sweep):
+    """Z_actuator + Z_environment = 0 has the ideal loop's closed-loop poles."""
+    Z = fr.driving_point_impedance(params)
+    for i in range(0, sweep.loop.K_e.size, 97):
+        s = sweep.poles[i]
+        num = np.polyval(Z.num[0], s)
+        den = np.polyval(Z.den[0], s)
+        ze = sweep.loop.B_e[i] + sweep.loop.K_e[i] / s
+        assert np.all(np.abs(num / den + ze) <= 1e-6 * (np.abs(num / den) + np.abs(ze)))
+
+
+def test_passivity_ideal_and_control_ispassive(params):
+    pytest.importorskip("cvxopt")  # control.ispassive needs cvxopt
+    res = fr.passivity_ideal(params)
+    assert res.verdict == "passive" and res.bands == [] and res.stable
+    assert res.ispassive is True
+    # a negative impedance damping makes the port active: both tests must say so
+    bad = dataclasses.replace(params, impedance=dataclasses.replace(params.impedance, B_t=-1.0))
+    res_bad = fr.passivity_ideal(bad)
+    assert res_bad.verdict == "not passive" and res_bad.ispassive is False
