@@ -416,3 +416,68 @@ def test_cache_roundtrip_and_disabled(tmp_path):
     assert off.get(k) == (False, None)
     (tmp_path / "stage" / f"{k}.pkl").write_bytes(b"not a pickle")
     assert c.get(k) == (False, None)  # corrupt entry: recomputed, not trusted
+
+
+# ----------------------------------------------------------------------------- math
+
+
+LEDGER_LIKE = [
+    (r"\left(\frac{V_{1}}{A_{1}} + \frac{V_{2}}{A_{2}}\right) \beta_{e} D_{p}",
+     "( frac(V_(1), A_(1)) + frac(V_(2), A_(2)) ) beta_(e) D_(p)"),
+    (r"\dot{x}_{cyl} \leq \epsilon_3", 'dot(x)_("cyl") <= epsilon.alt_(3)'),
+    (r"\left[\begin{matrix}x_{load} - x_{e}\\\dot{x}_{load}\end{matrix}\right]",
+     '[ mat(delim: #none, x_("load") - x_(e); dot(x)_("load")) ]'),
+    (r"K_sx_{cyl}", 'K_(s) x_("cyl")'),
+    (r"a/b < c", "a \\/ b lt c"),
+    (r"\tilde{\theta}^{T} \Gamma^{-1}", "tilde(theta)^(T) Gamma^(- 1)"),
+]
+
+
+@pytest.mark.parametrize("latex, expected", LEDGER_LIKE)
+def test_latex_to_typst_against_hand_translation(latex, expected):
+    import typst
+
+    from hsea_analysis.report.texmath import latex_to_typst
+
+    got = latex_to_typst(latex)
+    assert got == expected
+    assert typst.compile(f"$ {got} $".encode(), ignore_system_fonts=True).startswith(b"%PDF")
+
+
+def test_latex_outside_subset_is_refused():
+    from hsea_analysis.report.texmath import UnsupportedLatex, latex_to_typst
+
+    for bad in (r"\frobnicate{x}", r"\begin{tikzpicture}x\end{tikzpicture}", r"\frac{a}{b"):
+        with pytest.raises(UnsupportedLatex):
+            latex_to_typst(bad)
+
+
+def test_check_blocks_render_in_both_formats(tmp_path):
+    """Printed and derived forms are typeset: MathML in HTML; typst math, mathtext or raw."""
+    import sympy as sp
+
+    from hsea_analysis.report.document import CheckBlock, Section
+    from hsea_analysis.report.html import render_html
+    from hsea_analysis.report.typst import compile_pdf, render_typst
+
+    V1, V2, A1, A2, b, D = sp.symbols("V_1 V_2 A_1 A_2 beta_e D_p", positive=True)
+    derived = sp.latex(b * D * (A1 / V1 + A2 / V2))
+    printed = r"\left(\frac{V_1}{A_1} + \frac{V_2}{A_2}\right)\beta_e D_p"
+    blocks = (
+        CheckBlock("eq3-alpha", (3,), "alpha = (V1/A1 + V2/A2) beta_e D_p", "erratum", "[¬Re]",
+                   printed, derived, "unit of the difference: m^3/rad ≠ N/rad", "survives"),
+        CheckBlock("weird", (1,), "a formula no converter knows", "untestable", "[?]",
+                   r"\frobnicate{x}", "", "none", ""),
+    )
+    sec = Section("ledger", "Verification ledger", blocks)
+    html = render_html("T", "S", [sec], "F")
+    assert html.count("<math") == 2 and "\\frobnicate" in html  # shown as escaped source
+    root = tmp_path / "typ"
+    root.mkdir()
+    src = render_typst("T", "S", [sec], root, "F")
+    assert "frac(A_(1), V_(1))" in src.replace(" ", "").replace("frac(A_(1),V_(1))",
+                                                                "frac(A_(1), V_(1))")
+    assert 'raw("\\\\frobnicate{x}")' in src or "math-" in src
+    text = re.sub(r"\s+", " ", "".join(p.extract_text() for p in PdfReader(
+        __import__("io").BytesIO(compile_pdf(src, root))).pages))
+    assert "eq3-alpha" in text and "alpha = (V1/A1 + V2/A2) beta_e D_p" in text

@@ -8,6 +8,7 @@ identical inputs.
 
 from __future__ import annotations
 
+import hashlib
 import html as _html
 import re
 
@@ -44,16 +45,30 @@ def _e(text: str) -> str:
 
 
 def latex_to_mathml(latex: str, display: str = "block") -> str:
-    """MathML for ``latex``; the escaped LaTeX source in <code> when it cannot be converted."""
+    """MathML for ``latex``.
+
+    The formula must lie in the LaTeX subset of :mod:`.texmath` (the same test the PDF
+    applies; latex2mathml would silently print unknown commands as text).  Outside it, the
+    mathtext rendering is inlined as SVG, and failing that the escaped source in <code>.
+    """
     from latex2mathml.converter import convert
+
+    from .figures import latex_to_svg
+    from .texmath import UnsupportedLatex, latex_to_typst
 
     if not latex.strip():
         return '<span class="small">—</span>'
     try:
-        out = convert(latex, display=display)
-    except Exception:  # latex2mathml raises assorted errors on unsupported input
-        return f'<code class="latex" title="not converted">{_e(latex)}</code>'
-    return out
+        latex_to_typst(latex)
+        return convert(latex, display=display)
+    except Exception:  # UnsupportedLatex, or latex2mathml's assorted parse errors
+        pass
+    svg = latex_to_svg(latex)
+    if svg is not None:
+        digest = hashlib.sha256(latex.encode()).hexdigest()[:10]
+        return (f'<span class="mathsvg" title="{_e(latex)}">'
+                f"{prefix_svg_ids(strip_svg_prolog(svg), f'm{digest}-')}</span>")
+    return f'<code class="latex" title="not typeset">{_e(latex)}</code>'
 
 
 def _cell(c: Cell, tag: str = "td") -> str:

@@ -37,57 +37,81 @@ def _t(text: str) -> str:
 
 
 class MathImages:
-    """LaTeX -> SVG files for the PDF, content-addressed, with an optional cache."""
+    """LaTeX formulas for the PDF: native Typst math when the converter handles the formula
+    and it compiles on its own, else a mathtext SVG image, else the source in monospace.
+
+    Each decision is cached (content-addressed by the formula and the tool versions).
+    """
 
     def __init__(self, root: Path, cache=None):
         self.root = Path(root)
         self.cache = cache
-        self.files: dict[str, str | None] = {}
+        self.done: dict[str, tuple[str, str | None]] = {}
 
-    def get(self, latex: str) -> str | None:
-        """File name (relative to root) of the typeset formula, or None if it cannot be."""
-        if latex in self.files:
-            return self.files[latex]
+    def _decide(self, latex: str) -> tuple[str, str | None]:
         import matplotlib
+        import typst
 
-        digest = hashlib.sha256(latex.encode()).hexdigest()[:24]
+        from .texmath import UnsupportedLatex, latex_to_typst
+
         key = None
-        svg = None
-        hit = False
         if self.cache is not None:
-            key = self.cache.key("mathtext", latex, matplotlib.__version__)
-            hit, svg = self.cache.get(key, kind="math")
-        if not hit:
+            key = self.cache.key("formula", latex, matplotlib.__version__, typst.__version__,
+                                 _converter_hash())
+            hit, value = self.cache.get(key, kind="math")
+            if hit:
+                return value
+        value: tuple[str, str | None]
+        try:
+            src = latex_to_typst(latex)
+            typst.compile(f"$ {src} $".encode(), ignore_system_fonts=True)
+            value = ("typst", src)
+        except (UnsupportedLatex, RuntimeError, ValueError, Exception):
             svg = latex_to_svg(latex)
-            if self.cache is not None:
-                self.cache.put(key, svg, kind="math")
-        name = None
-        if svg is not None:
-            name = f"math-{digest}.svg"
-            (self.root / name).write_text(svg, encoding="utf-8")
-        self.files[latex] = name
-        return name
+            value = ("svg", svg) if svg is not None else ("raw", None)
+        if self.cache is not None:
+            self.cache.put(key, value, kind="math")
+        return value
+
+    def get(self, latex: str) -> tuple[str, str | None]:
+        """``("typst", math source)``, ``("svg", file name)`` or ``("raw", None)``."""
+        if latex not in self.done:
+            kind, payload = self._decide(latex)
+            if kind == "svg":
+                name = f"math-{hashlib.sha256(latex.encode()).hexdigest()[:24]}.svg"
+                (self.root / name).write_text(payload, encoding="utf-8")
+                payload = name
+            self.done[latex] = (kind, payload)
+        return self.done[latex]
+
+
+def _converter_hash() -> str:
+    from .cache import module_source_hash
+
+    return module_source_hash("hsea_analysis.report.texmath", "hsea_analysis.report.figures")
 
 
 _SVG_WIDTH = re.compile(r'<svg[^>]*\bwidth="([0-9.]+)pt"')
 
 
-def _math(latex: str, images: MathImages, max_width_pt: float) -> str:
+def _math(latex: str, images: MathImages, max_width_pt: float, display: bool = True) -> str:
     if not latex.strip():
         return "[—]"
-    name = images.get(latex)
-    if name is None:
+    kind, payload = images.get(latex)
+    if kind == "typst":
+        return f"[#fit[$ {payload} $]]" if display else f"[${payload}$]"
+    if kind == "raw":
         return f"[#raw({typst_string(latex)})]"
     width = ""
-    m = _SVG_WIDTH.search((images.root / name).read_text(encoding="utf-8")[:2000])
+    m = _SVG_WIDTH.search((images.root / payload).read_text(encoding="utf-8")[:2000])
     if m and float(m.group(1)) > max_width_pt:
         width = ", width: 100%"
-    return f'[#box(image("{name}"{width}))]'
+    return f'[#box(image("{payload}"{width}))]'
 
 
 def _cell(c: Cell, images: MathImages, width_pt: float) -> str:
     if c.latex:
-        return _math(c.latex, images, width_pt)
+        return _math(c.latex, images, width_pt, display=False)
     if c.style == "mono":
         return f"[#text(font: \"DejaVu Sans Mono\", size: 6.5pt, {typst_string(c.text)})]"
     if c.style in _STYLE_TEXT:
@@ -180,6 +204,8 @@ def render_typst(title: str, subtitle: str, sections: list[Section], root: Path,
         '#set heading(numbering: "1.1")',
         "#set par(justify: false)",
         "#show figure: set block(breakable: false)",
+        "#let fit(body) = layout(size => { let w = measure(body).width; "
+        "if w > size.width { scale(size.width / w * 100%, reflow: true, body) } else { body } })",
         f"#align(center)[#text(size: 16pt, weight: \"bold\", {typst_string(title)})]",
         f"#align(center)[#text(size: 9pt, {typst_string(subtitle)})]",
         "#outline(depth: 1)",
