@@ -862,8 +862,13 @@ def _loop_rows(K_e, B_e, mg: Margins, bw, poles, routh, dt=None) -> list[dict]:
             row["routh_stable"] = bool(routh[i])
         if dt is not None:
             row["max_abs_z_pole"] = float(np.max(np.abs(poles[i])))
-        rows.append(row)
+        rows.append(_round_row(row))
     return rows
+
+
+def _round_row(row: dict, digits: int = 9) -> dict:
+    """Round the floats of a JSON row to ``digits`` significant digits (keeps summary.json small)."""
+    return {k: (float(f"{v:.{digits}g}") if isinstance(v, float) else v) for k, v in row.items()}
 
 
 def _num(x) -> float | None:
@@ -1202,3 +1207,295 @@ def passivity_statespace(sys: StateSpaceBatch, label: str = "", rel_tol: float =
     verdict = "passive" if stable and not bands else "not passive"
     isp = _ispassive(sys.to_control(0)) if use_control else None
     return PassivityResult(verdict, bands, float(np.min(re) / scale), stable, w, re, isp, label)
+
+
+# ============================================================================ the analysis
+
+PM_LIMIT_DEG = 30.0
+GM_LIMIT_DB = 6.0
+
+
+@dataclass(frozen=True)
+class BodeData:
+    """Frequency responses of the ideal loop at a few stiffnesses, for Bode plots.
+
+    ``w`` [rad/s]; ``K_e`` [N/m] and ``B_e`` [N s/m] per curve; ``L``, ``S``, ``T``,
+    ``Fs_Fr`` complex arrays of shape (curves, len(w)); ``L_sampled`` is the
+    1 kHz loop at the same points (``nan`` above the Nyquist frequency).
+    """
+
+    w: np.ndarray
+    K_e: np.ndarray
+    B_e: np.ndarray
+    L: np.ndarray
+    S: np.ndarray
+    T: np.ndarray
+    Fs_Fr: np.ndarray
+    L_sampled: np.ndarray
+    dt: float
+
+
+@dataclass(frozen=True)
+class FrequencyAnalysis:
+    """Results of :func:`analyse`; ``summary()`` is the ``frequency`` section of summary.json."""
+
+    params_title: str
+    ideal: IdealSweep
+    sampled: SampledSweep
+    passivity: PassivityResult
+    bode: BodeData
+    full_order: Any = None
+    robustness: Any = None
+    notes: tuple = ()
+
+    def summary(self) -> dict:
+        """JSON-ready ``frequency`` section (field names of issue 4)."""
+        fo = self.full_order
+        rb = self.robustness
+        pas = {"verdict": self.passivity.verdict,
+               "bands": [list(b) for b in self.passivity.bands],
+               "ideal": self.passivity.summary(),
+               "colgate_hogan": _colgate_hogan_text(self.passivity)}
+        if fo is not None and getattr(fo, "passivity", None):
+            pas["full_order"] = [p.summary() for p in fo.passivity]
+        return {
+            "ideal_inner_loop": self.ideal.rows,
+            "full_order": [] if fo is None else fo.rows,
+            "sampled": self.sampled.rows,
+            "passivity": pas,
+            "robustness": None if rb is None else rb.summary(),
+            "limits": {"phase_margin_deg": PM_LIMIT_DEG, "gain_margin_db": GM_LIMIT_DB},
+            "notes": list(self.notes) + ([] if fo is None else list(fo.notes)),
+            "ideal_extremes": _extremes(self.ideal.rows),
+            "sampled_extremes": _extremes(self.sampled.rows),
+        }
+
+    def checks(self) -> list[Check]:
+        """Ledger verdicts of the frequency analysis."""
+        out = [_check_stability(self), _check_margins(self), _check_ess(self),
+               _check_sampled(self), _check_passivity(self)]
+        if self.full_order is not None:
+            out += self.full_order.checks(self)
+        if self.robustness is not None:
+            out += self.robustness.checks()
+        return out
+
+
+def _extremes(rows: list[dict]) -> dict:
+    """Smallest margins over a sweep and where they occur."""
+    def arg(key, pick=min):
+        vals = [(r[key], r) for r in rows if r.get(key) is not None]
+        if not vals:
+            return None
+        v, r = pick(vals, key=lambda t: t[0])
+        return {"value": v, "K_e": r["K_e"], "B_e": r["B_e"]}
+
+    return {"min_phase_margin_deg": arg("phase_margin_deg"),
+            "min_gain_margin": arg("gain_margin"),
+            "min_disk_margin": arg("disk_margin"),
+            "min_delay_margin_s": arg("delay_margin_s"),
+            "max_real_pole": arg("max_real_pole", max),
+            "min_dominant_damping": arg("dominant_damping"),
+            "all_stable": all(r["stable"] for r in rows),
+            "n_points": len(rows)}
+
+
+def _colgate_hogan_text(p: PassivityResult) -> str:
+    if p.verdict == "passive":
+        return ("The port admittance is positive real, so (Colgate and Hogan) the loop stays "
+                "stable when coupled to any passive environment, whatever K_e >= 0, B_e >= 0.")
+    return ("The port admittance is not positive real" +
+            (f" (Re Y < 0 on {len(p.bands)} band(s))" if p.bands else " (unstable)") +
+            ": some passive environment destabilises the coupled system (Colgate and Hogan); "
+            "stability then depends on the environment and must be checked case by case.")
+
+
+def _bode_data(params: Params, K_e=None, B_e: float | None = None, w=None) -> BodeData:
+    K = np.geomspace(1e2, 1e9, 8) if K_e is None else np.asarray(K_e, float)
+    b = params.environment.B_e if B_e is None else float(B_e)
+    B = np.full(K.size, b)
+    w = np.geomspace(1e-1, 1e4, 600) if w is None else np.asarray(w, float)
+    loop = ideal_loop(params, K, B)
+    W = np.broadcast_to(w, (K.size, w.size)).copy()
+    sl = sampled_loop(params, K, B)
+    nyq = math.pi / sl.dt
+    Ls = np.full(W.shape, np.nan + 0j)
+    cols = w < nyq
+    Ls[:, cols] = sl.L.response(W[:, cols])
+    return BodeData(w, K, B, loop.L.response(W), loop.S.response(W), loop.T.response(W),
+                    loop.Fs_Fr.response(W), Ls, sl.dt)
+
+
+def analyse(params: Params, K_e=None, B_e_values=None, full_order: bool = True,
+            robustness: bool = True) -> FrequencyAnalysis:
+    """Frequency-domain analysis of the paper's loop over environment stiffness.
+
+    Parameters
+    ----------
+    params : Params
+        Parameter set; everything is computed from it.
+    K_e : array_like, optional
+        Stiffness sweep [N/m]; default :func:`default_K_e_grid` (241 points, 1e2-1e9).
+    B_e_values : sequence of float, optional
+        Dampings [N s/m]; default :func:`default_B_e_values`.
+    full_order, robustness : bool
+        Include the full-order loop and the robustness sweeps (when available).
+
+    Returns
+    -------
+    FrequencyAnalysis
+    """
+    ideal = ideal_sweep(params, K_e, B_e_values)
+    sampled = sampled_sweep(params, ideal)
+    pas = passivity_ideal(params)
+    notes = [
+        "Ideal inner loop (Proposition 1, x_cyl = x_c): L = G/Z_t broken at the force error E, "
+        "G = Z_e K_s/(Z_e + K_s); x_r = F_r/K_es is a feedforward and does not enter L.",
+        "Margins follow python-control's stability_margins: gain margin as a ratio (null when "
+        "infinite), phase margin in degrees at the gain crossover with the smallest |pm|.",
+        "Bandwidth is that of T = L/(1+L); F_s/F_r itself is biproper with high-frequency gain "
+        "K_s/K_es >= 1 (the feedforward acts through the spring at once), so it has none.",
+        "m_load enters the ideal loop through Z_e; the bulk moduli and the pump displacement "
+        "D_p do not appear in it at all (Proposition 1 removes the hydraulics).",
+        f"Sampled loop: dt = {params.run.dt:g} s, ZOH on x_c, spring force sampled at t_k^-, "
+        "impedance filter 1/Z_t by Tustin.",
+    ]
+    fo = None
+    if full_order:
+        fo = _full_order(params)
+    rb = None
+    if robustness:
+        rb = _robustness(params, ideal)
+    return FrequencyAnalysis(params.title, ideal, sampled, pas, _bode_data(params), fo, rb,
+                             tuple(notes))
+
+
+def _full_order(params: Params):
+    """Full-order loop analysis; defined below once :mod:`linearize` support is present."""
+    return None
+
+
+def _robustness(params: Params, ideal: IdealSweep):
+    return None
+
+
+# ----------------------------------------------------------------------------- checks
+
+
+def _fmt(x, unit="", digits=4):
+    return "n/a" if x is None else f"{x:.{digits}g}{unit}"
+
+
+def _check_stability(a: FrequencyAnalysis) -> Check:
+    rows = a.ideal.rows
+    ex = _extremes(rows)
+    agree = all(r["stable"] == r["routh_stable"] for r in rows)
+    ok = ex["all_stable"] and agree
+    mrp = ex["max_real_pole"]
+    return Check(
+        id="freq-thm1-ideal-stability", equations=(26, 27, 31, 33),
+        claim="Theorem 1: with x_c = x_r + x_p and the impedance filter (26), the force error "
+              "converges for any environment (implicitly: the ideal loop is stable for every K_e).",
+        verdict="confirmed" if ok else "gap",
+        derived=r"Z_t Z_e + K_s (Z_t + Z_e) \text{ Hurwitz}",
+        evidence=(f"{ex['n_points']} points, K_e in [{min(r['K_e'] for r in rows):.3g}, "
+                  f"{max(r['K_e'] for r in rows):.3g}] N/m, B_e in "
+                  f"{sorted({r['B_e'] for r in rows})} N s/m: all stable = {ex['all_stable']}; "
+                  f"largest real part of a closed-loop pole {_fmt(mrp and mrp['value'], ' 1/s')} "
+                  f"(K_e = {_fmt(mrp and mrp['K_e'])} N/m); Routh-Hurwitz agrees with the "
+                  f"poles at every point: {agree}."),
+        consequence=("The ideal loop is stable for every stiffness swept, as Theorem 1 needs; "
+                     "it is a quartic with positive coefficients whose Hurwitz determinants stay "
+                     "positive." if ok else
+                     "Theorem 1's convergence fails where the ideal loop is unstable."),
+        section="frequency")
+
+
+def _check_margins(a: FrequencyAnalysis) -> Check:
+    ex = _extremes(a.ideal.rows)
+    pm = ex["min_phase_margin_deg"]
+    gm = ex["min_gain_margin"]
+    dm = ex["min_disk_margin"]
+    gm_db = None if gm is None else 20 * math.log10(gm["value"])
+    low_pm = pm is not None and pm["value"] < PM_LIMIT_DEG
+    low_gm = gm_db is not None and gm_db < GM_LIMIT_DB
+    n_low = sum(1 for r in a.ideal.rows if r["phase_margin_deg"] is not None
+                and r["phase_margin_deg"] < PM_LIMIT_DEG)
+    zmin = ex["min_dominant_damping"]
+    return Check(
+        id="freq-robust-stiffness-margins", equations=(26, 35),
+        claim="Introduction and Remark 3: the method is robust with respect to uncertainty in "
+              "the environment stiffness.",
+        verdict="gap" if (low_pm or low_gm) else "confirmed",
+        derived=r"L(s) = \frac{K_s Z_e}{Z_t (Z_e + K_s)}",
+        evidence=(f"smallest phase margin {_fmt(pm and pm['value'], ' deg')} at K_e = "
+                  f"{_fmt(pm and pm['K_e'])} N/m, B_e = {_fmt(pm and pm['B_e'])} N s/m; "
+                  f"{n_low} of {len(a.ideal.rows)} points below {PM_LIMIT_DEG:g} deg; gain "
+                  f"margin {'infinite everywhere' if gm is None else _fmt(gm_db, ' dB')}; "
+                  f"smallest disk margin {_fmt(dm and dm['value'])}; least damping of the "
+                  f"dominant pair {_fmt(zmin and zmin['value'])}."),
+        consequence=("Stability holds for every K_e but the margins are small: with (35) the "
+                     "loop crosses over where |Z_t| = K_s and Z_t's phase is near 160 deg, so "
+                     "the paper's robustness is nominal stability, not a margin; the design gives "
+                     "no guarantee against unmodelled lag (sampling, the real inner loop)."
+                     if (low_pm or low_gm) else
+                     "The ideal loop keeps at least the usual margins over the whole sweep."),
+        section="frequency")
+
+
+def _check_ess(a: FrequencyAnalysis) -> Check:
+    loop = a.ideal.loop
+    n = loop.K_e.size
+    e0 = np.abs(loop.E_Fr.response(np.zeros(n), rows=np.arange(n)))
+    ok = bool(np.all(e0 < 1e-9))
+    return Check(
+        id="freq-eq33-dc-error", equations=(28, 29, 33, 34),
+        claim="With x_r = F_r/K_es + x_e and K_es = K_e K_s/(K_e + K_s), e_ss -> 0.",
+        verdict="confirmed" if ok else "erratum",
+        derived=r"\frac{E}{F_r}(0) = \frac{Z_t(0)\,(K_{es}K_s + K_e(K_{es} - K_s))}"
+                r"{K_{es}\,\chi(0)} = 0",
+        evidence=f"max |E/F_r(0)| over {n} points = {float(e0.max()):.3g} (x_e = 0).",
+        consequence="The static force error of the ideal loop vanishes for every K_e when the "
+                    "true K_es is used in (28).",
+        section="frequency")
+
+
+def _check_sampled(a: FrequencyAnalysis) -> Check:
+    rows = a.sampled.rows
+    ex = _extremes(rows)
+    pm = ex["min_phase_margin_deg"]
+    dpm = [r["delta_phase_margin_deg"] for r in rows if r["delta_phase_margin_deg"] is not None]
+    gm = ex["min_gain_margin"]
+    dmin = ex["min_delay_margin_s"]
+    ok = ex["all_stable"]
+    return Check(
+        id="freq-sampled-1khz", equations=(26, 27),
+        claim="Section 4.1: the controller runs at the fundamental sample time 0.001 s; the "
+              "continuous-time proof is taken to carry over.",
+        verdict="confirmed" if ok else "gap",
+        evidence=(f"dt = {a.sampled.loop.dt:g} s (ZOH, Tustin filter): all stable = {ok}; "
+                  f"smallest phase margin {_fmt(pm and pm['value'], ' deg')}; phase margin lost "
+                  f"to sampling between {_fmt(-max(dpm) if dpm else None, ' deg')} and "
+                  f"{_fmt(-min(dpm) if dpm else None, ' deg')}; the sampled loop gains a finite "
+                  f"gain margin, smallest {_fmt(gm and 20 * math.log10(gm['value']), ' dB')}; "
+                  f"smallest delay margin {_fmt(dmin and dmin['value'], ' s')} = "
+                  f"{_fmt(dmin and dmin['value'] / a.sampled.loop.dt, ' samples')}."),
+        consequence=("At 1 kHz the ideal loop stays stable over the sweep, with a few degrees "
+                     "less phase margin than in continuous time." if ok else
+                     "Sampling destabilises the loop for part of the sweep."),
+        section="frequency")
+
+
+def _check_passivity(a: FrequencyAnalysis) -> Check:
+    p = a.passivity
+    return Check(
+        id="freq-port-passivity-ideal", equations=(26, 27, 30),
+        claim="The controller interacts safely with an unknown environment (title, Remark 3).",
+        verdict="confirmed" if p.verdict == "passive" else "gap",
+        derived=r"Z(s) = m_{load}s + \frac{K_s Z_t}{s\,(Z_t + K_s)},\quad "
+                r"\mathrm{Re}\,Z(j\omega) = \frac{B_t K_s^2/\omega^2}{|K_s/j\omega + Z_t/j\omega|^2}",
+        evidence=(f"port admittance Y = 1/Z: stable = {p.stable}; min Re Y/max|Y| = "
+                  f"{p.min_re:.3g}; bands with Re Y < 0: {p.bands or 'none'}; "
+                  f"control.ispassive: {p.ispassive}."),
+        consequence=_colgate_hogan_text(p),
+        section="frequency")

@@ -1,0 +1,1 @@
+"""Figures: result objects -> matplotlib figures; plots only draw, never compute."""
