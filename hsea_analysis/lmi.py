@@ -26,7 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 import scipy.linalg as sla
@@ -1320,6 +1320,34 @@ def _get(sim, *names):
     return None
 
 
+def _iter_runs(obj, depth=0):
+    if depth > 3 or obj is None:
+        return
+    if _get(obj, "t") is not None and _get(obj, "x") is not None:
+        yield obj
+        return
+    if isinstance(obj, dict):
+        vals = list(obj.values())
+    elif isinstance(obj, (list, tuple)):
+        vals = list(obj)
+    else:
+        vals = [getattr(obj, n) for n in ("runs", "results", "scenarios", "traces")
+                if hasattr(obj, n)]
+    for v in vals:
+        yield from _iter_runs(v, depth + 1)
+
+
+def _find_run(obj, scenarios: tuple[str, ...]):
+    """First non-failed C1 run of the preferred scenario inside a simulation analysis."""
+    runs = [r for r in _iter_runs(obj) if not bool(_get(r, "failed"))
+            and _get(r, "controller") in (None, "C1")]
+    for sc in scenarios:
+        for r in runs:
+            if _get(r, "scenario") == sc:
+                return r
+    return None
+
+
 def _from_simulation(sim, params: Params) -> dict:
     """Pull t, z1, phi and theta~ out of a simulation result (mapping or object).
 
@@ -1649,6 +1677,10 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
     bounds = ultimate_bounds(params)
     if isinstance(simulation, dict) and ("position" in simulation or "adaptation" in simulation):
         sim_pos, sim_ad = simulation.get("position"), simulation.get("adaptation")
+    elif simulation is not None and _get(simulation, "t") is None:
+        # an analysis object holding several runs (e.g. the report's simulation stage)
+        sim_pos = _find_run(simulation, ("known", "rigid"))
+        sim_ad = _find_run(simulation, ("adaptive",))
     else:
         sim_pos = sim_ad = simulation
     sim = _from_simulation(sim_pos, params) if sim_pos is not None else {}

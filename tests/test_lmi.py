@@ -321,9 +321,17 @@ def test_ideal_adaptation_agrees_with_simulator():
 # ----------------------------------------------------------------------------- analysis
 
 
-def test_analyse_summary_fields_and_verdicts_follow_the_parameters():
-    kw = dict(k1_values=[50.0, 100.0], K_range=(1e3, 1e5))
-    res = lmi.analyse(P0, **kw)
+_FAST = dict(k1_values=[50.0, 100.0, 1000.0], K_range=(1e3, 1e5))
+
+
+@pytest.fixture(scope="module")
+def analysis():
+    return lmi.analyse(P0, **_FAST)
+
+
+def test_analyse_summary_fields_and_verdicts_follow_the_parameters(analysis):
+    kw = _FAST
+    res = analysis
     s = res.summary()
     for key in ("certified_decay_rate", "paper_decay_rate", "identity_P_decay_rate",
                 "reverified"):
@@ -356,3 +364,31 @@ def test_input_errors_name_the_argument():
         lmi.excitation(np.linspace(0, 1, 10), np.ones((10, 2)), 5.0)
     with pytest.raises(ValueError, match="not certified stable"):
         lmi.max_decay_rate(np.eye(2))
+
+
+def test_analyse_uses_simulation_runs(analysis):
+    """Runs inside a simulation analysis are found; the bound comparison uses the known run."""
+    simulate = pytest.importorskip("hsea_analysis.simulate")
+    known = simulate.simulate(P0, "C1", "known", continuous=True, beta_c=P0.plant.beta_e,
+                              drc_robust="printed", t_final=3.0)
+    adaptive = simulate.simulate(P0, "C1", "adaptive", continuous=True, t_final=3.0)
+    holder = {"runs": [adaptive, known]}
+    res = lmi.analyse(P0, simulation=holder, **_FAST)
+    vs = res.summary()["prop1"]["ultimate_bound"]["vs_simulation"]
+    assert vs["robust_term"] == "printed k3s2" and vs["beta_matched"]
+    assert vs["max_abs_z1_whole_run_m"] <= res.bounds.cascade_printed
+    assert res.adaptation_source.startswith("simulation")
+    np.testing.assert_allclose(res.adaptation_traj["K_e_hat"], adaptive.K_e_hat)
+
+
+def test_figures_draw_the_result_arrays(analysis):
+    from hsea_analysis.plots import lmi as plots
+
+    figs = plots.figures(analysis)
+    slugs = [s for s, _, _ in figs]
+    assert slugs == ["lmi-decay-rate-vs-k1", "lmi-robust-K_e", "lmi-excitation"]
+    ax = figs[0][2].axes[0]
+    lmi_line = [ln for ln in ax.get_lines() if ln.get_label().startswith("LMI")][0]
+    np.testing.assert_array_equal(lmi_line.get_ydata(), analysis.k1_sweep["lmi"])
+    ax2 = figs[1][2].axes[0]
+    np.testing.assert_array_equal(ax2.get_lines()[0].get_ydata(), analysis.abscissa_grid)
