@@ -53,7 +53,8 @@ def _zero(e) -> bool:
 
 
 def _res(e) -> sp.Expr:
-    return sp.factor(sp.cancel(sp.together(sp.expand(e))))
+    """Canonical residual: cancelled to one fraction, then factored."""
+    return sp.factor(sp.cancel(e))
 
 
 def _values(params: Params) -> dict[sp.Symbol, float]:
@@ -1032,13 +1033,15 @@ def check_ids() -> list[str]:
     return [r[0] for r in _REGISTRY]
 
 
-def run_checks(params: Params) -> list[Check]:
+def run_checks(params: Params, ids=None) -> list[Check]:
     """Compute every ledger entry of the symbolic and units sections.
 
     Parameters
     ----------
     params : Params
         Parameter set; numeric evidence is evaluated at its values.
+    ids : iterable of str, optional
+        Compute only these checks (default: all).
 
     Returns
     -------
@@ -1048,15 +1051,19 @@ def run_checks(params: Params) -> list[Check]:
     """
     if not isinstance(params, Params):
         raise ValueError(f"params must be a hsea_analysis.params.Params; got {type(params).__name__}")
+    want = None if ids is None else set(ids)
     out: list[Check] = []
     for id_, eqs, claim, section, fn in _REGISTRY:
+        if want is not None and id_ not in want:
+            continue
         try:
             r = fn(params)
             out.append(Check(id=id_, equations=eqs, claim=claim, section=section, **r))
         except Exception as exc:
             out.append(Check(id=id_, equations=eqs, claim=claim, section=section,
                              verdict="untestable", error=f"{type(exc).__name__}: {exc}"))
-    out.extend(_unit_checks(params))
+    if want is None or any(i.startswith("units-") for i in want):
+        out.extend(c for c in _unit_checks(params) if want is None or c.id in want)
     return out
 
 

@@ -1,0 +1,163 @@
+"""Tests of the ledger: coverage, computed verdicts, mutation sensitivity, error handling."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import sympy as sp
+
+from hsea_analysis import cli, ledger
+from hsea_analysis import paper_eqs as pe
+from hsea_analysis import symbolic as sy
+from hsea_analysis import symbols as S
+from hsea_analysis.checks import VERDICTS
+from hsea_analysis.params import paper_params
+
+
+@pytest.fixture(scope="module")
+def checks():
+    return {c.id: c for c in ledger.run_checks(paper_params())}
+
+
+def _verdict(pid):
+    (c,) = ledger.run_checks(paper_params(), ids=[pid])
+    assert not c.error, c.error
+    return c.verdict
+
+
+def test_every_check_ran_and_ids_unique(checks):
+    cs = list(checks.values())
+    assert len(cs) == len({c.id for c in cs})
+    assert all(not c.error for c in cs), [(c.id, c.error) for c in cs if c.error]
+    assert all(c.verdict in VERDICTS for c in cs)
+    assert all(c.evidence for c in cs)
+
+
+def test_covers_every_numbered_equation_and_the_propositions(checks):
+    covered = {e for c in checks.values() for e in c.equations}
+    assert set(range(1, 40)) <= covered
+    assert {"prop1", "prop2", "theorem1"} <= set(checks)
+
+
+def test_known_findings(checks):
+    expect = {
+        "eq3-alpha": "erratum", "eq4-beta": "erratum", "eq5-varphi": "erratum",
+        "eq7-volume-range": "erratum", "eq8-states": "erratum", "eq11-x5eq": "erratum",
+        "eq12-z3dot": "erratum", "eq13-law": "confirmed", "eq14-conditions": "erratum",
+        "eq16-cross-terms": "gap", "eq17-bound": "confirmed", "eq24-Vdot": "erratum",
+        "prop2": "gap", "eq31-Fs": "erratum", "eq34-ess": "erratum", "theorem1": "gap",
+        "eq33-char-poly": "confirmed", "eq37-pid-sign": "erratum", "eq38-pid-sign": "erratum",
+        "eq36-k3s2": "erratum", "units-eq3": "erratum", "units-eq11": "erratum",
+        "units-eq36": "erratum", "units-eq4": "confirmed", "eq18-28-29-static": "confirmed",
+    }
+    got = {k: checks[k].verdict for k in expect}
+    assert got == expect
+    for k, v in expect.items():
+        if v == "erratum":
+            assert checks[k].derived, k
+
+
+MUTATIONS = [
+    # (attribute, new value (callable on the old), check id, verdict before, verdict after)
+    ("eq3_alpha", lambda old: sy.derive_hydraulics().alpha, "eq3-alpha", "erratum", "confirmed"),
+    ("eq4_beta", lambda old: -old, "eq4-beta", "erratum", "confirmed"),
+    ("eq5_varphi", lambda old: -old, "eq5-varphi", "erratum", "confirmed"),
+    ("eq7_V_Bmax", lambda old: old.subs(S.x_lim2, S.x_lim1), "eq7-volume-range", "erratum",
+     "confirmed"),
+    ("eq8_rhs", lambda old: tuple(e.subs(pe.B_load, S.B_e) for e in old), "eq8-states",
+     "erratum", "confirmed"),
+    ("eq12_z3dot", lambda old: old.subs(S.x_v, S.x4), "eq12-z3dot", "erratum", "confirmed"),
+    ("eq13_w_a", lambda old: old.subs(S.beta, -S.beta), "eq13-law", "confirmed", "erratum"),
+    ("eq9_x4eq", lambda old: old.subs(S.k1, -S.k1), "eq9-z2", "confirmed", "erratum"),
+    ("eq17_bound", lambda old: old.subs(S.eps3, -S.eps3), "eq17-bound", "confirmed", "erratum"),
+    ("eq29_K_es", lambda old: S.K_e + S.K_s, "eq18-28-29-static", "confirmed", "erratum"),
+    ("eq24_relation", lambda old: sp.LessThan(old.lhs, 0), "eq24-Vdot", "erratum", "confirmed"),
+    ("prop2_pe_signal", lambda old: sp.Matrix([S.x_load - S.x_e, S.xdot_load]), "prop2", "gap",
+     "confirmed"),
+    ("eq31_F_s", lambda old: old.subs(S.X_e, -S.X_e).subs(S.k_e, S.K_e), "eq31-Fs", "erratum",
+     "confirmed"),
+    ("eq34_e_ss", lambda old: old.subs(S.x_e, -S.x_e), "eq34-ess", "erratum", "confirmed"),
+    ("eq34_e_ss", lambda old: old.subs(S.x_e, -S.x_e), "theorem1", "gap", "confirmed"),
+    ("eq37_error", lambda old: -old, "eq37-pid-sign", "erratum", "confirmed"),
+    ("eq38_error", lambda old: -old, "eq38-pid-sign", "erratum", "confirmed"),  # p(0) ~ k_i e
+    ("eq22_theta_tilde_dot", lambda old: -old, "eq22-gradient", "confirmed", "erratum"),
+    ("eq29_K_es", lambda old: S.K_e * S.K_s / (S.K_e - S.K_s), "eq18-28-29-static", "confirmed",
+     "erratum"),
+    ("eq15_V3", lambda old: old - S.z3**2, "eq15-V3", "confirmed", "erratum"),
+    ("eq1_load", lambda old: sp.Eq(old.lhs + S.K_e * S.x_load, 0), "eq1-newton", "confirmed",
+     "erratum"),
+    ("eq3_alpha", lambda old: sy.derive_hydraulics().alpha, "units-eq3", "erratum", "confirmed"),
+    ("eq36_k3s2", lambda old: S.k3s2, "units-eq36", "erratum", "confirmed"),
+    ("eq26_Z_t", lambda old: old.subs(S.B_t, -S.B_t), "eq25-27-impedance", "confirmed", "erratum"),
+    ("eq35_Z_t", lambda old: old.subs(S.s, -S.s), "eq35-loop", "confirmed", "erratum"),
+    ("eq39_d1", lambda old: 2 * old, "eq39-d1", "confirmed", "untestable"),
+    ("eq16_line1", lambda old: old + S.z1 * S.z2 + S.z2 * S.z3 / S.m_cyl
+     + (S.k2 - S.k2 / S.m_cyl) * S.z2**2 + 2 * S.d1 * S.z3 - S.k3s2 * S.z3**2 - S.k3s2 * S.z3,
+     "eq16-cross-terms", "gap", "confirmed"),
+]
+
+
+@pytest.mark.parametrize("attr, mutate, cid, before, after", MUTATIONS,
+                         ids=[f"{m[0]}->{m[2]}" for m in MUTATIONS])
+def test_mutation_changes_verdict(monkeypatch, checks, attr, mutate, cid, before, after):
+    assert checks[cid].verdict == before
+    monkeypatch.setattr(pe, attr, mutate(getattr(pe, attr)))
+    assert _verdict(cid) == after
+
+
+def test_mutation_of_both_pid_terms_confirms_38(monkeypatch):
+    monkeypatch.setattr(pe, "eq38_error", -pe.eq38_error)
+    monkeypatch.setattr(pe, "eq38_error_rate", -pe.eq38_error_rate)
+    assert _verdict("eq38-pid-sign") == "confirmed"
+
+
+def test_verdicts_follow_the_parameter_file():
+    p = paper_params().replace("environment", x_e=0.005)
+    cs = {c.id: c for c in ledger.run_checks(p, ids=["eq1-newton", "theorem1"])}
+    assert cs["eq1-newton"].verdict == "erratum"
+    assert "= 0 N" not in cs["theorem1"].evidence
+    p2 = paper_params().replace("drc", k3s2=3.0e8)
+    assert _verdict_p(p2, "eq36-values") == "untestable"
+
+
+def _verdict_p(p, pid):
+    (c,) = ledger.run_checks(p, ids=[pid])
+    return c.verdict
+
+
+def test_failing_computation_is_reported_not_raised(monkeypatch, tmp_path):
+    def boom(*a, **k):
+        raise RuntimeError("injected failure")
+    monkeypatch.setattr(sy, "hurwitz_delta3_certificate", boom)
+    cs = ledger.run_checks(paper_params(), ids=["eq33-char-poly", "theorem1", "eq3-alpha"])
+    bad = [c for c in cs if c.error]
+    assert {c.id for c in bad} >= {"eq33-char-poly", "theorem1"}
+    assert all("injected failure" in c.error for c in bad)
+    out = tmp_path / "l.json"
+    assert cli.main(["check", "--json", str(out)]) == 1
+
+
+def test_json_and_table(tmp_path, checks):
+    path = tmp_path / "sub" / "ledger.json"
+    ledger.write_ledger_json(list(checks.values()), path)
+    data = json.loads(path.read_text())
+    assert [c["id"] for c in data["checks"]] == list(checks)
+    for c in data["checks"]:
+        assert isinstance(c["equations"], list) and all(isinstance(e, int) for e in c["equations"])
+        assert set(c) >= {"id", "equations", "claim", "verdict", "derived", "evidence",
+                          "consequence", "printed", "section", "error"}
+    text = ledger.format_ledger(list(checks.values()))
+    assert "eq3-alpha" in text and "[x_1, x_c" in text.replace("\n", " ") or "x_1" in text
+    assert f"{len(checks)} checks" in text
+
+
+def test_cli_check_exit_zero(tmp_path):
+    out = tmp_path / "l.json"
+    assert cli.main(["check", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["checks"]
+
+
+def test_run_checks_rejects_non_params():
+    with pytest.raises(ValueError, match="Params"):
+        ledger.run_checks({"plant": 1})
