@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
+from numba import njit
 
 from .checks import Check
 from .params import Params
@@ -77,31 +78,42 @@ def _horner(c: np.ndarray, s: np.ndarray, deriv: bool = False):
     return (p, dp) if deriv else p
 
 
-def _jw_split(c: np.ndarray):
-    """Real polynomials in w (highest power first) of ``Re c(jw)`` and ``Im c(jw)``."""
-    d = c.shape[1] - 1
-    k = np.arange(d, -1, -1)  # power of s of each column
-    re = np.where(k % 2 == 0, c * np.where((k // 2) % 2 == 0, 1.0, -1.0), 0.0)
-    im = np.where(k % 2 == 1, c * np.where(((k - 1) // 2) % 2 == 0, 1.0, -1.0), 0.0)
-    return re, im
+@njit(cache=True)
+def _rational_jw_kernel(num, den, w, rows, deriv, h, dh):  # pragma: no cover - compiled
+    """``h = num(jw)/den(jw)`` (and ``dh/dw``) by complex Horner; ``rows[i]`` picks the
+    coefficient row of ``w[i, :]``."""
+    n, m = w.shape
+    pn = num.shape[1]
+    pd = den.shape[1]
+    for i in range(n):
+        r = rows[i]
+        for k in range(m):
+            s = 1j * w[i, k]
+            N = num[r, 0] + 0j
+            dN = 0j
+            for c in range(1, pn):
+                if deriv:
+                    dN = dN * s + N
+                N = N * s + num[r, c]
+            D = den[r, 0] + 0j
+            dD = 0j
+            for c in range(1, pd):
+                if deriv:
+                    dD = dD * s + D
+                D = D * s + den[r, c]
+            h[i, k] = N / D
+            if deriv:
+                dh[i, k] = 1j * (dN * D - N * dD) / (D * D)
 
 
-def _real_horner(c: np.ndarray, x: np.ndarray, deriv: bool):
-    p = np.zeros(x.shape) + c[:, :1]
-    dp = np.zeros(x.shape) if deriv else None
-    for k in range(1, c.shape[1]):
-        if deriv:
-            dp = dp * x + p
-        p = p * x + c[:, k:k + 1]
-    return p, dp
-
-
-def _eval_jw(c: np.ndarray, w: np.ndarray, deriv: bool):
-    """``c(jw)`` and ``d c(jw)/dw`` with real arithmetic (even and odd parts separately)."""
-    re, im = _jw_split(c)
-    r, dr = _real_horner(re, w, deriv)
-    i, di = _real_horner(im, w, deriv)
-    return r + 1j * i, (dr + 1j * di) if deriv else None
+def _rational_jw(num, den, w, rows, deriv):
+    """Continuous-time response of a rational batch through :func:`_rational_jw_kernel`."""
+    w = np.ascontiguousarray(w, dtype=float)
+    h = np.empty(w.shape, complex)
+    dh = np.empty(w.shape if deriv else (1, 1), complex)
+    _rational_jw_kernel(np.ascontiguousarray(num, float), np.ascontiguousarray(den, float), w,
+                        np.ascontiguousarray(rows, np.int64), deriv, h, dh)
+    return h, (dh if deriv else None)
 
 
 def _polymul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -153,17 +165,26 @@ class RationalBatch:
         Coefficients, highest power first, one row per parameter point.
     dt : float or None
         Sample time in s for a discrete-time batch; ``None`` for continuous time.
+    engine : {"numba", "numpy"}
+        How continuous-time responses are evaluated: a compiled Horner kernel
+        (default) or numpy array Horner; both give the same numbers to rounding.
     """
 
     num: np.ndarray
     den: np.ndarray
     dt: float | None = None
+    engine: str = "numba"
+
+    def __post_init__(self):
+        if self.engine not in ("numba", "numpy"):
+            raise ValueError(f"engine must be 'numba' or 'numpy'; got {self.engine!r}")
 
     @property
     def n(self) -> int:
         return self.den.shape[0]
 
     def _var(self, w):
+        """The transform variable at ``w`` and its derivative d/dw."""
         if self.dt is None:
             return 1j * w, 1j * np.ones_like(w)
         z = np.exp(1j * w * self.dt)
@@ -174,20 +195,22 @@ class RationalBatch:
 
         With ``deriv`` also returns ``dH/dw``.
         """
-        num, den = (self.num, self.den) if rows is None else (self.num[rows], self.den[rows])
         w = np.asarray(w, dtype=float)
         flat = w.ndim == 1
         if flat:
             w = w[:, None]
-        if self.dt is None:
-            N, dN = _eval_jw(num, w, deriv)
-            D, dD = _eval_jw(den, w, deriv)
-        else:
-            s, ds = self._var(w)
-            N, dN = _horner(num, s, True) if deriv else (_horner(num, s), None)
-            D, dD = _horner(den, s, True) if deriv else (_horner(den, s), None)
-            if deriv:
-                dN, dD = dN * ds, dD * ds
+        if self.dt is None and self.engine == "numba":
+            idx = np.arange(self.n) if rows is None else np.asarray(rows)
+            h, dh = _rational_jw(self.num, self.den, w, idx, deriv)
+            if not deriv:
+                return h[:, 0] if flat else h
+            return (h[:, 0], dh[:, 0]) if flat else (h, dh)
+        num, den = (self.num, self.den) if rows is None else (self.num[rows], self.den[rows])
+        s, ds = self._var(w)
+        N, dN = _horner(num, s, True) if deriv else (_horner(num, s), None)
+        D, dD = _horner(den, s, True) if deriv else (_horner(den, s), None)
+        if deriv:
+            dN, dD = dN * ds, dD * ds
         with np.errstate(all="ignore"):
             h = N / D
             if not deriv:
@@ -365,7 +388,17 @@ def _grid(batch, base_points_per_decade: int = 30) -> np.ndarray:
     extra = (w0[:, :, None] + offs * sig[:, :, None]).reshape(batch.n, -1)
     extra = np.where((extra > lo) & (extra < hi), extra, lo)
     g = np.concatenate([np.broadcast_to(base, (batch.n, base.size)), extra], axis=1)
-    return np.sort(g, axis=1)
+    g = np.sort(g, axis=1)
+    # move repeated points (a pole and a zero, or a conjugate pair, at one frequency) to the
+    # geometric mean of their neighbours, so that the grid is strictly increasing
+    for _ in range(4):
+        dup = np.zeros(g.shape, bool)
+        dup[:, 1:-1] = g[:, 1:-1] <= g[:, :-2]
+        if not dup.any():
+            break
+        mid = np.sqrt(g[:, :-2] * g[:, 2:])
+        g[:, 1:-1] = np.where(dup[:, 1:-1], mid, g[:, 1:-1])
+    return g
 
 
 def _brackets(f: np.ndarray):
@@ -499,22 +532,48 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
     """
     n = batch.n
     g = _grid(batch) if grid is None else np.asarray(grid, float)
-    H, dH = batch.response(g, deriv=True)
-    hr, hi, dr, di = H.real, H.imag, dH.real, dH.imag
+    H = batch.response(g)
+    hr, hi = H.real, H.imag
     mag2 = hr * hr + hi * hi
+    p2 = (1 + hr) ** 2 + hi * hi  # |1 + L|^2
+    with np.errstate(all="ignore"):
+        q2 = ((1 - hr) ** 2 + hi * hi) / p2  # 4 |S - 1/2|^2
 
-    def resp(rows, w):
-        return batch.response(w, rows=rows)
+    # --- brackets of the four kinds of root, all refined together
+    r0, j0 = _brackets(mag2 - 1.0)          # gain crossovers |L| = 1
+    r1, j1 = _brackets(hi)                  # real-axis crossings Im L = 0
+    r2, j2 = _local_extrema(p2, minima=True)   # interior minima of |1 + L|
+    r3, j3 = _local_extrema(q2, minima=False)  # interior maxima of |S - 1/2|
+    rows = np.concatenate([r0, r1, r2, r3])
+    kind = np.concatenate([np.full(r0.size, 0), np.full(r1.size, 1), np.full(r2.size, 2),
+                           np.full(r3.size, 3)])
+    lo = np.concatenate([g[r0, j0], g[r1, j1], g[r2, j2 - 1], g[r3, j3 - 1]])
+    hi_ = np.concatenate([g[r0, j0 + 1], g[r1, j1 + 1], g[r2, j2 + 1], g[r3, j3 + 1]])
 
-    def resp_d(rows, w):
-        return batch.response(w, rows=rows, deriv=True)
+    def fun(rr, w, kk=kind):
+        h, dh = batch.response(w, rows=rr, deriv=True)
+        with np.errstate(all="ignore"):
+            a = np.abs(h)
+            f0 = np.log(a)
+            f1 = h.imag / a
+            f2 = np.real(np.conj(1 + h) * dh)
+            f3 = np.real(-dh / (1 - h)) - np.real(dh / (1 + h))
+        return np.select([kk == 0, kk == 1, kk == 2], [f0, f1, f2], f3)
+
+    f_lo = fun(rows, lo)
+    f_hi = fun(rows, hi_)
+    good = np.sign(f_lo) * np.sign(f_hi) < 0
+    good &= np.where(kind == 2, f_lo < 0, True) & np.where(kind == 3, f_lo > 0, True)
+    rows, kind, lo, hi_, f_lo = rows[good], kind[good], lo[good], hi_[good], f_lo[good]
+    w_root = _bisect(lambda rr, w: fun(rr, w, kind), rows, lo, hi_, f_lo)
+    h_root = batch.response(w_root, rows=rows)
+
+    def pick(k):
+        m = kind == k
+        return rows[m], w_root[m], h_root[m]
 
     # --- gain crossovers |L| = 1
-    with np.errstate(all="ignore"):
-        fg = mag2 - 1.0
-    r, j = _brackets(fg)
-    wc = _bisect(lambda rr, w: np.log(np.abs(resp(rr, w))), r, g[r, j], g[r, j + 1], fg[r, j])
-    Lc = resp(r, wc)
+    r, wc, Lc = pick(0)
     ok = np.isfinite(Lc) & (np.abs(np.log(np.abs(Lc))) < 1e-6)
     r_gc, wc, Lc = r[ok], wc[ok], Lc[ok]
     pm_all = np.remainder(np.angle(Lc, deg=True), 360.0) - 180.0
@@ -531,17 +590,12 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
     n_gc = np.bincount(r_gc, minlength=n)
 
     # --- phase crossovers Im L = 0 with Re L <= 0
-    with np.errstate(all="ignore"):
-        fp = hi
-    r, j = _brackets(fp)
-    w180 = _bisect(lambda rr, w: (lambda h: h.imag / np.abs(h))(resp(rr, w)), r,
-                   g[r, j], g[r, j + 1], fp[r, j])
-    L180 = resp(r, w180)
+    r, w180, L180 = pick(1)
     with np.errstate(all="ignore"):
         ok = np.isfinite(L180) & (L180.real <= 0) & (np.abs(L180.imag) <= 1e-6 * np.abs(L180))
     r_pc, w180, L180 = r[ok], w180[ok], L180[ok]
     # w = 0 is a root of Im L(jw) for every real-rational L; python-control keeps it when L(0) <= 0
-    L0 = resp(np.arange(n), np.zeros(n))
+    L0 = batch.response(np.zeros(n), rows=np.arange(n))
     zero_ok = np.isfinite(L0) & (L0.real <= 0)
     r_pc = np.concatenate([r_pc, np.nonzero(zero_ok)[0]])
     w180 = np.concatenate([w180, np.zeros(int(zero_ok.sum()))])
@@ -559,17 +613,9 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
     wpc[sel] = w180[i_gm[sel]]
     n_pc = np.bincount(r_pc, minlength=n)
 
-    # --- stability margin: interior minima of |1 + L|; derivative d|1+L|^2/dw = 2 Re(conj(1+L) L')
-    def dmod(rr, w):
-        h, dh = resp_d(rr, w)
-        return np.real(np.conj(1 + h) * dh)
-
-    fd = (1 + hr) * dr + hi * di
-    r, j = _brackets(fd)
-    up = fd[r, j] < 0  # derivative goes - to + : a minimum
-    r, j = r[up], j[up]
-    wst = _bisect(dmod, r, g[r, j], g[r, j + 1], fd[r, j])
-    sm_all = np.abs(1 + resp(r, wst))
+    # --- stability margin: interior minima of |1 + L|
+    r, wst, hst = pick(2)
+    sm_all = np.abs(1 + hst)
     i_sm = _group_min(r, sm_all, n)
     sm = np.full(n, np.inf)
     wms = np.full(n, np.nan)
@@ -580,26 +626,12 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
         ends = np.minimum(np.abs(1 + H[:, 0]), np.abs(1 + H[:, -1]))
         s_peak = 1.0 / np.minimum(sm, ends)
 
-    # --- balanced disk margin: max |S - 1/2| = max |1 - L| / (2 |1 + L|)
-    def ddisk(rr, w):
-        h, dh = resp_d(rr, w)
-        return np.real(-dh / (1 - h)) - np.real(dh / (1 + h))
-
-    with np.errstate(all="ignore"):
-        # sign of d/dw log(|1-L|/|1+L|) = -Re(L' conj(1-L))/|1-L|^2 - Re(L' conj(1+L))/|1+L|^2
-        p2 = (1 + hr) ** 2 + hi * hi
-        m2 = (1 - hr) ** 2 + hi * hi
-        fk = -((1 - hr) * dr - hi * di) * p2 - ((1 + hr) * dr + hi * di) * m2
-        Hend = H[:, [0, -1]]
-        dv = np.abs(1 - Hend) / (2 * np.abs(1 + Hend))
-    r, j = _brackets(fk)
-    down = fk[r, j] > 0  # + to - : a maximum
-    r, j = r[down], j[down]
-    wk = _bisect(ddisk, r, g[r, j], g[r, j + 1], fk[r, j])
-    hk = resp(r, wk)
+    # --- balanced disk margin: max |S - 1/2| = max |1 - L| / (2 |1 + L|), interior or ends
+    r, wk, hk = pick(3)
     with np.errstate(all="ignore"):
         dk = np.abs(1 - hk) / (2 * np.abs(1 + hk))
-    # candidates: the refined interior maxima and the two ends of the grid
+        Hend = H[:, [0, -1]]
+        dv = np.abs(1 - Hend) / (2 * np.abs(1 + Hend))
     jmax = np.nanargmax(np.where(np.isfinite(dv), dv, -np.inf), axis=1)
     peak = dv[np.arange(n), jmax]
     w_disk = g[:, [0, -1]][np.arange(n), jmax]
@@ -618,8 +650,24 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
                    disk_margin=alpha, w_disk=w_disk, disk_gain_margin_db=dgm,
                    disk_phase_margin_deg=dpm, delay_margin=delay,
                    n_gain_crossovers=n_gc, n_phase_crossovers=n_pc,
-                   all_wgc=tuple(wc[r_gc == i] for i in range(n)),
-                   all_pm=tuple(pm_all[r_gc == i] for i in range(n)))
+                   all_wgc=_split_rows(r_gc, wc, n), all_pm=_split_rows(r_gc, pm_all, n))
+
+
+def _split_rows(rows, values, n):
+    """Per-row tuples of ``values`` (rows given per value)."""
+    order = np.argsort(rows, kind="stable")
+    cuts = np.searchsorted(rows[order], np.arange(1, n))
+    return tuple(np.split(values[order], cuts))
+
+
+def _local_extrema(f: np.ndarray, minima: bool):
+    """Rows and interior grid columns ``j`` where ``f`` has a strict-left local extremum."""
+    a, b, c = f[:, :-2], f[:, 1:-1], f[:, 2:]
+    with np.errstate(invalid="ignore"):
+        hit = (a > b) & (b <= c) if minima else (a < b) & (b >= c)
+    hit &= np.isfinite(a) & np.isfinite(b) & np.isfinite(c)
+    r, j = np.nonzero(hit)
+    return r, j + 1
 
 
 def bandwidth(batch: RationalBatch | StateSpaceBatch, dbdrop: float = -3.0,

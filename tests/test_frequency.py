@@ -289,3 +289,15 @@ def test_passivity_ideal_and_control_ispassive(params):
     bad = dataclasses.replace(params, impedance=dataclasses.replace(params.impedance, B_t=-1.0))
     res_bad = fr.passivity_ideal(bad)
     assert res_bad.verdict == "not passive" and res_bad.ispassive is False
+
+
+def test_numba_and_numpy_engines_agree(sweep):
+    L = sweep.loop.L
+    Ln = fr.RationalBatch(L.num, L.den, engine="numpy")
+    g = fr._grid(L)
+    h1, d1 = L.response(g, deriv=True)
+    h2, d2 = Ln.response(g, deriv=True)
+    np.testing.assert_allclose(h1, h2, rtol=1e-12)
+    np.testing.assert_allclose(d1, d2, rtol=1e-9, atol=1e-12 * np.abs(d2).max())
+    with pytest.raises(ValueError, match="engine"):
+        fr.RationalBatch(L.num, L.den, engine="fortran")
