@@ -122,10 +122,11 @@ def test_pdf_opens_with_pages_and_headings(report, summary):
     assert [t for t, _ in outline] == [f"{i} {t}" for i, t in enumerate(titles, 1)]
     pages = [p for _, p in outline]
     assert pages == sorted(pages) and pages[-1] < len(reader.pages)
-    text = _pdf_text(report / "report.pdf")
-    flat = re.sub(r"\s+", " ", text)
-    for title in titles:
-        assert re.sub(r"\s+", " ", title) in flat, title
+    # and the heading text is on the page the outline points to
+    for title, page in outline:
+        text = re.sub(r"\s+", " ", reader.pages[page].extract_text())
+        assert title.split(" ", 1)[1] in text, title
+    flat = " ".join(re.sub(r"\s+", " ", reader.pages[p].extract_text()) for p in set(pages))
     # each section that is not available says so in the PDF as well
     n_unavail = sum(s["status"] == "not-available" for s in _section_list(summary))
     assert flat.count("Not yet available in this version") >= n_unavail
@@ -139,8 +140,8 @@ def test_html_parses_and_is_self_contained(report, summary):
     for tag, attrs in p.tags:
         for name in ("src", "href", "xlink:href", "data", "action", "poster"):
             v = attrs.get(name)
-            if v is not None:
-                assert v.startswith("#"), (tag, name, v)
+            if v is not None:  # a fragment of this file, or data embedded in it
+                assert v.startswith("#") or v.startswith("data:image/"), (tag, name, v[:40])
     raw = (report / "report.html").read_text(encoding="utf-8")
     assert re.findall(r"url\((?!#)", raw) == []
     assert "@import" not in raw
@@ -250,7 +251,8 @@ def test_hostile_title_escaped(tmp_path, cache_dir):
                   "*b* _i_", "@ref <l> [c]", '"q" & end'):
         assert piece in first, piece
     assert float(reader.pages[0].mediabox.width) > 500  # A4, not 1 cm wide
-    assert "#pagebreak() $" in re.sub(r"\s+", " ", _pdf_text(out / "report.pdf"))
+    params_pages = " ".join(reader.pages[i].extract_text() for i in range(min(5, len(reader.pages))))
+    assert "#pagebreak() $" in re.sub(r"\s+", " ", params_pages)  # the parameter table
     assert json.loads((out / "summary.json").read_text())["report"]["title"] == HOSTILE
 
 
@@ -278,12 +280,12 @@ def test_failing_stage_leaves_old_report(report, tmp_path, cache_dir, monkeypatc
     """A stage raising mid-run: ReportError, old files byte-identical, no temp folder left."""
     out = _copy_report(report, tmp_path / "out")
     before = _snapshot(out)
-    import hsea_analysis.reference as reference
+    import hsea_analysis.report.sections as sections
 
     def boom(*a, **k):
         raise ValueError("synthetic failure in the middle of the run")
 
-    monkeypatch.setattr(reference, "force_reference", boom)
+    monkeypatch.setattr(sections, "reference_figure", boom)  # after every analysis ran
     with pytest.raises(ValueError, match="synthetic failure"):
         build_report(paper_params(), out, quiet=True, cache_dir=cache_dir)
     assert _snapshot(out) == before

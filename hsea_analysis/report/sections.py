@@ -25,6 +25,11 @@ __all__ = ["SECTION_ORDER", "build_sections", "verdict_mark", "MAX_TABLE_ROWS",
            "DEPENDENCIES"]
 
 MAX_TABLE_ROWS = 24
+MAX_TABLE_COLS = 9
+_PREFERRED_COLS = ("name", "controller", "label", "K_e", "B_e", "gain_margin",
+                   "phase_margin_deg", "crossover_rad_s", "max_real_pole", "stable",
+                   "rms_force_error_N", "max_force_error_N", "steady_state_error_N",
+                   "settling_time_s", "K_e_hat_final", "B_e_hat_final")
 DEPENDENCIES = ("numpy", "scipy", "sympy", "control", "cvxpy", "clarabel", "scs", "matplotlib",
                 "pint", "rich", "typst", "latex2mathml", "numba", "jsonschema", "pypdf")
 
@@ -67,7 +72,7 @@ def _fmt(v) -> str:
             return "NaN"
         if math.isinf(v):
             return "∞" if v > 0 else "−∞"
-        return f"{v:.4g}"
+        return f"{v:.6g}"
     if isinstance(v, (list, tuple)):
         if all(isinstance(x, (int, float, np.number)) and not isinstance(x, bool) for x in v) \
                 and len(v) <= 6:
@@ -102,6 +107,12 @@ def _rows_table(rows: list, caption: str) -> list:
             elif not flat:
                 nested.add(k)
     cols = [c for c in cols if c not in nested]
+    dropped: list[str] = []
+    if len(cols) > MAX_TABLE_COLS:
+        keep = [c for c in _PREFERRED_COLS if c in cols]
+        keep += [c for c in cols if c not in keep][: max(0, MAX_TABLE_COLS - len(keep))]
+        dropped = [c for c in cols if c not in keep]
+        cols = [c for c in cols if c in keep]
     n = len(rows)
     idx = list(range(n)) if n <= MAX_TABLE_ROWS else \
         sorted(set(np.linspace(0, n - 1, MAX_TABLE_ROWS).round().astype(int).tolist()))
@@ -110,6 +121,8 @@ def _rows_table(rows: list, caption: str) -> list:
     notes = []
     if len(idx) < n:
         notes.append(f"Showing {len(idx)} of {n} rows, evenly spaced; summary.json holds all.")
+    if dropped:
+        notes.append(f"Columns not shown here ({', '.join(dropped)}) are in summary.json.")
     if nested:
         notes.append(f"Nested fields ({', '.join(sorted(nested))}) are in summary.json.")
     if notes:
@@ -117,36 +130,43 @@ def _rows_table(rows: list, caption: str) -> list:
     return blocks
 
 
-def json_blocks(obj, title: str = "", depth: int = 0) -> list:
-    """Format-neutral blocks showing a JSON-ready summary: scalars, row lists, sub-dicts."""
+def json_blocks(obj, title: str = "", level: int = 2) -> list:
+    """Format-neutral blocks showing a JSON-ready summary: scalars, row lists, sub-dicts.
+
+    Keys are shown as they are spelled in summary.json, so a reader can find them there.
+    """
     blocks: list = []
+    sub = level + 1 if title else level
+    if title:
+        blocks.append(Heading(title, level=min(level, 4)))
     if isinstance(obj, dict):
         scalars = [(k, v) for k, v in obj.items()
                    if _is_scalar(v) or (isinstance(v, (list, tuple)) and
-                                        all(_is_scalar(x) for x in v))]
-        if title:
-            blocks.append(Heading(_label(title), level=min(3 + depth, 4)))
+                                        all(_is_scalar(x) for x in v) and
+                                        not any(isinstance(x, str) and len(x) > 40
+                                                for x in v))]
         if scalars:
-            blocks.append(Table(("quantity", "value"),
-                                tuple((Cell(_label(k)), Cell(_fmt(v))) for k, v in scalars)))
+            blocks.append(Table(("field", "value"),
+                                tuple((Cell(str(k), style="mono"), Cell(_fmt(v)))
+                                      for k, v in scalars), widths=(2, 3)))
         scalar_keys = {k for k, _ in scalars}
         for k, v in obj.items():
             if k in scalar_keys:
                 continue
             if isinstance(v, (list, tuple)) and v and all(isinstance(r, dict) for r in v):
-                blocks.append(Heading(_label(k), level=min(4 + depth, 4)))
+                blocks.append(Heading(str(k), level=min(sub, 4)))
                 blocks.extend(_rows_table(list(v), caption=""))
-            elif isinstance(v, dict):
-                blocks.extend(json_blocks(v, k, depth + 1) if depth < 2 else
-                              [Para(f"{_label(k)}: {_fmt(v)}")])
+            elif isinstance(v, dict) and sub <= 4:
+                blocks.extend(json_blocks(v, str(k), sub))
+            elif isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v):
+                blocks.append(Heading(str(k), level=min(sub, 4)))
+                blocks.extend(Para(f"• {x}") for x in v)
             else:
-                blocks.append(Para(f"{_label(k)}: {_fmt(v)}"))
+                blocks.append(Para(f"{k}: {_fmt(v)}"))
     elif isinstance(obj, (list, tuple)) and obj and all(isinstance(r, dict) for r in obj):
-        if title:
-            blocks.append(Heading(_label(title), level=min(3 + depth, 4)))
         blocks.extend(_rows_table(list(obj), caption=""))
     else:
-        blocks.append(Para(f"{_label(title)}: {_fmt(obj)}" if title else _fmt(obj)))
+        blocks.append(Para(_fmt(obj)))
     return blocks
 
 
@@ -189,7 +209,7 @@ def _section_checks(ctx: Context, area: str, heading: str = "Verdicts of this an
     checks = ctx.checks_of(area)
     if not checks:
         return [], ()
-    return [Heading(heading, level=3)] + [_check_block(c) for c in checks], tuple(checks)
+    return [Heading(heading, level=2)] + [_check_block(c) for c in checks], tuple(checks)
 
 
 # ----------------------------------------------------------------------------- sections
@@ -383,12 +403,12 @@ def section_validation(ctx: Context) -> Section:
                        status="not-available")
     summary = ctx.summary_of("simulation")
     blocks: list = _figure_blocks(_figs_for(ctx, "simulation", "validation"))
-    if "validation" in summary:
+    if summary.get("validation") is not None:
         blocks += json_blocks(summary["validation"])
     elif not blocks:
         return Section("validation", title, (Notice(
             "Not yet available in this version: the simulation module present here provides "
-            "no linear-against-nonlinear validation (its summary has no 'validation' field).",
+            "no linear-against-nonlinear validation (its summary has no 'validation' result).",
             kind="unavailable"),), status="not-available")
     return Section("validation", title, tuple(blocks))
 
@@ -404,12 +424,12 @@ def section_robustness(ctx: Context) -> Section:
                        status="not-available")
     summary = ctx.summary_of("frequency")
     blocks: list = _figure_blocks(_figs_for(ctx, "frequency", "robustness"))
-    if "robustness" in summary:
+    if summary.get("robustness") is not None:
         blocks += json_blocks(summary["robustness"])
     elif not blocks:
         return Section("robustness", title, (Notice(
             "Not yet available in this version: the frequency module present here provides "
-            "no robustness sweep (its summary has no 'robustness' field).",
+            "no robustness sweep (its summary has no 'robustness' result).",
             kind="unavailable"),), status="not-available")
     return Section("robustness", title, tuple(blocks))
 

@@ -95,23 +95,24 @@ _SVG_WIDTH = re.compile(r'<svg[^>]*\bwidth="([0-9.]+)pt"')
 
 
 def _math(latex: str, images: MathImages, max_width_pt: float, display: bool = True) -> str:
+    """Markup (not a content block) showing ``latex``."""
     if not latex.strip():
-        return "[—]"
+        return "—"
     kind, payload = images.get(latex)
     if kind == "typst":
-        return f"[#fit[$ {payload} $]]" if display else f"[${payload}$]"
+        return f"#fit[$ {payload} $][${payload}$]" if display else f"${payload}$"
     if kind == "raw":
-        return f"[#raw({typst_string(latex)})]"
+        return f"#raw({typst_string(latex)})"
     width = ""
     m = _SVG_WIDTH.search((images.root / payload).read_text(encoding="utf-8")[:2000])
     if m and float(m.group(1)) > max_width_pt:
         width = ", width: 100%"
-    return f'[#box(image("{payload}"{width}))]'
+    return f'#box(image("{payload}"{width}))'
 
 
 def _cell(c: Cell, images: MathImages, width_pt: float) -> str:
     if c.latex:
-        return _math(c.latex, images, width_pt, display=False)
+        return f"[{_math(c.latex, images, width_pt, display=False)}]"
     if c.style == "mono":
         return f"[#text(font: \"DejaVu Sans Mono\", size: 6.5pt, {typst_string(c.text)})]"
     if c.style in _STYLE_TEXT:
@@ -177,7 +178,7 @@ def _block(b, images: MathImages, figdir: Path, counter: list[int]) -> str:
         return (f"#block(width: 100%, fill: {fill}, inset: 6pt, stroke: (left: 3pt + "
                 f"rgb(\"#b8860b\")))[#{typst_string(b.text)}]")
     if isinstance(b, Math):
-        return f"#align(center, {_math(b.latex, images, 440)})"
+        return f"#align(center)[{_math(b.latex, images, 440)}]"
     if isinstance(b, Table):
         return _table(b, images)
     if isinstance(b, Figure):
@@ -204,8 +205,12 @@ def render_typst(title: str, subtitle: str, sections: list[Section], root: Path,
         '#set heading(numbering: "1.1")',
         "#set par(justify: false)",
         "#show figure: set block(breakable: false)",
-        "#let fit(body) = layout(size => { let w = measure(body).width; "
-        "if w > size.width { scale(size.width / w * 100%, reflow: true, body) } else { body } })",
+        # display math that is too wide is scaled down to 60 %, below that set inline
+        # (inline equations break across lines)
+        "#let fit(disp, inl) = layout(size => { let w = measure(disp).width; "
+        "if w <= size.width { disp } else if size.width / w >= 0.6 "
+        "{ scale(size.width / w * 100%, reflow: true, disp) } "
+        "else { text(size: 8.5pt, inl) } })",
         f"#align(center)[#text(size: 16pt, weight: \"bold\", {typst_string(title)})]",
         f"#align(center)[#text(size: 9pt, {typst_string(subtitle)})]",
         "#outline(depth: 1)",
