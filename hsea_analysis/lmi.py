@@ -60,6 +60,8 @@ __all__ = [
     "ideal_loop_matrices",
     "ideal_loop_A",
     "ideal_loop_energy",
+    "FULL_STATE_NAMES",
+    "full_order_matrix",
     "RobustInterval",
     "robust_K_e_interval",
     "Excitation",
@@ -916,6 +918,68 @@ def ideal_loop_energy(params: Params, K_e: float) -> np.ndarray:
     ])
 
 
+FULL_STATE_NAMES = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1", "x_p", "xdot_p")
+
+
+def full_order_matrix(params: Params, K_e: float, B_e: float, law: str = "corrected", *,
+                      matched: bool = False, rel_step: float = 1e-6) -> np.ndarray:
+    """Jacobian of the full-order C1 impedance loop at rest (x = 0, F_r = 0, x_e = 0).
+
+    States :data:`FULL_STATE_NAMES`: the plant (8) under DRC (13) tracking
+    ``x_c = x_r + x_p`` (27) with the impedance filter (26) driven by
+    ``E = F_r - K_s (x_cyl - x_load)``; the DRC uses the exact derivatives
+    ``xdot_c = xdot_p``, ``xddot_c = (E - B_t xdot_p - K_t x_p)/M_t`` and
+    ``xdddot_c = (Edot - B_t xddot_c - K_t xdot_p)/M_t`` with ``Edot = -K_s (x4 - x3)``.
+    Central finite differences of :func:`hsea_analysis.plant.rhs` and
+    :func:`drc_pump_speed`, d1 off.  The matrix is affine in ``K_e`` and ``B_e``
+    (they enter only the load row of the plant).
+
+    Parameters
+    ----------
+    matched : bool
+        False (default): controller bulk modulus ``controller.beta_e``, plant
+        ``plant.beta_e`` (section 4.1.2); True: both the plant's.
+    """
+    imp, pl = params.impedance, params.plant
+    pm = plant_model(params, K_e=K_e, B_e=B_e, d1_on=False)
+    cm = (plant_model(params, K_e=K_e, B_e=B_e, d1_on=False) if matched
+          else plant_model(params, K_e=K_e, B_e=B_e, beta_e=params.controller.beta_e,
+                           d1_on=False))
+    x_r = params.environment.x_e
+
+    def f(y):
+        x, xp, vp = y[:5], y[5], y[6]
+        E = -pl.K_s * (x[1] - x[0])
+        Ed = -pl.K_s * (x[3] - x[2])
+        ap = (E - imp.B_t * vp - imp.K_t * xp) / imp.M_t
+        jp = (Ed - imp.B_t * ap - imp.K_t * vp) / imp.M_t
+        w = drc_pump_speed(0.0, x, (x_r + xp, vp, ap, jp), params, law, cm)
+        return np.concatenate([rhs(0.0, x, w, pm), [vp, ap]])
+
+    y0 = np.zeros(7)
+    y0[0] = y0[1] = params.environment.x_e
+    scale = np.array([1e-3, 1e-3, 1e-2, 1e-2, 1e2, 1e-3, 1e-2])
+    J = np.empty((7, 7))
+    for j in range(7):
+        h = rel_step * scale[j]
+        e = np.zeros(7)
+        e[j] = h
+        J[:, j] = (f(y0 + e) - f(y0 - e)) / (2 * h)
+    return J
+
+
+def _full_order_affine(params: Params, law: str, matched: bool):
+    """``(A0, A_K, A_B)`` with ``J(K_e, B_e) = A0 + K_e A_K + B_e A_B`` (affine, exact)."""
+    K1, B1 = 1e4, 100.0
+    J00 = full_order_matrix(params, 0.0 + 1e-300, 0.0, law, matched=matched)
+    AK = (full_order_matrix(params, K1, 0.0, law, matched=matched) - J00) / K1
+    AB = (full_order_matrix(params, 0.0 + 1e-300, B1, law, matched=matched) - J00) / B1
+    # K_e and B_e enter only the load acceleration row of the plant
+    AK = np.where(np.abs(AK) > 1e-12 * np.abs(AK).max(), AK, 0.0)
+    AB = np.where(np.abs(AB) > 1e-12 * np.abs(AB).max(), AB, 0.0)
+    return J00, AK, AB
+
+
 @dataclass(frozen=True)
 class RobustInterval:
     """Largest certified K_e interval, found by expanding in log K_e.
@@ -955,8 +1019,8 @@ class RobustInterval:
     rate: float = 0.0
 
 
-def _interval_lmi(params, method, k_lo, k_hi, b_range, rate, decades_per_piece=1.0):
-    A0, AK, AB, _ = ideal_loop_matrices(params)
+def _interval_lmi(mats, method, k_lo, k_hi, b_range, rate, decades_per_piece=1.0):
+    A0, AK, AB = mats
     if method == "common":
         verts = [A0 + k * AK + b * AB for k in (k_lo, k_hi) for b in b_range]
         return lyapunov_lmi(verts, rate)
@@ -991,13 +1055,17 @@ def robust_K_e_interval(params: Params, method: str = "common", *,
                         K_range: tuple[float, float] = (1e2, 1e9),
                         K_center: float | None = None,
                         B_e_range: tuple[float, float] | None = None,
-                        rate: float = 0.0, n_bisect: int = 12) -> RobustInterval:
+                        rate: float = 0.0, n_bisect: int = 12, loop: str = "ideal",
+                        law: str = "corrected", matched: bool = False) -> RobustInterval:
     """Largest interval ``[K_c / r, K_c r]`` (clipped to ``K_range``) with a certificate.
 
     Parameters
     ----------
     params : Params
     method : {"common", "affine"}
+    loop : {"ideal", "full"}
+        ``ideal``: :func:`ideal_loop_matrices` (x_cyl = x_c); ``full``:
+        :func:`full_order_matrix` (7 states, DRC ``law``, bulk modulus ``matched`` or not).
     K_range : (float, float)
         The widest K_e interval of interest, N/m.
     K_center : float, optional
@@ -1025,6 +1093,13 @@ def robust_K_e_interval(params: Params, method: str = "common", *,
         raise ValueError(f"K_center = {Kc} N/m must lie inside K_range {K_range}")
     if b_range[0] < 0 or b_range[1] < b_range[0]:
         raise ValueError(f"B_e_range must be 0 <= lo <= hi N s/m; got {b_range!r}")
+    if loop == "ideal":
+        A0, AK, AB, _ = ideal_loop_matrices(params)
+    elif loop == "full":
+        A0, AK, AB = _full_order_affine(params, law, matched)
+    else:
+        raise ValueError(f"loop must be 'ideal' or 'full'; got {loop!r}")
+    mats = (A0, AK, AB)
     r_max = max(K_range[1] / Kc, Kc / K_range[0])
     hist = []
 
@@ -1035,12 +1110,11 @@ def robust_K_e_interval(params: Params, method: str = "common", *,
         lo, hi = iv(r)
         if hi <= lo * (1 + 1e-9):
             hi = lo * (1 + 1e-6)
-        c = _interval_lmi(params, method, lo, hi, b_range, rate)
+        c = _interval_lmi(mats, method, lo, hi, b_range, rate)
         hist.append((lo, hi, c.status))
         return c
 
     # pointwise stability on the widest interval
-    A0, AK, AB, _ = ideal_loop_matrices(params)
     ks = np.geomspace(K_range[0], K_range[1], 400)
     pw = all(spectral_abscissa(A0 + k * AK + b * AB) < -rate for k in ks for b in b_range)
 
@@ -1418,6 +1492,8 @@ class LMIAnalysis:
     k1_sweep: dict = field(repr=False, default_factory=dict)
     robust_common: RobustInterval | None = None
     robust_affine: RobustInterval | None = None
+    robust_full_common: RobustInterval | None = None
+    robust_full_affine: RobustInterval | None = None
     energy_residual: float = float("nan")
     K_e_grid: np.ndarray = field(repr=False, default=None)
     abscissa_grid: np.ndarray = field(repr=False, default=None)
@@ -1487,6 +1563,7 @@ class LMIAnalysis:
                 "variable_stiffness_step_inside_common_interval": self.K_e_marks.get(
                     "step_inside_common"),
                 "energy_lyapunov_residual": self.energy_residual,
+                "full_order": _full_summary(self.robust_full_affine, self.robust_full_common),
                 "scaling": ra.certificate.scaling.to_json() if ra.certificate else None,
             }
         if ex is not None:
@@ -1589,7 +1666,11 @@ class LMIAnalysis:
                           f"{_fmt_iv(ra.tried_max)}); a common quadratic P only for "
                           f"{_fmt_iv(rc.interval)} N/m (first infeasible "
                           f"{_fmt_iv(rc.first_infeasible[0]) if rc.first_infeasible else '-'}); "
-                          f"energy function residual {self.energy_residual:.2e}"),
+                          f"energy function residual {self.energy_residual:.2e}; full-order C1 "
+                          f"loop (7 states, bulk-modulus mismatch): parameter-dependent P on "
+                          f"{_fmt_iv(self.robust_full_affine.interval if self.robust_full_affine else None)}"
+                          f", common P on "
+                          f"{_fmt_iv(self.robust_full_common.interval if self.robust_full_common else None)}"),
                 consequence=("the paper takes the final value of (33) without showing stability; "
                              "for the ideal inner loop stability does hold for every constant "
                              "K_e (a passive network), so the final-value argument is valid. A "
@@ -1626,6 +1707,18 @@ class LMIAnalysis:
                              "gain_K (x_load - x_e)^2"),
             ))
         return out
+
+
+def _full_summary(fa, fc):
+    if fa is None or fc is None:
+        return None
+    return {"loop": "C1 corrected DRC + impedance filter + 5-state plant, controller bulk "
+                    "modulus != plant's, linearised at rest (7 states)",
+            "interval": list(fa.interval) if fa.interval else None,
+            "feasible": bool(fa.feasible),
+            "reverified": bool(fa.certificate is not None and fa.certificate.reverified),
+            "common_P_interval": list(fc.interval) if fc.interval else None,
+            "pointwise_stable_on_tried": bool(fa.pointwise_stable)}
 
 
 def _num(v):
@@ -1707,6 +1800,8 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
              "paper": np.minimum(k1s, min(g.k2, g.k3))}
     rc = robust_K_e_interval(params, "common", K_range=K_range)
     ra = robust_K_e_interval(params, "affine", K_range=K_range)
+    rfc = robust_K_e_interval(params, "common", K_range=K_range, loop="full")
+    rfa = robust_K_e_interval(params, "affine", K_range=K_range, loop="full")
     Pe = ideal_loop_energy(params, env.K_e)
     Ai = ideal_loop_A(params, env.K_e, env.B_e)
     Lres = Ai.T @ Pe + Pe @ Ai + np.diag([0, params.impedance.B_t, 0, env.B_e])
@@ -1735,6 +1830,7 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
         identity_rate_closed_form=id_cf, identity_rate_backstepping=id_b,
         decay_backstepping=dec_b, A_z=A, A_z_backstepping=Ab, full_order=full, bounds=bounds,
         bound_vs_simulation=bvs, k1_sweep=sweep, robust_common=rc, robust_affine=ra,
+        robust_full_common=rfc, robust_full_affine=rfa,
         energy_residual=e_res, K_e_grid=Kg, abscissa_grid=absc, K_e_marks=marks,
         excitation=ex, rates=rates, adaptation_source=traj.get("source", "simulation"),
         adaptation_traj=traj, gains=gains)

@@ -224,6 +224,22 @@ def test_ideal_loop_char_poly_and_energy_identity():
             A.T @ Pe).max())
 
 
+def test_full_order_loop_is_ideal_loop_plus_z_system_and_affine_in_K_e():
+    """Matched hydraulics: the 7-state C1 loop is block triangular in (ideal loop, z)."""
+    rng = np.random.default_rng(11)
+    for _ in range(2):
+        K_e, B_e = 10 ** rng.uniform(2, 8), rng.uniform(10, 800)
+        J = lmi.full_order_matrix(P0, K_e, B_e, matched=True)
+        expect = np.concatenate([np.linalg.eigvals(lmi.ideal_loop_A(P0, K_e, B_e)),
+                                 np.linalg.eigvals(lmi.z_dynamics_matrix(P0))])
+        np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(J)),
+                                   np.sort_complex(expect), rtol=1e-6, atol=1e-6)
+        A0, AK, AB = lmi._full_order_affine(P0, "corrected", False)
+        Jm = lmi.full_order_matrix(P0, K_e, B_e, matched=False)
+        np.testing.assert_allclose(A0 + K_e * AK + B_e * AB, Jm, rtol=0,
+                                   atol=1e-8 * np.abs(Jm).max())
+
+
 def test_common_P_interval_is_tight_and_its_certificate_holds_on_a_grid():
     r = lmi.robust_K_e_interval(P0, "common", K_range=(1e3, 1e5), n_bisect=8)
     assert r.interval is not None and not r.feasible and r.pointwise_stable
