@@ -1527,8 +1527,11 @@ class LMIAnalysis:
                 "scaling": d.certificate.scaling.to_json(),
                 "A_z": self.A_z.tolist(),
                 "z_units": list(Z_UNITS),
+                "exact_decay_rate_abs_k3s2": self.gains.get("exact_rate_abs_k3s2"),
                 "full_order_spectral_abscissa": {k: v["abscissa"] for k, v in
                                                  self.full_order.items()},
+                "full_order_eigenvalues": {k: v["eigenvalues"] for k, v in
+                                           self.full_order.items()},
             },
         }
         if b is not None:
@@ -1823,7 +1826,9 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
     rates = adaptation_rates(traj["t"], traj["phi"], traj["theta_tilde"],
                              [params.adaptation.gain_K, params.adaptation.gain_B], window)
     gains = {"k1": g.k1, "k2": g.k2, "k3": g.k3, "k3s2": g.k3s2, "eps3": g.eps3,
-             "m_cyl": pl.m_cyl}
+             "m_cyl": pl.m_cyl,
+             "exact_rate_abs_k3s2": -spectral_abscissa(z_dynamics_matrix(params,
+                                                                         k3s2=abs(g.k3s2)))}
     return LMIAnalysis(
         paper_rate=min(g.k1, g.k2, g.k3), paper_rate_k2_over_m=min(g.k1, g.k2 / pl.m_cyl, g.k3),
         exact_rate=-spectral_abscissa(A), decay=dec, identity_rate=id_rate,
