@@ -38,6 +38,16 @@ def _check(id: str, equations, claim: str, section: str = "symbolic"):
 
 
 def _tex(e) -> str:
+    """LaTeX in the subset matplotlib mathtext renders (no environments).
+
+    A column vector prints as ``\left(a, b\right)^T``, a matrix as ``\left[a, b; c, d\right]``.
+    """
+    if isinstance(e, sp.MatrixBase):
+        if e.shape[1] == 1:
+            return r"\left(" + ", ".join(sp.latex(x) for x in e) + r"\right)^T"
+        rows = ["; ".join([", ".join(sp.latex(x) for x in e.row(i))])
+                for i in range(e.shape[0])]
+        return r"\left[" + "; ".join(rows) + r"\right]"
     return sp.latex(e)
 
 
@@ -335,7 +345,7 @@ def _eq14(params):
     ok = r_i == 0 and r_ii == 0
     return dict(verdict="confirmed" if ok else "erratum",
                 printed=r"(i)\ " + _tex(pe.eq14_i) + r",\ (ii)\ " + _tex(pe.eq14_ii),
-                derived=r"(i)\ z_3 (w_{s2} + d_1) \le \epsilon_3,\ (ii)\ z_3 w_{s2} \le 0",
+                derived=r"(i)\ z_3 (w_{s2} + d_1) \leq \epsilon_3,\ (ii)\ z_3 w_{s2} \leq 0",
                 evidence=(f"robust part of z3 z3' is {robust} (= z3 (w_s2 + d1): residual "
                           f"{r_i_form}); printed (i) minus it: {r_i}; printed (ii) minus z3 w_s2: "
                           f"{r_ii}; printed (ii) holds for both signs of z3 only for {sol}"),
@@ -429,7 +439,7 @@ def _eq16_lambda(params):
 def _eq17(params):
     ode, ic = sy.comparison_bound_residual(pe.eq17_bound)
     ok = ode == 0 and ic == 0
-    return dict(verdict="confirmed" if ok else "erratum", printed=r"V_3 \le " + _tex(pe.eq17_bound),
+    return dict(verdict="confirmed" if ok else "erratum", printed=r"V_3 \leq " + _tex(pe.eq17_bound),
                 derived=r"W' = -2\lambda W + \epsilon_3,\ W(0) = V_3(0)",
                 evidence=f"residual of W' + 2 lambda W - eps3: {ode}; W(0) - V3(0): {ic}",
                 consequence="The comparison lemma gives (17) from the second line of (16).")
@@ -460,6 +470,8 @@ def _prop1(params):
         acc += np.abs(xcur) * dt
         xcur = M @ xcur
     z1_bound = h * acc[0]
+    mm = sy.bulk_modulus_mismatch()
+    rho = params.plant.beta_e / params.controller.beta_e
     if printed_closes:
         verdict = "confirmed"
     elif stable["minimal"] or stable["corrected"]:
@@ -473,7 +485,11 @@ def _prop1(params):
                           f"consistently {np.round(out['minimal'][1], 3).tolist()}, with "
                           f"cancellation terms {np.round(out['corrected'][1], 3).tolist()}. "
                           f"With sup|d1| = {_fmt(h)} N/s, |z1| <= {_fmt(z1_bound)} m ultimately "
-                          f"(L1 norm of the d1 -> z1 impulse response)"),
+                          f"(L1 norm of the d1 -> z1 impulse response). With the controller's "
+                          f"beta_e = plant's / rho (rho = {_fmt(rho)} in the file), z3' = -rho "
+                          f"(k3 + k3s2) z3 + d1 + (rho - 1) xdot_5eq (residual "
+                          f"{mm['residual']}): the mismatch adds "
+                          f"{_fmt(rho - 1)} xdot_5eq to d1, which (39) does not bound"),
                 consequence=("The conclusion survives at the paper's gains: the error cascade is "
                              "exponentially stable and z1 is ultimately tiny; but the printed "
                              "Lyapunov argument and the robust gain (36) do not prove it."
@@ -495,7 +511,7 @@ def _eq36(params):
     meets_i = k_val >= kappa_min
     return dict(verdict="confirmed" if (meets_i and meets_ii) else "erratum",
                 printed=r"k_{3s2} = " + _tex(k_pr),
-                derived=r"k_{3s2} \ge " + _tex(arc["kappa_min"]) + r",\ h \ge \sup|d_1|",
+                derived=r"k_{3s2} \geq " + _tex(arc["kappa_min"]) + r",\ h \geq \max_t |d_1|",
                 evidence=(f"worst case of z3(-kappa z3 + d1) over z3, |d1| <= h is "
                           f"{arc['worst']}; the printed gain equals h^2/(4 eps3) only for h^2 = "
                           f"{sol}; at the file's values k3s2 = {_fmt(k_val)} 1/s (negative: (ii) "
@@ -558,7 +574,7 @@ def _eq19(params):
     rphi = sp.simplify(pe.eq21_phi - A.phi)
     ok = r19 == 0 and r20 == 0 and r21 == 0 and all(x == 0 for x in rphi)
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq20_rhs),
-                derived=r"\tilde{F}_e = " + _tex(A.F_e_tilde) + r",\ \phi = " + _tex(A.phi.T),
+                derived=r"\tilde{F}_e = " + _tex(A.F_e_tilde) + r",\ \phi = " + _tex(A.phi),
                 evidence=f"residuals (19): {r19}, (20): {r20}, (21) vs (20): {r21}, phi: {list(rphi)}",
                 consequence="Holds with F_e the spring-damper force K_e (x_load - x_e) + B_e "
                             "xdot_load (not the F_e of (30)).")
@@ -571,7 +587,7 @@ def _eq22(params):
     ok = all(x == 0 for x in r)
     return dict(verdict="confirmed" if ok else "erratum",
                 printed=r"\dot{\tilde{\theta}} = -\Gamma^{-1}\phi\tilde{F}_e",
-                derived=r"\dot{\hat{\theta}} = " + _tex(A.theta_tilde_dot.T) + "^T",
+                derived=r"\dot{\hat{\theta}} = " + _tex(A.theta_tilde_dot),
                 evidence=f"residual {list(r)}",
                 consequence="Implementable with the measured F_e (theta constant, so "
                             "theta_tilde' = theta_hat').")
@@ -601,7 +617,7 @@ def _eq24(params):
     ok = r_mid == 0 and r_rhs == 0 and (negdef or not strict)
     return dict(verdict="confirmed" if ok else "erratum",
                 printed=_tex(pe.eq24_rhs) + " < 0",
-                derived=r"\dot{V} = " + _tex(A.Vdot) + r" \le 0",
+                derived=r"\dot{V} = " + _tex(A.Vdot) + r" \leq 0",
                 evidence=f"middle - derived V': {r_mid}; right side - derived: {r_rhs}; quadratic "
                          f"form matrix {Q.tolist()} has det {det} and eigenvalues {ev}: negative "
                          "semidefinite, zero for theta_tilde orthogonal to phi",
@@ -629,8 +645,8 @@ def _prop2(params):
     ramp = gram_min(ref.t_start, t_end)
     hold = gram_min(t_end, max(params.run.t_final, t_end + 1.0))
     return dict(verdict="confirmed" if same else "gap",
-                printed=r"\text{PE of } " + _tex(pe_sig),
-                derived=r"\text{PE of } \phi = " + _tex(A.phi.T) + "^T",
+                printed=r"\mathrm{PE\ of}\ " + _tex(pe_sig),
+                derived=r"\mathrm{PE\ of}\ \phi = " + _tex(A.phi),
                 evidence=(f"V' = -2 (phi^T theta_tilde)^2 is only semidefinite (eq24-Vdot): "
                           f"convergence needs PE of the regressor phi, not of the scalar F_e. "
                           f"Along the quasi-static response to the file's reference the Gramian of "

@@ -154,6 +154,14 @@ def _backstepping() -> str:
     d.eq(f"c_1 = {_t(g['c1_w'])},\\quad c_3 = {_t(g['c3_w'])}")
     d.p("With $w_1 = K_1$ [N/m], $w_2 = m_{cyl}$, $w_3 = 1/K_3$ [m/N] the cancelling terms "
         "$-K_1 z_1$ and $-K_3 z_2$ are dimensionally consistent; the unweighted (15) is not.")
+    d.h("Bulk-modulus mismatch (section 4.1.2)")
+    mm = sy.bulk_modulus_mismatch()
+    d.p("If the controller's $\\alpha, \\beta, \\varphi$ use $\\beta_e/\\rho$ (the plant's "
+        "divided by $\\rho$), then along the plant")
+    d.eq(r"\dot{z}_3 = -\rho (k_3 + k_{3s2}) z_3 + d_1 + (\rho - 1) \dot{x}_{5eq}")
+    d.eq(r"\text{residual of this form} = " + _t(mm["residual"]))
+    d.p("so the mismatch raises the $z_3$ gain by $\\rho$ and adds $(\\rho - 1)\\dot{x}_{5eq}$, "
+        "a term that grows with the commanded force rate, to the lumped disturbance.")
     d.h("The bound (17)")
     ode, ic = sy.comparison_bound_residual(pe.eq17_bound)
     d.p("Candidate $W(t)$ = the right side of (17):").rel("W(t)", pe.eq17_bound)

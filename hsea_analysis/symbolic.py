@@ -36,6 +36,7 @@ __all__ = [
     "cross_term_cancelling_gains",
     "arc_gain_requirement",
     "comparison_bound_residual",
+    "bulk_modulus_mismatch",
     # adaptation
     "Adaptation",
     "derive_adaptation",
@@ -367,6 +368,38 @@ def comparison_bound_residual(bound: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
     ode = sp.simplify(sp.diff(bound, S.t) + 2 * S.lam * bound - S.eps3)
     ic = sp.simplify(bound.subs(S.t, 0) - S.V0)
     return ode, ic
+
+
+@lru_cache(maxsize=1)
+def bulk_modulus_mismatch() -> dict[str, sp.Expr]:
+    """z3 dynamics when the controller's bulk modulus is ``beta_e / rho`` (section 4.1.2).
+
+    The controller's ``alpha, beta, varphi`` are all proportional to ``beta_e``, so they are the
+    plant's divided by ``rho = beta_e,plant / beta_e,controller``.  With (13) and the minimal
+    (11), along the plant:
+
+    ``z3' = -rho (k3 + k3s2) z3 + d1 + (rho - 1) xdot_5eq``.
+
+    Returns
+    -------
+    dict
+        ``rho`` (symbol), ``z3dot`` (in the states), ``claimed`` (the form above, in the states)
+        and ``residual`` (their difference, simplified; 0 when the form is right).
+    """
+    from . import paper_eqs as pe
+    rho = sp.Symbol("rho", positive=True)
+    x4eq, x5eq, _ = minimal_laws()
+    w_a = rho * pe.eq13_w_a.subs({S.beta: S.beta / rho, S.varphi: S.varphi / rho})
+    B = derive_backstepping(x4eq, x5eq, sp.Integer(0), w_a, rho * pe.eq13_w_s1,
+                            rho * pe.eq13_w_s2)
+    f0 = plant_field(S.w_p)
+    x5eq_e = B.x5eq
+    z3e = S.x5 - x5eq_e
+    f = plant_field(B.w_p)
+    z3dot = ddt(z3e, f)
+    claimed = (-rho * (S.k3 + S.k3s2) * z3e + S.d1 + (rho - 1) * ddt(x5eq_e, f0))
+    return {"rho": rho, "z3dot": z3dot, "claimed": claimed,
+            "residual": sp.simplify(sp.expand(z3dot - claimed))}
 
 
 # ============================================================================ adaptation

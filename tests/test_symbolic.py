@@ -282,3 +282,13 @@ def test_pid_constant_coefficient_numeric():
     sub.update({getattr(S, k): v for k, v in c.items()})
     assert float(p0.subs(sub)) == pytest.approx(want, rel=1e-8)
     assert np.max(np.linalg.eigvals(A).real) > 0
+
+
+def test_bulk_modulus_mismatch_form_and_numeric():
+    r = sy.bulk_modulus_mismatch()
+    assert r["residual"] == 0
+    # rho = 1 recovers the nominal z3' = -(k3 + k3s2) z3 + d1 in the states
+    x4, x5, ex = sy.minimal_laws()
+    B = sy.derive_backstepping(x4, x5, ex)
+    z3e = S.x5 - B.x5eq
+    assert sp.simplify(r["z3dot"].subs(r["rho"], 1) - (-(S.k3 + S.k3s2) * z3e + S.d1)) == 0
