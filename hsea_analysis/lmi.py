@@ -854,7 +854,7 @@ def ideal_loop_matrices(params: Params) -> tuple[np.ndarray, np.ndarray, np.ndar
     """Ideal impedance loop ``xdot = (A0 + K_e A_K + B_e A_B) x + Bu u``, eqs. (26)-(30).
 
     State ``(x_p, xdot_p, x_load, xdot_load)`` (m, m/s, m, m/s); input
-    ``u = (F_r [N], x_r [m], x_e [m])``.  Proposition 1's ideal inner loop sets
+    ``u = (F_r [N], x_r [m], K_e x_e [N])``.  Proposition 1's ideal inner loop sets
     ``x_cyl = x_c = x_r + x_p`` (27); the impedance filter (26) is
     ``M_t xddot_p + B_t xdot_p + K_t x_p = E = F_r - K_s (x_c - x_load)`` (25), and the
     load (1) is ``m_load xddot_load = K_s (x_c - x_load) - K_e (x_load - x_e) - B_e xdot_load``.
@@ -862,8 +862,10 @@ def ideal_loop_matrices(params: Params) -> tuple[np.ndarray, np.ndarray, np.ndar
     Returns
     -------
     A0, A_K, A_B : (4, 4) arrays
-        ``A = A0 + K_e A_K + B_e A_B`` (A_K in 1/(N s) m... i.e. per N/m, A_B per N s/m).
+        ``A = A0 + K_e A_K + B_e A_B`` [1/s]; A_K is per N/m, A_B per N s/m.
     Bu : (4, 3) array
+        Input matrix for ``u = (F_r, x_r, K_e x_e)``: the environment location enters
+        the load as ``K_e x_e / m_load``, so its column multiplies ``K_e x_e`` [N].
 
     Notes
     -----
@@ -887,9 +889,8 @@ def ideal_loop_matrices(params: Params) -> tuple[np.ndarray, np.ndarray, np.ndar
         [0.0, 0.0, 0.0],
         [1.0 / Mt, -Ks / Mt, 0.0],
         [0.0, 0.0, 0.0],
-        [0.0, Ks / ml, 0.0],
+        [0.0, Ks / ml, 1.0 / ml],
     ])
-    # x_e enters the load through +K_e x_e / m_load: affine in K_e, added by ideal_loop_A
     return A0, AK, AB, Bu
 
 
@@ -1360,8 +1361,7 @@ def ideal_adaptation_trajectory(params: Params, *, t_final: float | None = None,
         Kes = Kh * pl.K_s / (Kh + pl.K_s)
         Fr = float(force_reference(t, params.reference, order=0)[0])
         xr = env.x_e + Fr / Kes
-        dx = A @ x + Bu @ np.array([Fr, xr, env.x_e])
-        dx[3] += env.K_e * env.x_e / pl.m_load
+        dx = A @ x + Bu @ np.array([Fr, xr, env.K_e * env.x_e])
         phi = np.array([x[2] - env.x_e, x[3]])
         Fe = env.K_e * phi[0] + env.B_e * phi[1]
         Fe_hat = th @ phi
@@ -1483,6 +1483,7 @@ class LMIAnalysis:
     identity_rate: float
     identity_rate_closed_form: float
     identity_rate_backstepping: float
+    identity_rate_mm_kN: float
     decay_backstepping: DecayRate
     A_z: np.ndarray = field(repr=False)
     A_z_backstepping: np.ndarray = field(repr=False)
@@ -1520,6 +1521,7 @@ class LMIAnalysis:
                 "identity_P_decay_rate": self.identity_rate,
                 "identity_P_decay_rate_closed_form": self.identity_rate_closed_form,
                 "identity_P_decay_rate_backstepping_law": self.identity_rate_backstepping,
+                "identity_P_decay_rate_in_mm_mm_per_s_kN": self.identity_rate_mm_kN,
                 "certified_decay_rate_backstepping_law": self.decay_backstepping.rate,
                 "reverified": bool(d.certificate.reverified),
                 "solver": d.certificate.solver,
@@ -1605,7 +1607,9 @@ class LMIAnalysis:
             evidence=(f"symmetric part of the closed-loop z-matrix (corrected law) has diagonal "
                       f"{np.diag(S).tolist()} (printed {np.diag(printed_S).tolist()}) and largest "
                       f"off-diagonal {off:.4g}; P = I/2 certifies {self.identity_rate:.8g} 1/s "
-                      f"(closed form -lambda_max(sym A) = {self.identity_rate_closed_form:.8g})"),
+                      f"(closed form -lambda_max(sym A) = {self.identity_rate_closed_form:.8g}); "
+                      f"V3 adds m^2, (m/s)^2 and N^2, so the rate depends on units: with z in "
+                      f"mm, mm/s and kN the same P = I/2 gives {self.identity_rate_mm_kN:.4g} 1/s"),
             consequence=(f"with the backstepping cancellation terms (-m_cyl z1 in x5eq, -z2/m_cyl "
                          f"in w_p) the cross terms vanish and P = I/2 certifies "
                          f"{self.identity_rate_backstepping:.6g} 1/s = min(k1, k2/m_cyl, k3+k3s2)"),
@@ -1762,6 +1766,9 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
     id_rate = rate_certified_by(0.5 * np.eye(3), A)
     id_cf = float(-np.max(np.linalg.eigvalsh(0.5 * (A + A.T))))
     id_b = rate_certified_by(0.5 * np.eye(3), Ab)
+    # the paper's V3 adds m^2, (m/s)^2 and N^2: in mm, mm/s and kN the same P = I/2 gives
+    T = np.diag([1e3, 1e3, 1e-3])
+    id_mm_kN = rate_certified_by(0.5 * np.eye(3), T @ A @ np.linalg.inv(T))
     full = {}
     for law in ("corrected", "backstepping", "printed"):
         for matched in (True, False):
@@ -1833,6 +1840,7 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
         paper_rate=min(g.k1, g.k2, g.k3), paper_rate_k2_over_m=min(g.k1, g.k2 / pl.m_cyl, g.k3),
         exact_rate=-spectral_abscissa(A), decay=dec, identity_rate=id_rate,
         identity_rate_closed_form=id_cf, identity_rate_backstepping=id_b,
+        identity_rate_mm_kN=id_mm_kN,
         decay_backstepping=dec_b, A_z=A, A_z_backstepping=Ab, full_order=full, bounds=bounds,
         bound_vs_simulation=bvs, k1_sweep=sweep, robust_common=rc, robust_affine=ra,
         robust_full_common=rfc, robust_full_affine=rfa,

@@ -159,6 +159,11 @@ def test_paper_z_system_rates():
     assert c.reverified
     L = A.T + A + 2 * closed * np.eye(3)
     assert np.linalg.eigvalsh(0.5 * L).max() == pytest.approx(0.0, abs=1e-9)
+    # V3 is not unit-invariant: in mm, mm/s, kN the z2-z3 coupling is 1e6 larger
+    T = np.diag([1e3, 1e3, 1e-3])
+    At = T @ A @ np.linalg.inv(T)
+    assert -lmi.spectral_abscissa(At) == pytest.approx(exact, rel=1e-12)
+    assert lmi.rate_certified_by(0.5 * np.eye(3), At) < 0 < res.rate
     # backstepping terms cancel the cross terms: P = I/2 certifies min(k1, k2/m, k3+k3s2)
     Ab = lmi.z_dynamics_matrix(P0, "backstepping")
     assert lmi.rate_certified_by(0.5 * np.eye(3), Ab) == pytest.approx(exact, rel=1e-12)
