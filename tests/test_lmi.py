@@ -413,3 +413,22 @@ def test_figures_draw_the_result_arrays(analysis):
     np.testing.assert_array_equal(lmi_line.get_ydata(), analysis.k1_sweep["lmi"])
     ax2 = figs[1][2].axes[0]
     np.testing.assert_array_equal(ax2.get_lines()[0].get_ydata(), analysis.abscissa_grid)
+
+
+def test_ideal_loop_steady_state_force_error_vanishes_with_x_e():
+    """Theorem 1 with x_r = x_e + F_r/K_es (28): E = 0 at steady state even for x_e != 0."""
+    A0, AK, AB, Bu = lmi.ideal_loop_matrices(P0)
+    K_s, K_t = P0.plant.K_s, P0.impedance.K_t
+    for K_e, x_e, F_r in ((1e4, 0.02, 80.0), (3e5, -0.01, 150.0)):
+        A = A0 + K_e * AK + 200.0 * AB
+        K_es = K_e * K_s / (K_e + K_s)
+        x_r = x_e + F_r / K_es
+        xs = -np.linalg.solve(A, Bu @ np.array([F_r, x_r, K_e * x_e]))
+        E = F_r - K_s * (x_r + xs[0] - xs[2])
+        assert abs(E) < 1e-9 * F_r
+        # the general steady state E = K_t/(K_t+K_es) (F_r - K_es x_r + K_es x_e)
+        x_r2 = x_r + 0.003
+        xs2 = -np.linalg.solve(A, Bu @ np.array([F_r, x_r2, K_e * x_e]))
+        E2 = F_r - K_s * (x_r2 + xs2[0] - xs2[2])
+        assert E2 == pytest.approx(K_t / (K_t + K_es) * (F_r - K_es * x_r2 + K_es * x_e),
+                                   rel=1e-9)
