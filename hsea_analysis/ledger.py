@@ -38,15 +38,14 @@ def _check(id: str, equations, claim: str, section: str = "symbolic"):
 
 
 def _tex(e) -> str:
-    """LaTeX in the subset matplotlib mathtext renders (no environments).
+    r"""LaTeX in the subset matplotlib mathtext renders (no environments).
 
     A column vector prints as ``\left(a, b\right)^T``, a matrix as ``\left[a, b; c, d\right]``.
     """
     if isinstance(e, sp.MatrixBase):
         if e.shape[1] == 1:
             return r"\left(" + ", ".join(sp.latex(x) for x in e) + r"\right)^T"
-        rows = ["; ".join([", ".join(sp.latex(x) for x in e.row(i))])
-                for i in range(e.shape[0])]
+        rows = [", ".join(sp.latex(x) for x in e.row(i)) for i in range(e.shape[0])]
         return r"\left[" + "; ".join(rows) + r"\right]"
     return sp.latex(e)
 
@@ -411,7 +410,7 @@ def _eq16_robust(params):
                             "term is z3 (w_s2 + d1).")
 
 
-@_check("eq16-lambda", [16, 17], "-k1 z1^2 - k2 z2^2 - k3 z3^2 <= -2 lambda V3 with lambda = min{k1, k2, k3}.")
+@_check("eq16-lambda", [16, 17], "The decay rate of (16)-(17) is lambda = min{k1, k2, k3}.")
 def _eq16_lambda(params):
     v = _values(params)
     lam_p = float(pe.eq17_lambda.subs(v))

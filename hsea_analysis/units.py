@@ -142,7 +142,8 @@ def unit_map(params: P.Params | None = None) -> dict[sp.Symbol, str]:
         out[sym] = f.metadata["unit"]
     for sym, fname in ((S.Gamma_K, "gain_K"), (S.Gamma_B, "gain_B")):
         f = next(f for f in dataclasses.fields(params.adaptation) if f.name == fname)
-        out[sym] = f"1/({f.metadata['unit']})"
+        inv = (1 / _ureg().parse_units(f.metadata["unit"])).units
+        out[sym] = f"{inv:~}".replace(" ", "")
     for name, (unit, _why) in _DERIVED_UNITS.items():
         real = sp.Symbol(name, real=True)
         for sym in (real, sp.Symbol(name), sp.Symbol(name, positive=True),

@@ -292,3 +292,25 @@ def test_bulk_modulus_mismatch_form_and_numeric():
     B = sy.derive_backstepping(x4, x5, ex)
     z3e = S.x5 - B.x5eq
     assert sp.simplify(r["z3dot"].subs(r["rho"], 1) - (-(S.k3 + S.k3s2) * z3e + S.d1)) == 0
+
+
+@settings(max_examples=40, deadline=None)
+@given(pos, pos, pos, pos, pos, pos, pos, st.floats(-1, 1), st.floats(-1e3, 1e3))
+def test_e_ss_zero_under_28_for_all_positive_parameters(K_e, B_e, M_t, B_t, K_t, K_s, m, x_e, F_r):
+    """Numeric: E(s) at s = 1e-9 with x_r from (28) vanishes (final value), any positive set."""
+    L = sy.derive_impedance_loop()
+    K_es = K_e * K_s / (K_e + K_s)
+    vals = {S.K_e: K_e, S.B_e: B_e, S.M_t: M_t, S.B_t: B_t, S.K_t: K_t, S.K_s: K_s,
+            S.m_load: m, S.X_e: x_e, S.F_r: F_r, S.X_r: x_e + F_r / K_es}
+    f = sp.lambdify(S.s, L.E.subs(vals), "math")
+    scale = abs(F_r) + K_es * (abs(x_e) + abs(F_r) / K_es) + 1.0
+    assert abs(f(1e-12)) <= 1e-6 * scale
+
+
+@settings(max_examples=40, deadline=None)
+@given(pos, pos, pos, pos, pos, pos, pos)
+def test_printed_position_pid_unstable_for_all_positive_parameters(a0, ki, Ke, Ks, mc, ml, kp):
+    p0 = sy.pid_loop_constant_coefficient(pe.eq37_error, pe.eq37_error_rate)
+    sub = {sp.Symbol("alpha_0", positive=True): a0, sp.Symbol("k_i", positive=True): ki,
+           sp.Symbol("k_p", positive=True): kp, S.K_e: Ke, S.K_s: Ks, S.m_cyl: mc, S.m_load: ml}
+    assert float(p0.subs(sub)) < 0

@@ -21,7 +21,7 @@ def test_unit_map_takes_parameter_units(um):
     assert um[S.K_s] == "N/m"
     assert um[S.k2] == "N*s/m"
     assert um[S.L_p] == "m^5/(N*s)"
-    assert um[S.Gamma_K] == "1/(1/(m^2*s))"
+    assert um[S.Gamma_K] == "m**2*s"
 
 
 @pytest.mark.parametrize("lhs, rhs", [
