@@ -15,7 +15,8 @@ Contents
 * Proposition 1 (eqs. (9)-(17)): :func:`z_dynamics_matrix`, :func:`drc_pump_speed`,
   :func:`closed_loop_jacobian`, :func:`disturbance_sup`, :func:`ultimate_bounds`,
   :func:`compare_bound_with_trajectory`.
-* Theorem 1 (eqs. (26)-(31)): :func:`ideal_loop_matrices`, :func:`robust_K_e_interval`.
+* Theorem 1 (eqs. (26)-(34)): :func:`ideal_loop_matrices`, :func:`ideal_loop_energy`,
+  :func:`full_order_matrix` (C1 + impedance + plant, 7 states), :func:`robust_K_e_interval`.
 * Proposition 2 (eqs. (21)-(24)): :func:`excitation`, :func:`adaptation_rates`,
   :func:`ideal_adaptation_trajectory`.
 * :func:`analyse` -> :class:`LMIAnalysis` with ``.summary()`` and ``.checks()``.
