@@ -14,7 +14,7 @@ from numba import njit, prange
 
 from .controllers import drc, force_pid, pid_impedance, pid_position
 from .controllers._common import hydraulics, reference
-from .controllers._layout import (B_CYL, B_E, BETA_P, BHAT, D1_A, D1_B, D1_C, D1_OM, D1_ON,
+from .controllers._layout import (A1, A2, B_CYL, B_E, BETA_P, D_P, FORM_P, L_P, V_A0, V_B0, BHAT, D1_A, D1_B, D1_C, D1_OM, D1_ON,
                                   D1_T0, F_DIV, K_E, K_E_FINAL, K_S, KHAT, M_CYL, M_LOAD, NC,
                                   T_SWITCH, X_E, X_LIM1, X_LIM2, XP)
 
@@ -29,7 +29,7 @@ METRIC_NAMES = ("rms_E", "max_E", "mean_abs_E_last_s", "K_e_hat_final", "B_e_hat
 N_METRICS = len(METRIC_NAMES)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stiffness(t, P):
     """Environment stiffness at ``t`` [N/m]: ``K_e``, or ``K_e_final`` from ``t_switch`` on."""
     return P[K_E_FINAL] if t >= P[T_SWITCH] else P[K_E]
@@ -46,16 +46,70 @@ def d1(t, P):
 @njit(cache=True)
 def plant_rhs(t, x, w, P, out):
     """Eq. (8) with the plant's bulk modulus; same model as :func:`hsea_analysis.plant.rhs`."""
+    plant_rhs_d(t, x, w, d1(t, P), P, out)
+
+
+@njit(cache=True)
+def plant_rhs_d(t, x, w, dist, P, out):
+    """:func:`plant_rhs` with the disturbance value ``dist`` [N/s] given (tabulated by the caller)."""
     Ke = stiffness(t, P)
     a, b, f = hydraulics(x[1], P[BETA_P], P)
     out[0] = x[2]
     out[1] = x[3]
     out[2] = (-P[B_E] * x[2] - Ke * (x[0] - P[X_E]) + P[K_S] * (x[1] - x[0])) / P[M_LOAD]
     out[3] = (-P[B_CYL] * x[3] - P[K_S] * (x[1] - x[0]) + x[4]) / P[M_CYL]
-    out[4] = a * w + b * x[3] + f * x[4] + d1(t, P)
+    out[4] = a * w + b * x[3] + f * x[4] + dist
 
 
 @njit(cache=True)
+def plant_consts(P):
+    """Scalars of the plant rhs as a tuple (passed by value into the hot loops)."""
+    b = P[BETA_P]
+    if P[FORM_P] != 0.0:
+        raise ValueError("the scalar RK4 path implements the derived hydraulics only")
+    return (1.0 / P[M_LOAD], 1.0 / P[M_CYL], P[B_CYL], P[K_S], P[B_E], P[X_E], P[V_A0], P[A1],
+            P[V_B0], P[A2], b * P[D_P] * P[A1], b * P[D_P] * P[A2], b * P[A1] * P[A1],
+            b * P[A2] * P[A2], b * P[L_P])
+
+
+@njit(cache=True)
+def plant_consts_dummy():
+    return (1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True)
+def _f5(x1, x2, x3, x4, x5, w, Ke, dist, pc):
+    """Scalar eq. (8), derived hydraulics; ``pc`` from :func:`plant_consts`."""
+    iml, imc, Bc, Ks, Be, xe, VA0, a1, VB0, a2, ca1, ca2, cb1, cb2, cf = pc
+    iv1 = 1.0 / (VA0 + a1 * x2)
+    iv2 = 1.0 / (VB0 - a2 * x2)
+    fs = Ks * (x2 - x1)
+    return (x3, x4, (-Be * x3 - Ke * (x1 - xe) + fs) * iml, (-Bc * x4 - fs + x5) * imc,
+            (ca1 * iv1 + ca2 * iv2) * w - (cb1 * iv1 + cb2 * iv2) * x4 - cf * (iv1 + iv2) * x5
+            + dist)
+
+
+@njit(cache=True)
+def rk4_plant(x, w, Ke, h, da, dm, de, pc):
+    """One classical RK4 step of the plant with ``w_p`` held and tabulated d1 (start, mid, end)."""
+    x1, x2, x3, x4, x5 = x[0], x[1], x[2], x[3], x[4]
+    a1, a2, a3, a4, a5 = _f5(x1, x2, x3, x4, x5, w, Ke, da, pc)
+    hh = 0.5 * h
+    b1, b2, b3, b4, b5 = _f5(x1 + hh * a1, x2 + hh * a2, x3 + hh * a3, x4 + hh * a4,
+                             x5 + hh * a5, w, Ke, dm, pc)
+    c1, c2, c3, c4, c5 = _f5(x1 + hh * b1, x2 + hh * b2, x3 + hh * b3, x4 + hh * b4,
+                             x5 + hh * b5, w, Ke, dm, pc)
+    d1_, d2, d3, d4, d5 = _f5(x1 + h * c1, x2 + h * c2, x3 + h * c3, x4 + h * c4, x5 + h * c5,
+                              w, Ke, de, pc)
+    h6 = h / 6.0
+    x[0] = x1 + h6 * (a1 + 2.0 * (b1 + c1) + d1_)
+    x[1] = x2 + h6 * (a2 + 2.0 * (b2 + c2) + d2)
+    x[2] = x3 + h6 * (a3 + 2.0 * (b3 + c3) + d3)
+    x[3] = x4 + h6 * (a4 + 2.0 * (b4 + c4) + d4)
+    x[4] = x5 + h6 * (a5 + 2.0 * (b5 + c5) + d5)
+
+
+@njit(cache=True, inline="always")
 def measure(t, x, P, fe):
     """Measured contact force ``F_e = K_e (x_load - x_e) + B_e xdot_load`` [N] and its rate [N/s]."""
     Ke = stiffness(t, P)
@@ -65,7 +119,7 @@ def measure(t, x, P, fe):
     return fe
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def control(ctrl, t, x, c, r, fe, P, cdot):
     """Dispatch to the law of controller ``ctrl`` (1-4 for C1-C4); returns ``w_p`` [rad/s]."""
     if ctrl == 1:
@@ -75,6 +129,37 @@ def control(ctrl, t, x, c, r, fe, P, cdot):
     if ctrl == 3:
         return force_pid.law(t, x, c, r, fe, P, cdot)
     return pid_position.law(t, x, c, r, fe, P, cdot)
+
+
+@njit(cache=True)
+def d1_table(P, dt, n, substeps):
+    """d1 (39) at the RK4 stage times ``t_i = i h / 2``, ``h = dt / substeps`` [N/s].
+
+    Entry ``2 (k substeps + j) + s`` is the start (s=0), middle (1) or end (2) of substep ``j``
+    of period ``k``.  The exponential and the sine are advanced by exact geometric/rotation
+    recurrences, re-anchored with ``exp``/``sin`` every 256 entries (relative error ~1e-14).
+    """
+    m = 2 * n * substeps + 1
+    out = np.zeros(m)
+    if P[D1_ON] == 0.0:
+        return out
+    hh = 0.5 * dt / substeps
+    q = math.exp(-P[D1_C] * hh)
+    cw = math.cos(P[D1_OM] * hh)
+    sw = math.sin(P[D1_OM] * hh)
+    e = 0.0
+    sn = 0.0
+    cs = 1.0
+    for i in range(m):
+        if i % 256 == 0:
+            t = i * hh
+            e = math.exp(-P[D1_C] * (t - P[D1_T0]))
+            sn = math.sin(P[D1_OM] * t)
+            cs = math.cos(P[D1_OM] * t)
+        out[i] = (P[D1_A] + P[D1_B] * e) * sn
+        e *= q
+        sn, cs = sn * cw + cs * sw, cs * cw - sn * sw
+    return out
 
 
 @njit(cache=True)
@@ -94,6 +179,28 @@ def _aug_rhs(ctrl, t, X, P, out, r, fe, cdot, xd):
 
 
 @njit(cache=True)
+def _aug_rhs2(ctrl, t, x, c, dist, P, pc, out, r, fe, cdot, xd):
+    """:func:`_aug_rhs` on views ``x``, ``c`` with tabulated d1 and the scalar plant."""
+    reference(t, P, r)
+    measure(t, x, P, fe)
+    w = control(ctrl, t, x, c, r, fe, P, cdot)
+    if P[FORM_P] == 0.0:
+        f1, f2, f3, f4, f5 = _f5(x[0], x[1], x[2], x[3], x[4], w, stiffness(t, P), dist, pc)
+        out[0] = f1
+        out[1] = f2
+        out[2] = f3
+        out[3] = f4
+        out[4] = f5
+    else:
+        plant_rhs_d(t, x, w, dist, P, xd)
+        for i in range(5):
+            out[i] = xd[i]
+    for i in range(NC):
+        out[5 + i] = cdot[i]
+    return w
+
+
+@njit(cache=True, inline="always")
 def _status(X, P):
     for i in range(X.shape[0]):
         if not math.isfinite(X[i]):
@@ -135,6 +242,12 @@ def run(ctrl, P, X0, dt, n, substeps, continuous, T, XL, WL, M, fail):
     cdot = np.zeros(NC)
     xd = np.empty(5)
     h = dt / substeps
+    dtab = d1_table(P, dt, n, substeps)
+    pc = plant_consts(P) if P[FORM_P] == 0.0 else plant_consts_dummy()
+    Xv = X[:5]
+    Cv = X[5:]
+    Xsv = Xs[:5]
+    Csv = Xs[5:]
     t_last = n * dt - 1.0
     sum_e2 = 0.0
     max_e = 0.0
@@ -179,16 +292,18 @@ def run(ctrl, P, X0, dt, n, substeps, continuous, T, XL, WL, M, fail):
         if continuous:
             for j in range(substeps):
                 ts = t + j * h
-                _aug_rhs(ctrl, ts, X, P, k1, r, fe, cdot, xd)
+                base = 2 * (k * substeps + j)
+                da, dm, de = dtab[base], dtab[base + 1], dtab[base + 2]
+                _aug_rhs2(ctrl, ts, Xv, Cv, da, P, pc, k1, r, fe, cdot, xd)
                 for i in range(nx):
                     Xs[i] = X[i] + 0.5 * h * k1[i]
-                _aug_rhs(ctrl, ts + 0.5 * h, Xs, P, k2, r, fe, cdot, xd)
+                _aug_rhs2(ctrl, ts + 0.5 * h, Xsv, Csv, dm, P, pc, k2, r, fe, cdot, xd)
                 for i in range(nx):
                     Xs[i] = X[i] + 0.5 * h * k2[i]
-                _aug_rhs(ctrl, ts + 0.5 * h, Xs, P, k3, r, fe, cdot, xd)
+                _aug_rhs2(ctrl, ts + 0.5 * h, Xsv, Csv, dm, P, pc, k3, r, fe, cdot, xd)
                 for i in range(nx):
                     Xs[i] = X[i] + h * k3[i]
-                _aug_rhs(ctrl, ts + h, Xs, P, k4, r, fe, cdot, xd)
+                _aug_rhs2(ctrl, ts + h, Xsv, Csv, de, P, pc, k4, r, fe, cdot, xd)
                 for i in range(nx):
                     X[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                 status = _status(X, P)
@@ -198,21 +313,27 @@ def run(ctrl, P, X0, dt, n, substeps, continuous, T, XL, WL, M, fail):
             for i in range(NC):
                 X[5 + i] += dt * cdot[i]
             x = X[:5]
-            xs = Xs[:5]
+            scalar = P[FORM_P] == 0.0
             for j in range(substeps):
                 ts = t + j * h
-                plant_rhs(ts, x, w, P, k1)
-                for i in range(5):
-                    xs[i] = x[i] + 0.5 * h * k1[i]
-                plant_rhs(ts + 0.5 * h, xs, w, P, k2)
-                for i in range(5):
-                    xs[i] = x[i] + 0.5 * h * k2[i]
-                plant_rhs(ts + 0.5 * h, xs, w, P, k3)
-                for i in range(5):
-                    xs[i] = x[i] + h * k3[i]
-                plant_rhs(ts + h, xs, w, P, k4)
-                for i in range(5):
-                    x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                base = 2 * (k * substeps + j)
+                da, dm, de = dtab[base], dtab[base + 1], dtab[base + 2]
+                if scalar:
+                    rk4_plant(x, w, stiffness(ts, P), h, da, dm, de, pc)
+                else:
+                    xs = Xs[:5]
+                    plant_rhs_d(ts, x, w, da, P, k1)
+                    for i in range(5):
+                        xs[i] = x[i] + 0.5 * h * k1[i]
+                    plant_rhs_d(ts + 0.5 * h, xs, w, dm, P, k2)
+                    for i in range(5):
+                        xs[i] = x[i] + 0.5 * h * k2[i]
+                    plant_rhs_d(ts + 0.5 * h, xs, w, dm, P, k3)
+                    for i in range(5):
+                        xs[i] = x[i] + h * k3[i]
+                    plant_rhs_d(ts + h, xs, w, de, P, k4)
+                    for i in range(5):
+                        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                 status = _status(X, P)
                 if status != 0:
                     break

@@ -10,7 +10,7 @@ from ._layout import A1, A2, F_MAX, FORM_P, K_S, L_P, T_RISE, T_START, V_A0, V_B
 __all__ = ["hydraulics", "reference", "series_stiffness"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hydraulics(x_cyl, beta, P):
     """``(alpha [N/rad], beta [N/m], phi [1/s])`` of eq. (2) at ``x_cyl`` [m] for bulk modulus ``beta``.
 
@@ -30,7 +30,7 @@ def hydraulics(x_cyl, beta, P):
     return a, b, f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reference(t, P, r):
     """Write ``F_r`` and its first three derivatives [N, N/s, N/s^2, N/s^3] at ``t`` into ``r``.
 
@@ -60,7 +60,7 @@ def reference(t, P, r):
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def series_stiffness(K_e_hat, P):
     """``K_es_hat = K_e_hat K_s / (K_e_hat + K_s)`` [N/m], eq. (29) with the estimate."""
     return K_e_hat * P[K_S] / (K_e_hat + P[K_S])

@@ -10,7 +10,7 @@ from ._common import series_stiffness
 __all__ = ["estimator_rates", "reference_position"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def estimator_rates(x, F_e, K_e_hat, B_e_hat, P):
     """``(K_e_hat', B_e_hat')`` of the adaptive law (22) [N/(m s), N/m].
 
@@ -26,7 +26,7 @@ def estimator_rates(x, F_e, K_e_hat, B_e_hat, P):
     return -P[GAIN_K] * phi1 * err, -P[GAIN_B] * phi2 * err
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reference_position(r, K_e_hat, P):
     """``x_r`` [m] (28) and its first three derivatives, with ``K_es_hat`` frozen over the sample.
 

@@ -53,7 +53,7 @@ def robust_gain(P):
     return P[K3S2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def law(t, x, c, r, fe, P, cdot):
     """C1 pump speed ``w_p`` [rad/s], eq. (13); writes ``cdot``.
 

@@ -10,7 +10,7 @@ from .adaptive import estimator_rates
 __all__ = ["law"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def law(t, x, c, r, fe, P, cdot):
     """C3 pump speed ``w_p = sign (kp e + ki int e + kd e')`` [rad/s], ``e = F_e - F_r`` (38).
 

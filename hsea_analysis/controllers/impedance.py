@@ -9,7 +9,7 @@ from ._layout import B_T, K_S, K_T, M_T
 __all__ = ["force_error", "impedance_rates"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def force_error(x, r, P):
     """``E = F_r - F_s`` [N] (25) and ``E' = F_r' - K_s (x4 - x3)`` [N/s], ``F_s = K_s (x2 - x1)``."""
     E = r[0] - P[K_S] * (x[1] - x[0])
@@ -17,7 +17,7 @@ def force_error(x, r, P):
     return E, Edot
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def impedance_rates(E, Edot, x_p, v_p, P):
     """Derivatives ``(x_p', x_p'', x_p''')`` of the impedance output for state ``(x_p, v_p)``.
 

@@ -11,7 +11,7 @@ from .impedance import force_error, impedance_rates
 __all__ = ["law", "position_pid"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def position_pid(x, integral, xc, xc1, P):
     """``w_p = sign (kp e + ki int e + kd e')`` [rad/s], ``e = x_cyl - x_c`` (37).
 
@@ -23,7 +23,7 @@ def position_pid(x, integral, xc, xc1, P):
     return P[SIGN2] * (P[KP2] * e + P[KI2] * integral + P[KD2] * ed), e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def law(t, x, c, r, fe, P, cdot):
     """C2 pump speed [rad/s]; same call shape as :func:`hsea_analysis.controllers.drc.law`."""
     E, Edot = force_error(x, r, P)

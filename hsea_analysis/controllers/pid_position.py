@@ -11,7 +11,7 @@ from .pid_impedance import position_pid
 __all__ = ["law"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def law(t, x, c, r, fe, P, cdot):
     """C4 pump speed [rad/s]; same call shape as :func:`hsea_analysis.controllers.drc.law`."""
     cdot[XP] = 0.0
