@@ -516,9 +516,12 @@ def _eq36(params):
                           f"{sol}; at the file's values k3s2 = {_fmt(k_val)} 1/s (negative: (ii) "
                           f"fails), required >= {_fmt(kappa_min)} 1/s for sup|d1| = {_fmt(h)} N/s "
                           f"and eps3 = {params.drc.eps3:g}"),
-                consequence="With the printed gain the robust term lowers the z3 rate from k3 to "
-                            f"k3 + k3s2 = {_fmt(params.drc.k3 + k_val)} 1/s; z3 stays bounded if "
-                            "that is positive, but (14) and the bound eps3 are not achieved.")
+                consequence=(f"With the file's gain the z3 rate is k3 + k3s2 = "
+                             f"{_fmt(params.drc.k3 + k_val)} 1/s"
+                             + (" > 0, so z3 stays bounded, " if params.drc.k3 + k_val > 0 else
+                                " <= 0, so z3 is not stabilised, ")
+                             + ("and (14) holds." if (meets_i and meets_ii) else
+                                "but (14) and the bound eps3 of (16)-(17) are not achieved.")))
 
 
 @_check("eq36-values", [35, 36], "The parameter file's impedance and DRC gains are the printed (35), (36).")
@@ -649,8 +652,10 @@ def _prop2(params):
                 evidence=(f"V' = -2 (phi^T theta_tilde)^2 is only semidefinite (eq24-Vdot): "
                           f"convergence needs PE of the regressor phi, not of the scalar F_e. "
                           f"Along the quasi-static response to the file's reference the Gramian of "
-                          f"phi has eigenvalues (min, max) {ramp} over the ramp and {hold} over the "
-                          f"hold: after the ramp B_e is not excited"),
+                          f"phi has eigenvalues (min, max) ({_fmt(ramp[0])}, {_fmt(ramp[1])}) over "
+                          f"the ramp and ({_fmt(hold[0])}, {_fmt(hold[1])}) over the hold"
+                          + (": after the ramp B_e is not excited" if hold[0] <= 1e-12 * hold[1]
+                             else "")),
                 consequence="Estimates converge only while phi is PE (during the ramp); with a "
                             "constant F_r, B_e_hat stops where the ramp left it.")
 
@@ -796,6 +801,10 @@ def _theorem1(params):
     x_e = params.environment.x_e
     printed_file = float(printed.subs({S.K_es: params.K_es, S.K_t: params.impedance.K_t,
                                        S.x_e: x_e, S.F_r: params.reference.F_max}))
+    Khat = sp.Symbol("Khat_es", positive=True)
+    e_hat = sp.factor(L.e_ss.subs(S.X_r, S.X_e + S.F_r / Khat))
+    e_hat_compact = S.K_t / (S.K_t + S.K_es) * S.F_r * (1 - S.K_es / Khat)
+    compact_ok = _zero(e_hat - e_hat_compact.subs(S.K_es, S.K_e * S.K_s / (S.K_e + S.K_s)))
     if derived == 0 and cert and printed == 0:
         verdict = "confirmed"
     elif derived == 0 and cert:
@@ -807,9 +816,12 @@ def _theorem1(params):
                 evidence=(f"printed (34) under (28): {printed} (= {printed_file:g} N at the file's "
                           f"x_e = {x_e:g} m); derived e_ss under (28): {derived}; loop Hurwitz for "
                           f"all positive parameters: {cert}"),
-                consequence=("The theorem holds for the ideal inner loop with exact K_es: the "
-                             "printed proof reaches 0 only when x_e = 0 and omits stability; with "
-                             "estimated K_es the error is K_t/(K_t+K_es) F_r (1 - K_es/K_es_hat)."))
+                consequence=("The theorem holds for the ideal inner loop with exact K_es"
+                             + ("" if printed == 0 else
+                                "; the printed proof reaches 0 only when x_e = 0")
+                             + " and the proof omits the stability the final-value theorem needs. "
+                             "With x_r built from an estimate K_es_hat the error is "
+                             + (str(e_hat_compact) if compact_ok else str(e_hat)) + "."))
 
 
 @_check("eq35-loop", [26, 33, 35], "The printed impedance (35) gives a stable ideal loop.")
@@ -844,30 +856,37 @@ def _pid_sign(params, error, rate, gains, label):
     return p0, val, sign_ok, flipped
 
 
+def _pid_text(p0, val, ok, flipped, flipped_name, section, params):
+    neg = bool(sp.simplify(p0).is_negative)
+    sign = getattr(params, section).sign
+    ev = (f"monic closed-loop polynomial p(s) of the linearised plant (8) + PID has p(0) = {p0} "
+          f"(= {val:.4g} at the file's values)")
+    ev += (", negative for all positive parameters: a real pole in the right half-plane"
+           if neg else ", positive for all positive parameters" if ok else "")
+    ev += f". With {flipped_name}, p(0) = {flipped}"
+    cons = ("As printed the loop is positive feedback for a pump with D_p > 0. "
+            if neg else "The printed sign passes the p(0) test. ")
+    cons += (f"The parameter file sets {section}.sign = {sign:+g} "
+             + ("(the stabilising sign)." if sign < 0 else "(as printed)."))
+    return ev, cons
+
+
 @_check("eq37-pid-sign", [8, 37], "C2/C4 position PID u = k_p (x_cyl - x_r) + ... stabilises the plant.")
 def _eq37(params):
     p0, val, ok, flipped = _pid_sign(params, pe.eq37_error, pe.eq37_error_rate,
                                      params.pid_position, "position")
+    ev, cons = _pid_text(p0, val, ok, flipped, "e = x_r - x_cyl", "pid_position", params)
     return dict(verdict="confirmed" if ok else "erratum", printed=r"e = " + _tex(pe.eq37_error),
-                derived=r"e = " + _tex(-pe.eq37_error),
-                evidence=f"monic closed-loop polynomial p(s) of the linearised plant + PID has "
-                         f"p(0) = {p0} (= {val:.4g} at the file's values), negative for all positive "
-                         f"parameters: a real pole in the right half-plane. With e = x_r - x_cyl, "
-                         f"p(0) = {flipped}",
-                consequence="As printed C2 and C4 are positive feedback (pump with D_p > 0); "
-                            "the simulator uses the stabilising sign (pid_position.sign = -1).")
+                derived=r"e = " + _tex(-pe.eq37_error), evidence=ev, consequence=cons)
 
 
 @_check("eq38-pid-sign", [8, 38], "C3 force PID u = k_p (F_e - F_r) + ... stabilises the plant.")
 def _eq38(params):
     p0, val, ok, flipped = _pid_sign(params, pe.eq38_error, pe.eq38_error_rate,
                                      params.pid_force, "force")
+    ev, cons = _pid_text(p0, val, ok, flipped, "e = F_r - F_e", "pid_force", params)
     return dict(verdict="confirmed" if ok else "erratum", printed=r"e = " + _tex(pe.eq38_error),
-                derived=r"e = " + _tex(-pe.eq38_error),
-                evidence=f"p(0) = {p0} (= {val:.4g} at the file's values) < 0 for all positive "
-                         f"parameters; with e = F_r - F_e, p(0) = {flipped}",
-                consequence="As printed C3 is positive feedback; the simulator uses "
-                            "pid_force.sign = -1.")
+                derived=r"e = " + _tex(-pe.eq38_error), evidence=ev, consequence=cons)
 
 
 @_check("eq39-d1", [39], "Disturbance (39), bounded as Remark 1 requires.")
