@@ -280,12 +280,13 @@ def test_failing_stage_leaves_old_report(report, tmp_path, cache_dir, monkeypatc
     """A stage raising mid-run: ReportError, old files byte-identical, no temp folder left."""
     out = _copy_report(report, tmp_path / "out")
     before = _snapshot(out)
-    import hsea_analysis.report.sections as sections
+    import hsea_analysis.report as rep
 
     def boom(*a, **k):
         raise ValueError("synthetic failure in the middle of the run")
 
-    monkeypatch.setattr(sections, "reference_figure", boom)  # after every analysis ran
+    # after every analysis ran and summary.json was written to the temporary folder
+    monkeypatch.setattr(rep, "render_html", boom)
     with pytest.raises(ValueError, match="synthetic failure"):
         build_report(paper_params(), out, quiet=True, cache_dir=cache_dir)
     assert _snapshot(out) == before
@@ -334,7 +335,7 @@ def test_keyboard_interrupt_during_pdf_leaves_old_report(report, tmp_path, cache
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(rep, "compile_pdf", interrupted)
+    monkeypatch.setattr(rep, "render_typst", interrupted)
     with pytest.raises(KeyboardInterrupt):
         build_report(paper_params(), out, quiet=True, cache_dir=cache_dir)
     assert _snapshot(out) == before

@@ -12,6 +12,7 @@ byte-identical.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import signal
@@ -60,6 +61,14 @@ def _summary_json(ctx: Context, sections) -> dict:
                       "sections": [{"id": s.id, "title": s.title, "status": s.status}
                                    for s in sections]}
     return to_jsonable(data)
+
+
+def _tree_digest(root: Path, source: str) -> str:
+    """sha256 of the Typst source and every file it may include (the PDF's whole input)."""
+    h = hashlib.sha256(source.encode())
+    for path in sorted(root.iterdir()):
+        h.update(b"\0" + path.name.encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
 
 
 def _footer(info: dict) -> str:
@@ -133,12 +142,16 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
                 build = tmp / "typst"
                 build.mkdir()
                 source = render_typst(title, subtitle, sections, build, footer, cache=cache)
-                try:
-                    pdf = compile_pdf(source, build)
-                except Exception as exc:
-                    if isinstance(exc, KeyboardInterrupt):
-                        raise
-                    raise ReportError(f"typst could not compile the report: {exc}") from exc
+                import typst
+
+                pdf_key = cache.key("pdf", _tree_digest(build, source), typst.__version__)
+                hit, pdf = cache.get(pdf_key, kind="data")
+                if not hit:
+                    try:
+                        pdf = compile_pdf(source, build)
+                    except Exception as exc:
+                        raise ReportError(f"typst could not compile the report: {exc}") from exc
+                    cache.put(pdf_key, pdf, kind="data")
                 (tmp / "report.pdf").write_bytes(pdf)
         out_dir.mkdir(parents=True, exist_ok=True)
         with _sigint_held():

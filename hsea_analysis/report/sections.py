@@ -354,10 +354,21 @@ def section_lmi(ctx: Context) -> Section:
 def _reference_block(ctx: Context) -> Figure:
     from ..reference import force_reference
 
+    import matplotlib
+
+    from .cache import module_source_hash, params_fingerprint
+
     ref, run = ctx.params.reference, ctx.params.run
-    t = np.linspace(0.0, max(run.t_final, ref.t_start + ref.t_rise), 2001)
-    F = force_reference(t, ref, order=3)
-    svg = figure_to_svg(reference_figure(t, F))
+    key = ctx.cache.key("figure:reference", params_fingerprint(ctx.params),
+                        module_source_hash("hsea_analysis.reference",
+                                           "hsea_analysis.report.figures"),
+                        matplotlib.__version__)
+    hit, svg = ctx.cache.get(key, kind="data")
+    if not hit:
+        t = np.linspace(0.0, max(run.t_final, ref.t_start + ref.t_rise), 2001)
+        F = force_reference(t, ref, order=3)
+        svg = figure_to_svg(reference_figure(t, F))
+        ctx.cache.put(key, svg, kind="data")
     return Figure("fig3-reference", "Fig. 3: force reference F_r and its first three "
                   "derivatives (hsea_analysis.reference, septic smoothstep from 0 to "
                   f"F_max = {ref.F_max:.4g} N over {ref.t_rise:.4g} s from "

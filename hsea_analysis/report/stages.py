@@ -10,6 +10,7 @@ half-true report.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import traceback
 from dataclasses import dataclass, field
 
@@ -74,17 +75,40 @@ def _where(exc: BaseException) -> str:
 
 @dataclass
 class Outcome:
-    """A stage's result, or why there is none."""
+    """A stage's results, or why there is none.
+
+    ``summary``, ``checks`` and ``figures`` are plain data (cached on their own, so a warm
+    run needs neither the analysis module nor its result object); :meth:`result` loads
+    the result object itself only when a downstream stage has to be recomputed.
+    """
 
     name: str
     available: bool
-    result: object = None
     key: str = ""
     reason: str = ""
     module: str = ""
     cached: bool = False
+    summary: dict | None = None
+    checks: list = field(default_factory=list)
     figures: list = field(default_factory=list)   # [(slug, caption, svg)]
     figures_note: str = ""
+    _loader: object = None
+    _result: object = None
+
+    def result(self):
+        """The analysis's result object (computed or unpickled on first use)."""
+        if self._result is None and self._loader is not None:
+            self._result = self._loader()
+        return self._result
+
+
+def _exists(modname: str) -> bool:
+    try:
+        return importlib.util.find_spec(modname) is not None
+    except ModuleNotFoundError:  # a parent package is absent
+        return False
+    except Exception as exc:
+        raise ReportError(f"locating {modname} failed: {type(exc).__name__}: {exc}") from exc
 
 
 class Context:
@@ -104,66 +128,118 @@ class Context:
             self._outcomes[name] = self._run(ANALYSES[name])
         return self._outcomes[name]
 
+    def _absent(self, spec: _Analysis, reason: str) -> Outcome:
+        return Outcome(spec.name, False, module=spec.module, reason=reason)
+
     def _run(self, spec: _Analysis) -> Outcome:
         deps = {d: self.analysis(d) for d in spec.depends}
+        absent = f"the module {spec.module} is not part of this version of hsea_analysis"
         with self.progress.stage(f"analysis: {spec.name}") as st:
-            mod = import_optional(spec.module)
-            if mod is None:
+            if not _exists(spec.module):
                 st.note("not available")
-                return Outcome(spec.name, False, module=spec.module,
-                               reason=f"the module {spec.module} is not part of this version "
-                                      f"of hsea_analysis")
-            fn = getattr(mod, spec.call, None)
-            if not callable(fn):  # ``from module import analyse`` would be an ImportError
-                st.note("not available")
-                return Outcome(spec.name, False, module=spec.module,
-                               reason=f"the module {spec.module} of this version does not yet "
-                                      f"provide {spec.call}()")
+                return self._absent(spec, absent)
             key = self.cache.key(spec.name, self._pfp, module_source_hash(spec.module),
                                  *(f"{d}={o.key if o.available else 'absent'}"
                                    for d, o in deps.items()))
-            hit, result = self.cache.get(key)
-            cached = hit
-            if not hit:
-                kwargs = {d: (o.result if o.available else None) for d, o in deps.items()}
-                try:
-                    result = fn(self.params, **kwargs)
-                except Exception as exc:
-                    raise ReportError(
-                        f"the '{spec.name}' analysis failed: {spec.module}.{spec.call} raised "
-                        f"{type(exc).__name__}: {exc}\n{_where(exc)}") from exc
-                self.cache.put(key, result)
-            st.note("cached" if cached else "computed")
-        out = Outcome(spec.name, True, result=result, key=key, module=spec.module, cached=cached)
+            hit, data = self.cache.get(key, kind="data")
+            if hit:
+                st.note("cached")
+                out = Outcome(spec.name, True, key=key, module=spec.module, cached=True,
+                              summary=data["summary"], checks=data["checks"])
+                out._loader = lambda: self._load_or_compute(spec, key, deps)
+            else:
+                fn = self._function(spec)
+                if fn is None:
+                    st.note("not available")
+                    return self._absent(spec, f"the module {spec.module} of this version does "
+                                              f"not yet provide {spec.call}()")
+                result = self._load_or_compute(spec, key, deps, fn)
+                summary, checks = self._extract(spec, result)
+                self.cache.put(key, {"summary": summary, "checks": checks}, kind="data")
+                out = Outcome(spec.name, True, key=key, module=spec.module, cached=False,
+                              summary=summary, checks=checks)
+                out._result = result
+                st.note("computed")
         if spec.plots:
             self._figures(spec, out)
         return out
 
+    def _function(self, spec: _Analysis):
+        mod = import_optional(spec.module)
+        if mod is None:
+            return None
+        fn = getattr(mod, spec.call, None)  # ``from module import analyse`` -> ImportError
+        return fn if callable(fn) else None
+
+    def _load_or_compute(self, spec: _Analysis, key: str, deps: dict, fn=None):
+        hit, result = self.cache.get(key, kind="object")
+        if hit:
+            return result
+        fn = fn or self._function(spec)
+        if fn is None:
+            raise ReportError(f"{spec.module}.{spec.call} disappeared during the run")
+        kwargs = {d: (o.result() if o.available else None) for d, o in deps.items()}
+        try:
+            result = fn(self.params, **kwargs)
+        except Exception as exc:
+            raise ReportError(
+                f"the '{spec.name}' analysis failed: {spec.module}.{spec.call} raised "
+                f"{type(exc).__name__}: {exc}\n{_where(exc)}") from exc
+        self.cache.put(key, result, kind="object")
+        return result
+
+    def _extract(self, spec: _Analysis, result) -> tuple[dict | None, list[Check]]:
+        """summary() and checks() of a result, checked for the agreed types."""
+        if spec.name == "ledger":
+            checks, summary = list(result), None
+        else:
+            for meth in ("summary", "checks"):
+                if not callable(getattr(result, meth, None)):
+                    raise ReportError(f"the '{spec.name}' result "
+                                      f"({type(result).__name__}) has no .{meth}() method")
+            try:
+                summary = result.summary()
+                checks = list(result.checks())
+            except Exception as exc:
+                raise ReportError(f"the '{spec.name}' result's summary()/checks() raised "
+                                  f"{type(exc).__name__}: {exc}\n{_where(exc)}") from exc
+            if not isinstance(summary, dict):
+                raise ReportError(f"the '{spec.name}' summary() returned "
+                                  f"{type(summary).__name__}, not a dict")
+        for c in checks:
+            if not isinstance(c, Check):
+                raise ReportError(f"the '{spec.name}' analysis returned {type(c).__name__}, "
+                                  f"not hsea_analysis.checks.Check")
+        return summary, checks
+
     def _figures(self, spec: _Analysis, out: Outcome) -> None:
-        plots = import_optional(spec.plots)
-        if plots is None:
+        if not _exists(spec.plots):
             out.figures_note = (f"Figures: the module {spec.plots} is not part of this version; "
                                 f"this section shows its numbers only.")
-            return
-        fn = getattr(plots, "figures", None)
-        if not callable(fn):
-            out.figures_note = (f"Figures: the module {spec.plots} of this version does not yet "
-                                f"provide figures(); this section shows its numbers only.")
             return
         key = self.cache.key("figures:" + spec.name, out.key, module_source_hash(spec.plots),
                              matplotlib.__version__)
         with self.progress.stage(f"figures: {spec.name}") as st:
-            hit, svgs = self.cache.get(key)
+            hit, svgs = self.cache.get(key, kind="data")
             if not hit:
+                plots = import_optional(spec.plots)
+                fn = getattr(plots, "figures", None) if plots is not None else None
+                if not callable(fn):
+                    out.figures_note = (f"Figures: the module {spec.plots} of this version "
+                                        f"does not yet provide figures(); this section shows "
+                                        f"its numbers only.")
+                    return
                 try:
-                    figs = fn(out.result)
+                    figs = fn(out.result())
                     svgs = [(str(slug), str(caption), figure_to_svg(fig))
                             for slug, caption, fig in figs]
+                except ReportError:
+                    raise
                 except Exception as exc:
                     raise ReportError(
                         f"the '{spec.name}' figures failed: {spec.plots}.figures raised "
                         f"{type(exc).__name__}: {exc}\n{_where(exc)}") from exc
-                self.cache.put(key, svgs)
+                self.cache.put(key, svgs, kind="data")
             st.note(f"{len(svgs)} figures" + (" (cached)" if hit else ""))
         out.figures = list(svgs)
 
@@ -171,35 +247,12 @@ class Context:
     def checks_of(self, name: str) -> list[Check]:
         """The ledger verdicts of stage ``name`` (empty when it is not available)."""
         o = self.analysis(name)
-        if not o.available:
-            return []
-        if name == "ledger":
-            checks = list(o.result)
-        else:
-            method = getattr(o.result, "checks", None)
-            if not callable(method):
-                raise ReportError(f"the '{name}' result has no .checks() method")
-            try:
-                checks = list(method())
-            except Exception as exc:
-                raise ReportError(f"the '{name}' result's .checks() raised "
-                                  f"{type(exc).__name__}: {exc}\n{_where(exc)}") from exc
-        for c in checks:
-            if not isinstance(c, Check):
-                raise ReportError(f"the '{name}' analysis returned {type(c).__name__}, "
-                                  f"not hsea_analysis.checks.Check")
-        return checks
+        return list(o.checks) if o.available else []
 
     def summary_of(self, name: str) -> dict | None:
         """The JSON section of stage ``name`` (None when it is not available)."""
         o = self.analysis(name)
-        if not o.available or name == "ledger":
-            return None
-        try:
-            return o.result.summary()
-        except Exception as exc:
-            raise ReportError(f"the '{name}' result's .summary() raised "
-                              f"{type(exc).__name__}: {exc}\n{_where(exc)}") from exc
+        return o.summary if o.available else None
 
     def all_checks(self) -> list[Check]:
         """Every verdict of every available stage, in stage order, exact duplicates removed."""
