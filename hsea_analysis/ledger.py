@@ -843,7 +843,7 @@ def _eq35(params):
 # =============================================================================== (37)-(39)
 
 
-def _pid_sign(params, error, rate, gains, label):
+def _pid_sign(params, error, rate, gains):
     p0 = sy.pid_loop_constant_coefficient(error, rate)
     a0, kp, ki, kd = sp.symbols("alpha_0 k_p k_i k_d", positive=True)
     H = sy.derive_hydraulics()
@@ -874,7 +874,7 @@ def _pid_text(p0, val, ok, flipped, flipped_name, section, params):
 @_check("eq37-pid-sign", [8, 37], "C2/C4 position PID u = k_p (x_cyl - x_r) + ... stabilises the plant.")
 def _eq37(params):
     p0, val, ok, flipped = _pid_sign(params, pe.eq37_error, pe.eq37_error_rate,
-                                     params.pid_position, "position")
+                                     params.pid_position)
     ev, cons = _pid_text(p0, val, ok, flipped, "e = x_r - x_cyl", "pid_position", params)
     return dict(verdict="confirmed" if ok else "erratum", printed=r"e = " + _tex(pe.eq37_error),
                 derived=r"e = " + _tex(-pe.eq37_error), evidence=ev, consequence=cons)
@@ -883,7 +883,7 @@ def _eq37(params):
 @_check("eq38-pid-sign", [8, 38], "C3 force PID u = k_p (F_e - F_r) + ... stabilises the plant.")
 def _eq38(params):
     p0, val, ok, flipped = _pid_sign(params, pe.eq38_error, pe.eq38_error_rate,
-                                     params.pid_force, "force")
+                                     params.pid_force)
     ev, cons = _pid_text(p0, val, ok, flipped, "e = F_r - F_e", "pid_force", params)
     return dict(verdict="confirmed" if ok else "erratum", printed=r"e = " + _tex(pe.eq38_error),
                 derived=r"e = " + _tex(-pe.eq38_error), evidence=ev, consequence=cons)
@@ -914,11 +914,6 @@ def _eq39(params):
 # =============================================================================== units
 
 
-def _um_time():
-    um = U.unit_map()
-    return um
-
-
 def _laplace_units():
     um = dict(U.unit_map())
     for name in ("F_r", "F_s", "E"):
@@ -946,7 +941,6 @@ def _units_table(params: Params):
     um = U.unit_map(params)
     lap = _laplace_units()
     H = sy.derive_hydraulics()
-    L = sy.derive_impedance_loop()
     V3 = pe.V3
     rows = [
         ("units-eq1-cyl", [1], "piston balance (1)", pe.eq1_cyl.lhs, pe.eq1_cyl.rhs, None, um),

@@ -237,7 +237,7 @@ def minimal_laws() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     ``x5eq = B_cyl x4 + K_s (x2 - x1) + m_cyl xdot_4eq - k2 z2`` (the model compensation that
     makes ``m_cyl z2' = -k2 z2 + z3``), and (13) unchanged.
     """
-    from .paper_eqs import x_4eq, xdot_4eq  # noqa: F401  (placeholders)
+    from .paper_eqs import xdot_4eq  # the placeholder for the derivative of x4eq
     x4eq = S.xc_derivs[1] - S.k1 * S.z1
     x5eq = S.B_cyl * S.x4 + S.K_s * (S.x2 - S.x1) + S.m_cyl * xdot_4eq - S.k2 * S.z2
     return x4eq, x5eq, sp.Integer(0)
