@@ -33,6 +33,9 @@ __all__ = [
     "settling_time",
     "reference_run",
     "convergence_study",
+    "MODES",
+    "SimulationAnalysis",
+    "analyse",
 ]
 
 SCENARIOS = ("rigid", "adaptive", "variable", "known")
@@ -466,3 +469,184 @@ def convergence_study(params: Params, controller: str = "C1", scenario: str = "k
              for i in range(len(errs) - 1)]
     return {"substeps": [int(s) for s in substeps], "max_abs_dF_e_N": errs,
             "max_abs_dx_cyl_m": dx, "observed_order": order}
+
+
+# ----------------------------------------------------------------------------- scenarios
+
+
+MODES = ("sampled", "continuous")
+
+
+def _ranges(grid, ok):
+    """Maximal intervals ``[lo, hi]`` of ``grid`` where ``ok`` holds (grid values)."""
+    out, start = [], None
+    for g, o in zip(grid, ok):
+        if o and start is None:
+            start = g
+        if not o and start is not None:
+            out.append([float(start), float(prev)])
+            start = None
+        prev = g
+    if start is not None:
+        out.append([float(start), float(grid[-1])])
+    return out
+
+
+def _fmt(v, unit=""):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    return f"{v:.3g}{(' ' + unit) if unit else ''}"
+
+
+@dataclass(frozen=True)
+class SimulationAnalysis:
+    """All simulated scenarios (Figs. 4-10), the parameter sweeps and their ledger verdicts.
+
+    Attributes
+    ----------
+    runs : dict
+        ``(mode, scenario, controller) -> SimulationResult`` for ``mode`` in :data:`MODES`,
+        ``scenario`` in ``rigid, adaptive, variable`` and ``C1``-``C4``, with the parameter file's
+        D_p; modes ``"sampled-Dp_alt"`` and ``"continuous-Dp_alt"`` at the displacement
+        ``D_p_alt`` where most PID runs work (from the D_p sweep).
+    sweeps : dict
+        JSON-ready parameter sweeps (``D_p`` for C2-C4, ``k2``, plant ``beta_e`` and ``dt`` for
+        C1) with the stable ranges.
+    sign_runs : dict
+        Printed-sign (+1) and corrected-sign (-1) PID runs.
+    """
+
+    params: Params
+    runs: dict
+    sweeps: dict
+    sign_runs: dict
+    D_p_alt: float
+
+    def scenario_rows(self) -> list:
+        rows = []
+        for (mode, scen, ctrl), r in self.runs.items():
+            m = r.metrics
+            adaptive = scen in ("adaptive", "variable")
+            rows.append({
+                "name": scen, "mode": mode, "controller": ctrl,
+                "D_p_m3_per_rad": r.options["P"]["D_p"],
+                "rms_force_error_N": m["rms_force_error_N"],
+                "max_force_error_N": m["max_force_error_N"],
+                "steady_state_error_N": m["steady_state_error_N"],
+                "settling_time_s": m["settling_time_s"],
+                "x_p_min_m": m["x_p_min_m"], "x_p_max_m": m["x_p_max_m"],
+                "max_abs_w_p_rad_s": m["max_abs_w_p_rad_s"],
+                "K_e_hat_final": m["K_e_hat_final"] if adaptive else None,
+                "B_e_hat_final": m["B_e_hat_final"] if adaptive else None,
+                "failed": r.failed, "message": r.message,
+            })
+        return rows
+
+    def summary(self) -> dict:
+        """``{"scenarios": [...], "sweeps": {...}, "definitions": {...}}`` (JSON-ready; NaN -> None)."""
+        def clean(v):
+            if isinstance(v, float) and not math.isfinite(v):
+                return None
+            if isinstance(v, dict):
+                return {k: clean(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [clean(x) for x in v]
+            if isinstance(v, (np.floating, np.integer)):
+                return clean(v.item())
+            return v
+        return clean({
+            "scenarios": self.scenario_rows(),
+            "sweeps": self.sweeps,
+            "D_p_alt_m3_per_rad": self.D_p_alt,
+            "definitions": {
+                "steady_state_error_N": "mean |E| = |F_r - F_s| over the last second of the run",
+                "rms_force_error_N": "RMS of E over the samples of the whole run",
+                "settling_time_s": "time after the end of the ramp (t_start + t_rise) from which "
+                                   "|E| stays within 1 % of F_max; null if it never settles",
+                "sampled": f"control law sampled every run.dt = {self.params.run.dt} s with a "
+                           "zero-order hold, plant RK4 with run.substeps steps per period",
+                "continuous": "control law evaluated at every RK4 stage",
+            },
+        })
+
+    def checks(self) -> list:
+        """Ledger verdicts computed from the metrics (section ``simulation``)."""
+        from .simulate_checks import simulation_checks
+
+        return simulation_checks(self)
+
+
+def _sweep_status(params, controller, scenario, name, grid, **kw):
+    b = simulate_batch(params, controller, scenario, values={name: grid}, **kw)
+    ok = (b.status == 0) & (b.metrics["mean_abs_E_last_s"] < 0.05 * params.reference.F_max)
+    return {"grid": [float(g) for g in grid], "status": [int(s) for s in b.status],
+            "steady_state_error_N": [float(v) for v in b.metrics["mean_abs_E_last_s"]],
+            "ok": [bool(o) for o in ok], "ok_ranges": _ranges(grid, ok)}
+
+
+def analyse(params: Params, *, t_final: float | None = None) -> SimulationAnalysis:
+    """Run the paper's scenarios for C1-C4 (sampled and continuous) and the diagnostic sweeps.
+
+    The sweeps answer why a run fails: the displacement ``D_p`` for the PID loops C2-C4 (their
+    loop gain is proportional to ``D_p``), and ``k2``, the plant's ``beta_e`` and ``dt`` for the
+    DRC C1 at the paper's gains.  A stable-range criterion is: the run completes and the mean
+    ``|E|`` over the last second is below 5 % of ``F_max``.
+    """
+    runs = {}
+    for mode in MODES:
+        for scen in ("rigid", "adaptive", "variable"):
+            for ctrl in CONTROLLERS:
+                runs[(mode, scen, ctrl)] = simulate(params, ctrl, scen, on_failure="flag",
+                                                    continuous=(mode == "continuous"),
+                                                    t_final=t_final)
+    sweeps = {}
+    D_grid = np.logspace(-9, -4, 41)
+    oks = []
+    sses = []
+    for ctrl in ("C2", "C3", "C4"):
+        for scen in ("rigid", "adaptive"):
+            sw = _sweep_status(params, ctrl, scen, "D_p", D_grid, t_final=t_final)
+            sweeps[f"D_p/{ctrl}/{scen}"] = sw
+            oks.append(sw["ok"])
+            sses.append(np.where(sw["ok"], sw["steady_state_error_N"], np.inf))
+    oks = np.array(oks)
+    ok_all = oks.all(axis=0)
+    # D_p_alt: where most PID runs work; ties -> smallest worst steady error among them
+    n_ok = oks.sum(axis=0)
+    worst = np.array([np.max(np.array(sses)[oks[:, j], j]) if n_ok[j] else np.inf
+                      for j in range(len(D_grid))])
+    cand = np.nonzero(n_ok == n_ok.max())[0]
+    j_alt = int(cand[np.argmin(worst[cand])])
+    D_alt = float(D_grid[j_alt])
+    sweeps["D_p/all_pid"] = {"grid": [float(g) for g in D_grid], "ok": ok_all.tolist(),
+                             "n_ok": n_ok.tolist(), "ok_ranges": _ranges(D_grid, ok_all),
+                             "n_ok_at_alt": int(n_ok[j_alt])}
+    for mode in MODES:
+        for scen in ("rigid", "adaptive", "variable"):
+            for ctrl in CONTROLLERS:
+                runs[(f"{mode}-Dp_alt", scen, ctrl)] = simulate(
+                    params, ctrl, scen, on_failure="flag", D_p=D_alt, t_final=t_final,
+                    continuous=(mode == "continuous"))
+    k2_grid = np.array([1e3, 2e3, 3e3, 4e3, 5e3, 6e3, 7e3, 8e3, 9e3, 1e4, 1.5e4, 2e4, 3e4, 5e4])
+    sweeps["k2/C1/rigid"] = _sweep_status(params, "C1", "rigid", "k2", k2_grid, t_final=t_final)
+    bp_grid = np.logspace(8, 9.5, 16)
+    sweeps["beta_p/C1/rigid"] = _sweep_status(params, "C1", "rigid", "beta_p", bp_grid,
+                                              t_final=t_final)
+    dts = [1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 6e-4, 8e-4, 1e-3]
+    dt_ok = []
+    for dt in dts:
+        sub = max(1, int(round(params.run.substeps * dt / params.run.dt)))
+        r = simulate(params, "C1", "rigid", dt=dt, substeps=sub, on_failure="flag",
+                     t_final=min(3.0, t_final or params.run.t_final))
+        dt_ok.append(not r.failed and r.metrics["max_force_error_N"] < 0.05 * params.reference.F_max)
+    sweeps["dt/C1/rigid"] = {"grid": dts, "ok": dt_ok, "ok_ranges": _ranges(dts, dt_ok)}
+    sign_runs = {}
+    for sign in (1.0, -1.0):
+        p2 = params.replace("pid_position", sign=sign)
+        sign_runs[("C4", sign)] = simulate(p2, "C4", "known", on_failure="flag", t_final=t_final)
+        p3 = params.replace("pid_force", sign=sign)
+        sign_runs[("C3", sign)] = simulate(p3, "C3", "known", on_failure="flag",
+                                           t_final=t_final,
+                                           D_p=D_alt)
+    return SimulationAnalysis(params=params, runs=runs, sweeps=sweeps, sign_runs=sign_runs,
+                              D_p_alt=D_alt)

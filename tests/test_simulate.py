@@ -128,3 +128,33 @@ def test_bad_arguments_raise_value_errors():
         simulate(P0, "C1", "soft")
     with pytest.raises(ValueError, match="on_failure"):
         simulate(P0, "C1", on_failure="ignore")
+
+
+def test_analysis_summary_and_verdicts_follow_from_the_traces():
+    import json
+
+    from hsea_analysis.simulate import analyse
+
+    an = analyse(P0)
+    s = an.summary()
+    json.dumps(s, allow_nan=False)
+    names = {(r["mode"], r["name"], r["controller"]) for r in s["scenarios"]}
+    assert {("sampled", n, c) for n in ("rigid", "adaptive", "variable")
+            for c in ("C1", "C2", "C3", "C4")} <= names
+    for key, run in an.runs.items():
+        # metrics are what the traces say (independent recomputation)
+        assert run.metrics["max_force_error_N"] == pytest.approx(np.max(np.abs(run.E)), rel=1e-9)
+        assert run.metrics["rms_force_error_N"] == pytest.approx(np.sqrt(np.mean(run.E ** 2)),
+                                                                 rel=1e-9)
+    checks = {c.id: c for c in an.checks()}
+    for mode in ("sampled", "continuous"):
+        c1, c2 = an.runs[(mode, "rigid", "C1")], an.runs[(mode, "rigid", "C2")]
+        if c1.failed:
+            assert checks[f"sim-c1-beats-c2-{mode}"].verdict == "not-reproduced"
+    est = checks["sim-estimates-converge-continuous"]
+    K = an.runs[("continuous", "adaptive", "C1")].K_e_hat[-1]
+    assert (est.verdict == "confirmed") == (abs(K - 1e4) < 500 and
+                                            abs(an.runs[("continuous", "adaptive", "C1")].B_e_hat[-1] - 200) < 10)
+    pr = an.sign_runs[("C4", 1.0)]
+    assert (checks["sim-eq37-error-sign"].verdict == "erratum") == (
+        pr.failed and not an.sign_runs[("C4", -1.0)].failed)

@@ -1,0 +1,266 @@
+"""Ledger verdicts of the simulation section, computed from the metrics of :func:`simulate.analyse`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .checks import Check
+
+__all__ = ["simulation_checks"]
+
+_TOL_EST = 0.05  # relative tolerance on converged estimates
+
+
+def _fmt(v, unit=""):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    return f"{v:.3g}{(' ' + unit) if unit else ''}"
+
+
+def _m(run, key):
+    return run.metrics[key]
+
+
+def _row(run) -> str:
+    if run.failed:
+        return f"{run.controller}: FAILED ({run.message.split(': ', 1)[1].split('; state')[0]})"
+    m = run.metrics
+    return (f"{run.controller}: rms {m['rms_force_error_N']:.3g} N, max {m['max_force_error_N']:.3g} N, "
+            f"ss {m['steady_state_error_N']:.3g} N, settle "
+            f"{m['settling_time_s']:.3g} s" if math.isfinite(m["settling_time_s"]) else
+            f"{run.controller}: rms {m['rms_force_error_N']:.3g} N, max {m['max_force_error_N']:.3g} N, "
+            f"ss {m['steady_state_error_N']:.3g} N, never settles to 1 % F_max")
+
+
+def _better(a, b) -> bool:
+    """Run ``a`` tracks better than ``b``: ``a`` ran, and ``b`` failed, or ``a`` has the lower RMS
+    error, a steady-state error not larger (1 % slack) and settles no later."""
+    if a.failed:
+        return False
+    if b.failed:
+        return True
+    sa, sb = _m(a, "settling_time_s"), _m(b, "settling_time_s")
+    faster = (math.isnan(sb) or (not math.isnan(sa) and sa <= sb))
+    return (_m(a, "rms_force_error_N") < _m(b, "rms_force_error_N")
+            and _m(a, "steady_state_error_N") <= 1.01 * _m(b, "steady_state_error_N") + 1e-9
+            and faster)
+
+
+def _modes(an):
+    order = ("sampled", "continuous", "sampled-Dp_alt", "continuous-Dp_alt")
+    return sorted({k[0] for k in an.runs}, key=order.index)
+
+
+def _mode_label(mode, an):
+    if mode == "sampled":
+        return f"sampled at {1 / an.params.run.dt:.0f} Hz, D_p = {an.params.plant.D_p:.3g} m^3/rad"
+    if mode == "continuous":
+        return f"continuous control, D_p = {an.params.plant.D_p:.3g} m^3/rad"
+    if mode == "sampled-Dp_alt":
+        return (f"sampled at {1 / an.params.run.dt:.0f} Hz, D_p = D_p_alt = {an.D_p_alt:.3g} "
+                "m^3/rad (where most PID runs work)")
+    return (f"continuous control, D_p = D_p_alt = {an.D_p_alt:.3g} m^3/rad (where most PID runs "
+            "work)")
+
+
+def _c1_beats_c2(an, mode):
+    R = an.runs
+    verdicts, ev = [], []
+    for scen in ("rigid", "adaptive"):
+        a, b = R[(mode, scen, "C1")], R[(mode, scen, "C2")]
+        verdicts.append(_better(a, b))
+        ev.append(f"{scen}: {_row(a)}; {_row(b)}")
+    ok = all(verdicts)
+    return Check(
+        id=f"sim-c1-beats-c2-{mode}", equations=(36, 37), section="simulation",
+        claim="C1 (DRC inner loop) tracks force with smaller steady-state error and faster "
+              "transients than C2 (PID inner loop), rigid and adaptive environments (Figs. 4, 5, 7)",
+        verdict="confirmed" if ok else "not-reproduced",
+        evidence=f"[{_mode_label(mode, an)}] " + " | ".join(ev),
+        consequence="the DRC advantage holds in this configuration" if ok else
+                    "the comparison of Figs. 4-7 does not hold in this configuration "
+                    "(a failed C1 run cannot beat anything)",
+        extra={"mode": mode, "per_scenario": dict(zip(("rigid", "adaptive"), verdicts))})
+
+
+def _c4_worst(an, mode):
+    runs = [an.runs[(mode, "rigid", c)] for c in ("C1", "C2", "C3", "C4")]
+    c4 = runs[3]
+    others = runs[:3]
+    if c4.failed:
+        worst = True
+    else:
+        worst = all((not o.failed) and _m(o, "rms_force_error_N") < _m(c4, "rms_force_error_N")
+                    for o in others)
+    failed_others = [o.controller for o in others if o.failed]
+    return Check(
+        id=f"sim-c4-worst-{mode}", equations=(37,), section="simulation",
+        claim="C4 (position PID without the impedance model) has the largest force error in the "
+              "rigid environment (Fig. 5)",
+        verdict="confirmed" if worst else "not-reproduced",
+        evidence=f"[{_mode_label(mode, an)}] " + " | ".join(_row(r) for r in runs),
+        consequence=("" if worst else
+                     (f"{', '.join(failed_others)} fail (diverge or hit an end-stop), which is worse "
+                      "than C4's finite error" if failed_others else
+                      "another controller has a larger RMS error than C4")),
+        extra={"mode": mode})
+
+
+def _estimates(an, mode):
+    env = an.params.environment
+    r = an.runs[(mode, "adaptive", "C1")]
+    Kf, Bf = _m(r, "K_e_hat_final"), _m(r, "B_e_hat_final")
+    dK = abs(Kf - env.K_e) / env.K_e
+    dB = abs(Bf - env.B_e) / env.B_e
+    ok = (not r.failed) and dK < _TOL_EST and dB < _TOL_EST
+    ad = an.params.adaptation
+    # excitation actually present at the end of the run: the rate of the K_e_hat error mode is
+    # gain_K * phi_1^2; phi_2 = xdot_load ~ 0 once the ramp is over, so B_e_hat is not excited
+    last = r.t >= r.t[-1] - 1.0
+    phi1 = r.x[last, 0] - env.x_e
+    phi2 = r.x[last, 2]
+    rate_K = float(ad.gain_K * np.mean(phi1 ** 2)) if len(phi1) else math.nan
+    rate_B = float(ad.gain_B * np.mean(phi2 ** 2)) if len(phi2) else math.nan
+    if r.failed:
+        ev = f"[{_mode_label(mode, an)}] C1 adaptive run failed: {r.message}"
+    else:
+        ev = (f"[{_mode_label(mode, an)}] after {r.t[-1]:.3g} s: K_e_hat = {Kf:.5g} N/m "
+              f"({100 * dK:.3g} % off 1e4), B_e_hat = {Bf:.4g} N s/m ({100 * dB:.3g} % off 200), "
+              f"from ({ad.K_e_hat0:.4g}, {ad.B_e_hat0:.4g}); excitation over the last second: "
+              f"gain_K*mean(phi1^2) = {rate_K:.3g} 1/s (time constant {1 / rate_K:.3g} s), "
+              f"gain_B*mean(phi2^2) = {rate_B:.3g} 1/s")
+    return Check(
+        id=f"sim-estimates-converge-{mode}", equations=(22, 24), section="simulation",
+        claim="the estimates (K_e_hat, B_e_hat) converge to the actual [1e4; 200] (Fig. 8, "
+              "Prop. 2)",
+        verdict="confirmed" if ok else "not-reproduced",
+        evidence=ev,
+        consequence="" if ok else
+        "with the reference of paper.toml the regressor phi = (x_load - x_e, xdot_load) is not "
+        "persistently exciting: xdot_load -> 0 after the ramp, so B_e_hat stops moving, and "
+        "K_e_hat converges with rate gain_K*x_load^2 only",
+        extra={"mode": mode, "K_e_hat_final": Kf, "B_e_hat_final": Bf, "rate_K": rate_K,
+               "rate_B": rate_B})
+
+
+def _variable(an, mode):
+    env, ref = an.params.environment, an.params.reference
+    r = an.runs[(mode, "variable", "C1")]
+    Kf = _m(r, "K_e_hat_final")
+    dK = abs(Kf - env.K_e_final) / env.K_e_final
+    ss = _m(r, "steady_state_error_N")
+    ok = (not r.failed) and dK < _TOL_EST and ss < 0.01 * ref.F_max
+    if r.failed:
+        ev = f"[{_mode_label(mode, an)}] C1 variable run failed: {r.message}"
+    else:
+        after = r.t >= env.t_switch
+        peak = float(np.max(np.abs(r.E[after]))) if after.any() else math.nan
+        ev = (f"[{_mode_label(mode, an)}] K_e: {env.K_e:.3g} -> {env.K_e_final:.3g} N/m at "
+              f"{env.t_switch:.3g} s; K_e_hat_final = {Kf:.5g} N/m ({100 * dK:.3g} % off), "
+              f"peak |E| after the step {peak:.3g} N, mean |E| last second {ss:.3g} N "
+              f"(criterion < 1 % F_max = {0.01 * ref.F_max:.3g} N, estimate within 5 %); "
+              + "; ".join(_row(an.runs[(mode, 'variable', c)]) for c in ("C2", "C3", "C4")))
+    return Check(
+        id=f"sim-variable-stiffness-{mode}", equations=(22, 27, 28), section="simulation",
+        claim="with K_e stepping 1.0e4 -> 1.2e4 N/m at 5 s the estimate follows and the force "
+              "tracking recovers (Figs. 9-10)",
+        verdict="confirmed" if ok else "not-reproduced",
+        evidence=ev,
+        consequence="" if ok else "the estimate does not reach the new stiffness within the run "
+                                  "and x_r = F_r / K_es_hat stays biased",
+        extra={"mode": mode})
+
+
+def _drc_gains(an):
+    r = an.runs[("sampled", "rigid", "C1")]
+    rc = an.runs[("continuous", "rigid", "C1")]
+    sw_k2, sw_b, sw_dt = (an.sweeps["k2/C1/rigid"], an.sweeps["beta_p/C1/rigid"],
+                          an.sweeps["dt/C1/rigid"])
+    pl, drc = an.params.plant, an.params.drc
+    ok = not r.failed
+    ev = (f"sampled at {1 / an.params.run.dt:.0f} Hz: "
+          + (r.message if r.failed else _row(r))
+          + f" | continuous control: {_row(rc)}"
+          + f" | k2/m_cyl = {drc.k2 / pl.m_cyl:.4g} 1/s against the sampling rate "
+            f"{1 / an.params.run.dt:.0f} 1/s"
+          + f" | stable k2 ranges at 1 kHz [N s/m]: {sw_k2['ok_ranges']}"
+          + f" | stable plant beta_e ranges at k2 = {drc.k2:.3g} [Pa]: {sw_b['ok_ranges']}"
+            f" (controller beta_e = {an.params.controller.beta_e:.3g} Pa)"
+          + f" | stable control periods dt at k2 = {drc.k2:.3g} [s]: {sw_dt['ok_ranges']}")
+    return Check(
+        id="sim-drc-gains-sampled", equations=(36,), section="simulation",
+        claim="the DRC gains (36) give the tracking of Figs. 4-10 with the 0.001 s sample time "
+              "of section 4.1",
+        verdict="confirmed" if ok else "not-reproduced",
+        evidence=ev,
+        consequence="" if ok else
+        "the gains need continuous (or >= 2.5 kHz) control, k2 below the stable bound at 1 kHz, "
+        "or a much softer plant; D_p cancels in the DRC (w_p = .../alpha_c) and plays no role",
+        extra={"k2_ranges": sw_k2["ok_ranges"], "beta_p_ranges": sw_b["ok_ranges"],
+               "dt_ranges": sw_dt["ok_ranges"]})
+
+
+def _pid_gains(an):
+    pl = an.params.plant
+    bad = [(s, c) for (m, s, c), r in an.runs.items()
+           if m == "sampled" and c in ("C2", "C3", "C4") and s in ("rigid", "adaptive") and r.failed]
+    ranges = {k.split("/", 1)[1]: v["ok_ranges"] for k, v in an.sweeps.items()
+              if k.startswith("D_p/")}
+    ok = not bad
+    alt = an.D_p_alt
+    w_alt = max((r.metrics["max_abs_w_p_rad_s"] for (m, s, c), r in an.runs.items()
+                 if m == "sampled-Dp_alt" and not r.failed), default=math.nan)
+    n_ok = an.sweeps["D_p/all_pid"].get("n_ok_at_alt")
+    common = an.sweeps["D_p/all_pid"]["ok_ranges"]
+    ev = (f"assumed D_p = {pl.D_p:.3g} m^3/rad: failing PID runs {bad or 'none'}; stable D_p "
+          f"ranges [m^3/rad] (run completes, mean |E| last second < 5 % F_max): {ranges}; "
+          f"D_p where all of C2, C3, C4 work, rigid and adaptive: {common or 'none on the grid'}; "
+          f"best compromise D_p_alt = {_fmt(alt, 'm^3/rad')} = "
+          f"{_fmt(alt * 2 * math.pi * 1e6, 'cm^3/rev')} ({n_ok} of 6 PID runs work), needing "
+          f"|w_p| up to {_fmt(w_alt, 'rad/s')}")
+    return Check(
+        id="sim-pid-gains-displacement", equations=(37, 38), section="simulation",
+        claim="the PID gains (37)-(38) give working controllers C2-C4 (Figs. 4-7)",
+        verdict="confirmed" if ok else "gap",
+        evidence=ev,
+        consequence="" if ok else
+        "the PID loop gain is proportional to the unstated pump displacement D_p; the printed "
+        "gains only work for the D_p range given, which the paper does not state",
+        extra={"ranges": ranges, "D_p_alt": alt})
+
+
+def _sign(an):
+    out = []
+    for ctrl, eq, what, tex in (("C4", 37, "x_cyl - x_r", r"u = k_{p2}(x_{cyl} - x_r) + \dots"),
+                                ("C3", 38, "F_e - F_r", r"u = k_{p3}(F_e - F_r) + \dots")):
+        pr, co = an.sign_runs[(ctrl, 1.0)], an.sign_runs[(ctrl, -1.0)]
+        diverges = pr.failed
+        stable = (not co.failed) and co.metrics["steady_state_error_N"] < 0.05 * an.params.reference.F_max
+        verdict = "erratum" if (diverges and stable) else ("confirmed" if not diverges else
+                                                           "not-reproduced")
+        out.append(Check(
+            id=f"sim-eq{eq}-error-sign", equations=(eq,), section="simulation",
+            claim=f"the PID of ({eq}) acts on the error ({what}) with positive gains",
+            verdict=verdict, printed=tex,
+            evidence=(f"printed sign (+1), {ctrl}, known environment: "
+                      f"{pr.message if pr.failed else _row(pr)} | corrected sign (-1): {_row(co)}"),
+            consequence="the printed sign is positive feedback for D_p > 0; the simulator uses "
+                        "the stabilising sign (paper.toml sign = -1)" if verdict == "erratum" else "",
+            extra={"controller": ctrl}))
+    return out
+
+
+def simulation_checks(an) -> list:
+    """All simulation verdicts of a :class:`hsea_analysis.simulate.SimulationAnalysis`."""
+    out = []
+    for mode in _modes(an):
+        out.append(_c1_beats_c2(an, mode))
+        out.append(_c4_worst(an, mode))
+        out.append(_estimates(an, mode))
+        out.append(_variable(an, mode))
+    out.append(_drc_gains(an))
+    out.append(_pid_gains(an))
+    out.extend(_sign(an))
+    return out
