@@ -292,6 +292,40 @@ def _pid_sign() -> str:
     return d.text()
 
 
+def _units() -> str:
+    from .ledger import _units_table
+    from .params import paper_params
+    from . import units as U
+    d = _Doc("Dimensional analysis of the printed equations")
+    d.p("Each printed relation is checked term by term with the units of the parameter model "
+        "(`hsea_analysis/params.py`) and of the states ([`units.py`](../hsea_analysis/units.py)); "
+        "radians are dimensionless. Laplace-domain forces and positions carry an extra second.")
+    d.lines += ["| check | eq. | verdict | left side | right side | failing term |",
+                "|---|---|---|---|---|---|"]
+    for id_, eqs, claim, lhs, rhs, corrected, um in _units_table(paper_params()):
+        r = U.check_equation(lhs, rhs, um)
+        fail = r.failing_term.replace("|", "\\|") if not r.ok else ""
+        d.lines.append(f"| {id_} | {', '.join(map(str, eqs))} | "
+                       f"{'consistent' if r.ok else 'INCONSISTENT'} | {r.lhs_dimension} | "
+                       f"{r.rhs_dimension} | `{fail}` |" if fail else
+                       f"| {id_} | {', '.join(map(str, eqs))} | "
+                       f"{'consistent' if r.ok else 'INCONSISTENT'} | {r.lhs_dimension} | "
+                       f"{r.rhs_dimension} | |")
+    d.lines.append("")
+    d.h("Corrected forms")
+    for id_, eqs, claim, lhs, rhs, corrected, um in _units_table(paper_params()):
+        r = U.check_equation(lhs, rhs, um)
+        if r.ok or corrected is None:
+            continue
+        rc = U.check_equation(corrected[0], corrected[1], um)
+        d.p(f"{id_} ({claim}): printed")
+        d.rel(lhs, rhs)
+        d.p(r.message.replace("*", "\\*") + ". Corrected:")
+        d.rel(corrected[0], corrected[1])
+        d.p(rc.message.replace("*", "\\*") + ".")
+    return d.text()
+
+
 _TRANSCRIPTS = {
     "hydraulics.md": _hydraulics,
     "state_equations.md": _state_equations,
@@ -300,6 +334,7 @@ _TRANSCRIPTS = {
     "adaptation.md": _adaptation,
     "impedance_loop.md": _impedance,
     "pid_sign.md": _pid_sign,
+    "units.md": _units,
 }
 
 

@@ -283,12 +283,19 @@ def check_equation(lhs, rhs=None, units: dict | None = None) -> DimensionCheck:
         lhs, rhs = lhs.lhs, lhs.rhs
     if rhs is None:
         raise ValueError("check_equation: rhs is missing")
-    sides = []
+    sides, errors = [], []
     for side in (lhs, rhs):
         try:
             sides.append(dimension_of(side, units))
+            errors.append(None)
         except DimensionError as exc:
-            return DimensionCheck(False, "", "", str(exc.term), str(exc))
+            sides.append(None)
+            errors.append(exc)
+    if any(errors):
+        exc = next(e for e in errors if e is not None)
+        dims = ["inhomogeneous" if e is not None else describe(d.dimensionality)
+                for d, e in zip(sides, errors)]
+        return DimensionCheck(False, dims[0], dims[1], str(exc.term), str(exc))
     dl, dr = sides
     zero = [sp.sympify(x) == 0 for x in (lhs, rhs)]
     if any(zero) or dl.dimensionality == dr.dimensionality:
