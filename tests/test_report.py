@@ -33,8 +33,11 @@ HOSTILE = 'Evil </h1><script>alert(1)</script> #set page(width: 1cm) $x^2$ *b* _
 
 
 @pytest.fixture(scope="session")
-def cache_dir(request) -> Path:
-    return Path(request.config.cache.mkdir("hsea_report_cache"))
+def cache_dir(request, tmp_path_factory) -> Path:
+    cache = getattr(request.config, "cache", None)  # None under -p no:cacheprovider
+    if cache is None:
+        return tmp_path_factory.mktemp("hsea_cache")
+    return Path(cache.mkdir("hsea_report_cache"))
 
 
 @pytest.fixture(scope="session")
@@ -359,19 +362,22 @@ def test_cli_reports_failure_cleanly(report, tmp_path, cache_dir, monkeypatch, c
 
 def test_absent_module_is_labelled_not_available(monkeypatch):
     """A stage whose module is absent becomes a labelled 'not yet available' section."""
-    fake = stages._Analysis("frequency", "hsea_analysis._absent_module_for_test", "analyse",
-                            "hsea_analysis.plots._absent_too")
-    monkeypatch.setitem(stages.ANALYSES, "frequency", fake)
+    for name, mod in (("frequency", "frequency"), ("simulation", "simulate")):
+        fake = stages._Analysis(name, f"hsea_analysis._absent_{mod}_for_test", "analyse",
+                                f"hsea_analysis.plots._absent_{mod}_too")
+        monkeypatch.setitem(stages.ANALYSES, name, fake)
     ctx = stages.Context(paper_params(), Cache(Path("/nonexistent"), enabled=False),
                          Progress(quiet=True))
     o = ctx.analysis("frequency")
-    assert not o.available and "_absent_module_for_test" in o.reason
-    from hsea_analysis.report.sections import section_frequency, section_robustness
+    assert not o.available and "_absent_frequency_for_test" in o.reason
+    from hsea_analysis.report import sections as S
 
-    for fn in (section_frequency, section_robustness):
+    for fn in (S.section_frequency, S.section_robustness, S.section_simulation,
+               S.section_validation):
         s = fn(ctx)
-        assert s.status == "not-available"
-        assert "Not yet available in this version" in s.blocks[0].text
+        assert s.status == "not-available" and s.json_key == ""
+        notices = [b.text for b in s.blocks if isinstance(b, S.Notice)]
+        assert notices and all("Not yet available in this version" in t for t in notices)
 
 
 def test_broken_module_is_an_error(tmp_path, monkeypatch):

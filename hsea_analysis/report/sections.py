@@ -130,6 +130,16 @@ def _rows_table(rows: list, caption: str) -> list:
     return blocks
 
 
+def _columnar(obj: dict) -> list[str]:
+    """Keys of ``obj`` holding lists of scalars of one common length > 6 (at least two)."""
+    lens: dict[int, list[str]] = {}
+    for k, v in obj.items():
+        if isinstance(v, (list, tuple)) and len(v) > 6 and all(_is_scalar(x) for x in v):
+            lens.setdefault(len(v), []).append(k)
+    best = max(lens.values(), key=len, default=[])
+    return best if len(best) >= 2 else []
+
+
 def json_blocks(obj, title: str = "", level: int = 2) -> list:
     """Format-neutral blocks showing a JSON-ready summary: scalars, row lists, sub-dicts.
 
@@ -140,6 +150,12 @@ def json_blocks(obj, title: str = "", level: int = 2) -> list:
     if title:
         blocks.append(Heading(title, level=min(level, 4)))
     if isinstance(obj, dict):
+        columns = _columnar(obj)
+        if columns:  # equal-length lists of numbers: one table, one column each
+            n = len(obj[columns[0]])
+            blocks.extend(_rows_table([{c: obj[c][i] for c in columns} for i in range(n)],
+                                      caption=""))
+            obj = {k: v for k, v in obj.items() if k not in columns}
         scalars = [(k, v) for k, v in obj.items()
                    if _is_scalar(v) or (isinstance(v, (list, tuple)) and
                                         all(_is_scalar(x) for x in v) and
@@ -188,14 +204,15 @@ def _figure_blocks(figs) -> list:
 
 # --- figure routing: which section shows which analysis figure (by slug)
 _VALIDATION_WORDS = ("valid", "empirical", "linear_vs", "lin_vs", "overlay", "ess_vs")
-_ROBUST_WORDS = ("robust", "mismatch", "beta_sweep", "d_p_sweep", "dp_sweep", "m_load_sweep")
+_ROBUST_WORDS = ("robust", "mismatch", "beta_sweep", "d_p_sweep", "dp_sweep", "m_load_sweep",
+                 "sweep")
 
 
 def _route(area: str, slug: str) -> str:
     s = slug.lower()
     if area == "simulation" and any(w in s for w in _VALIDATION_WORDS):
         return "validation"
-    if area == "frequency" and any(w in s for w in _ROBUST_WORDS):
+    if area in ("frequency", "simulation") and any(w in s for w in _ROBUST_WORDS):
         return "robustness"
     return area
 
@@ -393,7 +410,7 @@ def section_simulation(ctx: Context) -> Section:
     if o.figures_note:
         blocks.append(Notice(o.figures_note, kind="warning"))
     blocks += _figure_blocks(figs)
-    shown = {k: v for k, v in summary.items() if k != "validation"}
+    shown = {k: v for k, v in summary.items() if k not in ("validation", "sweeps")}
     blocks += json_blocks(shown)
     cb, checks = _section_checks(ctx, "simulation")
     blocks += cb
@@ -425,24 +442,32 @@ def section_validation(ctx: Context) -> Section:
 
 
 def section_robustness(ctx: Context) -> Section:
-    """Robustness: bulk-modulus mismatch, m_load and D_p sweeps of the margins."""
-    o = ctx.analysis("frequency")
+    """Robustness: margins under bulk-modulus mismatch, m_load and D_p (frequency), and the
+    parameter ranges in which the nonlinear closed loop works (simulation sweeps)."""
     title = "Robustness"
-    if not o.available:
-        return Section("robustness", title,
-                       (_unavailable("the robustness sweeps (bulk-modulus mismatch, m_load, "
-                                     "pump displacement)", o.reason),),
-                       status="not-available")
-    summary = ctx.summary_of("frequency")
-    blocks: list = _figure_blocks(_figs_for(ctx, "frequency", "robustness"))
-    if summary.get("robustness") is not None:
-        blocks += json_blocks(summary["robustness"])
-    elif not blocks:
-        return Section("robustness", title, (Notice(
-            "Not yet available in this version: the frequency module present here provides "
-            "no robustness sweep (its summary has no 'robustness' result).",
-            kind="unavailable"),), status="not-available")
-    return Section("robustness", title, tuple(blocks))
+    blocks: list = []
+    parts = []
+    for area, field, what in (("frequency", "robustness", "margin sweeps of the linear loop"),
+                              ("simulation", "sweeps", "parameter ranges of the nonlinear "
+                                                       "closed loop")):
+        o = ctx.analysis(area)
+        if not o.available:
+            blocks.append(_unavailable(f"the {what}", o.reason))
+            continue
+        summary = ctx.summary_of(area)
+        figs = _figs_for(ctx, area, "robustness")
+        if summary.get(field) is None and not figs:
+            blocks.append(Notice(f"Not yet available in this version: the {what} (the "
+                                 f"{area} summary has no '{field}' result).",
+                                 kind="unavailable"))
+            continue
+        parts.append(area)
+        blocks.append(Heading(f"{what[0].upper()}{what[1:]} ({area})", level=2))
+        blocks += _figure_blocks(figs)
+        if summary.get(field) is not None:
+            blocks += json_blocks(summary[field], level=3)
+    return Section("robustness", title, tuple(blocks),
+                   status="available" if parts else "not-available")
 
 
 def _git_info() -> dict:
