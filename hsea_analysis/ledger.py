@@ -160,7 +160,7 @@ def _coef_check(printed, derived, name, params, unit):
 def _eq3(params):
     H = sy.derive_hydraulics()
     verdict, ev, pv, dv = _coef_check(pe.eq3_alpha, H.alpha, "alpha", params, "N/rad")
-    return dict(verdict=verdict, printed=_tex(pe.eq3_alpha), derived=_tex(H.alpha), evidence=ev,
+    return dict(extra={"printed_at_x0": pv, "derived_at_x0": dv}, verdict=verdict, printed=_tex(pe.eq3_alpha), derived=_tex(H.alpha), evidence=ev,
                 consequence="DRC divides by alpha, so an exact alpha matters only through the "
                             "controller's model; the plant and the PID loops need the derived form.")
 
@@ -169,7 +169,7 @@ def _eq3(params):
 def _eq4(params):
     H = sy.derive_hydraulics()
     verdict, ev, pv, dv = _coef_check(pe.eq4_beta, H.beta, "beta", params, "N/m")
-    return dict(verdict=verdict, printed=_tex(pe.eq4_beta), derived=_tex(H.beta), evidence=ev,
+    return dict(extra={"printed_at_x0": pv, "derived_at_x0": dv}, verdict=verdict, printed=_tex(pe.eq4_beta), derived=_tex(H.beta), evidence=ev,
                 consequence="With the printed sign the piston motion would raise the force: the "
                             "hydraulic spring would be negative. DRC cancels beta, so it survives "
                             "if the controller uses the derived sign.")
@@ -181,7 +181,8 @@ def _eq5(params):
     verdict, ev, pv, dv = _coef_check(pe.eq5_varphi, H.varphi_equal_area, "varphi", params, "1/s")
     ev += ("; the derived varphi is the leakage term divided by F_1 for A1 = A2; for A1 != A2 the "
            f"leakage is {H.leakage}, not proportional to F_1")
-    return dict(verdict=verdict, printed=_tex(pe.eq5_varphi), derived=_tex(H.varphi_equal_area),
+    return dict(extra={"printed_at_x0": pv, "derived_at_x0": dv}, verdict=verdict,
+                printed=_tex(pe.eq5_varphi), derived=_tex(H.varphi_equal_area),
                 evidence=ev, consequence="Leakage damps the force (varphi < 0); the printed "
                 "sign would make the open-loop force dynamics unstable.")
 
@@ -477,7 +478,10 @@ def _prop1(params):
         verdict = "gap"
     else:
         verdict = "erratum"
-    return dict(verdict=verdict, printed=r"x_{cyl} \approx x_c",
+    extra = {"eig_minimal": [[float(e.real), float(e.imag)] for e in out["minimal"][1]],
+             "eig_corrected": [[float(e.real), float(e.imag)] for e in out["corrected"][1]],
+             "sup_d1": h, "z1_ultimate_bound_m": float(z1_bound), "rho": rho}
+    return dict(extra=extra, verdict=verdict, printed=r"x_{cyl} \approx x_c",
                 derived=r"\dot{z} = A z + (0, 0, d_1)^T,\ A = " + _tex(out["minimal"][0]),
                 evidence=(f"(16) does not follow from the laws (eq16-cross-terms). The z-dynamics "
                           f"are linear; eigenvalues at the file's gains: printed laws read "
@@ -508,7 +512,8 @@ def _eq36(params):
     k_val = float(k_pr.subs(v))
     meets_ii = k_val >= 0
     meets_i = k_val >= kappa_min
-    return dict(verdict="confirmed" if (meets_i and meets_ii) else "erratum",
+    return dict(extra={"k3s2_file": k_val, "k3s2_required_min": kappa_min, "sup_d1": h},
+                verdict="confirmed" if (meets_i and meets_ii) else "erratum",
                 printed=r"k_{3s2} = " + _tex(k_pr),
                 derived=r"k_{3s2} \geq " + _tex(arc["kappa_min"]) + r",\ h \geq \max_t |d_1|",
                 evidence=(f"worst case of z3(-kappa z3 + d1) over z3, |d1| <= h is "
@@ -646,7 +651,8 @@ def _prop2(params):
 
     ramp = gram_min(ref.t_start, t_end)
     hold = gram_min(t_end, max(params.run.t_final, t_end + 1.0))
-    return dict(verdict="confirmed" if same else "gap",
+    return dict(extra={"gramian_eig_ramp": list(ramp), "gramian_eig_hold": list(hold)},
+                verdict="confirmed" if same else "gap",
                 printed=r"\mathrm{PE\ of}\ " + _tex(pe_sig),
                 derived=r"\mathrm{PE\ of}\ \phi = " + _tex(A.phi),
                 evidence=(f"V' = -2 (phi^T theta_tilde)^2 is only semidefinite (eq24-Vdot): "
@@ -764,7 +770,8 @@ def _eq33_poly(params):
     num_r = sy.routh_conditions_numeric(env.K_e_rigid, env.B_e_rigid, imp.M_t, imp.B_t, imp.K_t,
                                         params.plant.K_s, params.plant.m_load)
     ok = same and cert and coeff_pos and all(v > 0 for v in num.values())
-    return dict(verdict="confirmed" if ok else "gap",
+    return dict(extra={"routh_adaptive": num, "routh_rigid": num_r},
+                verdict="confirmed" if ok else "gap",
                 printed=r"Z_t Z_e + K_s (Z_t + Z_e)",
                 derived=_tex(sy.ideal_loop_polynomial().as_expr()),
                 evidence=(f"denominator of the printed (33) / derived: {ratio}; coefficients and "
@@ -811,7 +818,8 @@ def _theorem1(params):
         verdict = "gap"
     else:
         verdict = "erratum"
-    return dict(verdict=verdict, printed=r"e_{ss} = " + _tex(printed),
+    return dict(extra={"printed_e_ss_under_28_at_file_N": printed_file}, verdict=verdict,
+                printed=r"e_{ss} = " + _tex(printed),
                 derived=r"e_{ss} = " + _tex(derived),
                 evidence=(f"printed (34) under (28): {printed} (= {printed_file:g} N at the file's "
                           f"x_e = {x_e:g} m); derived e_ss under (28): {derived}; loop Hurwitz for "
@@ -876,7 +884,7 @@ def _eq37(params):
     p0, val, ok, flipped = _pid_sign(params, pe.eq37_error, pe.eq37_error_rate,
                                      params.pid_position)
     ev, cons = _pid_text(p0, val, ok, flipped, "e = x_r - x_cyl", "pid_position", params)
-    return dict(verdict="confirmed" if ok else "erratum", printed=r"e = " + _tex(pe.eq37_error),
+    return dict(extra={"p0_at_file": val}, verdict="confirmed" if ok else "erratum", printed=r"e = " + _tex(pe.eq37_error),
                 derived=r"e = " + _tex(-pe.eq37_error), evidence=ev, consequence=cons)
 
 
@@ -885,7 +893,7 @@ def _eq38(params):
     p0, val, ok, flipped = _pid_sign(params, pe.eq38_error, pe.eq38_error_rate,
                                      params.pid_force)
     ev, cons = _pid_text(p0, val, ok, flipped, "e = F_r - F_e", "pid_force", params)
-    return dict(verdict="confirmed" if ok else "erratum", printed=r"e = " + _tex(pe.eq38_error),
+    return dict(extra={"p0_at_file": val}, verdict="confirmed" if ok else "erratum", printed=r"e = " + _tex(pe.eq38_error),
                 derived=r"e = " + _tex(-pe.eq38_error), evidence=ev, consequence=cons)
 
 
