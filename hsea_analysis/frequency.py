@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -36,19 +36,33 @@ __all__ = [
     "RationalBatch",
     "StateSpaceBatch",
     "IdealLoop",
+    "IdealSweep",
     "SampledLoop",
+    "SampledSweep",
     "PassivityResult",
+    "FullOrderLoop",
+    "FullOrderStudy",
+    "RobustnessStudy",
+    "BodeData",
     "FrequencyAnalysis",
+    "FULL_STATE_NAMES",
+    "PM_LIMIT_DEG",
+    "GM_LIMIT_DB",
     "ideal_loop",
+    "ideal_sweep",
     "sampled_loop",
+    "sampled_sweep",
     "margins",
+    "bandwidth",
     "closed_loop_poles",
     "routh_first_column",
     "routh_stable",
     "driving_point_impedance",
     "passivity_ideal",
     "passivity_statespace",
-    "kyp_passivity_certificate",
+    "pid_full_order",
+    "numeric_full_order",
+    "sample_full_order",
     "default_K_e_grid",
     "default_B_e_values",
     "analyse",
@@ -595,7 +609,7 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
         ok = np.isfinite(L180) & (L180.real <= 0) & (np.abs(L180.imag) <= 1e-6 * np.abs(L180))
     r_pc, w180, L180 = r[ok], w180[ok], L180[ok]
     # w = 0 is a root of Im L(jw) for every real-rational L; python-control keeps it when L(0) <= 0
-    L0 = batch.response(np.zeros(n), rows=np.arange(n))
+    L0 = _dc_response(batch)
     zero_ok = np.isfinite(L0) & (L0.real <= 0)
     r_pc = np.concatenate([r_pc, np.nonzero(zero_ok)[0]])
     w180 = np.concatenate([w180, np.zeros(int(zero_ok.sum()))])
@@ -653,6 +667,21 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
                    all_wgc=_split_rows(r_gc, wc, n), all_pm=_split_rows(r_gc, pm_all, n))
 
 
+def _dc_response(batch) -> np.ndarray:
+    """``H(w = 0)`` per row; ``inf`` where the loop has a pole at s = 0 (z = 1)."""
+    n = batch.n
+    try:
+        return batch.response(np.zeros(n), rows=np.arange(n))
+    except np.linalg.LinAlgError:
+        out = np.empty(n, complex)
+        for i in range(n):
+            try:
+                out[i] = batch.response(np.zeros(1), rows=np.array([i]))[0]
+            except np.linalg.LinAlgError:
+                out[i] = np.inf
+        return out
+
+
 def _split_rows(rows, values, n):
     """Per-row tuples of ``values`` (rows given per value)."""
     order = np.argsort(rows, kind="stable")
@@ -682,7 +711,7 @@ def bandwidth(batch: RationalBatch | StateSpaceBatch, dbdrop: float = -3.0,
     n = batch.n
     g = _grid(batch) if grid is None else grid
     H = batch.response(g)
-    dc = np.abs(batch.response(np.zeros(n), rows=np.arange(n)))
+    dc = np.abs(_dc_response(batch))
     lvl = dc * 10 ** (dbdrop / 20)
     f = np.abs(H) - lvl[:, None]
     below = f < 0
@@ -915,7 +944,7 @@ def _loop_rows(K_e, B_e, mg: Margins, bw, poles, routh, dt=None) -> list[dict]:
 
 
 def _round_row(row: dict, digits: int = 9) -> dict:
-    """Round the floats of a JSON row to ``digits`` significant digits (keeps summary.json small)."""
+    """Round the floats of a JSON row to ``digits`` significant digits (small summary.json)."""
     return {k: (float(f"{v:.{digits}g}") if isinstance(v, float) else v) for k, v in row.items()}
 
 
@@ -1257,6 +1286,331 @@ def passivity_statespace(sys: StateSpaceBatch, label: str = "", rel_tol: float =
     return PassivityResult(verdict, bands, float(np.min(re) / scale), stable, w, re, isp, label)
 
 
+# ============================================================================ full-order loop
+
+
+FULL_STATE_NAMES = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1", "x_p", "v_p", "integral")
+
+
+@dataclass(frozen=True)
+class FullOrderLoop:
+    """Linearised 5-state actuator + impedance filter + position PID (C2), batched.
+
+    States :data:`FULL_STATE_NAMES`.  All matrices have a leading batch axis.
+
+    Attributes
+    ----------
+    A_cl : ndarray, shape (n, 8, 8)
+        Closed-loop state matrix (environment attached, all loops closed).
+    L_wp : StateSpaceBatch
+        Loop gain broken at the pump speed ``w_p`` (the inner loop's actuator input).
+    L_E : StateSpaceBatch
+        Loop gain broken at the force error ``E``, the full-order counterpart of the ideal
+        loop's ``G/Z_t`` (the inner loop closed, the impedance loop cut).
+    Y_port : StateSpaceBatch
+        Driving-point admittance ``V_load/F_env`` with the environment removed.
+    op : dict of ndarray
+        Operating point: ``F_op`` [N], ``x_cyl`` [m], ``x_e`` [m], ``w_p`` [rad/s], and the
+        hydraulic coefficients ``alpha`` [N/rad], ``beta`` [N/m], ``phi`` [1/s] there.
+    """
+
+    K_e: np.ndarray
+    B_e: np.ndarray
+    A_cl: np.ndarray
+    L_wp: StateSpaceBatch
+    L_E: StateSpaceBatch
+    Y_port: StateSpaceBatch
+    op: dict
+
+
+def _hydraulics_and_slopes(x, b, pl, D_p):
+    """``(alpha, beta, phi)`` of the derived eqs. (3)-(5) and their x_cyl-derivatives."""
+    V1 = pl.V_A0 + pl.A1 * x
+    V2 = pl.V_B0 - pl.A2 * x
+    A1, A2, L = pl.A1, pl.A2, pl.L_p
+    alpha = b * D_p * (A1 / V1 + A2 / V2)
+    beta = -b * (A1**2 / V1 + A2**2 / V2)
+    phi = -b * L * (1 / V1 + 1 / V2)
+    d_alpha = b * D_p * (-A1**2 / V1**2 + A2**2 / V2**2)
+    d_beta = -b * (-A1**3 / V1**2 + A2**3 / V2**2)
+    d_phi = -b * L * (-A1 / V1**2 + A2 / V2**2)
+    return alpha, beta, phi, d_alpha, d_beta, d_phi
+
+
+def pid_full_order(params: Params, K_e, B_e, F_op=0.0, x_cyl=0.0, *, beta_p=None, D_p=None,
+                   m_load=None) -> FullOrderLoop:
+    """Analytic linearisation of the plant (8) with C2 (impedance filter + position PID (37)).
+
+    Parameters
+    ----------
+    params : Params
+        Plant (derived hydraulics), impedance, ``pid_position`` (its ``sign`` is used).
+    K_e, B_e : array_like
+        Environment stiffness [N/m] and damping [N s/m] (broadcast with ``F_op``, ``x_cyl``).
+    F_op : array_like
+        Contact force at the operating point, N (= F_s = F_1 = F_e in equilibrium).
+    x_cyl : array_like
+        Piston position at the operating point, m (|x_cyl| < x_lim1); the environment
+        location ``x_e = x_cyl - F_op/K_es`` is chosen to put the equilibrium there.
+    beta_p, D_p, m_load : float, optional
+        Override the plant's bulk modulus [Pa], pump displacement [m^3/rad], load mass [kg].
+
+    Returns
+    -------
+    FullOrderLoop
+
+    Notes
+    -----
+    Equilibrium: ``x_p = 0``, ``E = 0``, ``F_1 = F_s = F_op``, velocities zero, and the pump
+    supplies the leakage, ``w_p = -phi F_op/alpha``, through the PID integrator.  Jacobian of
+    ``F_1' = alpha(x) w_p + beta(x) x4 + phi(x) F_1``: ``d/dx_cyl = alpha' w_p + phi' F_op``,
+    ``d/dx4 = beta``, ``d/dF_1 = phi``, ``d/dw_p = alpha``.  The PID acts on
+    ``e = x_cyl - x_c``, ``x_c = x_r + x_p`` (27) with ``x_r`` fixed; ``w_p = sign (kp e +
+    ki int e + kd e')``.  The estimator is frozen at the true environment (``scenario="known"``).
+    """
+    K_e, B_e, F_op, x_op = (np.asarray(a, float) for a in np.broadcast_arrays(
+        np.asarray(K_e, float).ravel(), np.asarray(B_e, float).ravel(),
+        np.asarray(F_op, float).ravel(), np.asarray(x_cyl, float).ravel()))
+    pl, imp, pid = params.plant, params.impedance, params.pid_position
+    if np.any(np.abs(x_op) >= pl.x_lim1):
+        raise ValueError(f"x_cyl must lie inside the stroke |x_cyl| < x_lim1 = {pl.x_lim1:g} m; "
+                         f"got max |x_cyl| = {np.max(np.abs(x_op)):g} m")
+    if np.any(K_e < 0) or np.any(B_e < 0):
+        raise ValueError("K_e and B_e must be >= 0")
+    b = pl.beta_e if beta_p is None else float(beta_p)
+    Dp = pl.D_p if D_p is None else float(D_p)
+    ml = pl.m_load if m_load is None else float(m_load)
+    mc, Ks, Bc = pl.m_cyl, pl.K_s, pl.B_cyl
+    n = K_e.size
+    alpha, beta, phi, da, db, dphi = _hydraulics_and_slopes(x_op, b, pl, Dp)
+    w_op = -phi * F_op / alpha
+    with np.errstate(divide="ignore", invalid="ignore"):
+        K_es = np.where(K_e > 0, K_e * Ks / (K_e + Ks), 0.0)
+        x_e = np.where(K_e > 0, x_op - F_op / np.where(K_es > 0, K_es, 1.0), np.nan)
+
+    def build(Ke, Be):
+        A = np.zeros((n, 8, 8))
+        A[:, 0, 2] = 1.0
+        A[:, 1, 3] = 1.0
+        A[:, 2, 0] = -(Ke + Ks) / ml
+        A[:, 2, 1] = Ks / ml
+        A[:, 2, 2] = -Be / ml
+        A[:, 3, 0] = Ks / mc
+        A[:, 3, 1] = -Ks / mc
+        A[:, 3, 3] = -Bc / mc
+        A[:, 3, 4] = 1.0 / mc
+        A[:, 4, 1] = da * w_op + phi * 0 + dphi * F_op
+        A[:, 4, 3] = beta
+        A[:, 4, 4] = phi
+        A[:, 5, 6] = 1.0
+        A[:, 6, 0] = Ks / imp.M_t
+        A[:, 6, 1] = -Ks / imp.M_t
+        A[:, 6, 5] = -imp.K_t / imp.M_t
+        A[:, 6, 6] = -imp.B_t / imp.M_t
+        A[:, 7, 1] = 1.0
+        A[:, 7, 5] = -1.0
+        return A
+
+    del db  # beta' multiplies x4 = 0 at the equilibrium
+    A = build(K_e, B_e)
+    Bw = np.zeros((n, 8, 1))
+    Bw[:, 4, 0] = alpha
+    sg = pid.sign
+    Kx = np.zeros((n, 1, 8))
+    Kx[:, 0, 1] = sg * pid.kp
+    Kx[:, 0, 3] = sg * pid.kd
+    Kx[:, 0, 5] = -sg * pid.kp
+    Kx[:, 0, 6] = -sg * pid.kd
+    Kx[:, 0, 7] = sg * pid.ki
+    zero = np.zeros((n, 1, 1))
+    A_cl = A + Bw @ Kx
+    # broken at w_p: w_in drives the pump, the loop returns w_out = Kx X; L = -w_out/w_in
+    L_wp = StateSpaceBatch(A, Bw, -Kx, zero)
+    # broken at E: remove the spring force from the filter input, inject E_in there instead
+    A_E = A_cl.copy()
+    A_E[:, 6, 0] = 0.0
+    A_E[:, 6, 1] = 0.0
+    BE = np.zeros((n, 8, 1))
+    BE[:, 6, 0] = 1.0 / imp.M_t
+    CF = np.zeros((n, 1, 8))
+    CF[:, 0, 0] = -Ks
+    CF[:, 0, 1] = Ks
+    L_E = StateSpaceBatch(A_E, BE, CF, zero)
+    # port admittance: environment removed, force on the load in, load velocity out
+    A0 = build(np.zeros(n), np.zeros(n)) + Bw @ Kx
+    Bf = np.zeros((n, 8, 1))
+    Bf[:, 2, 0] = 1.0 / ml
+    Cv = np.zeros((n, 1, 8))
+    Cv[:, 0, 2] = 1.0
+    Y = StateSpaceBatch(A0, Bf, Cv, zero)
+    op = {"F_op": F_op, "x_cyl": x_op, "x_e": x_e, "w_p": w_op, "alpha": alpha, "beta": beta,
+          "phi": phi}
+    return FullOrderLoop(K_e, B_e, A_cl, L_wp, L_E, Y, op)
+
+
+def numeric_full_order(params: Params, controller: str, K_e: float, B_e: float,
+                       F_op: float = 0.0, x_cyl: float = 0.0, rel_step: float = 1e-6
+                       ) -> FullOrderLoop:
+    """Finite-difference linearisation of the simulated closed loop (plant.rhs + compiled law).
+
+    Parameters
+    ----------
+    params : Params
+        Parameter set (plant bulk modulus, ``controller.beta_e``, ``D_p``, ``m_load`` ... as in
+        the file; sweep them with ``params.replace``).
+    controller : {"C1", "C2"}
+        C1: DRC (9)-(13) with the simulator's defaults; C2: position PID (37).
+    K_e, B_e : float
+        Environment, N/m and N s/m.
+    F_op, x_cyl : float
+        Operating point: contact force [N] and piston position [m] (``x_e`` is placed so that
+        the equilibrium is there).
+    rel_step : float
+        Central-difference step relative to each state's scale.
+
+    Returns
+    -------
+    FullOrderLoop
+        One row; ``L_E`` is the loop broken at the force error for C2 and ``None`` for C1
+        (the DRC also uses the derivative of E, so the cut is not a proper loop gain).
+
+    Notes
+    -----
+    The plant is :func:`hsea_analysis.plant.rhs` (d1 off) and the law is the compiled one the
+    simulator runs (:mod:`hsea_analysis.controllers`), estimator frozen at the true
+    environment.  The equilibrium is ``x_p = v_p = 0``, ``F_1 = F_s = F_op``, velocities zero,
+    ``w_p = -phi F_op/alpha`` (leakage; the DRC's model gives the same ratio phi/alpha for any
+    bulk modulus, so it is an equilibrium of C1 too); it is checked by the residual of the
+    closed-loop rate, which must vanish.
+    """
+    from .controllers import drc, pid_impedance
+    from .controllers._layout import NC
+    from .plant import plant_model, rhs
+    from .simulate import scenario_setup
+
+    if controller not in ("C1", "C2"):
+        raise ValueError(f"controller must be 'C1' or 'C2'; got {controller!r}")
+    if not K_e > 0:
+        raise ValueError(f"K_e must be > 0 N/m; got {K_e!r}")
+    pl = params.plant
+    if abs(x_cyl) >= pl.x_lim1:
+        raise ValueError(f"x_cyl must lie inside the stroke |x_cyl| < {pl.x_lim1:g} m; got {x_cyl}")
+    Ks = pl.K_s
+    K_es = K_e * Ks / (K_e + Ks)
+    x_e = x_cyl - F_op / K_es
+    p = params.replace("environment", x_e=x_e) if abs(x_e) < pl.x_lim2 else None
+    if p is None:
+        raise ValueError(f"operating point needs x_e = {x_e:g} m outside |x_e| < x_lim2")
+    P, _ = scenario_setup(p, "known", K_e=K_e, B_e=B_e, d1_on=False)
+    m = plant_model(p, K_e=K_e, B_e=B_e, d1_on=False)
+    law = drc.law if controller == "C1" else pid_impedance.law
+    alpha, _, phi = _hydraulics_and_slopes(np.array(x_cyl), pl.beta_e, pl, pl.D_p)[:3]
+    w_op = float(-phi * F_op / alpha)
+    x1 = x_e + F_op / K_e
+    X = np.zeros(5 + NC)
+    X[:5] = (x1, x1 + F_op / Ks, 0.0, 0.0, F_op)
+    if controller == "C2":
+        X[5 + 2] = w_op / (params.pid_position.sign * params.pid_position.ki)
+    X[5 + 3], X[5 + 4] = K_e, B_e
+    r = np.array([F_op, 0.0, 0.0, 0.0])
+    fe = np.empty(2)
+    cd = np.zeros(NC)
+    active = [0, 1, 2, 3, 4, 5, 6] + ([7] if controller == "C2" else [])
+    k = len(active)
+
+    def parts(Xv, w_in=None):
+        x, c = Xv[:5], Xv[5:]
+        fe[0] = K_e * (x[0] - x_e) + B_e * x[2]
+        fe[1] = K_e * x[2]
+        w = law(0.0, x, c, r, fe, P, cd)
+        u = w if w_in is None else w_in
+        return np.concatenate([rhs(0.0, x, u, m), cd])[active], w
+
+    f0, w0 = parts(X)
+    scale0 = np.array([1e-3, 1e-3, 1e-2, 1e-2, 1e2, 1e-3, 1e-2, 1e-3])[:k]
+    resid = np.abs(f0) / (np.abs(scale0) * 1e3)
+    if np.max(resid) > 1e-6 or abs(w0 - w_op) > 1e-6 * max(1.0, abs(w_op)):
+        raise ValueError(f"{controller}: no equilibrium at F_op = {F_op} N, x_cyl = {x_cyl} m "
+                         f"(rate residual {f0}, w_p = {w0} vs {w_op})")
+    A_open = np.zeros((k, k))
+    Kx = np.zeros((1, k))
+    for jj, j in enumerate(active):
+        h = rel_step * scale0[jj]
+        d = np.zeros_like(X)
+        d[5 + j - 5 if j >= 5 else j] = h
+        fp, wpl = parts(X + d, w_in=w_op)
+        fm, wmi = parts(X - d, w_in=w_op)
+        A_open[:, jj] = (fp - fm) / (2 * h)
+        Kx[0, jj] = (wpl - wmi) / (2 * h)
+    hw = 1e-6 * max(1.0, abs(w_op))
+    Bw = ((parts(X, w_in=w_op + hw)[0] - parts(X, w_in=w_op - hw)[0]) / (2 * hw))[:, None]
+    A_cl = A_open + Bw @ Kx
+    zero = np.zeros((1, 1, 1))
+    L_wp = StateSpaceBatch(A_open[None], Bw[None], -Kx[None], zero)
+    L_E = None
+    if controller == "C2":
+        A_E = A_cl.copy()
+        A_E[6, 0] = 0.0
+        A_E[6, 1] = 0.0
+        BE = np.zeros((k, 1))
+        BE[6, 0] = 1.0 / params.impedance.M_t
+        CF = np.zeros((1, k))
+        CF[0, 0], CF[0, 1] = -Ks, Ks
+        L_E = StateSpaceBatch(A_E[None], BE[None], CF[None], zero)
+    A0 = A_cl.copy()
+    A0[2, 0] += K_e / m.m_load
+    A0[2, 2] += B_e / m.m_load
+    Bf = np.zeros((k, 1))
+    Bf[2, 0] = 1.0 / m.m_load
+    Cv = np.zeros((1, k))
+    Cv[0, 2] = 1.0
+    Y = StateSpaceBatch(A0[None], Bf[None], Cv[None], zero)
+    op = {"F_op": np.array([F_op]), "x_cyl": np.array([x_cyl]), "x_e": np.array([x_e]),
+          "w_p": np.array([w_op]), "alpha": np.array([float(alpha)]),
+          "phi": np.array([float(phi)]), "controller": controller}
+    return FullOrderLoop(np.array([K_e]), np.array([B_e]), A_cl[None], L_wp, L_E, Y, op)
+
+
+def sample_full_order(fo: FullOrderLoop, dt: float) -> tuple[StateSpaceBatch, np.ndarray]:
+    """The full-order loop with the law sampled at ``dt``: ZOH on ``w_p``, Euler controller.
+
+    Parameters
+    ----------
+    fo : FullOrderLoop
+        Continuous linearisation (plant states first, then controller states).
+    dt : float
+        Sample time, s.
+
+    Returns
+    -------
+    L : StateSpaceBatch
+        Discrete loop gain broken at ``w_p``.
+    A_cl : ndarray
+        Discrete closed-loop state matrices (stable iff all ``|eig| < 1``).
+
+    Notes
+    -----
+    As in the simulator: at ``t_k`` the law reads the plant state, ``w_p[k]`` is held
+    over the period (the plant is discretised exactly, ZOH), and the controller states
+    (impedance filter, integrator) advance by one forward-Euler step.
+    """
+    if not dt > 0:
+        raise ValueError(f"dt must be > 0 s; got {dt!r}")
+    A = fo.L_wp.A
+    B = fo.L_wp.B
+    n, k, _ = A.shape
+    Ad, Bd = _zoh(A[:, :5, :5], B[:, :5], dt)
+    Aod = np.zeros_like(A)
+    Aod[:, :5, :5] = Ad
+    Aod[:, 5:, :5] = dt * A[:, 5:, :5]
+    Aod[:, 5:, 5:] = np.eye(k - 5) + dt * A[:, 5:, 5:]
+    Bod = np.zeros_like(B)
+    Bod[:, :5] = Bd
+    C = fo.L_wp.C
+    L = StateSpaceBatch(Aod, Bod, C, fo.L_wp.D, dt)
+    return L, L.closed_loop_A()
+
+
 # ============================================================================ the analysis
 
 PM_LIMIT_DEG = 30.0
@@ -1309,7 +1663,7 @@ class FrequencyAnalysis:
         return {
             "ideal_inner_loop": self.ideal.rows,
             "full_order": [] if fo is None else fo.rows,
-            "sampled": self.sampled.rows,
+            "sampled": self.sampled.rows + ([] if fo is None else fo.sampled_rows),
             "passivity": pas,
             "robustness": None if rb is None else rb.summary(),
             "limits": {"phase_margin_deg": PM_LIMIT_DEG, "gain_margin_db": GM_LIMIT_DB},
@@ -1418,13 +1772,285 @@ def analyse(params: Params, K_e=None, B_e_values=None, full_order: bool = True,
                              tuple(notes))
 
 
-def _full_order(params: Params):
-    """Full-order loop analysis; defined below once :mod:`linearize` support is present."""
-    return None
+def _full_order_points(params: Params):
+    """Operating points ``(F_op [N], x_cyl [m])`` and stiffnesses [N/m] of the full-order study."""
+    F = params.reference.F_max
+    xl = params.plant.x_lim1
+    ops = ((0.0, 0.0), (0.5 * F, 0.0), (F, 0.5 * xl), (F, -0.5 * xl))
+    K = tuple(float(k) for k in np.geomspace(1e3, 1e7, 5))
+    return ops, K
 
 
-def _robustness(params: Params, ideal: IdealSweep):
-    return None
+@dataclass(frozen=True)
+class FullOrderStudy:
+    """Full-order (C1, C2) loops at several operating points and stiffnesses, continuous and
+    sampled; rows for summary.json, port passivity, and the comparison with the ideal loop."""
+
+    rows: list
+    sampled_rows: list
+    passivity: tuple
+    loops: tuple
+    skipped: tuple
+    notes: tuple
+    dt: float
+
+    def checks(self, a: "FrequencyAnalysis") -> list[Check]:
+        return [_check_prop1(a, self), _check_c2_stability(self), _check_c1_sampled(self)]
+
+
+def _fo_row(fo: FullOrderLoop, L: StateSpaceBatch, controller: str, loop: str, dt=None,
+            A_cl=None) -> dict:
+    mg = margins(L)
+    A = fo.A_cl if A_cl is None else A_cl
+    poles = np.linalg.eigvals(A)
+    row = _loop_rows(fo.K_e, fo.B_e, mg, np.full(1, np.nan), poles, None, dt=dt)[0]
+    row.pop("bandwidth_rad_s", None)
+    row.update({"controller": controller, "loop": loop, "F_op": float(fo.op["F_op"][0]),
+                "x_cyl": float(fo.op["x_cyl"][0]), "w_p_op_rad_s": float(fo.op["w_p"][0])})
+    if dt is not None:
+        row["dt_s"] = dt
+        row["delay_margin_samples"] = _num(mg.delay_margin[0] / dt)
+    return _round_row(row)
+
+
+def _full_order(params: Params) -> FullOrderStudy:
+    """Linearise C1 and C2 about the operating points of :func:`_full_order_points`."""
+    ops, Ks = _full_order_points(params)
+    B = params.environment.B_e
+    dt = params.run.dt
+    ideal = ideal_loop(params, np.array(Ks), np.full(len(Ks), B))
+    mi = margins(ideal.L)
+    ideal_pm = dict(zip(Ks, mi.pm))
+    rows, srows, loops, skipped = [], [], [], []
+    for ctrl in ("C1", "C2"):
+        for K in Ks:
+            for F, x in ops:
+                try:
+                    fo = numeric_full_order(params, ctrl, K, B, F, x)
+                except ValueError as exc:
+                    skipped.append({"controller": ctrl, "K_e": K, "F_op": F, "x_cyl": x,
+                                    "reason": str(exc)})
+                    continue
+                loops.append(fo)
+                r = _fo_row(fo, fo.L_wp, ctrl, "w_p")
+                r["ideal_phase_margin_deg"] = _num(ideal_pm[K])
+                if fo.L_E is not None:
+                    mE = margins(fo.L_E)
+                    r["E_loop_gain_margin"] = _num(mE.gm[0])
+                    r["E_loop_phase_margin_deg"] = _num(mE.pm[0])
+                    r["E_loop_crossover_rad_s"] = _num(mE.wgc[0])
+                    r["E_loop_disk_margin"] = _num(mE.disk_margin[0])
+                    pmE, pmI = mE.pm[0], ideal_pm[K]
+                    r["phase_margin_survival"] = (_num(pmE / pmI) if np.isfinite(pmE)
+                                                  and np.isfinite(pmI) else None)
+                rows.append(_round_row(r))
+                Ld, Ad = sample_full_order(fo, dt)
+                sr = _fo_row(fo, Ld, ctrl, "w_p_sampled", dt=dt, A_cl=Ad)
+                srows.append(sr)
+    # port passivity of each controller at the mid operating point and the nominal stiffness
+    pas = []
+    F_mid, x_mid = ops[1]
+    for ctrl in ("C1", "C2"):
+        try:
+            fo = numeric_full_order(params, ctrl, params.environment.K_e, B, F_mid, x_mid)
+        except ValueError:
+            continue
+        pas.append(passivity_statespace(fo.Y_port, label=f"full order {ctrl}"))
+    notes = (
+        "Full order: central finite differences of plant.rhs (derived hydraulics, d1 off) and "
+        "of the compiled control law the simulator runs (estimator frozen at the true "
+        "environment); C2's Jacobian agrees with the analytic one of pid_full_order.",
+        "Loop 'w_p' is broken at the pump speed; for C2 'E_loop_*' break the outer loop at the "
+        "force error, the counterpart of the ideal L = G/Z_t (C1's law also uses dE/dt, so "
+        "that cut is not a proper loop gain for it).",
+        f"Sampled full order: w_p held over dt = {dt:g} s (ZOH), controller states advanced "
+        "by forward Euler, as in the simulator.",
+    )
+    return FullOrderStudy(rows, srows, tuple(pas), tuple(loops), tuple(skipped), notes, dt)
+
+
+def _check_prop1(a: "FrequencyAnalysis", s: FullOrderStudy) -> Check:
+    c1 = [r for r in s.rows if r["controller"] == "C1"]
+    c2 = [r for r in s.rows if r["controller"] == "C2"]
+    c1s = [r for r in s.sampled_rows if r["controller"] == "C1"]
+    c1_ok = all(r["stable"] for r in c1)
+    c2_ok = all(r["stable"] for r in c2)
+    c1s_ok = all(r["stable"] for r in c1s)
+    surv = [r["phase_margin_survival"] for r in c2 if r.get("phase_margin_survival") is not None]
+    worst_c1 = max(c1, key=lambda r: r["max_real_pole"]) if c1 else None
+    wc1 = min((r["crossover_rad_s"] for r in c1 if r["crossover_rad_s"]), default=None)
+    ok = c1_ok and c1s_ok
+    return Check(
+        id="freq-prop1-inner-loop", equations=(9, 13, 16, 17),
+        claim="Proposition 1: the inner position loop is 'almost perfect', x_cyl ~ x_c, so the "
+              "outer loop behaves as the ideal one.",
+        verdict="confirmed" if ok else "gap",
+        evidence=(f"C1 linearised about {len(c1)} points (K_e 1e3-1e7 N/m, several F_op, x_cyl): "
+                  f"continuous stable at all = {c1_ok} (largest real pole "
+                  f"{_fmt(worst_c1 and worst_c1['max_real_pole'], ' 1/s')}); at dt = {s.dt:g} s "
+                  f"stable at all = {c1s_ok} (largest |z| "
+                  f"{_fmt(max((r['max_abs_z_pole'] for r in c1s), default=None))}); w_p-loop "
+                  f"crossover {_fmt(wc1, ' rad/s')} "
+                  f"vs Nyquist {math.pi / s.dt:.4g} rad/s. C2: stable at all = {c2_ok}; outer-loop "
+                  f"phase margin kept from the ideal loop: "
+                  f"{_fmt(min(surv) if surv else None)} to {_fmt(max(surv) if surv else None)} "
+                  f"(ratio full/ideal)."),
+        consequence=("The DRC inner loop reproduces the ideal outer loop in continuous time, but "
+                     "its crossover lies above the 1 kHz Nyquist frequency: sampled at the "
+                     "paper's 1 ms the linearised C1 loop is unstable, so Proposition 1 holds "
+                     "only for (near-)continuous control." if c1_ok and not c1s_ok else
+                     "Proposition 1 is borne out by the full-order loop." if ok else
+                     "The full-order C1 loop is unstable: Proposition 1 fails."),
+        section="frequency")
+
+
+def _check_c2_stability(s: FullOrderStudy) -> Check:
+    c2 = [r for r in s.rows if r["controller"] == "C2"]
+    n_unst = sum(1 for r in c2 if not r["stable"])
+    worst = max(c2, key=lambda r: r["max_real_pole"]) if c2 else None
+    return Check(
+        id="freq-c2-full-order", equations=(37,),
+        claim="Section 4.2: C2 (PID inner loop with the impedance model) tracks the force, only "
+              "with a larger error and slower convergence than C1.",
+        verdict="confirmed" if n_unst == 0 else "not-reproduced",
+        evidence=(f"{n_unst} of {len(c2)} C2 linearisations unstable; largest real pole "
+                  f"{_fmt(worst and worst['max_real_pole'], ' 1/s')} at K_e = "
+                  f"{_fmt(worst and worst['K_e'])} N/m, F_op = {_fmt(worst and worst['F_op'])} N "
+                  f"(pump displacement D_p is assumed, see paper.toml; the PID gain acts "
+                  f"through D_p, see the robustness sweep)."),
+        consequence=("With the assumed D_p the PID inner loop is too slow for the impedance "
+                     "loop around it: the linearised C2 loop has a slowly growing oscillation, "
+                     "visible in a long simulation." if n_unst else
+                     "C2 is stable at every operating point examined."),
+        section="frequency")
+
+
+def _check_c1_sampled(s: FullOrderStudy) -> Check:
+    c1s = [r for r in s.sampled_rows if r["controller"] == "C1"]
+    ok = all(r["stable"] for r in c1s)
+    zmax = max((r["max_abs_z_pole"] for r in c1s), default=None)
+    return Check(
+        id="freq-c1-sampled-1khz", equations=(13, 36),
+        claim="Section 4.1: the controllers run at the fundamental sample time 0.001 s.",
+        verdict="confirmed" if ok else "not-reproduced",
+        evidence=(f"C1 sampled at {s.dt:g} s (ZOH on w_p, Euler filter): stable at "
+                  f"{sum(r['stable'] for r in c1s)} of {len(c1s)} points; largest |z| = "
+                  f"{_fmt(zmax)}."),
+        consequence=("The DRC with the gains (36) cannot run at 1 kHz with a zero-order hold; "
+                     "the paper's Simulink model must have evaluated it (nearly) continuously."
+                     if not ok else "C1 runs stably at 1 kHz."),
+        section="frequency")
+
+
+@dataclass(frozen=True)
+class RobustnessStudy:
+    """Margins against the plant/controller bulk-modulus ratio, m_load and D_p.
+
+    ``sweeps[name]`` holds ``values`` (the swept quantity), ``unit``, and per loop label
+    (``ideal``, ``C1 w_p``, ``C2 w_p``, ``C2 E``, ``C1 w_p 1 kHz`` ...) the lists
+    ``phase_margin_deg``, ``gain_margin_db`` and ``stable``.
+    """
+
+    sweeps: dict
+    point: dict
+    pm_limit: float = PM_LIMIT_DEG
+    gm_limit_db: float = GM_LIMIT_DB
+
+    def summary(self) -> dict:
+        out = {"operating_point": self.point, "limits": {"phase_margin_deg": self.pm_limit,
+                                                         "gain_margin_db": self.gm_limit_db}}
+        for name, sw in self.sweeps.items():
+            out[name] = {**sw, "below_limits": self.below(name)}
+        return out
+
+    def below(self, name: str) -> dict:
+        """Swept values where a loop is unstable or has pm < limit or |gm| < limit (dB)."""
+        sw = self.sweeps[name]
+        res = {}
+        for lab in sw["phase_margin_deg"]:
+            bad = []
+            for v, pm, gm, st in zip(sw["values"], sw["phase_margin_deg"][lab],
+                                     sw["gain_margin_db"][lab], sw["stable"][lab]):
+                if (not st) or (pm is not None and pm < self.pm_limit) or (
+                        gm is not None and abs(gm) < self.gm_limit_db):
+                    bad.append(v)
+            res[lab] = bad
+        return res
+
+    def checks(self) -> list[Check]:
+        sw = self.sweeps.get("beta_ratio")
+        if sw is None:
+            return []
+        ideal_pm = [v for v in sw["phase_margin_deg"]["ideal"] if v is not None]
+        c1 = sw["stable"].get("C1 w_p", [])
+        spread = (max(ideal_pm) - min(ideal_pm)) if ideal_pm else None
+        return [Check(
+            id="freq-robust-bulk-modulus", equations=(3, 4, 5, 13),
+            claim="Section 4.1.2 / Remark 1: the controller's bulk modulus (7e8 Pa) differs from "
+                  "the plant's, and the DRC is robust to it.",
+            verdict="confirmed" if all(c1) else "gap",
+            evidence=(f"plant/controller bulk-modulus ratio {min(sw['values']):.3g}-"
+                      f"{max(sw['values']):.3g}: continuous C1 stable at "
+                      f"{sum(c1)} of {len(c1)}; C1 at 1 kHz stable at "
+                      f"{sum(sw['stable'].get('C1 w_p 1 kHz', []))}; ideal-loop phase margin "
+                      f"varies by {_fmt(spread, ' deg')} (the bulk moduli do not appear in it)."),
+            consequence="In continuous time the mismatch is absorbed by the DRC; it does not "
+                        "change the ideal loop at all, which Proposition 1 takes as the model.",
+            section="frequency")]
+
+
+def _robustness(params: Params, ideal: "IdealSweep" = None, n: int = 7) -> RobustnessStudy:
+    """Sweep the bulk-modulus ratio, m_load and D_p about the nominal operating point."""
+    K, B = params.environment.K_e, params.environment.B_e
+    F, x = 0.5 * params.reference.F_max, 0.0
+    dt = params.run.dt
+    pl = params.plant
+    sweeps = {
+        "beta_ratio": ("", np.geomspace(0.25, 4.0, n),
+                       lambda p, v: p.replace("plant", beta_e=v * p.controller.beta_e)),
+        "m_load": ("kg", pl.m_load * np.geomspace(0.1, 10.0, n),
+                   lambda p, v: p.replace("plant", m_load=v)),
+        "D_p": ("m^3/rad", pl.D_p * np.geomspace(0.1, 100.0, n),
+                lambda p, v: p.replace("plant", D_p=v)),
+    }
+    out = {}
+    for name, (unit, values, apply) in sweeps.items():
+        res = {k: {} for k in ("phase_margin_deg", "gain_margin_db", "stable")}
+
+        def put(lab, pm, gm, st):
+            res["phase_margin_deg"].setdefault(lab, []).append(_num(pm))
+            g = float(gm)
+            res["gain_margin_db"].setdefault(lab, []).append(
+                _num(20 * math.log10(g)) if math.isfinite(g) and g > 0 else None)
+            res["stable"].setdefault(lab, []).append(bool(st))
+
+        for v in values:
+            p = apply(params, float(v))
+            il = ideal_loop(p, [K], [B])
+            mi = margins(il.L)
+            put("ideal", mi.pm[0], mi.gm[0], np.all(closed_loop_poles(il.char).real < 0))
+            for ctrl in ("C1", "C2"):
+                try:
+                    fo = numeric_full_order(p, ctrl, K, B, F, x)
+                except ValueError:
+                    put(f"{ctrl} w_p", np.nan, np.nan, False)
+                    put(f"{ctrl} w_p 1 kHz", np.nan, np.nan, False)
+                    continue
+                m = margins(fo.L_wp)
+                put(f"{ctrl} w_p", m.pm[0], m.gm[0],
+                    np.all(np.linalg.eigvals(fo.A_cl[0]).real < 0))
+                if fo.L_E is not None:
+                    mE = margins(fo.L_E)
+                    put(f"{ctrl} E", mE.pm[0], mE.gm[0],
+                        np.all(np.linalg.eigvals(fo.A_cl[0]).real < 0))
+                Ld, Ad = sample_full_order(fo, dt)
+                md = margins(Ld)
+                put(f"{ctrl} w_p 1 kHz", md.pm[0], md.gm[0],
+                    np.all(np.abs(np.linalg.eigvals(Ad[0])) < 1))
+        out[name] = {"values": [float(v) for v in values], "unit": unit, **res}
+    point = {"K_e": K, "B_e": B, "F_op": F, "x_cyl": x,
+             "controller_beta_e": params.controller.beta_e}
+    return RobustnessStudy(out, point)
 
 
 # ----------------------------------------------------------------------------- checks
@@ -1541,7 +2167,8 @@ def _check_passivity(a: FrequencyAnalysis) -> Check:
         claim="The controller interacts safely with an unknown environment (title, Remark 3).",
         verdict="confirmed" if p.verdict == "passive" else "gap",
         derived=r"Z(s) = m_{load}s + \frac{K_s Z_t}{s\,(Z_t + K_s)},\quad "
-                r"\mathrm{Re}\,Z(j\omega) = \frac{B_t K_s^2/\omega^2}{|K_s/j\omega + Z_t/j\omega|^2}",
+                r"\mathrm{Re}\,Z(j\omega) = "
+                r"\frac{B_t K_s^2/\omega^2}{|K_s/j\omega + Z_t/j\omega|^2}",
         evidence=(f"port admittance Y = 1/Z: stable = {p.stable}; min Re Y/max|Y| = "
                   f"{p.min_re:.3g}; bands with Re Y < 0: {p.bands or 'none'}; "
                   f"control.ispassive: {p.ispassive}."),

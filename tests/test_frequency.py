@@ -117,7 +117,8 @@ def test_disk_margin_matches_control_on_grid(sweep):
     for i in range(0, sweep.loop.K_e.size, 61):
         L = sweep.loop.L.to_control(i)
         w0 = sweep.margins.w_disk[i]
-        grid = np.concatenate([np.geomspace(1e-2, 1e5, 2000), w0 * (1 + np.linspace(-1e-4, 1e-4, 201))])
+        grid = np.concatenate([np.geomspace(1e-2, 1e5, 2000),
+                               w0 * (1 + np.linspace(-1e-4, 1e-4, 201))])
         grid = np.sort(grid)
         dm, dgm, dpm = ct.disk_margins(L, grid, skew=0.0)
         assert sweep.margins.disk_margin[i] <= dm * (1 + 1e-12)
@@ -301,3 +302,169 @@ def test_numba_and_numpy_engines_agree(sweep):
     np.testing.assert_allclose(d1, d2, rtol=1e-9, atol=1e-12 * np.abs(d2).max())
     with pytest.raises(ValueError, match="engine"):
         fr.RationalBatch(L.num, L.den, engine="fortran")
+
+
+# ----------------------------------------------------------------------------- full-order loop
+
+
+def test_c2_analytic_jacobian_matches_compiled_law(params):
+    """Hand Jacobian of plant (8) + C2 == central differences of plant.rhs and the compiled law."""
+    for K_e, F, x in ((1e3, 0.0, 0.0), (1e4, 50.0, 0.01), (1e6, 100.0, -0.02)):
+        a = fr.pid_full_order(params, [K_e], [200.0], F_op=F, x_cyl=x)
+        b = fr.numeric_full_order(params, "C2", K_e, 200.0, F, x)
+        scale = np.abs(a.A_cl[0]).max(axis=0)  # column scale (the states differ by 1e5 in size)
+        assert np.all(np.abs(a.A_cl[0] - b.A_cl[0]) <= 1e-7 * scale)
+        np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(a.A_cl[0])),
+                                   np.sort_complex(np.linalg.eigvals(b.A_cl[0])), rtol=1e-6)
+        ma, mb = fr.margins(a.L_wp), fr.margins(b.L_wp)
+        assert ma.pm[0] == pytest.approx(mb.pm[0], rel=1e-6)
+        assert ma.gm[0] == pytest.approx(mb.gm[0], rel=1e-6)
+
+
+def test_c1_linearisation_matches_lmi_python_drc(params):
+    """FD of the compiled DRC == the lmi module's independent Python DRC at rest (same robust
+    term: the simulator uses -|k3s2| z3, lmi -k3s2 z3, equal for k3s2 > 0)."""
+    from hsea_analysis import lmi
+
+    q = params.replace("drc", k3s2=abs(params.drc.k3s2))
+    A_l = lmi.full_order_matrix(q, 1e4, 200.0, law="corrected", matched=False)
+    fo = fr.numeric_full_order(q, "C1", 1e4, 200.0, 0.0, 0.0)
+    e1 = np.sort_complex(np.linalg.eigvals(A_l))
+    e2 = np.sort_complex(np.linalg.eigvals(fo.A_cl[0]))
+    np.testing.assert_allclose(e2, e1, rtol=1e-7)
+
+
+def test_full_order_loop_closes_to_A_cl(params):
+    """The loop broken at w_p, closed with unity negative feedback, gives the closed-loop matrix;
+    and its margins agree with python-control on the same state space."""
+    fo = fr.numeric_full_order(params, "C1", 1e5, 200.0, 50.0, 0.0)
+    np.testing.assert_allclose(fo.L_wp.closed_loop_A()[0], fo.A_cl[0], rtol=1e-12, atol=1e-9)
+    mg = fr.margins(fo.L_wp)
+    L = ct.ss(fo.L_wp.A[0], fo.L_wp.B[0], fo.L_wp.C[0], fo.L_wp.D[0])
+    w = np.geomspace(1e-1, 1e5, 200)
+    r = ct.frequency_response(L, w)
+    np.testing.assert_allclose(fo.L_wp.response(w, rows=np.zeros(w.size, int)),
+                               r.magnitude * np.exp(1j * r.phase), rtol=1e-8)
+    # python-control's margins of the same loop, checked at our crossovers with its evaluation
+    h = L(1j * mg.wgc[0])
+    assert abs(h) == pytest.approx(1.0, abs=1e-9)
+    assert np.remainder(np.angle(h, deg=True), 360) - 180 == pytest.approx(mg.pm[0], abs=1e-7)
+    h180 = L(1j * mg.wpc[0])
+    assert 1 / abs(h180) == pytest.approx(mg.gm[0], rel=1e-8) and h180.real < 0
+
+
+def test_sampled_c1_instability_matches_simulation(params):
+    """Nonlinear simulator at 1 kHz vs the sampled linearisation: same growth per sample."""
+    from hsea_analysis import simulate as sim
+
+    K, B = params.environment.K_e, params.environment.B_e
+    fo = fr.numeric_full_order(params, "C1", K, B, 0.0, 0.0)
+    _, Ad = fr.sample_full_order(fo, params.run.dt)
+    rate_lin = np.log(np.abs(np.linalg.eigvals(Ad[0]))).max()
+    r = sim.simulate(params, "C1", "known", d1_on=False, t_final=1.0, on_failure="flag")
+    F1 = np.abs(r.state("F_1"))
+    j = int(np.nonzero(F1 > 1e3)[0][0])
+    rate_sim = np.median(np.diff(np.log(F1[j - 12:j])))
+    assert rate_lin > 0 and rate_sim == pytest.approx(rate_lin, rel=1e-3)
+    # a soft plant (bulk modulus 1/4 of the controller's) lowers the DRC's loop gain: stable
+    q = params.replace("plant", beta_e=0.25 * params.controller.beta_e)
+    _, Aq = fr.sample_full_order(fr.numeric_full_order(q, "C1", K, B, 0.0, 0.0), q.run.dt)
+    assert np.abs(np.linalg.eigvals(Aq[0])).max() < 1
+    rq = sim.simulate(q, "C1", "known", d1_on=False, t_final=2.0, on_failure="flag")
+    assert not np.any(rq.failed)
+
+
+def test_c2_growth_rate_matches_simulation(params):
+    """C2's linearised unstable pair predicts the envelope growth of the nonlinear simulation."""
+    from hsea_analysis import simulate as sim
+
+    K, B = params.environment.K_e, params.environment.B_e
+    F = params.reference.F_max
+    Kes = K * params.plant.K_s / (K + params.plant.K_s)
+    fo = fr.numeric_full_order(params, "C2", K, B, F, params.environment.x_e + F / Kes)
+    _, Ad = fr.sample_full_order(fo, params.run.dt)
+    rate_lin = np.log(np.abs(np.linalg.eigvals(Ad[0]))).max() / params.run.dt
+    r = sim.simulate(params, "C2", "known", d1_on=False, t_final=40.0)
+    amp = [np.ptp(r.E[(r.t >= a) & (r.t < a + 4)]) for a in (16.0, 32.0)]
+    rate_sim = np.log(amp[1] / amp[0]) / 16.0
+    assert rate_lin > 0 and rate_sim == pytest.approx(rate_lin, rel=0.1)
+
+
+def test_full_order_passivity(params):
+    pytest.importorskip("cvxopt")
+    fo1 = fr.numeric_full_order(params, "C1", params.environment.K_e, 200.0, 50.0, 0.0)
+    fo2 = fr.numeric_full_order(params, "C2", params.environment.K_e, 200.0, 50.0, 0.0)
+    p1 = fr.passivity_statespace(fo1.Y_port, "C1")
+    p2 = fr.passivity_statespace(fo2.Y_port, "C2")
+    assert p1.verdict == "passive" and p1.ispassive is True
+    assert p2.verdict == "not passive" and p2.ispassive is False
+    # frequency scan of Re Y agrees with python-control's evaluation
+    Y = ct.ss(fo2.Y_port.A[0], fo2.Y_port.B[0], fo2.Y_port.C[0], fo2.Y_port.D[0])
+    w = p2.w[::50]
+    np.testing.assert_allclose(p2.re_Y[::50], np.real(Y(1j * w)), rtol=1e-6,
+                               atol=1e-12 * np.abs(p2.re_Y).max())
+
+
+# ----------------------------------------------------------------------------- analysis
+
+
+@pytest.fixture(scope="module")
+def small_analysis(params):
+    return fr.analyse(params, K_e=np.geomspace(1e2, 1e9, 15), B_e_values=[params.environment.B_e])
+
+
+def test_summary_schema_and_fields(small_analysis):
+    import json
+    from importlib import resources
+
+    import jsonschema
+
+    s = small_analysis.summary()
+    json.dumps(s)  # JSON-ready
+    sch = json.loads(resources.files("hsea_analysis").joinpath(
+        "report/summary.schema.json").read_text())
+    jsonschema.validate(s, {"$defs": sch["$defs"], **sch["properties"]["frequency"]})
+    assert len(s["ideal_inner_loop"]) == 15 and s["full_order"] and s["sampled"]
+    row = s["ideal_inner_loop"][0]
+    assert row["gain_margin"] is None  # infinite for the ideal loop
+    assert s["passivity"]["verdict"] in ("passive", "not passive")
+    assert {"beta_ratio", "m_load", "D_p"} <= set(s["robustness"])
+
+
+def test_checks_follow_the_computation(params, small_analysis):
+    checks = {c.id: c for c in small_analysis.checks()}
+    assert checks["freq-thm1-ideal-stability"].verdict == "confirmed"
+    assert checks["freq-port-passivity-ideal"].verdict == "confirmed"
+    # the verdict changes when the computation does: an active impedance filter
+    bad = dataclasses.replace(params, impedance=dataclasses.replace(params.impedance, B_t=-1.0))
+    res = dataclasses.replace(small_analysis, passivity=fr.passivity_ideal(bad, use_control=False))
+    assert {c.id: c for c in res.checks()}["freq-port-passivity-ideal"].verdict == "gap"
+    # margin check: with a heavily damped impedance the phase margin exceeds 30 deg
+    soft = params.replace("impedance", B_t=2000.0)
+    sw = fr.ideal_sweep(soft, K_e=np.geomspace(1e2, 1e9, 15), B_e_values=[200.0])
+    res2 = dataclasses.replace(small_analysis, ideal=sw)
+    assert min(r["phase_margin_deg"] for r in sw.rows) > 30
+    assert {c.id: c for c in res2.checks()}["freq-robust-stiffness-margins"].verdict == "confirmed"
+
+
+def test_figures_draw(small_analysis):
+    from hsea_analysis.plots import frequency as pf
+
+    figs = pf.figures(small_analysis)
+    slugs = [f[0] for f in figs]
+    assert {"bode_across_Ke", "margins_vs_Ke", "pole_map_Ke", "passivity_port"} <= set(slugs)
+    bode = dict((s, f) for s, _, f in figs)["bode_across_Ke"]
+    # the plotted |L| curves are the analysis' numbers (plots only draw)
+    line = bode.axes[0].lines[0]
+    np.testing.assert_allclose(line.get_ydata(), np.abs(small_analysis.bode.L[0]))
+
+
+def test_bad_inputs(params):
+    with pytest.raises(ValueError, match="K_e"):
+        fr.ideal_loop(params, [-1.0], [0.0])
+    with pytest.raises(ValueError, match="stroke"):
+        fr.numeric_full_order(params, "C2", 1e4, 200.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match="controller"):
+        fr.numeric_full_order(params, "C5", 1e4, 200.0)
+    with pytest.raises(ValueError, match="dt"):
+        fr.sampled_loop(params, [1e4], [200.0], dt=0.0)

@@ -6,6 +6,7 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 __all__ = ["figures", "bode_figure", "margins_figure", "pole_map_figure", "passivity_figure",
            "robustness_figure"]
@@ -158,7 +159,9 @@ def robustness_figure(res) -> Figure | None:
         for lab, pm in sw["phase_margin_deg"].items():
             ax.semilogx(x, [np.nan if v is None else v for v in pm], marker=".", label=lab)
         ax.axhline(rb.pm_limit, color="k", lw=0.6, ls=":")
-        ax.set_xlabel(f"{name} [{sw['unit']}]")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel(f"{name} [{sw['unit']}]" if sw["unit"] else
+                      "plant / controller bulk modulus" if name == "beta_ratio" else name)
         ax.set_ylabel("phase margin [deg]")
         ax.grid(True, which="both", lw=0.3)
         ax.legend(fontsize=6)
