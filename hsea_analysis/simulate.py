@@ -521,6 +521,7 @@ class SimulationAnalysis:
     sweeps: dict
     sign_runs: dict
     D_p_alt: float
+    reference_traces: dict = field(default_factory=dict)
 
     def scenario_rows(self) -> list:
         rows = []
@@ -648,5 +649,9 @@ def analyse(params: Params, *, t_final: float | None = None) -> SimulationAnalys
         sign_runs[("C3", sign)] = simulate(p3, "C3", "known", on_failure="flag",
                                            t_final=t_final,
                                            D_p=D_alt)
+    from .reference import force_reference
+
+    t_ref = np.linspace(0.0, t_final or params.run.t_final, 2001)
+    ref = {"t": t_ref, "F_r": force_reference(t_ref, params.reference, order=3)}
     return SimulationAnalysis(params=params, runs=runs, sweeps=sweeps, sign_runs=sign_runs,
-                              D_p_alt=D_alt)
+                              D_p_alt=D_alt, reference_traces=ref)

@@ -1,0 +1,147 @@
+"""Figures of the time-domain simulation (the paper's Figs. 3-10 and the stability sweeps); drawing only."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+__all__ = ["figures", "FIG_MODE"]
+
+FIG_MODE = "continuous-Dp_alt"
+_COLORS = {"C1": "tab:blue", "C2": "tab:orange", "C3": "tab:green", "C4": "tab:red"}
+
+
+def _label(run):
+    if not run.failed:
+        return run.controller
+    why = run.message.split(": ", 1)[1].split(" (")[0].split(" at t")[0]
+    return f"{run.controller} (FAILED at t = {run.t[-1]:.3g} s: {why})"
+
+
+def _mark_failure(ax, run, y):
+    if run.failed:
+        ax.plot(run.t[-1], y[-1], "x", color=_COLORS[run.controller], ms=9, mew=2)
+
+
+def _mode_text(result, mode):
+    dp = result.D_p_alt if mode.endswith("Dp_alt") else result.params.plant.D_p
+    how = "continuous control" if mode.startswith("continuous") else (
+        f"sampled at {1 / result.params.run.dt:.0f} Hz (ZOH)")
+    return f"{how}, D_p = {dp:.3g} m^3/rad"
+
+
+def _fig_reference(result):
+    ref = result.reference_traces
+    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(7, 7))
+    names = ("F_r [N]", "dF_r/dt [N/s]", "d2F_r/dt2 [N/s^2]", "d3F_r/dt3 [N/s^3]")
+    for k, ax in enumerate(axes):
+        ax.plot(ref["t"], ref["F_r"][k], color="k")
+        ax.set_ylabel(names[k])
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    return fig
+
+
+def _fig_force(result, mode, scen, ctrls, what="force"):
+    fig, ax = plt.subplots(figsize=(7, 4))
+    first = result.runs[(mode, scen, ctrls[0])]
+    if what == "force":
+        ax.plot(first.t, first.F_r, "k--", lw=1.2, label="F_r")
+    for c in ctrls:
+        r = result.runs[(mode, scen, c)]
+        y = {"force": r.F_s, "error": r.E, "x_p": r.x_p * 1e3}[what]
+        ax.plot(r.t, y, color=_COLORS[c], label=_label(r))
+        _mark_failure(ax, r, y)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel({"force": "F_s [N]", "error": "E = F_r - F_s [N]", "x_p": "x_p [mm]"}[what])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _fig_estimates(result, mode, scen, ctrls):
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    first = result.runs[(mode, scen, ctrls[0])]
+    axes[0].plot(first.t, first.K_e, "k--", lw=1.2, label="K_e (actual)")
+    axes[1].axhline(result.params.environment.B_e, color="k", ls="--", lw=1.2,
+                    label="B_e (actual)")
+    for c in ctrls:
+        r = result.runs[(mode, scen, c)]
+        axes[0].plot(r.t, r.K_e_hat, color=_COLORS[c], label=_label(r))
+        axes[1].plot(r.t, r.B_e_hat, color=_COLORS[c], label=_label(r))
+        _mark_failure(axes[0], r, r.K_e_hat)
+        _mark_failure(axes[1], r, r.B_e_hat)
+    axes[0].set_ylabel("K_e_hat [N/m]")
+    axes[1].set_ylabel("B_e_hat [N s/m]")
+    axes[1].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    return fig
+
+
+def _fig_sweeps(result):
+    sw = result.sweeps
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6))
+    ax = axes[0]
+    rows = [k for k in sw if k.startswith("D_p/C")]
+    for i, k in enumerate(rows):
+        g, ok = sw[k]["grid"], sw[k]["ok"]
+        ax.scatter(g, [i] * len(g), c=["tab:green" if o else "tab:red" for o in ok], s=12)
+    ax.axvline(result.params.plant.D_p, color="k", ls="--", lw=1, label="assumed D_p")
+    ax.set_xscale("log")
+    ax.set_yticks(range(len(rows)), [k[4:] for k in rows])
+    ax.set_xlabel("D_p [m^3/rad]")
+    ax.set_title("PID loops: works (green) / fails", fontsize=9)
+    ax.legend(fontsize=7)
+    for ax, key, xl, ref in ((axes[1], "k2/C1/rigid", "k2 [N s/m]", result.params.drc.k2),
+                             (axes[2], "beta_p/C1/rigid", "plant beta_e [Pa]",
+                              result.params.plant.beta_e)):
+        g, ok = sw[key]["grid"], sw[key]["ok"]
+        ax.scatter(g, [0] * len(g), c=["tab:green" if o else "tab:red" for o in ok], s=16)
+        ax.axvline(ref, color="k", ls="--", lw=1, label="paper / assumed")
+        ax.set_xscale("log")
+        ax.set_yticks([])
+        ax.set_xlabel(xl)
+        ax.set_title(f"C1 at {1 / result.params.run.dt:.0f} Hz: works (green) / fails", fontsize=9)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def figures(result) -> list:
+    """``[(slug, caption, Figure), ...]`` for a :class:`hsea_analysis.simulate.SimulationAnalysis`.
+
+    Failed runs are drawn up to the failure time, marked with a cross and labelled with the
+    reason, never dropped.
+    """
+    m = FIG_MODE
+    mt = _mode_text(result, m)
+    all4 = ("C1", "C2", "C3", "C4")
+    out = [
+        ("sim-fig3-reference", "F_r and its first three derivatives (Fig. 3 equivalent; septic "
+         "smoothstep of paper.toml).", _fig_reference(result)),
+        ("sim-fig4-rigid-force", f"Force tracking, rigid environment, C1-C4 (Fig. 4); {mt}.",
+         _fig_force(result, m, "rigid", all4)),
+        ("sim-fig5-rigid-error", f"Force error E, rigid environment (Fig. 5); {mt}.",
+         _fig_force(result, m, "rigid", all4, "error")),
+        ("sim-fig6-rigid-xp", f"Impedance perturbation x_p, rigid environment, C1 and C2 "
+         f"(Fig. 6); {mt}.", _fig_force(result, m, "rigid", ("C1", "C2"), "x_p")),
+        ("sim-fig7-adaptive-force", f"Force tracking with estimation, K_e = 1e4 N/m (Fig. 7); "
+         f"{mt}.", _fig_force(result, m, "adaptive", ("C1", "C2"))),
+        ("sim-fig8-adaptive-estimates", f"Estimates K_e_hat, B_e_hat (Fig. 8); {mt}.",
+         _fig_estimates(result, m, "adaptive", ("C1", "C2"))),
+        ("sim-fig9-variable-force", f"Force tracking, K_e 1e4 -> 1.2e4 N/m at 5 s (Fig. 9); "
+         f"{mt}.", _fig_force(result, m, "variable", ("C1", "C2"))),
+        ("sim-fig10-variable-estimates", f"Estimates for the variable stiffness (Fig. 10); {mt}.",
+         _fig_estimates(result, m, "variable", ("C1", "C2"))),
+        ("sim-rigid-force-sampled-paper", "Force tracking, rigid environment, the paper's gains "
+         f"and the assumed D_p; {_mode_text(result, 'sampled')}: the failures are the finding.",
+         _fig_force(result, "sampled", "rigid", all4)),
+        ("sim-stability-sweeps", "Which unstated parameters make the paper's gains work: "
+         "D_p for the PID loops C2-C4, k2 and the plant's beta_e for the DRC at 1 kHz.",
+         _fig_sweeps(result)),
+    ]
+    return out
