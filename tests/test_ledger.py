@@ -161,3 +161,25 @@ def test_cli_check_exit_zero(tmp_path):
 def test_run_checks_rejects_non_params():
     with pytest.raises(ValueError, match="Params"):
         ledger.run_checks({"plant": 1})
+
+
+def test_prop1_bound_equals_dc_gain_of_the_cascade(checks):
+    """The minimal-law cascade has real negative poles, so ||g||_1 = G(0) = 1/(k1 k2 (k3 + k3s2))."""
+    p = paper_params()
+    ex = checks["prop1"].extra
+    d = p.drc
+    want = ex["sup_d1"] / (d.k1 * d.k2 * (d.k3 + d.k3s2))
+    assert ex["z1_ultimate_bound_m"] == pytest.approx(want, rel=2e-3)
+    eig = sorted(e[0] for e in ex["eig_minimal"])
+    assert eig == pytest.approx(sorted([-d.k1, -d.k2 / p.plant.m_cyl, -(d.k3 + d.k3s2)]))
+
+
+def test_k3s2_requirement_closed_form(checks):
+    p = paper_params()
+    ex = checks["eq36-k3s2"].extra
+    assert ex["k3s2_required_min"] == pytest.approx(ex["sup_d1"] ** 2 / (4 * p.drc.eps3))
+    # sup |d1| of (39): the first peak near t = pi/2 dominates
+    import numpy as np
+    t = np.linspace(0, 3, 300001)
+    d1 = (100 + 1000 * np.exp(-0.1 * (t - 1))) * np.sin(t)
+    assert ex["sup_d1"] == pytest.approx(d1.max(), rel=1e-6)
