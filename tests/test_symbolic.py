@@ -297,14 +297,14 @@ def test_bulk_modulus_mismatch_form_and_numeric():
 @settings(max_examples=40, deadline=None)
 @given(pos, pos, pos, pos, pos, pos, pos, st.floats(-1, 1), st.floats(-1e3, 1e3))
 def test_e_ss_zero_under_28_for_all_positive_parameters(K_e, B_e, M_t, B_t, K_t, K_s, m, x_e, F_r):
-    """Numeric: E(s) at s = 1e-9 with x_r from (28) vanishes (final value), any positive set."""
+    """Numeric: E(0) (final value for constant inputs) with x_r from (28) vanishes, any positive set."""
     L = sy.derive_impedance_loop()
     K_es = K_e * K_s / (K_e + K_s)
     vals = {S.K_e: K_e, S.B_e: B_e, S.M_t: M_t, S.B_t: B_t, S.K_t: K_t, S.K_s: K_s,
             S.m_load: m, S.X_e: x_e, S.F_r: F_r, S.X_r: x_e + F_r / K_es}
     f = sp.lambdify(S.s, L.E.subs(vals), "math")
     scale = abs(F_r) + K_es * (abs(x_e) + abs(F_r) / K_es) + 1.0
-    assert abs(f(1e-12)) <= 1e-6 * scale
+    assert abs(f(0.0)) <= 1e-9 * scale
 
 
 @settings(max_examples=40, deadline=None)
