@@ -981,6 +981,8 @@ def ideal_sweep(params: Params, K_e=None, B_e_values=None) -> IdealSweep:
     poles = closed_loop_poles(loop.char)
     routh = routh_stable(loop.char)
     rows = _loop_rows(Kv, Bv, mg, bw, poles, routh)
+    for r in rows:
+        r["loop"] = "ideal"
     return IdealSweep(loop, mg, bw, poles, routh, rows)
 
 
@@ -1144,6 +1146,7 @@ def sampled_sweep(params: Params, ideal: "IdealSweep", filter_method: str = "tus
         r["delay_margin_samples"] = _num(dmi / loop.dt)
         r["dt_s"] = loop.dt
         r["filter"] = filter_method
+        r["loop"] = "ideal_sampled"
         for k in ("phase_margin_deg", "crossover_rad_s", "delay_margin_s", "disk_margin"):
             a, b = r[k], rc[k]
             r[f"delta_{k}"] = None if a is None or b is None else a - b
@@ -1821,6 +1824,7 @@ def _full_order(params: Params) -> FullOrderStudy:
     ideal = ideal_loop(params, np.array(Ks), np.full(len(Ks), B))
     mi = margins(ideal.L)
     ideal_pm = dict(zip(Ks, mi.pm))
+    ideal_poles = dict(zip(Ks, closed_loop_poles(ideal.char)))
     rows, srows, loops, skipped = [], [], [], []
     for ctrl in ("C1", "C2"):
         for K in Ks:
@@ -1834,6 +1838,12 @@ def _full_order(params: Params) -> FullOrderStudy:
                 loops.append(fo)
                 r = _fo_row(fo, fo.L_wp, ctrl, "w_p")
                 r["ideal_phase_margin_deg"] = _num(ideal_pm[K])
+                # how closely the full-order loop keeps the ideal loop's four poles
+                q = np.linalg.eigvals(fo.A_cl[0])
+                pi = ideal_poles[K]
+                r["ideal_max_real_pole"] = float(pi.real.max())
+                r["ideal_pole_match_rel"] = float(np.max(
+                    np.min(np.abs(pi[:, None] - q[None, :]), axis=1) / np.abs(pi)))
                 if fo.L_E is not None:
                     mE = margins(fo.L_E)
                     r["E_loop_gain_margin"] = _num(mE.gm[0])
@@ -1879,6 +1889,7 @@ def _check_prop1(a: "FrequencyAnalysis", s: FullOrderStudy) -> Check:
     surv = [r["phase_margin_survival"] for r in c2 if r.get("phase_margin_survival") is not None]
     worst_c1 = max(c1, key=lambda r: r["max_real_pole"]) if c1 else None
     wc1 = min((r["crossover_rad_s"] for r in c1 if r["crossover_rad_s"]), default=None)
+    match = max((r["ideal_pole_match_rel"] for r in c1), default=None)
     ok = c1_ok and c1s_ok
     return Check(
         id="freq-prop1-inner-loop", equations=(9, 13, 16, 17),
@@ -1887,7 +1898,8 @@ def _check_prop1(a: "FrequencyAnalysis", s: FullOrderStudy) -> Check:
         verdict="confirmed" if ok else "gap",
         evidence=(f"C1 linearised about {len(c1)} points (K_e 1e3-1e7 N/m, several F_op, x_cyl): "
                   f"continuous stable at all = {c1_ok} (largest real pole "
-                  f"{_fmt(worst_c1 and worst_c1['max_real_pole'], ' 1/s')}); at dt = {s.dt:g} s "
+                  f"{_fmt(worst_c1 and worst_c1['max_real_pole'], ' 1/s')}; it keeps the "
+                  f"ideal loop's four poles to {_fmt(match)} relative); at dt = {s.dt:g} s "
                   f"stable at all = {c1s_ok} (largest |z| "
                   f"{_fmt(max((r['max_abs_z_pole'] for r in c1s), default=None))}); w_p-loop "
                   f"crossover {_fmt(wc1, ' rad/s')} "
