@@ -1,0 +1,156 @@
+"""Sympy generator of the analytic Jacobians of the closed loops plant + C1 (DRC) and plant + C2 (PID).
+
+Run ``python -m hsea_analysis._linearize_codegen`` to rewrite :mod:`hsea_analysis._linearize_generated`;
+``tests/test_linearize.py`` regenerates the text and compares it with the committed file.
+Numeric code never imports this module.
+
+The model (continuous control, no disturbance, environment known: ``K_es_hat = K_es``):
+
+* plant (8) with the derived hydraulics and the **plant's** bulk modulus ``beta_p``, driven by
+  an independent pump input ``w``;
+* impedance filter (26) ``(x_p, v_p)``; for C2 also the PID integrator ``I`` (``I' = x_cyl - x_c``);
+* the law ``w_c(X, r)`` with the **controller's** ``beta_c``; ``r = (F_r, F_r', F_r'', F_r''')``.
+
+Generated for each loop: ``J_X = df/dX``, ``J_w = df/dw``, ``J_r = df/dr``, ``L_X = dw_c/dX``,
+``L_r = dw_c/dr`` evaluated at a point.  The closed loop is ``A = J_X + J_w L_X``,
+``B_k = J_r[:, k] + J_w L_r[k]``; the loop broken at the pump input is ``(J_X, J_w, L_X)``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+from .controllers._codegen import drc_expressions
+
+__all__ = ["LOOPS", "PARAM_ARGS", "loop_model", "generate", "main"]
+
+GENERATED = Path(__file__).with_name("_linearize_generated.py")
+
+PARAM_ARGS = ("m_cyl", "m_load", "B_cyl", "K_s", "K_e", "B_e", "x_e", "A1", "A2", "V_A0", "V_B0",
+              "L_p", "D_p", "beta_p", "beta_c", "M_t", "B_t", "K_t", "k1", "k2", "k3", "ks2",
+              "kp", "ki", "kd", "sign")
+LOOPS = ("C1_consistent", "C1_backstepping", "C2")
+
+
+def _hyd(x2, beta, s):
+    V1 = s["V_A0"] + s["A1"] * x2
+    V2 = s["V_B0"] - s["A2"] * x2
+    alpha = beta * s["D_p"] * (s["A1"] / V1 + s["A2"] / V2)
+    bet = -beta * (s["A1"] ** 2 / V1 + s["A2"] ** 2 / V2)
+    phi = -beta * s["L_p"] * (1 / V1 + 1 / V2)
+    return alpha, bet, phi
+
+
+def loop_model(loop: str):
+    """Sympy ``(X, w, r, f, w_c, symbols)`` of one closed loop (see the module docstring)."""
+    if loop not in LOOPS:
+        raise ValueError(f"loop must be one of {LOOPS}; got {loop!r}")
+    s = {n: sp.Symbol(n, real=True) for n in PARAM_ARGS}
+    ctrl = "C1" if loop.startswith("C1") else "C2"
+    if ctrl == "C1":
+        (z1, z2, x5eq, xdot5eq), d = drc_expressions(loop.split("_", 1)[1])
+        x = [d[f"x{i}"] for i in range(1, 6)]
+        xp, vp = d["xp"], d["vp"]
+        r = [d[f"Fr{k}"] for k in range(4)]
+        # identify the generator's parameter symbols with ours
+        sub = {d[n]: s[n] for n in ("m_cyl", "B_cyl", "K_s", "M_t", "B_t", "K_t", "k1", "k2",
+                                    "x_e")}
+        Kes = s["K_e"] * s["K_s"] / (s["K_e"] + s["K_s"])
+        sub[d["Kes"]] = Kes
+        z2, x5eq, xdot5eq = (e.subs(sub) for e in (z2, x5eq, xdot5eq))
+        alpha, bet, phi = _hyd(x[1], s["beta_c"], s)
+        z3 = x[4] - x5eq
+        wa = -bet * x[3] - phi * x[4] + xdot5eq
+        if loop == "C1_backstepping":
+            wa = wa - z2 / s["m_cyl"]
+        w_c = (wa - s["k3"] * z3 - s["ks2"] * z3) / alpha
+        X = x + [xp, vp]
+    else:
+        x = list(sp.symbols("x1:6", real=True))
+        xp, vp, I = sp.symbols("xp vp I", real=True)
+        r = list(sp.symbols("Fr0:4", real=True))
+        Kes = s["K_e"] * s["K_s"] / (s["K_e"] + s["K_s"])
+        xc = s["x_e"] + r[0] / Kes + xp
+        xc1 = r[1] / Kes + vp
+        e = x[1] - xc
+        w_c = s["sign"] * (s["kp"] * e + s["ki"] * I + s["kd"] * (x[3] - xc1))
+        X = x + [xp, vp, I]
+    w = sp.Symbol("w", real=True)
+    alpha_p, beta_p, phi_p = _hyd(x[1], s["beta_p"], s)
+    Fs = s["K_s"] * (x[1] - x[0])
+    E = r[0] - Fs
+    f = [x[2], x[3],
+         (-s["B_e"] * x[2] - s["K_e"] * (x[0] - s["x_e"]) + Fs) / s["m_load"],
+         (-s["B_cyl"] * x[3] - Fs + x[4]) / s["m_cyl"],
+         alpha_p * w + beta_p * x[3] + phi_p * x[4],
+         vp, (E - s["B_t"] * vp - s["K_t"] * xp) / s["M_t"]]
+    if ctrl == "C2":
+        f.append(x[1] - (s["x_e"] + r[0] / Kes + xp))
+    return X, w, r, f, w_c, s
+
+
+def _function_source(loop: str) -> str:
+    X, w, r, f, w_c, s = loop_model(loop)
+    fv = sp.Matrix(f)
+    JX = fv.jacobian(X)
+    Jw = fv.diff(w)
+    Jr = fv.jacobian(r)
+    LX = sp.Matrix([w_c]).jacobian(X)
+    Lr = sp.Matrix([w_c]).jacobian(r)
+    n = len(X)
+    exprs = list(JX) + list(Jw) + list(Jr) + list(LX) + list(Lr) + [w_c]
+    reps, red = sp.cse(exprs, symbols=sp.numbered_symbols("_t"), optimizations="basic")
+    pr = PythonCodePrinter({"standard": "python3"})
+    state_args = [str(v) for v in X]
+    args = state_args + ["w"] + [str(v) for v in r] + list(PARAM_ARGS)
+    lines = [f"def jacobians_{loop}({', '.join(args)}):",
+             f'    """(J_X, J_w, J_r, L_X, L_r, w_c) of loop {loop!r}; states {tuple(state_args)}."""']
+    for sym, e in reps:
+        lines.append(f"    {sym} = {pr.doprint(e)}")
+    k = 0
+
+    def take(m):
+        nonlocal k
+        out = [pr.doprint(e) for e in red[k:k + m]]
+        k += m
+        return out
+
+    jx = take(n * n)
+    jw = take(n)
+    jr = take(n * 4)
+    lx = take(n)
+    lr = take(4)
+    wc = take(1)[0]
+    lines.append("    J_X = [" + ", ".join("[" + ", ".join(jx[i * n:(i + 1) * n]) + "]"
+                                          for i in range(n)) + "]")
+    lines.append("    J_w = [" + ", ".join(jw) + "]")
+    lines.append("    J_r = [" + ", ".join("[" + ", ".join(jr[i * 4:(i + 1) * 4]) + "]"
+                                          for i in range(n)) + "]")
+    lines.append("    L_X = [" + ", ".join(lx) + "]")
+    lines.append("    L_r = [" + ", ".join(lr) + "]")
+    lines.append(f"    w_c = {wc}")
+    lines.append("    return J_X, J_w, J_r, L_X, L_r, w_c")
+    return "\n".join(lines) + "\n"
+
+
+def generate() -> str:
+    """The text of ``_linearize_generated.py`` (deterministic)."""
+    head = ('"""GENERATED by hsea_analysis/_linearize_codegen.py -- do not edit.\n\n'
+            "Analytic Jacobians of the closed loops (plant + C1 DRC, plant + C2 PID, with the\n"
+            "impedance model); plain Python.  Parameter arguments, after states, w and F_r^(k):\n"
+            f"{', '.join(PARAM_ARGS)}.\n"
+            '"""\n\n'
+            f"__all__ = {[f'jacobians_{v}' for v in LOOPS]!r}\n")
+    return head + "\n\n" + "\n\n".join(_function_source(v) for v in LOOPS)
+
+
+def main() -> None:  # pragma: no cover - exercised through the regeneration test
+    GENERATED.write_text(generate(), encoding="utf-8")
+    print(f"wrote {GENERATED}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

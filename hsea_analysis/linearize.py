@@ -1,0 +1,224 @@
+"""Linearisation of the continuous closed loops plant + C1 (DRC) and plant + C2 (PID) with the impedance model.
+
+The Jacobians are analytic (sympy-generated: :mod:`hsea_analysis._linearize_codegen` writes
+:mod:`hsea_analysis._linearize_generated`).  The loop is linearised about the equilibrium with a
+constant force ``F_op`` against a known environment ``(K_e, B_e, x_e)``, no disturbance.
+
+Stable API (consumed by the frequency analysis)::
+
+    loop = full_order_loop(params, controller="C1" | "C2", F_op=..., K_e=..., B_e=...)
+    loop.A, loop.B, loop.C, loop.D              # closed loop F_r -> (F_s, E)
+    loop.loop_A, loop.loop_B, loop.loop_C, loop.loop_D   # L(s) broken at the pump input w_p
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _linearize_generated as _g
+from .controllers._layout import idx, pack
+from .params import Params
+
+__all__ = ["LinearLoop", "full_order_loop", "operating_point"]
+
+OUTPUT_NAMES = ("F_s", "E")
+
+
+@dataclass(frozen=True)
+class LinearLoop:
+    """Linear model of one closed loop about an operating point.
+
+    Attributes
+    ----------
+    controller : str
+        ``"C1"`` or ``"C2"``; ``variant`` is the DRC variant (``consistent``/``backstepping``).
+    state_names : tuple of str
+        ``x_load, x_cyl, xdot_load, xdot_cyl, F_1, x_p, v_p`` (+ ``integral`` for C2).
+    x_op : ndarray
+        Equilibrium state; ``w_op`` the pump speed there [rad/s] (it balances the leakage).
+    A, B, C, D : ndarray
+        Closed loop from ``F_r`` [N] to ``(F_s, E)`` [N], proper: the feed-forward of
+        ``F_r', F_r'', F_r'''`` is absorbed by a change of state (``x = xi + G1 F_r + G2 F_r' +
+        B3 F_r''``), so the state of this realisation is ``xi``, not ``x``.
+    B_derivs : ndarray, shape (n, 4)
+        Input matrices of ``x' = A x + sum_k B_derivs[:, k] F_r^(k)`` in the original state.
+    loop_A, loop_B, loop_C, loop_D : ndarray
+        ``L(s)`` with the loop broken at the pump input, negative-feedback convention: the plant
+        is driven by ``w_in``, the output is ``-w_c`` (the controller's command), and closing
+        ``w_in = -y`` gives back the closed loop.  ``control.margin(ss(loop_A, ...))`` gives
+        gain and phase margins directly.
+    """
+
+    controller: str
+    variant: str
+    state_names: tuple
+    x_op: np.ndarray
+    w_op: float
+    F_op: float
+    K_e: float
+    B_e: float
+    x_e: float
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    B_derivs: np.ndarray
+    loop_A: np.ndarray
+    loop_B: np.ndarray
+    loop_C: np.ndarray
+    loop_D: np.ndarray
+    output_names: tuple = OUTPUT_NAMES
+
+    def eigenvalues(self) -> np.ndarray:
+        """Closed-loop poles [1/s]."""
+        return np.linalg.eigvals(self.A)
+
+    def is_stable(self) -> bool:
+        return bool(np.max(self.eigenvalues().real) < 0)
+
+    def frequency_response(self, omega) -> np.ndarray:
+        """Closed-loop ``(F_s/F_r, E/F_r)`` at ``omega`` [rad/s], shape ``(len(omega), 2)``."""
+        return _fr(self.A, self.B, self.C, self.D, omega)
+
+    def loop_frequency_response(self, omega) -> np.ndarray:
+        """``L(j omega)`` at the pump input, shape ``(len(omega),)``."""
+        return _fr(self.loop_A, self.loop_B, self.loop_C, self.loop_D, omega)[:, 0]
+
+
+def _fr(A, B, C, D, omega):
+    omega = np.atleast_1d(np.asarray(omega, float))
+    n = A.shape[0]
+    out = np.empty((len(omega), C.shape[0]), complex)
+    for i, w in enumerate(omega):
+        out[i] = (C @ np.linalg.solve(1j * w * np.eye(n) - A, B) + D)[:, 0]
+    return out
+
+
+def _args(P, ks2):
+    names = ("m_cyl", "m_load", "B_cyl", "K_s", "K_e", "B_e", "x_e", "A1", "A2", "V_A0", "V_B0",
+             "L_p", "D_p", "beta_p", "beta_c", "M_t", "B_t", "K_t", "k1", "k2", "k3")
+    vals = [P[idx(n)] for n in names] + [ks2]
+    return vals
+
+
+def _setup(params, controller, variant, robust, K_e, B_e, x_e, overrides):
+    if controller not in ("C1", "C2"):
+        raise ValueError(f"controller must be 'C1' or 'C2'; got {controller!r}")
+    if controller == "C1" and variant not in ("consistent", "backstepping"):
+        raise ValueError(f"variant must be 'consistent' or 'backstepping'; got {variant!r}")
+    P = pack(params, K_e=K_e, B_e=B_e, drc_variant=variant if controller == "C1" else "consistent",
+             drc_robust=robust, **overrides)
+    if x_e is not None:
+        P[idx("x_e")] = float(x_e)
+    ks2 = abs(P[idx("k3s2")]) if robust == "corrected" else P[idx("k3s2")]
+    pid = params.pid_position
+    par = _args(P, ks2) + [pid.kp, pid.ki, pid.kd, pid.sign]
+    fn = getattr(_g, f"jacobians_{controller}_{variant}" if controller == "C1" else "jacobians_C2")
+    return P, par, fn
+
+
+def operating_point(params: Params, controller: str = "C1", *, F_op: float | None = None,
+                    K_e: float | None = None, B_e: float | None = None, x_e: float | None = None,
+                    x_cyl: float | None = None, **overrides):
+    """Equilibrium ``(X_op, w_op, x_e)`` holding the force ``F_op`` [N] against ``K_e``.
+
+    ``x_cyl`` [m], if given, places the environment so that the piston sits there:
+    ``x_e = x_cyl - F_op / K_es``.  At rest ``F_1 = F_s = F_e = F_op``; the pump turns at
+    ``w_op = -phi_p F_op / alpha_p`` to make up the leakage; for C2 the integrator holds
+    ``I = w_op / (sign k_i)``.
+    """
+    F = params.reference.F_max if F_op is None else float(F_op)
+    P = pack(params, K_e=K_e, B_e=B_e, **{k: v for k, v in overrides.items()
+                                          if k in ("beta_p", "beta_c", "D_p")})
+    Ke, Ks = P[idx("K_e")], P[idx("K_s")]
+    Kes = Ke * Ks / (Ke + Ks)
+    if x_cyl is not None:
+        x_e = float(x_cyl) - F / Kes
+    x_e = P[idx("x_e")] if x_e is None else float(x_e)
+    x1 = x_e + F / Ke
+    x2 = x1 + F / Ks
+    if not abs(x2) < P[idx("x_lim1")]:
+        raise ValueError(f"operating point x_cyl = {x2:.4g} m is outside the stroke "
+                         f"|x_cyl| < x_lim1 = {P[idx('x_lim1')]:.4g} m; lower F_op or move x_e")
+    V1 = P[idx("V_A0")] + P[idx("A1")] * x2
+    V2 = P[idx("V_B0")] - P[idx("A2")] * x2
+    b = P[idx("beta_p")]
+    alpha = b * P[idx("D_p")] * (P[idx("A1")] / V1 + P[idx("A2")] / V2)
+    phi = -b * P[idx("L_p")] * (1 / V1 + 1 / V2)
+    w_op = -phi * F / alpha
+    X = [x1, x2, 0.0, 0.0, F, 0.0, 0.0]
+    if controller == "C2":
+        pid = params.pid_position
+        X.append(w_op / (pid.sign * pid.ki))
+    return np.array(X), w_op, x_e
+
+
+def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | None = None,
+                    K_e: float | None = None, B_e: float | None = None, x_e: float | None = None,
+                    x_cyl: float | None = None, variant: str = "consistent",
+                    robust: str = "corrected", **overrides) -> LinearLoop:
+    """Linearise plant + ``controller`` (+ impedance model) about a force level.
+
+    Parameters
+    ----------
+    params : Params
+        Parameter set.
+    controller : {"C1", "C2"}
+        DRC (9)-(13) or position PID (37) on ``x_c = x_r + x_p`` (27).
+    F_op : float, optional
+        Force level [N]; default ``reference.F_max``.
+    K_e, B_e : float, optional
+        Environment [N/m, N s/m], known to the controller; default ``environment.K_e, B_e``.
+    x_e, x_cyl : float, optional
+        Environment location, or the piston position at the operating point [m].
+    variant : {"consistent", "backstepping"}
+        DRC step-2 law (see :mod:`hsea_analysis.controllers._codegen`).
+    robust : {"corrected", "printed"}
+        Sign convention of ``k3s2`` (see :func:`hsea_analysis.controllers._layout.pack`).
+    **overrides
+        ``beta_p``, ``beta_c``, ``D_p`` (as in :func:`~hsea_analysis.controllers._layout.pack`).
+
+    Returns
+    -------
+    LinearLoop
+    """
+    X, w_op, x_e = operating_point(params, controller, F_op=F_op, K_e=K_e, B_e=B_e, x_e=x_e,
+                                   x_cyl=x_cyl, **overrides)
+    F = X[4]
+    _, par, fn = _setup(params, controller, variant, robust, K_e, B_e, x_e, overrides)
+    r = (F, 0.0, 0.0, 0.0)
+    JX, Jw, Jr, LX, Lr, w_c = (np.array(v, float) if i < 5 else float(v)
+                               for i, v in enumerate(fn(*X, w_op, *r, *par)))
+    if not math.isclose(w_c, w_op, rel_tol=1e-6, abs_tol=1e-9 * max(1.0, abs(w_op))):
+        raise RuntimeError(f"operating point is not an equilibrium of the {controller} law: "
+                           f"w_c = {w_c!r} rad/s, w_op = {w_op!r} rad/s")
+    A = JX + np.outer(Jw, LX)
+    Bd = Jr + np.outer(Jw, Lr)
+    n = A.shape[0]
+    K_s = params.plant.K_s
+    C = np.zeros((2, n))
+    C[0, 0], C[0, 1] = -K_s, K_s
+    C[1] = -C[0]
+    D0 = np.array([[0.0], [1.0]])
+    B0, B1, B2, B3 = (Bd[:, [k]] for k in range(4))
+    G2 = B2 + A @ B3
+    G1 = B1 + A @ G2
+    G0 = B0 + A @ G1
+    scale = np.abs(C).max() * max(np.abs(G1).max(), 1e-300)
+    for name, M in (("C B3", C @ B3), ("C G2", C @ G2)):
+        if np.abs(M).max() > 1e-9 * max(scale, 1.0):
+            raise RuntimeError(f"closed loop from F_r is improper ({name} = {M.ravel()}); "
+                               "the F_r derivatives reach the outputs directly")
+    Dp = C @ G1 + D0
+    names = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1", "x_p", "v_p") + (
+        ("integral",) if controller == "C2" else ())
+    return LinearLoop(
+        controller=controller, variant=variant if controller == "C1" else "pid",
+        state_names=names, x_op=X, w_op=float(w_op), F_op=float(F),
+        K_e=float(pack(params, K_e=K_e)[idx("K_e")]),
+        B_e=float(pack(params, B_e=B_e)[idx("B_e")]), x_e=float(x_e),
+        A=A, B=G0, C=C, D=Dp, B_derivs=Bd,
+        loop_A=JX, loop_B=Jw[:, None], loop_C=-LX[None, :], loop_D=np.zeros((1, 1)))
