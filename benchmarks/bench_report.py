@@ -4,7 +4,8 @@ Usage: python benchmarks/bench_report.py [--json FILE] [--params FILE]
 
 Each run is a fresh ``hsea-report`` process (imports included, as a user sees it).  Cold:
 an empty cache folder; warm: the same command again.  The script also checks that the
-cold and warm report.html and summary.json are byte-identical.
+cold and warm report.html and summary.json are byte-identical, and with ``--twice`` that
+two cold runs (separate caches, so every analysis recomputed) are too.
 """
 
 from __future__ import annotations
@@ -38,20 +39,30 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", metavar="FILE")
     ap.add_argument("--params", metavar="FILE")
+    ap.add_argument("--twice", action="store_true",
+                    help="a second cold run with its own cache, compared byte for byte")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="hsea-bench-"))
+    names = ("report.html", "summary.json")
     try:
-        cold = _run(work / "cold", args.params)
-        warm = _run(work / "warm", args.params)
-        same = {name: (work / "cold" / name).read_bytes() == (work / "warm" / name).read_bytes()
-                for name in ("report.html", "summary.json")}
-        sizes = {name: (work / "warm" / name).stat().st_size
-                 for name in ("report.html", "report.pdf", "summary.json")}
+        # two cold runs, each with its own empty cache (folder a/ and b/), then a warm one
+        cold = _run(work / "a" / "cold", args.params)
+        warm = _run(work / "a" / "warm", args.params)
+        cold2 = _run(work / "b" / "cold", args.params) if args.twice else None
+
+        def same(x: str, y: str) -> dict:
+            return {n: (work / x / n).read_bytes() == (work / y / n).read_bytes() for n in names}
+
+        result = {"cold_s": round(cold, 2), "warm_s": round(warm, 2),
+                  "identical_cold_vs_warm": same("a/cold", "a/warm")}
+        if cold2 is not None:
+            result["cold2_s"] = round(cold2, 2)
+            result["identical_cold_vs_cold"] = same("a/cold", "b/cold")
+        result["sizes_bytes"] = {n: (work / "a" / "warm" / n).stat().st_size
+                                 for n in ("report.html", "report.pdf", "summary.json")}
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    result = {"cold_s": round(cold, 2), "warm_s": round(warm, 2),
-              "identical_cold_vs_warm": same, "sizes_bytes": sizes,
-              "cpus": os.cpu_count(), "python": platform.python_version()}
+    result.update({"cpus": os.cpu_count(), "python": platform.python_version()})
     print(json.dumps(result, indent=1))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=1) + "\n")

@@ -24,9 +24,10 @@ from .stages import Context
 __all__ = ["SECTION_ORDER", "build_sections", "verdict_mark", "MAX_TABLE_ROWS",
            "DEPENDENCIES"]
 
-MAX_TABLE_ROWS = 24
+MAX_TABLE_ROWS = 24   # rows shown of a long (sweep) table, evenly spaced
+MAX_FULL_ROWS = 60    # tables up to this length are shown whole
 MAX_TABLE_COLS = 9
-_PREFERRED_COLS = ("name", "controller", "label", "K_e", "B_e", "gain_margin",
+_PREFERRED_COLS = ("name", "mode", "controller", "label", "failed", "K_e", "B_e", "gain_margin",
                    "phase_margin_deg", "crossover_rad_s", "max_real_pole", "stable",
                    "rms_force_error_N", "max_force_error_N", "steady_state_error_N",
                    "settling_time_s", "K_e_hat_final", "B_e_hat_final")
@@ -114,7 +115,7 @@ def _rows_table(rows: list, caption: str) -> list:
         dropped = [c for c in cols if c not in keep]
         cols = [c for c in cols if c in keep]
     n = len(rows)
-    idx = list(range(n)) if n <= MAX_TABLE_ROWS else \
+    idx = list(range(n)) if n <= MAX_FULL_ROWS else \
         sorted(set(np.linspace(0, n - 1, MAX_TABLE_ROWS).round().astype(int).tolist()))
     body = tuple(tuple(Cell(_fmt(rows[i].get(c))) for c in cols) for i in idx)
     blocks: list = [Table(tuple(cols), body, caption=caption)]

@@ -31,6 +31,11 @@ def typst_string(text: str) -> str:
     return f'"{s}"'
 
 
+def _breakable(text: str) -> str:
+    """Allow line breaks after ``_`` and ``.`` in identifiers (zero-width space)."""
+    return str(text).replace("_", "_\u200b").replace(".", ".\u200b")
+
+
 def _t(text: str) -> str:
     """Content block holding ``text`` as plain text."""
     return f"[#{typst_string(text)}]"
@@ -114,7 +119,8 @@ def _cell(c: Cell, images: MathImages, width_pt: float) -> str:
     if c.latex:
         return f"[{_math(c.latex, images, width_pt, display=False)}]"
     if c.style == "mono":
-        return f"[#text(font: \"DejaVu Sans Mono\", size: 6.5pt, {typst_string(c.text)})]"
+        return (f"[#text(font: \"DejaVu Sans Mono\", size: 6.5pt, "
+                f"{typst_string(_breakable(c.text))})]")
     if c.style in _STYLE_TEXT:
         return f"[#text(fill: {_STYLE_TEXT[c.style]}, weight: \"bold\", {typst_string(c.text)})]"
     return _t(c.text)
@@ -127,7 +133,8 @@ def _table(t: Table, images: MathImages) -> str:
     cols = "(" + ", ".join(f"{w / total * 100:.2f}%" for w in widths) + ",)"
     parts = [f"#block(width: 100%, breakable: true)[#text(size: 7.5pt)[#table(columns: {cols}, "
              "inset: 3pt, stroke: 0.4pt + luma(170), "
-             "table.header(" + ", ".join(f"[*#{typst_string(h)}*]" for h in t.header) + "),"]
+             "table.header(" + ", ".join(f"[*#{typst_string(_breakable(h))}*]"
+                                         for h in t.header) + "),"]
     for i, row in enumerate(t.rows):
         style = t.row_styles[i] if i < len(t.row_styles) else ""
         fill = _STYLE_FILL.get(style)
