@@ -1816,6 +1816,34 @@ def _fo_row(fo: FullOrderLoop, L: StateSpaceBatch, controller: str, loop: str, d
     return _round_row(row)
 
 
+def _linearize_crosscheck(params, fo, ctrl, K, B, F, x, ideal, i) -> dict:
+    """Compare with :mod:`hsea_analysis.linearize` (analytic Jacobians) when it is present.
+
+    Returns the largest relative difference of ``L(jw)`` at the pump input over 0.1-1e4 rad/s
+    and the largest relative deviation of the full-order ``F_s/F_r`` from the ideal loop's up
+    to twice the ideal crossover; empty when the module is absent.
+    """
+    try:
+        from . import linearize
+    except ImportError:
+        return {}
+    fn = getattr(linearize, "full_order_loop", None)
+    if fn is None:
+        return {}
+    ll = fn(params, ctrl, F_op=F, K_e=K, B_e=B, x_cyl=x)
+    w = np.geomspace(0.1, 1e4, 200)
+    L1 = ll.loop_frequency_response(w)
+    L2 = fo.L_wp.response(w, rows=np.zeros(w.size, int))
+    out = {"linearize_loop_max_rel_diff": float(np.max(np.abs(L1 - L2) / np.abs(L2)))}
+    w_hi = 2 * float(margins(RationalBatch(ideal.L.num[i:i + 1], ideal.L.den[i:i + 1])).wgc[0])
+    if np.isfinite(w_hi):
+        ww = np.geomspace(0.1, w_hi, 200)
+        Tf = ll.frequency_response(ww)[:, 0]
+        Ti = ideal.Fs_Fr.response(ww, rows=np.full(ww.size, i))
+        out["Fs_Fr_max_rel_dev_from_ideal"] = float(np.max(np.abs(Tf - Ti) / np.abs(Ti)))
+    return out
+
+
 def _full_order(params: Params) -> FullOrderStudy:
     """Linearise C1 and C2 about the operating points of :func:`_full_order_points`."""
     ops, Ks = _full_order_points(params)
@@ -1853,6 +1881,7 @@ def _full_order(params: Params) -> FullOrderStudy:
                     pmE, pmI = mE.pm[0], ideal_pm[K]
                     r["phase_margin_survival"] = (_num(pmE / pmI) if np.isfinite(pmE)
                                                   and np.isfinite(pmI) else None)
+                r.update(_linearize_crosscheck(params, fo, ctrl, K, B, F, x, ideal, Ks.index(K)))
                 rows.append(_round_row(r))
                 Ld, Ad = sample_full_order(fo, dt)
                 sr = _fo_row(fo, Ld, ctrl, "w_p_sampled", dt=dt, A_cl=Ad)
@@ -1890,6 +1919,8 @@ def _check_prop1(a: "FrequencyAnalysis", s: FullOrderStudy) -> Check:
     worst_c1 = max(c1, key=lambda r: r["max_real_pole"]) if c1 else None
     wc1 = min((r["crossover_rad_s"] for r in c1 if r["crossover_rad_s"]), default=None)
     match = max((r["ideal_pole_match_rel"] for r in c1), default=None)
+    dev = max((r["Fs_Fr_max_rel_dev_from_ideal"] for r in c1
+               if r.get("Fs_Fr_max_rel_dev_from_ideal") is not None), default=None)
     ok = c1_ok and c1s_ok
     return Check(
         id="freq-prop1-inner-loop", equations=(9, 13, 16, 17),
@@ -1899,7 +1930,8 @@ def _check_prop1(a: "FrequencyAnalysis", s: FullOrderStudy) -> Check:
         evidence=(f"C1 linearised about {len(c1)} points (K_e 1e3-1e7 N/m, several F_op, x_cyl): "
                   f"continuous stable at all = {c1_ok} (largest real pole "
                   f"{_fmt(worst_c1 and worst_c1['max_real_pole'], ' 1/s')}; it keeps the "
-                  f"ideal loop's four poles to {_fmt(match)} relative); at dt = {s.dt:g} s "
+                  f"ideal loop's four poles to {_fmt(match)} relative and its F_s/F_r "
+                  f"to {_fmt(dev)} up to twice the crossover); at dt = {s.dt:g} s "
                   f"stable at all = {c1s_ok} (largest |z| "
                   f"{_fmt(max((r['max_abs_z_pole'] for r in c1s), default=None))}); w_p-loop "
                   f"crossover {_fmt(wc1, ' rad/s')} "

@@ -468,3 +468,22 @@ def test_bad_inputs(params):
         fr.numeric_full_order(params, "C5", 1e4, 200.0)
     with pytest.raises(ValueError, match="dt"):
         fr.sampled_loop(params, [1e4], [200.0], dt=0.0)
+
+
+def test_agrees_with_linearize_when_present(params):
+    """The finite-difference loops equal hsea_analysis.linearize's analytic ones (if present)."""
+    try:
+        from hsea_analysis import linearize
+    except ImportError:
+        linearize = None
+    if linearize is None or not hasattr(linearize, "full_order_loop"):
+        pytest.skip("hsea_analysis.linearize.full_order_loop not available")
+    w = np.geomspace(0.1, 1e4, 60)
+    for ctrl in ("C1", "C2"):
+        for K, F, x in ((1e4, 50.0, 0.0), (1e6, 100.0, 0.02)):
+            ll = linearize.full_order_loop(params, ctrl, F_op=F, K_e=K, B_e=200.0, x_cyl=x)
+            fo = fr.numeric_full_order(params, ctrl, K, 200.0, F, x)
+            np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(fo.A_cl[0])),
+                                       np.sort_complex(ll.eigenvalues()), rtol=1e-7)
+            np.testing.assert_allclose(fo.L_wp.response(w, rows=np.zeros(w.size, int)),
+                                       ll.loop_frequency_response(w), rtol=1e-7)
