@@ -459,17 +459,8 @@ def _prop1(params):
     stable = {k: bool(np.all(e.real < 0)) for k, (A, e) in out.items()}
     printed_closes = _zero(Bm.V3dot - pe.eq16_line1)
     h = _sup_d1(params)
-    Am = np.array(out["minimal"][0].subs(v), dtype=float)
-    # ultimate bound of the linear cascade driven by |d1| <= h: |z| <= h * int |e^{At} b| dt (L1 norm)
-    tt = np.linspace(0.0, 20.0 / max(1e-9, min(-out["minimal"][1].real)), 4001)
-    from scipy.linalg import expm
-    dt = tt[1] - tt[0]
-    M = expm(Am * dt)
-    xcur, acc = np.array([0.0, 0.0, 1.0]), np.zeros(3)
-    for _ in tt:
-        acc += np.abs(xcur) * dt
-        xcur = M @ xcur
-    z1_bound = h * acc[0]
+    z1_bound = _cascade_l1_bound(np.array(out["minimal"][0].subs(v), dtype=float), h) \
+        if stable["minimal"] else float("inf")
     mm = sy.bulk_modulus_mismatch()
     rho = params.plant.beta_e / params.controller.beta_e
     if printed_closes:
@@ -481,23 +472,43 @@ def _prop1(params):
     extra = {"eig_minimal": [[float(e.real), float(e.imag)] for e in out["minimal"][1]],
              "eig_corrected": [[float(e.real), float(e.imag)] for e in out["corrected"][1]],
              "sup_d1": h, "z1_ultimate_bound_m": float(z1_bound), "rho": rho}
+    ev = ("(16) follows from the laws. " if printed_closes else
+          "(16) does not follow from the laws (eq16-cross-terms). ")
+    ev += (f"The z-dynamics are linear; eigenvalues at the file's gains: printed laws read "
+           f"consistently {np.round(out['minimal'][1], 3).tolist()}, with cancellation terms "
+           f"{np.round(out['corrected'][1], 3).tolist()}. ")
+    if stable["minimal"]:
+        ev += (f"With sup|d1| = {_fmt(h)} N/s, |z1| <= {_fmt(z1_bound)} m ultimately (L1 norm "
+               f"of the d1 -> z1 impulse response). ")
+    ev += (f"With the controller's beta_e = plant's / rho (rho = {_fmt(rho)} in the file), z3' = "
+           f"-rho (k3 + k3s2) z3 + d1 + (rho - 1) xdot_5eq (residual {mm['residual']}): the "
+           f"mismatch adds {_fmt(rho - 1)} xdot_5eq to d1, which (39) does not bound")
+    if stable["minimal"]:
+        cons = ("The conclusion survives at the file's gains: the error cascade is exponentially "
+                "stable and z1 is ultimately small; but the printed Lyapunov argument and the "
+                "robust gain (36) do not prove it.")
+    elif stable["corrected"]:
+        cons = "At the file's gains the conclusion needs the cross-term cancelling laws."
+    else:
+        cons = ("At the file's gains the error dynamics are unstable under every reading of the "
+                "laws: Proposition 1 fails.")
     return dict(extra=extra, verdict=verdict, printed=r"x_{cyl} \approx x_c",
                 derived=r"\dot{z} = A z + (0, 0, d_1)^T,\ A = " + _tex(out["minimal"][0]),
-                evidence=(f"(16) does not follow from the laws (eq16-cross-terms). The z-dynamics "
-                          f"are linear; eigenvalues at the file's gains: printed laws read "
-                          f"consistently {np.round(out['minimal'][1], 3).tolist()}, with "
-                          f"cancellation terms {np.round(out['corrected'][1], 3).tolist()}. "
-                          f"With sup|d1| = {_fmt(h)} N/s, |z1| <= {_fmt(z1_bound)} m ultimately "
-                          f"(L1 norm of the d1 -> z1 impulse response). With the controller's "
-                          f"beta_e = plant's / rho (rho = {_fmt(rho)} in the file), z3' = -rho "
-                          f"(k3 + k3s2) z3 + d1 + (rho - 1) xdot_5eq (residual "
-                          f"{mm['residual']}): the mismatch adds "
-                          f"{_fmt(rho - 1)} xdot_5eq to d1, which (39) does not bound"),
-                consequence=("The conclusion survives at the paper's gains: the error cascade is "
-                             "exponentially stable and z1 is ultimately tiny; but the printed "
-                             "Lyapunov argument and the robust gain (36) do not prove it."
-                             if stable["minimal"] else
-                             "The conclusion needs the corrected laws."))
+                evidence=ev, consequence=cons)
+
+
+def _cascade_l1_bound(A: np.ndarray, h: float) -> float:
+    """h times the L1 norm of the impulse response d1 -> z1 of the stable ``z' = A z + e3 d1``."""
+    from scipy.linalg import expm
+    rate = float(min(-np.linalg.eigvals(A).real))
+    tt = np.linspace(0.0, 20.0 / rate, 4001)
+    dt = tt[1] - tt[0]
+    M = expm(A * dt)
+    xcur, acc = np.array([0.0, 0.0, 1.0]), 0.0
+    for _ in tt:
+        acc += abs(xcur[0]) * dt
+        xcur = M @ xcur
+    return h * acc
 
 
 @_check("eq36-k3s2", [14, 36], "k3s2 = -1/(4 eps3) is a positive robust gain meeting (14).")
@@ -509,24 +520,29 @@ def _eq36(params):
     v = _values(params)
     h = _sup_d1(params)
     kappa_min = float(arc["kappa_min"].subs({S.h_d: h, S.eps3: params.drc.eps3}))
-    k_val = float(k_pr.subs(v))
+    k_val = float(k_pr.subs(v))          # the printed rule (36) at the file's eps3
     meets_ii = k_val >= 0
     meets_i = k_val >= kappa_min
-    return dict(extra={"k3s2_file": k_val, "k3s2_required_min": kappa_min, "sup_d1": h},
+    k_file = params.drc.k3s2             # the gain the parameter file uses
+    file_ok = k_file >= kappa_min
+    return dict(extra={"k3s2_printed_rule": k_val, "k3s2_file": k_file,
+                       "k3s2_required_min": kappa_min, "sup_d1": h},
                 verdict="confirmed" if (meets_i and meets_ii) else "erratum",
                 printed=r"k_{3s2} = " + _tex(k_pr),
                 derived=r"k_{3s2} \geq " + _tex(arc["kappa_min"]) + r",\ h \geq \max_t |d_1|",
                 evidence=(f"worst case of z3(-kappa z3 + d1) over z3, |d1| <= h is "
                           f"{arc['worst']}; the printed gain equals h^2/(4 eps3) only for h^2 = "
-                          f"{sol}; at the file's values k3s2 = {_fmt(k_val)} 1/s (negative: (ii) "
-                          f"fails), required >= {_fmt(kappa_min)} 1/s for sup|d1| = {_fmt(h)} N/s "
-                          f"and eps3 = {params.drc.eps3:g}"),
-                consequence=(f"With the file's gain the z3 rate is k3 + k3s2 = "
-                             f"{_fmt(params.drc.k3 + k_val)} 1/s"
-                             + (" > 0, so z3 stays bounded, " if params.drc.k3 + k_val > 0 else
-                                " <= 0, so z3 is not stabilised, ")
-                             + ("and (14) holds." if (meets_i and meets_ii) else
-                                "but (14) and the bound eps3 of (16)-(17) are not achieved.")))
+                          f"{sol}; the printed rule at the file's eps3 = {params.drc.eps3:g} gives "
+                          f"k3s2 = {_fmt(k_val)} 1/s"
+                          + (" (negative: (ii) fails)" if not meets_ii else "")
+                          + f", required >= {_fmt(kappa_min)} 1/s for sup|d1| = {_fmt(h)} N/s"),
+                consequence=(f"With the file's gain k3s2 = {_fmt(k_file)} 1/s the z3 rate is "
+                             f"k3 + k3s2 = {_fmt(params.drc.k3 + k_file)} 1/s"
+                             + ((" > 0, so z3 stays bounded, "
+                                 + ("and (14) holds." if file_ok else
+                                    "but (14) and the bound eps3 of (16)-(17) are not achieved."))
+                                if params.drc.k3 + k_file > 0 else
+                                " <= 0, so z3 is not stabilised.")))
 
 
 @_check("eq36-values", [35, 36], "The parameter file's impedance and DRC gains are the printed (35), (36).")

@@ -183,3 +183,10 @@ def test_k3s2_requirement_closed_form(checks):
     t = np.linspace(0, 3, 300001)
     d1 = (100 + 1000 * np.exp(-0.1 * (t - 1))) * np.sin(t)
     assert ex["sup_d1"] == pytest.approx(d1.max(), rel=1e-6)
+
+
+def test_prop1_fails_when_the_file_destabilises_the_cascade():
+    p = paper_params().replace("drc", k3s2=-700.0)   # k3 + k3s2 < 0
+    (c,) = ledger.run_checks(p, ids=["prop1"])
+    assert not c.error and c.verdict == "erratum"
+    assert c.extra["z1_ultimate_bound_m"] == float("inf")
