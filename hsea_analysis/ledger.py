@@ -133,7 +133,7 @@ def _eq2(params):
     gv = float(g.subs({S.F_1: 1e3, S.P2: 1e6, S.V1: V1, S.V2: V2}).subs(v))
     pv = float((H.varphi_equal_area * S.F_1).subs({S.F_1: 1e3, S.V1: V1, S.V2: V2}).subs(v))
     verdict = "erratum" if extra else "confirmed"
-    return dict(
+    return dict(erratum_only=True, 
         verdict=verdict, printed=_tex(pe.eq2_rate.rhs) + r",\ \gamma(x_{cyl},\dot{x}_{cyl})",
         derived=r"\gamma = " + _tex(g),
         evidence=(f"chamber continuity gives a remainder gamma that depends on {extra} "
@@ -160,7 +160,7 @@ def _coef_check(printed, derived, name, params, unit):
 def _eq3(params):
     H = sy.derive_hydraulics()
     verdict, ev, pv, dv = _coef_check(pe.eq3_alpha, H.alpha, "alpha", params, "N/rad")
-    return dict(extra={"printed_at_x0": pv, "derived_at_x0": dv}, verdict=verdict, printed=_tex(pe.eq3_alpha), derived=_tex(H.alpha), evidence=ev,
+    return dict(erratum_only=True, extra={"printed_at_x0": pv, "derived_at_x0": dv}, verdict=verdict, printed=_tex(pe.eq3_alpha), derived=_tex(H.alpha), evidence=ev,
                 consequence="DRC divides by alpha, so an exact alpha matters only through the "
                             "controller's model; the plant and the PID loops need the derived form.")
 
@@ -169,7 +169,7 @@ def _eq3(params):
 def _eq4(params):
     H = sy.derive_hydraulics()
     verdict, ev, pv, dv = _coef_check(pe.eq4_beta, H.beta, "beta", params, "N/m")
-    return dict(extra={"printed_at_x0": pv, "derived_at_x0": dv}, verdict=verdict, printed=_tex(pe.eq4_beta), derived=_tex(H.beta), evidence=ev,
+    return dict(erratum_only=True, extra={"printed_at_x0": pv, "derived_at_x0": dv}, verdict=verdict, printed=_tex(pe.eq4_beta), derived=_tex(H.beta), evidence=ev,
                 consequence="With the printed sign the piston motion would raise the force: the "
                             "hydraulic spring would be negative. DRC cancels beta, so it survives "
                             "if the controller uses the derived sign.")
@@ -181,7 +181,7 @@ def _eq5(params):
     verdict, ev, pv, dv = _coef_check(pe.eq5_varphi, H.varphi_equal_area, "varphi", params, "1/s")
     ev += ("; the derived varphi is the leakage term divided by F_1 for A1 = A2; for A1 != A2 the "
            f"leakage is {H.leakage}, not proportional to F_1")
-    return dict(extra={"printed_at_x0": pv, "derived_at_x0": dv}, verdict=verdict,
+    return dict(erratum_only=True, extra={"printed_at_x0": pv, "derived_at_x0": dv}, verdict=verdict,
                 printed=_tex(pe.eq5_varphi), derived=_tex(H.varphi_equal_area),
                 evidence=ev, consequence="Leakage damps the force (varphi < 0); the printed "
                 "sign would make the open-loop force dynamics unstable.")
@@ -219,7 +219,7 @@ def _eq7(params):
     bad = [k for k, r in res.items() if r != 0]
     v = _values(params)
     diff = {k: float(res[k].subs(v)) for k in bad}
-    return dict(verdict="erratum" if bad else "confirmed",
+    return dict(erratum_only=True, verdict="erratum" if bad else "confirmed",
                 printed=", ".join(f"{k} = {_tex(e)}" for k, e in printed.items()),
                 derived=", ".join(f"{k} = {_tex(e)}" for k, e in derived.items()),
                 evidence="residuals " + ", ".join(f"{k}: {r}" for k, r in res.items())
@@ -243,7 +243,7 @@ def _eq8(params):
                     fixed.append((u, cand))
                     break
     bad = [i + 1 for i, r in enumerate(res) if r != 0]
-    return dict(verdict="erratum" if bad else "confirmed",
+    return dict(erratum_only=True, verdict="erratum" if bad else "confirmed",
                 printed=r"\dot{x}_3 = " + _tex(pe.eq8_rhs[2]),
                 derived=r"\dot{x}_3 = " + _tex(derived[2]),
                 evidence=f"rows with nonzero residual: {bad} ({[str(res[i - 1]) for i in bad]}); "
@@ -293,7 +293,7 @@ def _eq11(params):
     zs = {S.z1, S.z2, S.z3}
     leftover = sorted(Bp.zdot[1].free_symbols - zs - set(S.CONSTANTS) - {S.k1, S.k2}, key=str)
     ok = not leftover
-    return dict(verdict="confirmed" if ok else "erratum", printed=_tex(printed_law),
+    return dict(erratum_only=True, verdict="confirmed" if ok else "erratum", printed=_tex(printed_law),
                 derived=r"x_{5eq} = " + _tex(x5eq) + r",\ \dot{z}_2 = " + _tex(Bm.zdot[1]),
                 evidence=(f"under the printed law z2' still contains {leftover}: "
                           f"z2' = {Bp.zdot[1]}" if leftover else f"z2' = {Bp.zdot[1]}"),
@@ -308,7 +308,7 @@ def _eq12(params):
     r = _res(pe.eq12_z3dot - derived)
     undefined = sorted(pe.eq12_z3dot.free_symbols - (derived.free_symbols | {S.x_v}) |
                        (pe.eq12_z3dot.free_symbols & {S.x_v}), key=str)
-    return dict(verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq12_z3dot),
+    return dict(erratum_only=True, verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq12_z3dot),
                 derived=r"\dot{z}_3 = " + _tex(derived),
                 evidence=f"residual printed - derived = {r}; symbols not in the model: {undefined}",
                 consequence="Typo: x_v stands for x4 = xdot_cyl; (13) compensates beta x4.")
@@ -343,7 +343,7 @@ def _eq14(params):
     sol = sp.solve([pe.eq14_ii.lhs.subs(S.z3, 1), pe.eq14_ii.lhs.subs(S.z3, -1)], S.k3s2,
                    dict=True)
     ok = r_i == 0 and r_ii == 0
-    return dict(verdict="confirmed" if ok else "erratum",
+    return dict(erratum_only=True, verdict="confirmed" if ok else "erratum",
                 printed=r"(i)\ " + _tex(pe.eq14_i) + r",\ (ii)\ " + _tex(pe.eq14_ii),
                 derived=r"(i)\ z_3 (w_{s2} + d_1) \leq \epsilon_3,\ (ii)\ z_3 w_{s2} \leq 0",
                 evidence=(f"robust part of z3 z3' is {robust} (= z3 (w_s2 + d1): residual "
@@ -403,7 +403,7 @@ def _eq16_robust(params):
     derived = (-S.k1 * S.z1**2 - S.k2 / S.m_cyl * S.z2**2 - S.k3 * S.z3**2
                + S.z3 * (S.w_s2 + S.d1))
     r_form = _res(Bc.V3dot - derived.subs(S.w_s2, pe.eq13_w_s2))
-    return dict(verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq16_line1),
+    return dict(erratum_only=True, verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq16_line1),
                 derived=r"\dot{V}_3 = " + _tex(derived),
                 evidence=f"V3' under the corrected laws minus (16): {sp.expand(r)} "
                          f"(minus the derived form: {r_form})",
@@ -638,7 +638,7 @@ def _eq24(params):
     strict = isinstance(pe.eq24_relation, sp.StrictLessThan)
     negdef = det != 0 and all(sp.simplify(e).is_negative for e in ev)
     ok = r_mid == 0 and r_rhs == 0 and (negdef or not strict)
-    return dict(verdict="confirmed" if ok else "erratum",
+    return dict(erratum_only=True, verdict="confirmed" if ok else "erratum",
                 printed=_tex(pe.eq24_rhs) + " < 0",
                 derived=r"\dot{V} = " + _tex(A.Vdot) + r" \leq 0",
                 evidence=f"middle - derived V': {r_mid}; right side - derived: {r_rhs}; quadratic "
@@ -667,7 +667,7 @@ def _prop2(params):
 
     ramp = gram_min(ref.t_start, t_end)
     hold = gram_min(t_end, max(params.run.t_final, t_end + 1.0))
-    return dict(extra={"gramian_eig_ramp": list(ramp), "gramian_eig_hold": list(hold)},
+    return dict(erratum_only=True, extra={"gramian_eig_ramp": list(ramp), "gramian_eig_hold": list(hold)},
                 verdict="confirmed" if same else "gap",
                 printed=r"\mathrm{PE\ of}\ " + _tex(pe_sig),
                 derived=r"\mathrm{PE\ of}\ \phi = " + _tex(A.phi),
@@ -710,7 +710,7 @@ def _eq30(params):
                + load)
     r_fe = _res(pe.eq30_F_e - A.F_e_true)
     ok = not undefined and r_fe == 0 and bal == 0
-    return dict(verdict="confirmed" if ok else "erratum",
+    return dict(erratum_only=True, verdict="confirmed" if ok else "erratum",
                 printed=r"F_s = " + _tex(pe.eq30_F_s) + r",\ F_e = " + _tex(pe.eq30_F_e),
                 derived=r"F_s = K_s (x_{cyl} - x_{load}),\ F_e = " + _tex(A.F_e_true),
                 evidence=f"undefined symbols {undefined} (read as x_cyl); third line vs load "
@@ -736,7 +736,7 @@ def _eq31(params):
         notes.append("K_s(s) read as the constant K_s")
     printed = printed.subs(S.k_e, S.K_e)
     r = _res(printed - L.F_s)
-    return dict(verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq31_F_s),
+    return dict(erratum_only=True, verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq31_F_s),
                 derived=r"F_s(s) = " + _tex(L.F_s),
                 evidence=f"residual printed - derived = {r}; " + "; ".join(notes),
                 consequence="The X_e term has the wrong sign; it propagates to (32)-(34).")
@@ -750,7 +750,7 @@ def _eq32(params):
     from_31 = S.F_r - _printed_laplace(pe.eq31_F_s).subs(S.k_e, S.K_e).subs(S.X_c, S.X_r + S.X_p)
     r = _res(printed - derived)
     r31 = _res(printed - from_31)
-    return dict(verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq32_E),
+    return dict(erratum_only=True, verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq32_E),
                 derived=r"E(s) = " + _tex(derived),
                 evidence=f"residual vs derivation: {r}; vs the printed (31): {r31}",
                 consequence="Consistent with the printed (31), so it inherits its sign error.")
@@ -761,7 +761,7 @@ def _eq33(params):
     L = sy.derive_impedance_loop()
     printed = _printed_laplace(pe.eq33_E).subs(S.k_e, S.K_e)
     r = _res(printed - L.E)
-    return dict(verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq33_E),
+    return dict(erratum_only=True, verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq33_E),
                 derived=r"E(s) = " + _tex(L.E),
                 evidence=f"residual printed - derived = {r}",
                 consequence="Only the sign of the X_e term differs; the loop dynamics are right.")
@@ -808,7 +808,7 @@ def _eq34(params):
     r = _res(printed - derived)
     K_es = S.K_es
     compact = K_es * 0 + S.K_t / (S.K_t + K_es) * (S.F_r - K_es * S.x_r + K_es * S.x_e)
-    return dict(verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq34_e_ss),
+    return dict(erratum_only=True, verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq34_e_ss),
                 derived=r"e_{ss} = " + _tex(compact),
                 evidence=f"residual printed - derived (K_es from (29)) = {r}",
                 consequence="The x_e term has the wrong sign.")
@@ -1110,6 +1110,9 @@ def run_checks(params: Params, ids=None) -> list[Check]:
             continue
         try:
             r = fn(params)
+            if r.pop("erratum_only", False) and r["verdict"] == "confirmed":
+                # the consequence text describes the error; it does not apply
+                r["consequence"] = "The printed form agrees with the derivation."
             out.append(Check(id=id_, equations=eqs, claim=claim, section=section, **r))
         except Exception as exc:
             out.append(Check(id=id_, equations=eqs, claim=claim, section=section,

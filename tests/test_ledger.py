@@ -190,3 +190,10 @@ def test_prop1_fails_when_the_file_destabilises_the_cascade():
     (c,) = ledger.run_checks(p, ids=["prop1"])
     assert not c.error and c.verdict == "erratum"
     assert c.extra["z1_ultimate_bound_m"] == float("inf")
+
+
+def test_consequence_follows_the_verdict(monkeypatch):
+    monkeypatch.setattr(pe, "eq4_beta", -pe.eq4_beta)
+    (c,) = ledger.run_checks(paper_params(), ids=["eq4-beta"])
+    assert c.verdict == "confirmed"
+    assert "printed sign" not in c.consequence
