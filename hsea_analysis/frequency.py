@@ -536,6 +536,15 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
     -------
     Margins
 
+    Examples
+    --------
+    ``L = 4/(s + 1)^3``: phase crossover at ``sqrt(3)`` rad/s where ``|L| = 1/2``.
+
+    >>> L = RationalBatch(np.array([[0.0, 0.0, 0.0, 4.0]]), np.array([[1.0, 3.0, 3.0, 1.0]]))
+    >>> m = margins(L)
+    >>> round(float(m.gm[0]), 12), round(float(m.wpc[0]) ** 2, 12)
+    (2.0, 3.0)
+
     Notes
     -----
     Crossovers are the sign changes, on the grid, of ``log|L|`` (gain
@@ -857,6 +866,15 @@ def ideal_loop(params: Params, K_e, B_e, K_es_hat=None) -> IdealLoop:
     Returns
     -------
     IdealLoop
+
+    Examples
+    --------
+    >>> from hsea_analysis import paper_params
+    >>> loop = ideal_loop(paper_params(), [1e4], [200.0])
+    >>> loop.char.shape  # the quartic Z_t Z_e + K_s (Z_t + Z_e)
+    (1, 5)
+    >>> bool(abs(loop.E_Fr.response(np.zeros(1), rows=np.array([0]))[0]) < 1e-12)
+    True
 
     Notes
     -----
@@ -1652,6 +1670,7 @@ class FrequencyAnalysis:
     full_order: Any = None
     robustness: Any = None
     notes: tuple = ()
+    filter_comparison: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
         """JSON-ready ``frequency`` section (field names of issue 4)."""
@@ -1673,6 +1692,7 @@ class FrequencyAnalysis:
             "notes": list(self.notes) + ([] if fo is None else list(fo.notes)),
             "ideal_extremes": _extremes(self.ideal.rows),
             "sampled_extremes": _extremes(self.sampled.rows),
+            "sampled_filter_comparison": self.filter_comparison,
         }
 
     def checks(self) -> list[Check]:
@@ -1772,7 +1792,30 @@ def analyse(params: Params, K_e=None, B_e_values=None, full_order: bool = True,
     if robustness:
         rb = _robustness(params, ideal)
     return FrequencyAnalysis(params.title, ideal, sampled, pas, _bode_data(params), fo, rb,
-                             tuple(notes))
+                             tuple(notes), _filter_comparison(params, ideal, sampled))
+
+
+def _filter_comparison(params: Params, ideal: IdealSweep, sampled: SampledSweep,
+                       every: int = 6) -> dict:
+    """Smallest margins of the 1 kHz loop with the Tustin and the ZOH impedance filter."""
+    sel = np.arange(0, ideal.loop.K_e.size, every)
+    K, B = ideal.loop.K_e[sel], ideal.loop.B_e[sel]
+    out = {}
+    for meth in ("tustin", "zoh"):
+        if meth == sampled.loop.filter_method:
+            pm, dm = sampled.margins.pm[sel], sampled.margins.delay_margin[sel]
+        else:
+            mg = margins(sampled_loop(params, K, B, filter_method=meth).L)
+            pm, dm = mg.pm, mg.delay_margin
+        ok = np.isfinite(pm)
+        out[meth] = {"min_phase_margin_deg": _num(np.min(pm[ok])) if ok.any() else None,
+                     "min_delay_margin_s": _num(np.min(dm)),
+                     "n_points": int(sel.size)}
+    cont = ideal.margins.pm[sel]
+    out["continuous"] = {"min_phase_margin_deg": _num(np.min(cont[np.isfinite(cont)])),
+                         "min_delay_margin_s": _num(np.min(ideal.margins.delay_margin[sel])),
+                         "n_points": int(sel.size)}
+    return out
 
 
 def _full_order_points(params: Params):

@@ -487,3 +487,10 @@ def test_agrees_with_linearize_when_present(params):
                                        np.sort_complex(ll.eigenvalues()), rtol=1e-7)
             np.testing.assert_allclose(fo.L_wp.response(w, rows=np.zeros(w.size, int)),
                                        ll.loop_frequency_response(w), rtol=1e-7)
+
+
+def test_doctests():
+    import doctest
+
+    res = doctest.testmod(fr)
+    assert res.attempted >= 2 and res.failed == 0
