@@ -2065,6 +2065,29 @@ class RobustnessStudy:
         return res
 
     def checks(self) -> list[Check]:
+        out = self._check_beta()
+        dp = self.sweeps.get("D_p")
+        if dp is not None and "C2 w_p" in dp["stable"]:
+            st = dp["stable"]["C2 w_p"]
+            st_d = dp["stable"].get("C2 w_p 1 kHz", [])
+            ok_v = [v for v, s in zip(dp["values"], st) if s]
+            ok_d = [v for v, s in zip(dp["values"], st_d) if s]
+            out.append(Check(
+                id="freq-robust-pump-displacement", equations=(2, 3, 37),
+                claim="Section 4.1.1: the PID gains of C2 were tuned for the best tracking "
+                      "(the pump displacement D_p they act through is not given).",
+                verdict="untestable",
+                evidence=(f"D_p swept over {min(dp['values']):.3g}-{max(dp['values']):.3g} "
+                          f"m^3/rad (file value {self.point.get('D_p', float('nan')):.3g}): C2 "
+                          f"stable (continuous) at D_p = {[float(f'{v:.3g}') for v in ok_v]}, "
+                          f"at 1 kHz at {[float(f'{v:.3g}') for v in ok_d]}; C1 divides D_p out "
+                          f"(its margins do not change)."),
+                consequence="Whether C2 works as the paper shows depends on the unstated D_p; "
+                            "with the file's value it does not (see freq-c2-full-order).",
+                section="frequency"))
+        return out
+
+    def _check_beta(self) -> list[Check]:
         sw = self.sweeps.get("beta_ratio")
         if sw is None:
             return []
@@ -2136,7 +2159,8 @@ def _robustness(params: Params, ideal: "IdealSweep" = None, n: int = 7) -> Robus
                     np.all(np.abs(np.linalg.eigvals(Ad[0])) < 1))
         out[name] = {"values": [float(v) for v in values], "unit": unit, **res}
     point = {"K_e": K, "B_e": B, "F_op": F, "x_cyl": x,
-             "controller_beta_e": params.controller.beta_e}
+             "controller_beta_e": params.controller.beta_e, "D_p": pl.D_p,
+             "m_load": pl.m_load, "plant_beta_e": pl.beta_e}
     return RobustnessStudy(out, point)
 
 

@@ -494,3 +494,24 @@ def test_doctests():
 
     res = doctest.testmod(fr)
     assert res.attempted >= 2 and res.failed == 0
+
+
+def test_robustness_dependencies(small_analysis):
+    """Computed, not assumed: the ideal loop ignores the bulk moduli and D_p but not m_load;
+    the DRC divides D_p out; the PID loop depends on D_p."""
+    s = small_analysis.robustness.summary()
+    for name in ("beta_ratio", "D_p"):
+        pm = s[name]["phase_margin_deg"]["ideal"]
+        assert max(pm) - min(pm) <= 1e-9 * abs(pm[0])
+    pm_m = s["m_load"]["phase_margin_deg"]["ideal"]
+    assert max(pm_m) - min(pm_m) > 1.0
+    c1 = [v for v in s["D_p"]["phase_margin_deg"]["C1 w_p"] if v is not None]
+    assert max(c1) - min(c1) <= 1e-5 * abs(c1[0])
+    c2 = [v for v in s["D_p"]["phase_margin_deg"]["C2 w_p"] if v is not None]
+    assert max(c2) - min(c2) > 5.0
+    # below_limits lists exactly the swept values that violate a limit or are unstable
+    for lab, bad in s["m_load"]["below_limits"].items():
+        for v, pm, st in zip(s["m_load"]["values"], s["m_load"]["phase_margin_deg"][lab],
+                             s["m_load"]["stable"][lab]):
+            if (not st) or (pm is not None and pm < 30):
+                assert v in bad
