@@ -80,7 +80,7 @@ def margins_figure(res) -> Figure:
                 K = [r["K_e"] for r in sel]
                 axs[0, 0].semilogx(K, [np.nan if r["phase_margin_deg"] is None else
                                        r["phase_margin_deg"] for r in sel], mk, color="C2",
-                                   ms=4, ls="none", label=f"full order {ctrl}")
+                                   ms=4, ls="none", label=f"full order {ctrl}, loop at w_p")
     lim = res.summary()["limits"]
     axs[0, 0].axhline(lim["phase_margin_deg"], color="k", lw=0.6, ls=":")
     axs[0, 1].axhline(lim["gain_margin_db"], color="k", lw=0.6, ls=":")
