@@ -51,7 +51,16 @@ def main() -> int:
         cold2 = _run(work / "b" / "cold", args.params) if args.twice else None
 
         def same(x: str, y: str) -> dict:
-            return {n: (work / x / n).read_bytes() == (work / y / n).read_bytes() for n in names}
+            out = {n: (work / x / n).read_bytes() == (work / y / n).read_bytes() for n in names}
+            if not out["summary.json"]:  # say where: a commit between runs changes git_commit
+                a, b = (json.loads((work / d / "summary.json").read_text()) for d in (x, y))
+                out["differing_keys"] = sorted(
+                    f"{k}.{j}" if isinstance(a.get(k), dict) else k
+                    for k in set(a) | set(b) if a.get(k) != b.get(k)
+                    for j in ([j for j in set(a.get(k) or {}) | set(b.get(k) or {})
+                               if (a.get(k) or {}).get(j) != (b.get(k) or {}).get(j)]
+                              if isinstance(a.get(k), dict) else [None]))
+            return out
 
         result = {"cold_s": round(cold, 2), "warm_s": round(warm, 2),
                   "identical_cold_vs_warm": same("a/cold", "a/warm")}

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import ast
 import hashlib
-import importlib.util
 import json
 import os
 import pickle
@@ -36,14 +35,21 @@ def params_fingerprint(params) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+@lru_cache(maxsize=1)
+def _package_root() -> Path:
+    return Path(__file__).resolve().parents[1]  # .../hsea_analysis
+
+
 def _origin(modname: str) -> Path | None:
-    try:
-        spec = importlib.util.find_spec(modname)
-    except (ImportError, ValueError, AttributeError):
+    """Source file of an ``hsea_analysis`` module, found on disk without importing anything."""
+    parts = modname.split(".")
+    if parts[0] != _PACKAGE:
         return None
-    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
-        return None
-    return Path(spec.origin)
+    base = _package_root().joinpath(*parts[1:])
+    for path in (base.with_suffix(".py") if len(parts) > 1 else None, base / "__init__.py"):
+        if path is not None and path.is_file():
+            return path
+    return None
 
 
 def _imports(modname: str, path: Path) -> set[str]:

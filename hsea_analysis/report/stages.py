@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import matplotlib
 
 from ..checks import Check
-from .cache import Cache, module_source_hash, params_fingerprint
+from .cache import Cache, _origin, module_source_hash, params_fingerprint
 from .figures import figure_to_svg
 
 __all__ = ["ReportError", "Outcome", "Context", "ANALYSES", "import_optional"]
@@ -103,12 +103,8 @@ class Outcome:
 
 
 def _exists(modname: str) -> bool:
-    try:
-        return importlib.util.find_spec(modname) is not None
-    except ModuleNotFoundError:  # a parent package is absent
-        return False
-    except Exception as exc:
-        raise ReportError(f"locating {modname} failed: {type(exc).__name__}: {exc}") from exc
+    """Whether the module's source file is part of this version (found without importing)."""
+    return _origin(modname) is not None
 
 
 class Context:
