@@ -778,7 +778,7 @@ def _eq33_poly(params):
     same = ratio.free_symbols.isdisjoint({S.s})
     square, rem, cert = sy.hurwitz_delta3_certificate()
     cond = sy.routh_hurwitz_conditions()
-    coeff_pos = all(sy._all_positive_coefficients(cond[k]) for k in ("a4", "a3", "a2", "a1", "a0",
+    coeff_pos = all(sy.has_positive_coefficients(cond[k]) for k in ("a4", "a3", "a2", "a1", "a0",
                                                                       "hurwitz_2"))
     env, imp = params.environment, params.impedance
     num = sy.routh_conditions_numeric(env.K_e, env.B_e, imp.M_t, imp.B_t, imp.K_t,

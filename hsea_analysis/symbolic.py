@@ -26,6 +26,7 @@ __all__ = [
     "derive_hydraulics",
     "gamma_remainder",
     "derive_state_equations",
+    "newton_balances",
     "ddt",
     "plant_field",
     # backstepping
@@ -49,6 +50,7 @@ __all__ = [
     "ideal_loop_polynomial",
     "routh_hurwitz_conditions",
     "hurwitz_delta3_certificate",
+    "has_positive_coefficients",
     "routh_conditions_numeric",
     "ideal_loop_char_poly_coeffs",
 ]
@@ -594,8 +596,12 @@ def routh_hurwitz_conditions() -> dict[str, sp.Expr]:
     return {"a4": a4, "a3": a3, "a2": a2, "a1": a1, "a0": a0, "hurwitz_2": d2, "hurwitz_3": d3}
 
 
-def _all_positive_coefficients(expr: sp.Expr) -> bool:
-    """True when the expanded polynomial has only positive numeric coefficients."""
+def has_positive_coefficients(expr: sp.Expr) -> bool:
+    """True when the expanded polynomial has only positive numeric coefficients.
+
+    A polynomial in positive symbols with positive coefficients is positive for every
+    positive value of the symbols (used for the Routh-Hurwitz certificates).
+    """
     p = sp.Poly(sp.expand(expr), *sorted(expr.free_symbols, key=str))
     return all(c > 0 for c in p.coeffs())
 
@@ -616,7 +622,7 @@ def hurwitz_delta3_certificate() -> tuple[sp.Expr, sp.Expr, bool]:
     d3 = routh_hurwitz_conditions()["hurwitz_3"]
     square = S.B_e * S.B_t * ((S.K_e + S.K_s) * S.M_t - (S.K_t + S.K_s) * S.m_load) ** 2
     rem = sp.expand(d3 - square)
-    return square, rem, _all_positive_coefficients(rem)
+    return square, rem, has_positive_coefficients(rem)
 
 
 _LOOP_ARGS = (S.K_e, S.B_e, S.M_t, S.B_t, S.K_t, S.K_s, S.m_load)
