@@ -176,7 +176,7 @@ def test_summary_matches_schema_and_keys(summary):
     assert summary["parameters"] == json.loads(json.dumps(paper_params().as_dict()))
     status = {s["id"]: s["status"] for s in _section_list(summary)}
     for key, section in (("frequency", "frequency"), ("lmi", "lmi"),
-                         ("simulation", "simulation")):
+                         ("simulation", "simulation"), ("validation", "validation")):
         assert (key in summary) == (status[section] == "available"), key
     rep = summary["reproducibility"]
     assert rep["parameter_file_sha256"] == paper_params().source_sha256
@@ -362,7 +362,8 @@ def test_cli_reports_failure_cleanly(report, tmp_path, cache_dir, monkeypatch, c
 
 def test_absent_module_is_labelled_not_available(monkeypatch):
     """A stage whose module is absent becomes a labelled 'not yet available' section."""
-    for name, mod in (("frequency", "frequency"), ("simulation", "simulate")):
+    for name, mod in (("frequency", "frequency"), ("simulation", "simulate"),
+                      ("validation", "validate")):
         fake = stages._Analysis(name, f"hsea_analysis._absent_{mod}_for_test", "analyse",
                                 f"hsea_analysis.plots._absent_{mod}_too")
         monkeypatch.setitem(stages.ANALYSES, name, fake)

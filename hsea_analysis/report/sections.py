@@ -243,7 +243,8 @@ def section_summary(ctx: Context) -> Section:
         "not establish the conclusion; not-reproduced: the toolkit's results do not support "
         "it). [?]: untestable from what the paper gives. [error]: the check could not be "
         "computed.")]
-    missing = [(name, o.reason) for name in ("ledger", "frequency", "simulation", "lmi")
+    missing = [(name, o.reason) for name in ("ledger", "frequency", "simulation", "validation",
+                                             "lmi")
                if not (o := ctx.analysis(name)).available]
     if missing:
         blocks.append(Notice(
@@ -420,26 +421,33 @@ def section_simulation(ctx: Context) -> Section:
 
 
 def section_validation(ctx: Context) -> Section:
-    """Linear against nonlinear validation, including the empirical frequency response."""
-    o = ctx.analysis("simulation")
+    """Linear against nonlinear validation, including the empirical frequency response.
+
+    From :mod:`hsea_analysis.validate` (steady-state error over K_e against e_ss, small-
+    signal steps, empirical frequency response), plus any validation figures of the
+    simulation.
+    """
     title = "Linear against nonlinear validation"
+    o = ctx.analysis("validation")
+    blocks: list = []
+    sim = ctx.analysis("simulation")
+    sim_figs = _figs_for(ctx, "simulation", "validation") if sim.available else []
     if not o.available:
-        return Section("validation", title,
-                       (_unavailable("the comparison of the nonlinear simulator with the "
-                                     "linear analysis (steady-state error over K_e, small-"
-                                     "signal steps, empirical frequency response)",
-                                     o.reason),),
-                       status="not-available")
-    summary = ctx.summary_of("simulation")
-    blocks: list = _figure_blocks(_figs_for(ctx, "simulation", "validation"))
-    if summary.get("validation") is not None:
-        blocks += json_blocks(summary["validation"])
-    elif not blocks:
-        return Section("validation", title, (Notice(
-            "Not yet available in this version: the simulation module present here provides "
-            "no linear-against-nonlinear validation (its summary has no 'validation' result).",
-            kind="unavailable"),), status="not-available")
-    return Section("validation", title, tuple(blocks))
+        blocks.append(_unavailable("the comparison of the nonlinear simulator with the linear "
+                                   "analysis (steady-state error over K_e, small-signal steps, "
+                                   "empirical frequency response)", o.reason))
+        blocks += _figure_blocks(sim_figs)
+        return Section("validation", title, tuple(blocks), status="not-available")
+    summary = ctx.summary_of("validation")
+    if o.figures_note:
+        blocks.append(Notice(o.figures_note, kind="warning"))
+    blocks += _figure_blocks(_figs_for(ctx, "validation", "validation")) + \
+        _figure_blocks(sim_figs)
+    blocks += json_blocks(summary)
+    cb, checks = _section_checks(ctx, "validation")
+    blocks += cb
+    return Section("validation", title, tuple(blocks), json_key="validation",
+                   json_value=summary, checks=checks)
 
 
 def section_robustness(ctx: Context) -> Section:

@@ -42,6 +42,8 @@ ANALYSES = {
                            "hsea_analysis.plots.frequency"),
     "simulation": _Analysis("simulation", "hsea_analysis.simulate", "analyse",
                             "hsea_analysis.plots.simulation"),
+    "validation": _Analysis("validation", "hsea_analysis.validate", "analyse",
+                            "hsea_analysis.plots.validation"),
     "lmi": _Analysis("lmi", "hsea_analysis.lmi", "analyse", "hsea_analysis.plots.lmi",
                      depends=("simulation",)),
 }
