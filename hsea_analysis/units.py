@@ -185,8 +185,12 @@ def _lookup(expr, units):
     raise DimensionError(f"no unit known for symbol {expr}", term=expr)
 
 
-def dimension_of(expr, units: dict):
+def dimension_of(expr, units: dict, prefer=None):
     """pint quantity (magnitude 1) carrying the dimension of ``expr``.
+
+    ``prefer`` (a pint dimensionality, optional) breaks ties in an inhomogeneous top-level
+    sum: the terms with that dimension are taken as the expected ones (the other side of an
+    equation), so the error names a term that disagrees with it.
 
     Raises
     ------
@@ -212,7 +216,8 @@ def dimension_of(expr, units: dict):
             groups.setdefault(d.dimensionality, []).append(a)
         if len(groups) > 1:
             # the majority dimension is "expected"; the first term of another group fails
-            ordered = sorted(groups.items(), key=lambda kv: (-len(kv[1]), str(kv[1][0])))
+            ordered = sorted(groups.items(), key=lambda kv: (kv[0] != prefer, -len(kv[1]),
+                                                             str(kv[1][0])))
             exp_dim, _ = ordered[0]
             bad_dim, bad_terms = ordered[1]
             raise DimensionError(
@@ -274,7 +279,7 @@ def check_equation(lhs, rhs=None, units: dict | None = None) -> DimensionCheck:
     True
     >>> r = check_equation(S.F_1, S.P1 * S.A1 - S.P2)
     >>> r.ok, r.failing_term
-    (False, 'P_2')
+    (False, '-P_2')
     """
     units = unit_map() if units is None else units
     if isinstance(lhs, sp.core.relational.Relational):
@@ -283,14 +288,18 @@ def check_equation(lhs, rhs=None, units: dict | None = None) -> DimensionCheck:
         lhs, rhs = lhs.lhs, lhs.rhs
     if rhs is None:
         raise ValueError("check_equation: rhs is missing")
-    sides, errors = [], []
-    for side in (lhs, rhs):
+    sides, errors = [None, None], [None, None]
+    for i, side in enumerate((lhs, rhs)):
         try:
-            sides.append(dimension_of(side, units))
-            errors.append(None)
+            sides[i] = dimension_of(side, units)
         except DimensionError as exc:
-            sides.append(None)
-            errors.append(exc)
+            errors[i] = exc
+    for i in (0, 1):  # re-run a failing side preferring the other side's dimension
+        if errors[i] is not None and sides[1 - i] is not None:
+            try:
+                dimension_of((lhs, rhs)[i], units, prefer=sides[1 - i].dimensionality)
+            except DimensionError as exc:
+                errors[i] = exc
     if any(errors):
         exc = next(e for e in errors if e is not None)
         dims = ["inhomogeneous" if e is not None else describe(d.dimensionality)
