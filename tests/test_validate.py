@@ -1,0 +1,162 @@
+"""Tests of the linear-against-nonlinear validation (hsea_analysis.validate)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hsea_analysis import validate as v
+from hsea_analysis.params import paper_params
+from hsea_analysis.simulate import scenario_setup, simulate, simulate_batch
+
+
+@pytest.fixture(scope="module")
+def p():
+    return paper_params()
+
+
+# ------------------------------------------------------------------ least-squares sine fit
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fit_sine_recovers_amplitude_phase_offset(seed):
+    rng = np.random.default_rng(seed)
+    amp, ph, c0 = rng.uniform(0.1, 10), rng.uniform(-math.pi, math.pi), rng.uniform(-5, 5)
+    w = rng.uniform(0.3, 30)
+    # a window that is NOT an integer number of periods and does not start at t = 0
+    t = np.linspace(3.7, 3.7 + 2.3 * 2 * math.pi / w, 777)
+    y = c0 + amp * np.sin(w * t + ph)
+    p_, off, rms = v.fit_sine(t, y, w)
+    assert abs(abs(p_) - amp) <= 1e-10 * amp
+    assert abs(np.angle(p_ * np.exp(-1j * ph))) <= 1e-10
+    assert abs(off - c0) <= 1e-10 * max(1, abs(c0))
+    assert rms <= 1e-10 * amp
+
+
+def test_fit_sine_rejects_bad_input():
+    with pytest.raises(ValueError, match="omega"):
+        v.fit_sine(np.arange(10.0), np.arange(10.0), 0.0)
+    with pytest.raises(ValueError, match="same length"):
+        v.fit_sine(np.arange(10.0), np.arange(9.0), 1.0)
+
+
+# ------------------------------------------------------------------ formula (34)
+
+
+def test_ess_formula_matches_symbolic_derivation(p):
+    """Corrected (34) against sympy's E(s -> 0) of the ideal loop, at random points."""
+    import sympy as sp
+
+    from hsea_analysis import symbols as S
+    from hsea_analysis.symbolic import derive_impedance_loop
+
+    e = derive_impedance_loop().e_ss
+    f = sp.lambdify((S.F_r, S.X_r, S.X_e, S.K_e, S.K_s, S.K_t), e, "numpy")
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        K_e, K_h = rng.uniform(1e3, 1e6, 2)
+        F, xe = rng.uniform(10, 200), rng.uniform(-0.01, 0.01)
+        pp = p.replace("environment", x_e=xe)
+        Ks, Kt = p.plant.K_s, p.impedance.K_t
+        x_r = xe + F / (K_h * Ks / (K_h + Ks))
+        ref = f(F, x_r, xe, K_e, Ks, Kt)
+        got = v.ess_formula(pp, K_e, K_h, F_r=F)
+        assert abs(got - ref) <= 1e-9 * max(1.0, abs(ref))
+    # the printed form differs by -2 K_es x_e K_t/(K_t + K_es)
+    K_e, xe = 2e4, 0.01
+    pp = p.replace("environment", x_e=xe)
+    Kes = K_e * p.plant.K_s / (K_e + p.plant.K_s)
+    d = v.ess_formula_printed(pp, K_e) - v.ess_formula(pp, K_e)
+    assert d == pytest.approx(-2 * Kes * xe * p.impedance.K_t / (p.impedance.K_t + Kes), rel=1e-12)
+
+
+def test_simulated_ess_agrees_with_formula(p):
+    """C1 (continuous), estimate frozen at a wrong K_e_hat: mean |E| of the last second vs (34).
+
+    Tolerance 1e-3 relative: the slowest closed-loop mode decays at ~1.4 1/s, so 4.5 s after
+    the ramp its residue is ~1e-3 of the ramp transient (~ 1 N), i.e. ~1e-5 of e_ss ~ 1-5 N; the
+    disturbance d1 leaves ~1e-5 N (the exact case below).  A 0.1 % error in K_es would already
+    change e_ss by more than the tolerance.
+    """
+    K = np.array([8e3, 3e4, 2e5, 1e6])
+    Kh = p.adaptation.K_e_hat0
+    z = np.zeros(K.size)
+    b = simulate_batch(p, "C1", "adaptive", continuous=True, t_final=8.0,
+                       values={"K_e": K, "gain_K": z, "gain_B": z}, K_e_hat0=Kh,
+                       B_e_hat0=p.environment.B_e)
+    assert np.all(b.status == 0)
+    pred = v.ess_formula(p, K, Kh)
+    assert np.all(np.abs(pred) > 1.0)  # a case where (34) predicts a non-zero error
+    rel = np.abs(b.metrics["mean_abs_E_last_s"] - np.abs(pred)) / np.abs(pred)
+    assert np.max(rel) <= 1e-3
+    # the exact estimate: (34) predicts 0; the simulator's residual is the d1 ripple
+    b0 = simulate_batch(p, "C1", "known", continuous=True, t_final=8.0, values={"K_e": K})
+    assert np.max(b0.metrics["mean_abs_E_last_s"]) <= 1e-3 * p.reference.F_max
+
+
+# ------------------------------------------------------------------ own loop = simulator
+
+
+@pytest.mark.parametrize("ctrl,cont", [("C1", True), ("C2", False)])
+def test_custom_loop_reproduces_simulate(p, ctrl, cont):
+    P, X0 = scenario_setup(p, "adaptive")
+    ts, logs, S = v.run_custom(p, ctrl, P, X0, kind=v.REF_PAPER, rp=np.zeros(4), t_final=1.0,
+                               continuous=cont)
+    r = simulate(p, ctrl, "adaptive", continuous=cont, t_final=1.0)
+    assert S[0] == 0
+    assert np.max(np.abs(logs[0][:, 0] - r.F_s)) <= 1e-9
+    assert np.max(np.abs(logs[0][:, 1] - r.x[:, 1])) <= 1e-12
+
+
+# ------------------------------------------------------------------ linearisation
+
+
+@pytest.mark.parametrize("ctrl", ["C1", "C2"])
+def test_full_order_matches_frequency_module(p, ctrl):
+    """Two independent finite-difference linearisations of the same closed loop agree."""
+    from hsea_analysis.frequency import numeric_full_order
+
+    fo = v.full_order_model(p, ctrl, 50.0)
+    nf = numeric_full_order(p, ctrl, p.environment.K_e, p.environment.B_e, F_op=50.0,
+                            x_cyl=fo.op["x_cyl_m"])
+    A = nf.A_cl[0]
+    assert np.max(np.abs(A - fo.A)) <= 1e-7 * np.max(np.abs(A))
+
+
+def test_full_order_c1_matches_ideal_loop_at_low_frequency(p):
+    from hsea_analysis.frequency import ideal_loop
+
+    w = np.array([0.01, 0.3, 3.0])
+    fo = v.full_order_model(p, "C1", 50.0)
+    Hi = ideal_loop(p, p.environment.K_e, p.environment.B_e).Fs_Fr.response(w[None, :])[0]
+    assert np.max(np.abs(fo.response(w) - Hi)) <= 1e-4
+
+
+def test_operating_point_rejects_out_of_stroke(p):
+    with pytest.raises(ValueError, match="stroke"):
+        v.operating_point(p, "C1", 1e4)
+
+
+# ------------------------------------------------------------------ empirical response
+
+
+def test_empirical_response_low_frequency_equals_dc_gain(p):
+    """At 0.2 rad/s the measured |F_s/F_r| equals the linear DC gain 1 (x_r exact, (28))."""
+    fr = v.empirical_frequency_response(p, "C1", continuous=True, omega=[0.2, 5.0],
+                                        min_window=1.0)
+    assert np.all(fr.status == 0)
+    assert abs(fr.H_sim[0] - 1.0) <= 2e-3
+    # and at every frequency the simulator matches the full-order linearisation closely
+    assert np.max(np.abs(fr.H_sim - fr.H_full) / np.abs(fr.H_full)) <= 1e-4
+
+
+def test_sampled_step_matches_discrete_linearisation(p):
+    """C2 at 1 kHz (a D_p where its loop is stable): simulator vs the ZOH/Euler linear model."""
+    D = 0.076 * p.plant.D_p
+    st = v.step_comparison(p, "C2", continuous=False, t_final=3.0, D_p=D)
+    m = st.metrics()
+    assert m["max_diff_full_order_over_step"] <= 1e-3
+    # the PID inner loop is far from Proposition 1's x_cyl = x_c: the ideal loop is off
+    assert m["max_diff_ideal_over_step"] > 0.1
