@@ -197,3 +197,14 @@ def test_consequence_follows_the_verdict(monkeypatch):
     (c,) = ledger.run_checks(paper_params(), ids=["eq4-beta"])
     assert c.verdict == "confirmed"
     assert "printed sign" not in c.consequence
+
+
+def test_latex_is_in_the_mathtext_subset(checks):
+    """The report renders printed/derived with matplotlib mathtext: no environments, all parse."""
+    from matplotlib.mathtext import MathTextParser
+    parser = MathTextParser("path")
+    for c in checks.values():
+        for s in (c.printed, c.derived):
+            if s:
+                assert r"\begin" not in s, c.id
+                parser.parse(f"${s}$")
