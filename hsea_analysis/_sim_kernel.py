@@ -370,3 +370,187 @@ def batch(ctrl, Ps, X0s, dt, n, substeps, continuous, M, S, FAIL):
         st, _ = run(ctrl, Ps[j], X0s[j], dt, n, substeps, continuous, T, XL, WL, M[j], FAIL[j])
         S[j] = st
 
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", boundscheck=False)
+def _soa_stage(x1, x2, x3, x4, x5, w, ke, dist, c, o1, o2, o3, o4, o5):
+    """Plant rhs (8), derived hydraulics, for all runs at once (structure of arrays)."""
+    iml, imc, Bc, Ks, Be, xe, VA0, a1, VB0, a2, ca1, ca2, cb1, cb2, cf = (
+        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13],
+        c[14])
+    for j in range(x1.shape[0]):
+        iv1 = 1.0 / (VA0[j] + a1[j] * x2[j])
+        iv2 = 1.0 / (VB0[j] - a2[j] * x2[j])
+        fs = Ks[j] * (x2[j] - x1[j])
+        o1[j] = x3[j]
+        o2[j] = x4[j]
+        o3[j] = (-Be[j] * x3[j] - ke[j] * (x1[j] - xe[j]) + fs) * iml[j]
+        o4[j] = (-Bc[j] * x4[j] - fs + x5[j]) * imc[j]
+        o5[j] = ((ca1[j] * iv1 + ca2[j] * iv2) * w[j] - (cb1[j] * iv1 + cb2[j] * iv2) * x4[j]
+                 - cf[j] * (iv1 + iv2) * x5[j] + dist)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", boundscheck=False)
+def _soa_axpy(Y, X, a, K):
+    for i in range(Y.shape[0]):
+        for j in range(Y.shape[1]):
+            Y[i, j] = X[i, j] + a * K[i, j]
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", boundscheck=False)
+def _soa_rk4_update(X, h, K1, K2, K3, K4):
+    h6 = h / 6.0
+    for i in range(X.shape[0]):
+        for j in range(X.shape[1]):
+            X[i, j] += h6 * (K1[i, j] + 2.0 * K2[i, j] + 2.0 * K3[i, j] + K4[i, j])
+
+
+@njit(cache=True)
+def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
+    """Sampled-data runs of a block of parameter sets, the plant advanced for all runs at once."""
+    m = Ps.shape[0]
+    c = np.empty((15, m))
+    for j in range(m):
+        pc = plant_consts(Ps[j])
+        for i in range(15):
+            c[i, j] = pc[i]
+    xs = np.empty((5, m))
+    for j in range(m):
+        for i in range(5):
+            xs[i, j] = X0s[j, i]
+    C = X0s[:, 5:].copy()
+    K1 = np.empty((5, m))
+    K2 = np.empty((5, m))
+    K3 = np.empty((5, m))
+    K4 = np.empty((5, m))
+    Y = np.empty((5, m))
+    w = np.zeros(m)
+    ke = np.empty(m)
+    active = np.ones(m, np.bool_)
+    sum_e2 = np.zeros(m)
+    max_e = np.zeros(m)
+    sum_last = np.zeros(m)
+    xp_min = np.full(m, np.inf)
+    xp_max = np.full(m, -np.inf)
+    max_w = np.zeros(m)
+    kend = np.full(m, n)
+    n_last = 0
+    r = np.empty(4)
+    fe = np.empty(2)
+    cdot = np.zeros(NC)
+    xj = np.empty(5)
+    h = dt / substeps
+    t_last = n * dt - 1.0
+    for k in range(n + 1):
+        t = k * dt
+        last = t >= t_last - 1e-12
+        if last:
+            n_last += 1
+        for j in range(m):
+            if not active[j]:
+                continue
+            P = Ps[j]
+            for i in range(5):
+                xj[i] = xs[i, j]
+            reference(t, P, r)
+            measure(t, xj, P, fe)
+            cj = C[j]
+            wj = control(ctrl, t, xj, cj, r, fe, P, cdot)
+            E = r[0] - P[K_S] * (xj[1] - xj[0])
+            ae = abs(E)
+            sum_e2[j] += E * E
+            if ae > max_e[j]:
+                max_e[j] = ae
+            if last:
+                sum_last[j] += ae
+            if cj[XP] < xp_min[j]:
+                xp_min[j] = cj[XP]
+            if cj[XP] > xp_max[j]:
+                xp_max[j] = cj[XP]
+            if not math.isfinite(wj):
+                active[j] = False
+                S[j] = 3
+                kend[j] = k
+                FAIL[j, 0] = t
+                wj = 0.0
+            elif abs(wj) > max_w[j]:
+                max_w[j] = abs(wj)
+            w[j] = wj
+            for i in range(NC):
+                cj[i] += dt * cdot[i]
+        if k == n:
+            break
+        for sub in range(substeps):
+            ts = t + sub * h
+            base = 2 * (k * substeps + sub)
+            for j in range(m):
+                ke[j] = Ps[j, K_E_FINAL] if ts >= Ps[j, T_SWITCH] else Ps[j, K_E]
+            _soa_stage(xs[0], xs[1], xs[2], xs[3], xs[4], w, ke, dtab[base], c,
+                       K1[0], K1[1], K1[2], K1[3], K1[4])
+            _soa_axpy(Y, xs, 0.5 * h, K1)
+            _soa_stage(Y[0], Y[1], Y[2], Y[3], Y[4], w, ke, dtab[base + 1], c,
+                       K2[0], K2[1], K2[2], K2[3], K2[4])
+            _soa_axpy(Y, xs, 0.5 * h, K2)
+            _soa_stage(Y[0], Y[1], Y[2], Y[3], Y[4], w, ke, dtab[base + 1], c,
+                       K3[0], K3[1], K3[2], K3[3], K3[4])
+            _soa_axpy(Y, xs, h, K3)
+            _soa_stage(Y[0], Y[1], Y[2], Y[3], Y[4], w, ke, dtab[base + 2], c,
+                       K4[0], K4[1], K4[2], K4[3], K4[4])
+            _soa_rk4_update(xs, h, K1, K2, K3, K4)
+            for j in range(m):
+                if not active[j]:
+                    continue
+                st = 0
+                for i in range(5):
+                    if not math.isfinite(xs[i, j]):
+                        st = 3
+                if st == 0:
+                    for i in range(NC):
+                        if not math.isfinite(C[j, i]):
+                            st = 3
+                if st == 0 and abs(xs[1, j]) >= Ps[j, X_LIM1]:
+                    st = 1
+                if st == 0 and abs(xs[0, j]) >= Ps[j, X_LIM2]:
+                    st = 2
+                if st == 0 and abs(xs[4, j]) > Ps[j, F_DIV]:
+                    st = 4
+                if st != 0:
+                    S[j] = st
+                    active[j] = False
+                    kend[j] = k
+                    FAIL[j, 0] = t + dt
+                    for i in range(5):
+                        FAIL[j, 1 + i] = xs[i, j]
+                    for i in range(NC):
+                        FAIL[j, 6 + i] = C[j, i]
+                    for i in range(5):
+                        xs[i, j] = 0.0
+                    w[j] = 0.0
+    for j in range(m):
+        cnt = kend[j] + 1
+        M[j, 0] = math.sqrt(sum_e2[j] / cnt)
+        M[j, 1] = max_e[j]
+        M[j, 2] = sum_last[j] / n_last if (S[j] == 0 and n_last > 0) else np.nan
+        M[j, 3] = C[j, KHAT]
+        M[j, 4] = C[j, BHAT]
+        M[j, 5] = xp_min[j]
+        M[j, 6] = xp_max[j]
+        M[j, 7] = max_w[j]
+
+
+@njit(cache=True, parallel=True)
+def batch_soa(ctrl, Ps, X0s, dt, n, substeps, nblocks, M, S, FAIL):
+    """:func:`batch` for the sampled-data mode with the plant vectorised over runs.
+
+    Requires the derived hydraulics and the same disturbance (39) and reference for all runs
+    (checked by the caller); ``nblocks`` blocks run in parallel.
+    """
+    dtab = d1_table(Ps[0], dt, n, substeps)
+    nrun = Ps.shape[0]
+    size = (nrun + nblocks - 1) // nblocks
+    for b in prange(nblocks):
+        a = b * size
+        e = min(nrun, a + size)
+        if a < e:
+            _soa_block(ctrl, Ps[a:e], X0s[a:e], dt, n, substeps, dtab, M[a:e], S[a:e],
+                       FAIL[a:e])

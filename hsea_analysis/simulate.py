@@ -366,7 +366,17 @@ def simulate_batch(params: Params, controller: str = "C1", scenario: str = "adap
     M = np.empty((nrun, _k.N_METRICS))
     S = np.zeros(nrun, dtype=np.int64)
     FAIL = np.full((nrun, 1 + 5 + NC), np.nan)
-    _k.batch(ctrl, Ps, X0s, dt, n, substeps, bool(continuous), M, S, FAIL)
+    same = [idx(k) for k in ("d1_a", "d1_b", "d1_c", "d1_t0", "d1_omega", "d1_on", "F_max",
+                             "t_start", "t_rise", "form_p")]
+    soa = (not continuous and P[idx("form_p")] == 0.0
+           and bool(np.all(Ps[:, same] == Ps[0, same])))
+    if soa:
+        import numba
+
+        nb = max(1, min(numba.get_num_threads(), nrun))
+        _k.batch_soa(ctrl, Ps, X0s, dt, n, substeps, nb, M, S, FAIL)
+    else:
+        _k.batch(ctrl, Ps, X0s, dt, n, substeps, bool(continuous), M, S, FAIL)
     metrics = {name: M[:, i].copy() for i, name in enumerate(_k.METRIC_NAMES)}
     return BatchResult(controller=controller, scenario=scenario, values=arrays, metrics=metrics,
                        status=S, fail_time=FAIL[:, 0])

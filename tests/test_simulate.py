@@ -100,14 +100,20 @@ def test_printed_sign_position_pid_diverges_and_the_corrected_one_does_not():
     assert not ok.failed and ok.metrics["steady_state_error_N"] < 1.0
 
 
-def test_batch_reproduces_single_runs():
+@pytest.mark.parametrize("continuous", [False, True])  # vectorised and per-run kernels
+def test_batch_reproduces_single_runs(continuous):
     K_e = np.array([5e3, 1e4, 3e4])
-    b = simulate_batch(FAST_SAMPLED, "C1", "known", values={"K_e": K_e}, t_final=0.3)
+    b = simulate_batch(FAST_SAMPLED, "C1", "known", values={"K_e": K_e}, t_final=0.3,
+                       continuous=continuous)
     for j, ke in enumerate(K_e):
-        r = simulate(FAST_SAMPLED, "C1", "known", t_final=0.3, K_e=ke, K_e_hat0=ke)
+        r = simulate(FAST_SAMPLED, "C1", "known", t_final=0.3, K_e=ke, K_e_hat0=ke,
+                     continuous=continuous)
         assert b.status[j] == 0
         assert b.metrics["rms_E"][j] == pytest.approx(r.metrics["rms_force_error_N"], rel=1e-12)
         assert b.metrics["max_E"][j] == pytest.approx(r.metrics["max_force_error_N"], rel=1e-12)
+    # failures inside a batch are reported per run, not dropped
+    bad = simulate_batch(P0, "C2", "rigid", values={"D_p": [1e-8, 3.18e-7]})
+    assert list(bad.status) == [0, 1]
 
 
 def test_sampled_control_tends_to_continuous_control_as_dt_shrinks():

@@ -1,0 +1,168 @@
+"""Time-domain simulation: this simulator against python-control and scipy on the identical model.
+
+The model is the continuous closed loop of the paper's C1 (DRC (9)-(13) with the impedance model,
+estimator (22)) in the adaptive scenario, d1 (39) on, 10 s, sampled for output at 1 kHz.  Every
+implementation integrates the same right-hand side: :func:`hsea_analysis.plant.rhs` for the
+plant and the compiled control law (called from Python for python-control and scipy).
+
+* ``python-control``: ``control.nlsys`` + ``control.input_output_response`` (RK45, its default
+  method, with the tolerances below);
+* ``scipy``: ``scipy.integrate.solve_ivp`` (DOP853) on the same ``f(t, X)``;
+* ``hsea``: :func:`hsea_analysis.simulate.simulate` with ``continuous=True`` (fixed-step RK4).
+
+Accuracy is ``max |dF_e|`` over the 10001 output samples against a tight reference
+(``solve_ivp`` DOP853, rtol = atol = 1e-12).  Also timed: the sampled-data (1 kHz ZOH) run of the
+same scenario with its own accuracy against :func:`hsea_analysis.simulate.reference_run`, and the
+batch over 1000 K_e values (``sweep_1000_s``).
+
+Run: ``python benchmarks/run.py [--json FILE] [--repeats 5] [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+
+from hsea_analysis import _sim_kernel as K
+from hsea_analysis.params import paper_params
+from hsea_analysis.plant import rhs as py_rhs
+from hsea_analysis.simulate import (_python_plant, reference_run, scenario_setup, simulate,
+                                    simulate_batch)
+
+CTRL, SCEN = "C1", "adaptive"
+
+
+def _closed_loop(params):
+    P, X0 = scenario_setup(params, SCEN)
+    m0, _ = _python_plant(params, P)
+    r = np.empty(4)
+    fe = np.empty(2)
+    cdot = np.zeros(5)
+
+    def f(t, X):
+        K.reference(t, P, r)
+        K.measure(t, X[:5], P, fe)
+        w = K.control(1, t, X[:5], X[5:], r, fe, P, cdot)
+        return np.r_[py_rhs(t, X[:5], w, m0), cdot]
+
+    return f, X0, P
+
+
+def _F_e(X, P):
+    return P[4] * X[:, 0] + P[5] * X[:, 2]
+
+
+def _median_time(fn, repeats):
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), times, out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", metavar="FILE", default=None)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="one repeat of the slow tools")
+    a = ap.parse_args(argv)
+    import control as ct
+    from scipy.integrate import solve_ivp
+
+    params = paper_params()
+    t_final, dt = params.run.t_final, params.run.dt
+    T = np.arange(int(round(t_final / dt)) + 1) * dt
+    f, X0, P = _closed_loop(params)
+    slow_rep = 1 if a.quick else max(1, min(3, a.repeats))
+
+    t0 = time.perf_counter()
+    ref = solve_ivp(f, (0, t_final), X0, method="DOP853", rtol=1e-12, atol=1e-12, t_eval=T)
+    t_ref = time.perf_counter() - t0
+    Fe_ref = _F_e(ref.y.T, P)
+    out = {"model": f"{CTRL} {SCEN}, continuous control, d1 on, {t_final:g} s, outputs at "
+                    f"{1 / dt:g} Hz", "reference": {"method": "solve_ivp DOP853 rtol=atol=1e-12",
+                                                     "time_s": t_ref}}
+
+    # python-control
+    sysnl = ct.nlsys(lambda t, x, u, p: f(t, x), None, states=len(X0), inputs=0, outputs=None,
+                     name="hsea_c1")
+    tol = dict(rtol=1e-8, atol=1e-10)
+
+    def run_pc():
+        resp = ct.input_output_response(sysnl, T, 0, X0, solve_ivp_method="RK45",
+                                        solve_ivp_kwargs=tol)
+        return resp.states.T
+
+    t_pc, ts_pc, X_pc = _median_time(run_pc, slow_rep)
+    out["python_control"] = {"median_s": t_pc, "times_s": ts_pc, "method": "RK45", **tol,
+                             "max_abs_dF_e_N": float(np.max(np.abs(_F_e(X_pc, P) - Fe_ref)))}
+
+    def run_sp():
+        return solve_ivp(f, (0, t_final), X0, method="DOP853", t_eval=T, **tol).y.T
+
+    t_sp, ts_sp, X_sp = _median_time(run_sp, slow_rep)
+    out["solve_ivp"] = {"median_s": t_sp, "times_s": ts_sp, "method": "DOP853", **tol,
+                        "max_abs_dF_e_N": float(np.max(np.abs(_F_e(X_sp, P) - Fe_ref)))}
+
+    hs = {}
+    for sub in (2, params.run.substeps):
+        simulate(params, CTRL, SCEN, continuous=True, substeps=sub, t_final=0.01)  # JIT warm-up
+        t_h, ts_h, res = _median_time(
+            lambda: simulate(params, CTRL, SCEN, continuous=True, substeps=sub), a.repeats)
+        hs[f"substeps_{sub}"] = {"median_s": t_h, "times_s": ts_h,
+                                 "max_abs_dF_e_N": float(np.max(np.abs(res.F_e - Fe_ref)))}
+    best = hs["substeps_2"]
+    out["hsea_continuous"] = hs
+    out["speedup_vs_python_control"] = t_pc / best["median_s"]
+    out["speedup_vs_solve_ivp"] = t_sp / best["median_s"]
+    out["speedup_vs_python_control_substeps_default"] = t_pc / hs[
+        f"substeps_{params.run.substeps}"]["median_s"]
+    out["max_abs_dF_e_N"] = best["max_abs_dF_e_N"]
+
+    # sampled-data (1 kHz ZOH) production mode: DRC gains stable at 1 kHz need k2 <= ~9e3
+    p_s = params.replace("drc", k2=5000.0)
+    simulate(p_s, CTRL, SCEN, t_final=0.01)
+    t_s, ts_s, res_s = _median_time(lambda: simulate(p_s, CTRL, SCEN), a.repeats)
+    t0 = time.perf_counter()
+    Ts, Xs = reference_run(p_s, CTRL, SCEN, t_final=t_final, rtol=1e-11, atol=1e-12)
+    t_sref = time.perf_counter() - t0
+    out["hsea_sampled_1kHz"] = {
+        "note": "C1 with k2 = 5000 N s/m (the paper's 5e4 diverges at 1 kHz), substeps = "
+                f"{params.run.substeps}", "median_s": t_s, "times_s": ts_s,
+        "max_abs_dF_e_N": float(np.max(np.abs(res_s.F_e - _F_e(Xs, P)))),
+        "reference_time_s": t_sref,
+        "reference": "one solve_ivp DOP853 (rtol 1e-11) call per control period"}
+
+    # batch: 1000 K_e values
+    Ke = np.logspace(3.5, 5.0, 1000)
+    sweeps = {}
+    for label, pp, ctrl, kw in (
+            ("C1_sampled_k2_5000", p_s, "C1", {}),
+            ("C4_sampled", params, "C4", {}),
+            ("C1_continuous_substeps2", params, "C1", dict(continuous=True, substeps=2))):
+        simulate_batch(pp, ctrl, SCEN, values={"K_e": Ke[:2]}, t_final=0.01, **kw)
+        t_b, ts_b, b = _median_time(
+            lambda: simulate_batch(pp, ctrl, SCEN, values={"K_e": Ke}, **kw),
+            1 if a.quick else 3)
+        sweeps[label] = {"median_s": t_b, "times_s": ts_b, "failed_runs": int(b.failed.sum())}
+    out["sweeps_1000_K_e"] = sweeps
+    out["sweep_1000_s"] = sweeps["C1_sampled_k2_5000"]["median_s"]
+    out["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
+                      "numba_threads": int(__import__("numba").get_num_threads()),
+                      "load_avg_1min": os.getloadavg()[0]}
+    text = json.dumps(out, indent=2)
+    print(text)
+    if a.json:
+        with open(a.json, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
