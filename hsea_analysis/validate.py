@@ -627,6 +627,9 @@ class EssSweep:
         Signed mean ``E`` of single runs (:func:`simulate`) at a few ``K_e`` against the formula.
     rel_floor : float
         ``|e_ss|`` [N] below which the relative difference is not formed.
+    dense : dict
+        The formulas on a fine K_e grid (for plots): ``K_e``, ``wrong_estimate``,
+        ``x_e_offset_corrected``, ``x_e_offset_printed`` [N].
     """
 
     controller: str
@@ -636,6 +639,8 @@ class EssSweep:
     cases: dict
     signs: list
     rel_floor: float
+    dense: dict = field(default_factory=dict)
+    overrides: dict = field(default_factory=dict)
 
     def rows(self, label: str) -> list:
         c = self.cases[label]
@@ -678,7 +683,8 @@ def _grid_in_stroke(params: Params, K_e_hat, x_e, n, lo=1e2, hi=None, frac=0.5):
 def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True,
               dt: float | None = None, substeps: int | None = None, n: int = 24,
               t_final: float = 15.0, K_e_hat: float | None = None, x_e_offset: float | None = None,
-              residual_cases: bool = True, sign_points: int = 3) -> EssSweep:
+              residual_cases: bool = True, sign_points: int = 3, extra_modes: dict | None = None,
+              stroke_fraction: float = 0.6, **overrides) -> EssSweep:
     """Steady-state error of the simulator against (34) over a ``K_e`` sweep.
 
     Parameters
@@ -698,6 +704,13 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
     residual_cases : bool
         Also run the wrong-estimate case with d1 off, and with d1 off and the controller's bulk
         modulus equal to the plant's.
+    extra_modes : dict, optional
+        ``label -> dict(continuous=, dt=, substeps=)``: the wrong-estimate case again in other
+        control modes (e.g. sampled at 1 kHz, or at a shorter period), to show what sampling does.
+    stroke_fraction : float
+        The grid keeps the predicted steady ``|x_c|`` below this fraction of ``x_lim1``.
+    **overrides
+        Passed to every run (``D_p``, ``beta_p`` ...).
 
     Notes
     -----
@@ -709,15 +722,16 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
 
     Kh = params.adaptation.K_e_hat0 if K_e_hat is None else float(K_e_hat)
     x_e0 = params.environment.x_e
-    K = _grid_in_stroke(params, Kh, x_e0, n)
-    kw = dict(continuous=continuous, dt=dt, substeps=substeps, t_final=t_final)
+    K = _grid_in_stroke(params, Kh, x_e0, n, frac=stroke_fraction)
+    kw = dict(continuous=continuous, dt=dt, substeps=substeps, t_final=t_final, **overrides)
     zeros = np.zeros(n)
     cases = {}
 
     def wrong(label, desc, **ov):
+        kk = {**kw, **ov}
         b = simulate_batch(params, controller, "adaptive",
                            values={"K_e": K, "gain_K": zeros, "gain_B": zeros},
-                           K_e_hat0=Kh, B_e_hat0=params.environment.B_e, **kw, **ov)
+                           K_e_hat0=Kh, B_e_hat0=params.environment.B_e, **kk)
         cases[label] = dict(K_e_hat=np.full(n, Kh), x_e=x_e0,
                             formula=ess_formula(params, K, Kh),
                             printed=ess_formula_printed(params, K, Kh),
@@ -731,6 +745,12 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
         wrong("wrong_estimate_no_d1_matched_beta", "as wrong_estimate_no_d1 with the "
               "controller's bulk modulus equal to the plant's", d1_on=False,
               beta_c=params.plant.beta_e)
+    for lab, mode_kw in (extra_modes or {}).items():
+        m = dict(mode_kw)
+        desc = ("as wrong_estimate, " + ("continuous control" if m.get("continuous") else
+                f"sampled at dt = {m.get('dt') or params.run.dt:g} s (ZOH), "
+                f"{m.get('substeps') or params.run.substeps} RK4 steps per period"))
+        wrong(lab, desc, **m)
     b = simulate_batch(params, controller, "known", values={"K_e": K}, **kw)
     cases["exact"] = dict(K_e_hat=K.copy(), x_e=x_e0, formula=ess_formula(params, K),
                           printed=ess_formula_printed(params, K),
@@ -738,7 +758,7 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                           description="K_e_hat = K_e (known environment): (34) predicts 0")
     xo = 0.2 * params.plant.x_lim1 if x_e_offset is None else float(x_e_offset)
     p_off = params.replace("environment", x_e=xo)
-    K_off = _grid_in_stroke(p_off, None, xo, max(8, n // 3), hi=K[-1])
+    K_off = _grid_in_stroke(p_off, None, xo, max(8, n // 3), hi=K[-1], frac=stroke_fraction)
     b = simulate_batch(p_off, controller, "known", values={"K_e": K_off}, d1_on=False,
                        x0=(xo, xo, 0.0, 0.0, 0.0), **kw)
     cases["x_e_offset"] = dict(K_e_hat=K_off.copy(), x_e=xo, K_e=K_off,
@@ -755,7 +775,7 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
         # the same frozen-estimate run through this module's loop (identical to simulate()),
         # which logs the signed E that the batch metrics reduce to mean |E|
         P, X0 = scenario_setup(params, "adaptive", K_e=float(K[i]), K_e_hat0=Kh,
-                               B_e_hat0=params.environment.B_e)
+                               B_e_hat0=params.environment.B_e, **overrides)
         P[idx("gain_K")] = 0.0
         P[idx("gain_B")] = 0.0
         ts, logs, S = run_custom(params, controller, P, X0, kind=REF_PAPER, rp=np.zeros(4),
@@ -771,7 +791,12 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                       else math.nan,
                       "batch_mean_abs_E_N": float(cases["wrong_estimate"]["sim_abs"][i])})
     mode = "continuous" if continuous else f"sampled dt={dt or params.run.dt:g} s"
-    return EssSweep(controller, mode, t_final, K, cases, signs, 1e-3 * params.reference.F_max)
+    Kd = np.geomspace(min(K[0], K_off[0]), K[-1], 300)
+    dense = {"K_e": Kd, "wrong_estimate": ess_formula(params, Kd, Kh),
+             "x_e_offset_corrected": ess_formula(p_off, Kd),
+             "x_e_offset_printed": ess_formula_printed(p_off, Kd)}
+    return EssSweep(controller, mode, t_final, K, cases, signs, 1e-3 * params.reference.F_max,
+                    dense, {k: float(v) for k, v in overrides.items()})
 
 
 # ============================================================================ step responses
@@ -896,6 +921,8 @@ class FrequencyResponse:
         RMS fit residual over the amplitude of ``F_s`` (nonlinearity, leftover transient).
     t_transient, windows : float, ndarray
         Discarded transient [s] and fit windows [s] (integer numbers of periods).
+    omega_dense, H_ideal_dense, H_full_dense : ndarray
+        The linear responses on a fine grid over the same band (for Bode plots).
     """
 
     controller: str
@@ -912,6 +939,9 @@ class FrequencyResponse:
     windows: np.ndarray
     status: np.ndarray
     overrides: dict = field(default_factory=dict)
+    omega_dense: np.ndarray | None = None
+    H_ideal_dense: np.ndarray | None = None
+    H_full_dense: np.ndarray | None = None
 
     def rows(self) -> list:
         db = lambda h: 20.0 * np.log10(np.abs(h))  # noqa: E731
@@ -1019,9 +1049,13 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
         inner[i] = pc / pxc
     il = ideal_loop(params, P[idx("K_e")], P[idx("B_e")])
     H_ideal = il.Fs_Fr.response(w[None, :])[0]
+    wd = np.geomspace(w.min(), w.max(), 400)
+    Hd_ideal = il.Fs_Fr.response(wd[None, :])[0]
+    Hd_full = fo.response(wd) if continuous else fo.discrete_response(wd, dt)
     mode = "continuous" if continuous else f"sampled dt={dt:g} s"
     return FrequencyResponse(controller, mode, F0, a, w, H, H_ideal, H_full, inner, rms, t_tr,
-                             win, S, {k: float(v) for k, v in overrides.items()})
+                             win, S, {k: float(v) for k, v in overrides.items()}, wd, Hd_ideal,
+                             Hd_full)
 
 
 # ============================================================================ the analysis
@@ -1060,8 +1094,9 @@ class ValidationAnalysis:
 
     Attributes
     ----------
-    ess : EssSweep
-        Steady-state error sweep (C1, continuous control).
+    ess : dict
+        ``label -> EssSweep``; ``"C1 continuous"`` first (with the residual and sampling
+        cases), then C2 sampled when it runs.
     steps : dict
         ``label -> StepComparison``.
     freq : dict
@@ -1075,32 +1110,43 @@ class ValidationAnalysis:
     """
 
     params: Params
-    ess: EssSweep
+    ess: dict
     steps: dict
     freq: dict
     notes: list
     c1_sampled_rho: float
     c2_paper_sigma: float
 
+    @property
+    def tolerances(self) -> dict:
+        """The tolerances of the verdicts."""
+        return {"e_ss_rel": ESS_REL_TOL, "step_over_step_size": STEP_TOL,
+                "frequency_db": FREQ_TOL_DB, "frequency_deg": FREQ_TOL_DEG,
+                "prop1_ratio": PROP1_TOL}
+
     def summary(self) -> dict:
         """``{"e_ss": [...], "step": {...}, "empirical_frequency_response": [...], ...}``."""
         ess_rows = []
-        for lab in self.ess.cases:
-            ess_rows += self.ess.rows(lab)
+        for run, sw in self.ess.items():
+            for lab in sw.cases:
+                ess_rows += [{"run": run, "controller": sw.controller, "mode": sw.mode, **r}
+                             for r in sw.rows(lab)]
         fr_rows = []
         for lab, fr in self.freq.items():
             for r in fr.rows():
                 fr_rows.append({"run": lab, "controller": fr.controller, "mode": fr.mode, **r})
         return _clean({
             "e_ss": ess_rows,
-            "e_ss_cases": {lab: {"description": c["description"], **self.ess.worst(lab)}
-                           for lab, c in self.ess.cases.items()},
-            "e_ss_signs": self.ess.signs,
-            "e_ss_setup": {"controller": self.ess.controller, "mode": self.ess.mode,
-                           "t_final_s": self.ess.t_final,
-                           "e_ss_sim_N": "mean |E| over the last second (simulate_batch)",
-                           "rel_diff": "(e_ss_sim - |e_ss_formula|)/|e_ss_formula|, where "
-                                       f"|e_ss_formula| >= {self.ess.rel_floor:g} N"},
+            "e_ss_cases": {run: {lab: {"description": c["description"], **sw.worst(lab)}
+                                 for lab, c in sw.cases.items()}
+                           for run, sw in self.ess.items()},
+            "e_ss_signs": {run: sw.signs for run, sw in self.ess.items()},
+            "e_ss_setup": {run: {"controller": sw.controller, "mode": sw.mode,
+                                 "t_final_s": sw.t_final, "overrides": sw.overrides,
+                                 "e_ss_sim_N": "mean |E| over the last second (simulate_batch)",
+                                 "rel_diff": "(e_ss_sim - |e_ss_formula|)/|e_ss_formula|, where "
+                                             f"|e_ss_formula| >= {sw.rel_floor:g} N"}
+                           for run, sw in self.ess.items()},
             "step": {lab: s.summary() for lab, s in self.steps.items()},
             "empirical_frequency_response": fr_rows,
             "empirical_frequency_response_summary": {
@@ -1108,9 +1154,7 @@ class ValidationAnalysis:
                       "amplitude_N": fr.amplitude, "t_transient_s": fr.t_transient,
                       "overrides": fr.overrides, **fr.worst()}
                 for lab, fr in self.freq.items()},
-            "tolerances": {"e_ss_rel": ESS_REL_TOL, "step_over_step_size": STEP_TOL,
-                           "frequency_db": FREQ_TOL_DB, "frequency_deg": FREQ_TOL_DEG,
-                           "prop1_ratio": PROP1_TOL},
+            "tolerances": self.tolerances,
             "c1_sampled_spectral_radius": self.c1_sampled_rho,
             "c2_paper_D_p_decay_rate_1_s": self.c2_paper_sigma,
             "notes": list(self.notes),
@@ -1122,37 +1166,57 @@ class ValidationAnalysis:
                 _check_step(self), _check_freq(self)]
 
 
+def _sampled_rho(params: Params, controller: str, F0: float, dt: float, **overrides) -> float:
+    M, _ = full_order_model(params, controller, F0, **overrides).discrete(dt)
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
 def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega=None,
             with_c2: bool = True) -> ValidationAnalysis:
     """Run the three comparisons (e_ss sweep, step, empirical frequency response).
 
     C1 with the paper's gains diverges under the 1 kHz zero-order hold (its fastest error mode
     ``k2/m_cyl`` times ``dt`` is far beyond the sampling), so C1 is compared under continuous
-    control, and the spectral radius of its sampled linearisation is reported.  C2 is compared
-    at 1 kHz; if its linearisation at the file's ``D_p`` is unstable (no steady sinusoid to
-    measure), at the displacement where it decays fastest (:func:`best_pid_displacement`).
+    control; the e_ss sweep is repeated sampled at 1 kHz (to show the divergence) and at the
+    longest of ``dt/2, dt/5, dt/10, dt/20`` at which the sampled linearisation is stable (to show
+    what sampling does to e_ss).  C2 is compared at 1 kHz; if its linearisation at the file's
+    ``D_p`` is unstable (no steady sinusoid to measure), at the displacement where it decays
+    fastest (:func:`best_pid_displacement`).
     """
     notes = []
+    dt = params.run.dt
     F0 = 0.5 * params.reference.F_max
-    fo1 = full_order_model(params, "C1", F0)
-    M1, _ = fo1.discrete(params.run.dt)
-    rho1 = float(np.max(np.abs(np.linalg.eigvals(M1))))
-    notes.append(f"C1 sampled at {params.run.dt:g} s (ZOH): spectral radius of the linearised "
-                 f"loop {rho1:.4g} ({'diverges' if rho1 >= 1 else 'stable'}); "
-                 "C1 is compared under continuous control.")
-    ess = ess_sweep(params, "C1", continuous=True, n=n_K_e, t_final=t_final_ess)
+    rho1 = _sampled_rho(params, "C1", F0, dt)
+    notes.append(f"C1 sampled at {dt:g} s (ZOH): spectral radius of the linearised loop "
+                 f"{rho1:.4g} ({'diverges' if rho1 >= 1 else 'stable'}); C1 is compared under "
+                 "continuous control.")
+    extra = {f"wrong_estimate_sampled_dt={dt:g}": dict(continuous=False)}
+    for f in (0.5, 0.2, 0.1, 0.05):
+        if _sampled_rho(params, "C1", F0, dt * f) < 1.0:
+            sub = max(1, int(round(params.run.substeps * f)))
+            extra[f"wrong_estimate_sampled_dt={dt * f:g}"] = dict(continuous=False, dt=dt * f,
+                                                                  substeps=sub)
+            notes.append(f"C1 sampled at {dt * f:g} s is stable (linearised spectral radius "
+                         f"{_sampled_rho(params, 'C1', F0, dt * f):.6g}); the e_ss sweep is "
+                         "repeated there.")
+            break
+    ess = {"C1 continuous": ess_sweep(params, "C1", continuous=True, n=n_K_e,
+                                      t_final=t_final_ess, stroke_fraction=0.7,
+                                      extra_modes=extra)}
     steps = {"C1 continuous": step_comparison(params, "C1", continuous=True)}
     freq = {"C1 continuous": empirical_frequency_response(params, "C1", continuous=True,
                                                           omega=omega)}
-    M2, _ = full_order_model(params, "C2", F0).discrete(params.run.dt)
-    sig2 = float(np.min(-(np.log(np.linalg.eigvals(M2).astype(complex)) / params.run.dt).real))
+    M2, _ = full_order_model(params, "C2", F0).discrete(dt)
+    sig2 = float(np.min(-(np.log(np.linalg.eigvals(M2).astype(complex)) / dt).real))
     if with_c2:
+        ov = None
         if sig2 > 0:
-            ov = {}
+            ov, s = {}, sig2
             notes.append(f"C2 at 1 kHz with the file's D_p: slowest decay {sig2:.3g} 1/s.")
         else:
             D, s = best_pid_displacement(params, "C2", F0)
-            ov = {"D_p": D} if s > 0 else None
+            if s > 0:
+                ov = {"D_p": D}
             notes.append(f"C2 at 1 kHz with the file's D_p = {params.plant.D_p:.3g} m^3/rad is "
                          f"linearly unstable (growth {-sig2:.3g} 1/s): no steady response. "
                          + (f"Compared at D_p = {D:.3g} m^3/rad, where the sampled loop decays "
@@ -1160,11 +1224,14 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                             "No displacement in 1e-3..1 times D_p stabilises it; C2 skipped."))
         if ov is not None:
             lab = "C2 sampled" + (f" D_p={ov['D_p']:.3g}" if ov else "")
-            steps[lab] = step_comparison(params, "C2", continuous=False,
-                                         t_final=min(40.0, 12.0 / max(sig2 if not ov else s,
-                                                                      1e-3)), **ov)
+            t_settle = min(60.0, 12.0 / s)
+            steps[lab] = step_comparison(params, "C2", continuous=False, t_final=t_settle, **ov)
             freq[lab] = empirical_frequency_response(params, "C2", continuous=False,
                                                      omega=omega, **ov)
+            ref = params.reference
+            ess[lab] = ess_sweep(params, "C2", continuous=False, n=n_K_e,
+                                 t_final=ref.t_start + ref.t_rise + t_settle + 1.0,
+                                 residual_cases=True, stroke_fraction=0.7, **ov)
     return ValidationAnalysis(params, ess, steps, freq, notes, rho1, sig2)
 
 
@@ -1173,37 +1240,52 @@ def _fmt(v, spec=".3g"):
 
 
 def _check_ess(a: ValidationAnalysis) -> Check:
-    w = a.ess.worst("wrong_estimate")
-    w0 = a.ess.worst("wrong_estimate_no_d1") if "wrong_estimate_no_d1" in a.ess.cases else w
-    ex = a.ess.worst("exact")
+    sw = a.ess["C1 continuous"]
+    w = sw.worst("wrong_estimate")
+    w0 = sw.worst("wrong_estimate_no_d1") if "wrong_estimate_no_d1" in sw.cases else w
+    ex = sw.worst("exact")
     Fm = a.params.reference.F_max
     fail = (w["n_ok"] < w["n"]) or ex["n_ok"] < ex["n"]
     ok = (not fail and w["max_abs_rel_diff"] <= ESS_REL_TOL
           and w0["max_abs_rel_diff"] <= ESS_REL_TOL and ex["max_abs_diff_N"] <= ESS_REL_TOL * Fm)
+    modes = []
+    for lab in sw.cases:
+        if lab.startswith("wrong_estimate_sampled"):
+            ww = sw.worst(lab)
+            modes.append(f"{lab.replace('wrong_estimate_', '')}: {ww['n_ok']}/{ww['n']} runs "
+                         f"complete" + (f", max relative difference "
+                                        f"{_fmt(ww['max_abs_rel_diff'])}" if ww["n_ok"] else ""))
+    for run, s2 in a.ess.items():
+        if run != "C1 continuous":
+            ww = s2.worst("wrong_estimate")
+            modes.append(f"{run}: {ww['n_ok']}/{ww['n']} complete, max relative difference "
+                         f"{_fmt(ww['max_abs_rel_diff'])}")
+    Kh = sw.cases["wrong_estimate"]["K_e_hat"][0]
+    emax = float(np.max(np.abs(sw.cases["wrong_estimate"]["formula"])))
     return Check(
         id="val-ess-eq34", equations=(28, 29, 34),
         claim="Theorem 1: the steady-state force error is e_ss = K_t/(K_t+K_es)(F_r - K_es x_r "
               "+/- K_es x_e), zero when x_r follows (28).",
         verdict="confirmed" if ok else "not-reproduced",
         derived=r"e_{ss} = \frac{K_t}{K_t+K_{es}}\left(F_r - K_{es} x_r + K_{es} x_e\right)",
-        evidence=(f"Nonlinear simulator ({a.ess.controller}, {a.ess.mode}, {a.ess.t_final:g} s "
-                  f"runs) over {w['n']} K_e in [{a.ess.K_e[0]:.3g}, {a.ess.K_e[-1]:.3g}] N/m with "
-                  f"K_e_hat frozen at {a.ess.cases['wrong_estimate']['K_e_hat'][0]:g} N/m "
-                  f"(|e_ss| up to {np.max(np.abs(a.ess.cases['wrong_estimate']['formula'])):.3g}"
-                  f" N): max relative difference {_fmt(w['max_abs_rel_diff'])} with d1 on, "
-                  f"{_fmt(w0['max_abs_rel_diff'])} with d1 off; exact estimate: max |E_ss| "
-                  f"{_fmt(ex['max_abs_diff_N'])} N (formula 0). Tolerance {ESS_REL_TOL:g} "
-                  "relative (and x F_max absolute in the exact case)."),
+        evidence=(f"Nonlinear simulator ({sw.controller}, {sw.mode}, {sw.t_final:g} s runs) over "
+                  f"{w['n']} K_e in [{sw.K_e[0]:.3g}, {sw.K_e[-1]:.3g}] N/m with K_e_hat frozen "
+                  f"at {Kh:g} N/m (|e_ss| up to {emax:.3g} N): max relative difference "
+                  f"{_fmt(w['max_abs_rel_diff'])} with d1 on, {_fmt(w0['max_abs_rel_diff'])} "
+                  f"with d1 off; exact estimate: max |E_ss| {_fmt(ex['max_abs_diff_N'])} N "
+                  f"(formula 0). Tolerance {ESS_REL_TOL:g} relative (x F_max absolute in the "
+                  "exact case). " + "; ".join(modes)),
         consequence=("The corrected (34) predicts the simulator's steady state; the residual is "
                      "the disturbance d1 (it vanishes when d1 is off; the bulk-modulus mismatch "
-                     "does not change it, since the DRC's alpha and phi scale together)."
+                     "does not change it, since the DRC's alpha and phi scale together, and "
+                     "sampling at a period where C1 is stable does not either)."
                      if ok else "The simulator's steady state departs from (34)."),
         section="validation",
         extra={"worst": {"paper": w, "no_d1": w0, "exact": ex}})
 
 
 def _check_ess_printed(a: ValidationAnalysis) -> Check:
-    c = a.ess.cases["x_e_offset"]
+    c = a.ess["C1 continuous"].cases["x_e_offset"]
     ok_run = bool(np.all(c["status"] == 0))
     d_corr = float(np.max(np.abs(c["sim_abs"] - np.abs(c["formula"])))) if ok_run else math.nan
     d_pr = float(np.max(np.abs(c["sim_abs"] - np.abs(c["printed"])))) if ok_run else math.nan

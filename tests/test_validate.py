@@ -160,3 +160,38 @@ def test_sampled_step_matches_discrete_linearisation(p):
     assert m["max_diff_full_order_over_step"] <= 1e-3
     # the PID inner loop is far from Proposition 1's x_cyl = x_c: the ideal loop is off
     assert m["max_diff_ideal_over_step"] > 0.1
+
+
+# ------------------------------------------------------------------ verdicts
+
+
+@pytest.fixture(scope="module")
+def small_ess(p):
+    return {x: v.ess_sweep(p, "C1", continuous=True, n=4, t_final=8.0, residual_cases=False,
+                           sign_points=2, x_e_offset=x) for x in (0.01, 0.0)}
+
+
+def test_ess_sweep_rows_and_signs(small_ess, p):
+    sw = small_ess[0.01]
+    rows = sw.rows("wrong_estimate")
+    assert len(rows) == 4 and all(r["status"] == 0 for r in rows)
+    for r in rows:
+        if math.isfinite(r["rel_diff"]):
+            assert abs(r["rel_diff"]) <= 1e-3
+    # the signed error of single runs has the sign (34) predicts
+    for s in sw.signs:
+        assert np.sign(s["mean_E_sim_N"]) == np.sign(s["e_ss_formula_N"])
+        assert s["mean_abs_E_sim_N"] == pytest.approx(s["batch_mean_abs_E_N"], rel=1e-9)
+
+
+def test_printed_eq34_verdict_follows_the_computation(small_ess, p):
+    """x_e != 0: the printed (34) is an erratum; x_e = 0: the two forms agree, 'confirmed'."""
+    def verdict(sw):
+        a = v.ValidationAnalysis(p, {"C1 continuous": sw}, {}, {}, [], math.nan, math.nan)
+        return v._check_ess_printed(a), v._check_ess(a)
+
+    pr, ok = verdict(small_ess[0.01])
+    assert pr.verdict == "erratum"
+    assert ok.verdict == "confirmed"
+    pr0, _ = verdict(small_ess[0.0])
+    assert pr0.verdict == "confirmed"
