@@ -22,7 +22,7 @@ from . import _linearize_generated as _g
 from .controllers._layout import idx, pack
 from .params import Params
 
-__all__ = ["LinearLoop", "full_order_loop", "operating_point"]
+__all__ = ["LinearLoop", "full_order_loop", "operating_point", "sampled_loop_eigenvalues"]
 
 OUTPUT_NAMES = ("F_s", "E")
 
@@ -222,3 +222,37 @@ def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | Non
         B_e=float(pack(params, B_e=B_e)[idx("B_e")]), x_e=float(x_e),
         A=A, B=G0, C=C, D=Dp, B_derivs=Bd,
         loop_A=JX, loop_B=Jw[:, None], loop_C=-LX[None, :], loop_D=np.zeros((1, 1)))
+
+
+def sampled_loop_eigenvalues(params: Params, controller: str = "C1", *, dt: float | None = None,
+                             **kw) -> np.ndarray:
+    """Eigenvalues of the linearised sampled-data loop (1 kHz ZOH of the simulator).
+
+    The simulator holds ``w_p`` over each period and advances the controller states by forward
+    Euler; linearised, one period maps ``(x_k, c_k)`` to
+    ``x_{k+1} = Phi x_k + Gam w_k``, ``c_{k+1} = c_k + dt (A_cx x_k + A_cc c_k)`` with
+    ``w_k = L_x x_k + L_c c_k`` and ``(Phi, Gam)`` the exact ZOH discretisation of the plant.
+    The loop is stable iff all moduli are < 1.  Keyword arguments as :func:`full_order_loop`.
+    """
+    from scipy.linalg import expm
+
+    dt = params.run.dt if dt is None else float(dt)
+    loop = full_order_loop(params, controller, **kw)
+    JX, Jw, LX = loop.loop_A, loop.loop_B[:, 0], -loop.loop_C[0]
+    n = JX.shape[0]
+    App = JX[:5, :5]
+    Bw = Jw[:5]
+    # plant rows of JX do not depend on the controller states
+    if np.abs(JX[:5, 5:]).max() > 0:
+        raise RuntimeError("plant rows depend on controller states; cannot split the loop")
+    Mx = np.zeros((6, 6))
+    Mx[:5, :5] = App * dt
+    Mx[:5, 5] = Bw * dt
+    E = expm(Mx)
+    Phi, Gam = E[:5, :5], E[:5, 5]
+    Ad = np.zeros((n, n))
+    Ad[:5, :5] = Phi + np.outer(Gam, LX[:5])
+    Ad[:5, 5:] = np.outer(Gam, LX[5:])
+    Ad[5:, :5] = dt * JX[5:, :5]
+    Ad[5:, 5:] = np.eye(n - 5) + dt * JX[5:, 5:]
+    return np.linalg.eigvals(Ad)

@@ -651,6 +651,33 @@ def analyse(params: Params, *, t_final: float | None = None) -> SimulationAnalys
                      t_final=min(3.0, t_final or params.run.t_final))
         dt_ok.append(not r.failed and r.metrics["max_force_error_N"] < 0.05 * params.reference.F_max)
     sweeps["dt/C1/rigid"] = {"grid": dts, "ok": dt_ok, "ok_ranges": _ranges(dts, dt_ok)}
+    # the same question answered by the linearised sampled-data loop (linearize)
+    from .linearize import sampled_loop_eigenvalues
+
+    K_r = params.environment.K_e_rigid
+    F_lin = 0.5 * params.reference.F_max
+
+    def _rho(p, **kw):
+        ev = sampled_loop_eigenvalues(p, "C1", K_e=K_r, F_op=F_lin, **kw)
+        dom = ev[int(np.argmax(np.abs(ev)))]
+        return float(np.abs(dom)), [float(dom.real), float(dom.imag)]
+
+    lin = {"k2": [], "beta_p": [], "dt": []}
+    for k2 in k2_grid:
+        lin["k2"].append(_rho(params.replace("drc", k2=float(k2)))[0])
+    for bp in bp_grid:
+        lin["beta_p"].append(_rho(params, beta_p=float(bp))[0])
+    for dt in dts:
+        lin["dt"].append(_rho(params, dt=float(dt))[0])
+    rho0, dom0 = _rho(params)
+    sweeps["linear_sampled/C1/rigid"] = {
+        "spectral_radius": lin, "grids": {"k2": [float(g) for g in k2_grid],
+                                          "beta_p": [float(g) for g in bp_grid], "dt": dts},
+        "paper_gains_spectral_radius": rho0, "paper_gains_dominant_eigenvalue": dom0,
+        "stable_ranges": {"k2": _ranges(k2_grid, np.array(lin["k2"]) < 1),
+                          "beta_p": _ranges(bp_grid, np.array(lin["beta_p"]) < 1),
+                          "dt": _ranges(dts, np.array(lin["dt"]) < 1)},
+        "operating_point": {"F_op_N": F_lin, "K_e_N_per_m": K_r}}
     sign_runs = {}
     for sign in (1.0, -1.0):
         p2 = params.replace("pid_position", sign=sign)

@@ -189,6 +189,14 @@ def _drc_gains(an):
           + f" | stable plant beta_e ranges at k2 = {drc.k2:.3g} [Pa]: {sw_b['ok_ranges']}"
             f" (controller beta_e = {an.params.controller.beta_e:.3g} Pa)"
           + f" | stable control periods dt at k2 = {drc.k2:.3g} [s]: {sw_dt['ok_ranges']}")
+    lin = an.sweeps.get("linear_sampled/C1/rigid")
+    if lin:
+        dom = lin["paper_gains_dominant_eigenvalue"]
+        ev += (f" | linearised sampled-data loop: spectral radius {lin['paper_gains_spectral_radius']:.4g}"
+               f" at the paper's gains (dominant eigenvalue {dom[0]:.4g}{dom[1]:+.3g}j: a "
+               f"sample-to-sample sign flip, the loop gain too high for the period); |z| < 1 for "
+               f"k2 in {lin['stable_ranges']['k2']}, plant beta_e in "
+               f"{lin['stable_ranges']['beta_p']}, dt in {lin['stable_ranges']['dt']}")
     return Check(
         id="sim-drc-gains-sampled", equations=(36,), section="simulation",
         claim="the DRC gains (36) give the tracking of Figs. 4-10 with the 0.001 s sample time "

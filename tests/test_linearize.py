@@ -140,3 +140,24 @@ def test_slow_linear_instability_of_c2_shows_in_the_nonlinear_run_with_the_same_
         peaks.append(np.max(np.abs(res.E[sel])))
     rate = np.polyfit(np.arange(15.0, 29.0, 1.0) + 0.5, np.log(peaks), 1)[0]
     assert rate == pytest.approx(lam.real, rel=0.15), (rate, lam)
+
+
+def test_sampled_data_stability_boundary_in_k2_matches_the_simulator():
+    """The linearised 1 kHz ZOH loop and the nonlinear simulator agree on where C1 goes unstable."""
+    from hsea_analysis.linearize import sampled_loop_eigenvalues
+
+    for k2, stable in ((9e3, True), (1e4, False), (5e4, False)):
+        p = P0.replace("drc", k2=k2)
+        rho = max(abs(sampled_loop_eigenvalues(p, "C1", K_e=P0.environment.K_e_rigid,
+                                               F_op=50.0)))
+        res = simulate(p, "C1", "rigid", on_failure="flag", t_final=2.0)
+        assert (rho < 1) == stable
+        assert (not res.failed and res.metrics["max_force_error_N"] < 1.0) == stable, res.message
+    # the exact discretisation tends to the continuous poles as dt -> 0
+    from hsea_analysis.linearize import full_order_loop as fol
+
+    lam_c = fol(P0, "C1", K_e=1e4).eigenvalues()
+    z = sampled_loop_eigenvalues(P0, "C1", K_e=1e4, dt=1e-6)
+    lam_d = np.log(z.astype(complex)) / 1e-6
+    for lc in lam_c:
+        assert np.min(np.abs(lam_d - lc)) < 1e-2 * abs(lc) + 1e-3

@@ -28,24 +28,27 @@ _backstepping = njit(cache=True)(_g.drc_terms_backstepping)
 _printed = njit(cache=True)(_g.drc_terms_printed)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def drc_terms(x, xp, vp, r, Kes, P):
     """``(z1, z2, x5eq, xdot5eq)`` of (9)-(11) for the variant in ``P[drc_variant]``.
 
     ``xdot_4eq`` and ``xdot_5eq`` are the sympy-generated exact derivatives
     (:mod:`hsea_analysis.controllers._codegen`).
     """
-    args = (x[0], x[1], x[2], x[3], x[4], xp, vp, r[0], r[1], r[2], r[3], Kes, P[X_E],
-            P[M_CYL], P[B_CYL], P[K_S], P[M_T], P[B_T], P[K_T], P[K1], P[K2])
     v = P[DRC_VARIANT]
     if v == 0.0:
-        return _consistent(*args)
+        return _consistent(x[0], x[1], x[2], x[3], x[4], xp, vp, r[0], r[1], r[2], r[3], Kes,
+                           P[X_E], P[M_CYL], P[B_CYL], P[K_S], P[M_T], P[B_T], P[K_T], P[K1],
+                           P[K2])
     if v == 1.0:
-        return _backstepping(*args)
-    return _printed(*args)
+        return _backstepping(x[0], x[1], x[2], x[3], x[4], xp, vp, r[0], r[1], r[2], r[3], Kes,
+                             P[X_E], P[M_CYL], P[B_CYL], P[K_S], P[M_T], P[B_T], P[K_T], P[K1],
+                             P[K2])
+    return _printed(x[0], x[1], x[2], x[3], x[4], xp, vp, r[0], r[1], r[2], r[3], Kes,
+                    P[X_E], P[M_CYL], P[B_CYL], P[K_S], P[M_T], P[B_T], P[K_T], P[K1], P[K2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def robust_gain(P):
     """Robust gain ``k_s2`` in ``w_s2 = -k_s2 z3`` [1/s]: ``|k3s2|`` (corrected) or ``k3s2`` (printed)."""
     if P[DRC_ROBUST] == 0.0:
