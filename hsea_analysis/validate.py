@@ -799,6 +799,29 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                     dense, {k: float(v) for k, v in overrides.items()})
 
 
+def _analytic_loop(params: Params, controller: str, F0: float, overrides: dict):
+    """:func:`hsea_analysis.linearize.full_order_loop` for this case, or None when unavailable.
+
+    ``linearize`` (analytic, sympy-generated Jacobians, continuous control) covers C1 and C2
+    with the overrides ``beta_p``, ``beta_c``, ``D_p``; other cases use :func:`full_order_model`.
+    """
+    if controller not in ("C1", "C2") or set(overrides) - {"beta_p", "beta_c", "D_p", "d1_on",
+                                                           "K_e", "B_e"}:
+        return None
+    if overrides.get("d1_on"):
+        return None
+    try:
+        from . import linearize
+    except ImportError:
+        return None
+    ov = {k: v for k, v in overrides.items() if k != "d1_on"}
+    return linearize.full_order_loop(params, controller, F_op=F0, **ov)
+
+
+_SRC_ANALYTIC = "linearize.full_order_loop (analytic Jacobians, continuous control)"
+_SRC_FD = "validate.full_order_model (central differences of the compiled plant and law)"
+
+
 # ============================================================================ step responses
 
 
@@ -822,6 +845,7 @@ class StepComparison:
     dx_err: np.ndarray
     dx_c: np.ndarray
     overrides: dict = field(default_factory=dict)
+    full_order_source: str = ""
 
     def metrics(self) -> dict:
         sim = self.dF_s["simulator"]
@@ -838,7 +862,7 @@ class StepComparison:
     def summary(self) -> dict:
         return _clean({"controller": self.controller, "mode": self.mode, "F0_N": self.F0,
                        "step_N": self.dF, "t_rise_s": self.t_rise, "overrides": self.overrides,
-                       **self.metrics()})
+                       "full_order_source": self.full_order_source, **self.metrics()})
 
 
 def _lsim_discrete(M, N, C, U):
@@ -886,7 +910,13 @@ def step_comparison(params: Params, controller: str = "C1", *, continuous: bool 
     tf = il.Fs_Fr.to_control(0)
     y_ideal = ct.forced_response(tf, t, U[:, 0]).outputs
     fo = full_order_model(params, controller, F0, **overrides)
-    if continuous:
+    lin = _analytic_loop(params, controller, F0, overrides) if continuous else None
+    source = _SRC_FD + ("" if continuous else ", sampled (ZOH on w_p, Euler controller)")
+    if lin is not None:
+        sys = ct.ss(lin.A, lin.B, lin.C[:1], lin.D[:1])
+        y_fo = ct.forced_response(sys, t, U[:, 0]).outputs
+        source = _SRC_ANALYTIC
+    elif continuous:
         sys = ct.ss(fo.A, fo.B, fo.C, np.zeros((1, 4)))
         y_fo = ct.forced_response(sys, t, U.T).outputs
     else:
@@ -897,7 +927,7 @@ def step_comparison(params: Params, controller: str = "C1", *, continuous: bool 
                           {"simulator": L[:, 0] - F0, "ideal": np.asarray(y_ideal).ravel(),
                            "full_order": np.asarray(y_fo).ravel()},
                           L[:, 1] - L[:, 2], L[:, 2] - L[0, 2],
-                          {k: float(v) for k, v in overrides.items()})
+                          {k: float(v) for k, v in overrides.items()}, source)
 
 
 # ============================================================================ frequency response
@@ -923,6 +953,10 @@ class FrequencyResponse:
         Discarded transient [s] and fit windows [s] (integer numbers of periods).
     omega_dense, H_ideal_dense, H_full_dense : ndarray
         The linear responses on a fine grid over the same band (for Bode plots).
+    full_order_source : str
+        Which linearisation ``H_full`` is (analytic :mod:`hsea_analysis.linearize` when it
+        applies, else :func:`full_order_model`); ``fd_vs_analytic_rel`` the largest relative
+        difference between the two on ``omega`` (NaN when only one applies).
     """
 
     controller: str
@@ -942,6 +976,10 @@ class FrequencyResponse:
     omega_dense: np.ndarray | None = None
     H_ideal_dense: np.ndarray | None = None
     H_full_dense: np.ndarray | None = None
+    full_order_source: str = ""
+    fd_vs_analytic_rel: float = math.nan
+    K_e: float = math.nan
+    B_e: float = math.nan
 
     def rows(self) -> list:
         db = lambda h: 20.0 * np.log10(np.abs(h))  # noqa: E731
@@ -1013,10 +1051,18 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
         raise ValueError(f"omega must stay below the Nyquist frequency {math.pi / dt:.4g} rad/s")
     P, X0 = operating_point(params, controller, F0, **overrides)
     fo = full_order_model(params, controller, F0, **overrides)
+    lin = _analytic_loop(params, controller, F0, overrides) if continuous else None
+    fd_vs_analytic = math.nan
+    source = _SRC_FD + ("" if continuous else ", sampled (ZOH on w_p, Euler controller)")
     if continuous:
         lam = np.linalg.eigvals(fo.A)
         sigma = float(np.min(-lam.real))
         H_full = fo.response(w)
+        if lin is not None:
+            H_an = lin.frequency_response(w)[:, 0]
+            fd_vs_analytic = float(np.max(np.abs(H_full - H_an) / np.abs(H_an)))
+            H_full = H_an
+            source = _SRC_ANALYTIC
     else:
         M, _ = fo.discrete(dt)
         lam = np.log(np.linalg.eigvals(M).astype(complex)) / dt
@@ -1051,11 +1097,15 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
     H_ideal = il.Fs_Fr.response(w[None, :])[0]
     wd = np.geomspace(w.min(), w.max(), 400)
     Hd_ideal = il.Fs_Fr.response(wd[None, :])[0]
-    Hd_full = fo.response(wd) if continuous else fo.discrete_response(wd, dt)
+    if lin is not None:
+        Hd_full = lin.frequency_response(wd)[:, 0]
+    else:
+        Hd_full = fo.response(wd) if continuous else fo.discrete_response(wd, dt)
     mode = "continuous" if continuous else f"sampled dt={dt:g} s"
     return FrequencyResponse(controller, mode, F0, a, w, H, H_ideal, H_full, inner, rms, t_tr,
                              win, S, {k: float(v) for k, v in overrides.items()}, wd, Hd_ideal,
-                             Hd_full)
+                             Hd_full, source, fd_vs_analytic, float(P[idx("K_e")]),
+                             float(P[idx("B_e")]))
 
 
 # ============================================================================ the analysis
@@ -1135,8 +1185,11 @@ class ValidationAnalysis:
         for lab, fr in self.freq.items():
             for r in fr.rows():
                 fr_rows.append({"run": lab, "controller": fr.controller, "mode": fr.mode, **r})
+        main = self.ess["C1 continuous"].rows("wrong_estimate")
         return _clean({
-            "e_ss": ess_rows,
+            "e_ss": [{k: r[k] for k in ("K_e", "K_e_hat", "e_ss_formula_N", "e_ss_sim_N",
+                                        "rel_diff", "abs_diff_N")} for r in main],
+            "e_ss_all_cases": ess_rows,
             "e_ss_cases": {run: {lab: {"description": c["description"], **sw.worst(lab)}
                                  for lab, c in sw.cases.items()}
                            for run, sw in self.ess.items()},
@@ -1151,8 +1204,10 @@ class ValidationAnalysis:
             "empirical_frequency_response": fr_rows,
             "empirical_frequency_response_summary": {
                 lab: {"controller": fr.controller, "mode": fr.mode, "F0_N": fr.F0,
+                      "K_e": fr.K_e, "B_e": fr.B_e,
                       "amplitude_N": fr.amplitude, "t_transient_s": fr.t_transient,
-                      "overrides": fr.overrides, **fr.worst()}
+                      "overrides": fr.overrides, "full_order_source": fr.full_order_source,
+                      "finite_difference_vs_analytic_rel": fr.fd_vs_analytic_rel, **fr.worst()}
                 for lab, fr in self.freq.items()},
             "tolerances": self.tolerances,
             "c1_sampled_spectral_radius": self.c1_sampled_rho,
@@ -1172,7 +1227,7 @@ def _sampled_rho(params: Params, controller: str, F0: float, dt: float, **overri
 
 
 def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega=None,
-            with_c2: bool = True) -> ValidationAnalysis:
+            with_c2: bool = True, K_e_extra=None) -> ValidationAnalysis:
     """Run the three comparisons (e_ss sweep, step, empirical frequency response).
 
     C1 with the paper's gains diverges under the 1 kHz zero-order hold (its fastest error mode
@@ -1181,7 +1236,8 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
     longest of ``dt/2, dt/5, dt/10, dt/20`` at which the sampled linearisation is stable (to show
     what sampling does to e_ss).  C2 is compared at 1 kHz; if its linearisation at the file's
     ``D_p`` is unstable (no steady sinusoid to measure), at the displacement where it decays
-    fastest (:func:`best_pid_displacement`).
+    fastest (:func:`best_pid_displacement`).  ``K_e_extra`` (default ``environment.K_e_rigid``)
+    adds C1 frequency responses at other stiffnesses.
     """
     notes = []
     dt = params.run.dt
@@ -1206,6 +1262,10 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
     steps = {"C1 continuous": step_comparison(params, "C1", continuous=True)}
     freq = {"C1 continuous": empirical_frequency_response(params, "C1", continuous=True,
                                                           omega=omega)}
+    Kx = (params.environment.K_e_rigid,) if K_e_extra is None else tuple(K_e_extra)
+    for K in Kx:
+        freq[f"C1 continuous K_e={K:.3g}"] = empirical_frequency_response(
+            params, "C1", continuous=True, omega=omega, K_e=float(K))
     M2, _ = full_order_model(params, "C2", F0).discrete(dt)
     sig2 = float(np.min(-(np.log(np.linalg.eigvals(M2).astype(complex)) / dt).real))
     if with_c2:
@@ -1229,9 +1289,18 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
             freq[lab] = empirical_frequency_response(params, "C2", continuous=False,
                                                      omega=omega, **ov)
             ref = params.reference
-            ess[lab] = ess_sweep(params, "C2", continuous=False, n=n_K_e,
-                                 t_final=ref.t_start + ref.t_rise + t_settle + 1.0,
-                                 residual_cases=True, stroke_fraction=0.7, **ov)
+            # the slowest decay over the sweep's K_e range sets the run length
+            Kg = _grid_in_stroke(params, params.adaptation.K_e_hat0, params.environment.x_e,
+                                 5, frac=0.7)
+            s_min = s
+            for K in Kg:
+                M, _ = full_order_model(params, "C2", F0, K_e=float(K), **ov).discrete(dt)
+                s_min = min(s_min, float(np.min(-(np.log(np.linalg.eigvals(M).astype(complex))
+                                                  / dt).real)))
+            if s_min > 0:
+                ess[lab] = ess_sweep(params, "C2", continuous=False, n=n_K_e,
+                                     t_final=ref.t_start + ref.t_rise + min(120.0, 12.0 / s_min)
+                                     + 1.0, residual_cases=True, stroke_fraction=0.7, **ov)
     return ValidationAnalysis(params, ess, steps, freq, notes, rho1, sig2)
 
 
@@ -1384,7 +1453,7 @@ def _check_freq(a: ValidationAnalysis) -> Check:
             continue
         ww = f.worst()
         more.append(f"{lab}: vs ideal {_fmt(ww['max_abs_d_mag_db'])} dB / "
-                    f"{_fmt(ww['max_abs_d_phase_deg'])} deg, vs sampled full-order "
+                    f"{_fmt(ww['max_abs_d_phase_deg'])} deg, vs full-order ({f.mode}) "
                     f"{_fmt(ww['max_abs_d_mag_db_full_order'])} dB / "
                     f"{_fmt(ww['max_abs_d_phase_deg_full_order'])} deg")
     return Check(

@@ -195,3 +195,15 @@ def test_printed_eq34_verdict_follows_the_computation(small_ess, p):
     assert ok.verdict == "confirmed"
     pr0, _ = verdict(small_ess[0.0])
     assert pr0.verdict == "confirmed"
+
+
+def test_finite_difference_model_matches_analytic_linearisation(p):
+    """validate.full_order_model (central differences) vs linearize (sympy Jacobians)."""
+    lin = pytest.importorskip("hsea_analysis.linearize")
+    w = np.geomspace(0.1, 30.0, 6)
+    for ctrl in ("C1", "C2"):
+        L = lin.full_order_loop(p, ctrl, F_op=50.0)
+        fo = v.full_order_model(p, ctrl, 50.0)
+        assert np.max(np.abs(L.A - fo.A)) <= 1e-8 * np.max(np.abs(L.A))
+        H = L.frequency_response(w)[:, 0]
+        assert np.max(np.abs(fo.response(w) - H) / np.abs(H)) <= 1e-5

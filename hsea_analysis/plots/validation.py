@@ -87,16 +87,17 @@ def bode_figure(res) -> Figure:
     axm, axp = fig.subplots(2, 1, sharex=True)
     drawn_ideal = []
     for i, (lab, fr) in enumerate(res.freq.items()):
-        col = f"C{2 * i}"
+        col = f"C{i}"
         wd = fr.omega_dense
         key = (fr.omega_dense[0], fr.omega_dense[-1], complex(fr.H_ideal_dense[0]),
                complex(fr.H_ideal_dense[-1]))
         if key not in drawn_ideal:
             drawn_ideal.append(key)
-            axm.semilogx(wd, 20 * np.log10(np.abs(fr.H_ideal_dense)), "-", color="k", lw=3,
-                         alpha=0.25, label="ideal loop (Theorem 1, x_cyl = x_c)")
+            axm.semilogx(wd, 20 * np.log10(np.abs(fr.H_ideal_dense)), "-", color=col, lw=3.5,
+                         alpha=0.25, label=f"ideal loop (x_cyl = x_c), K_e = "
+                                           f"{fr.K_e:.3g} N/m")
             axp.semilogx(wd, np.degrees(np.unwrap(np.angle(fr.H_ideal_dense))), "-",
-                         color="k", lw=3, alpha=0.25)
+                         color=col, lw=3.5, alpha=0.25)
         ph_full = np.degrees(np.unwrap(np.angle(fr.H_full_dense)))
         axm.semilogx(wd, 20 * np.log10(np.abs(fr.H_full_dense)), "--", color=col, lw=1.2,
                      label=f"{lab}: full-order linearisation")
