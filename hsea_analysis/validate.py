@@ -876,7 +876,8 @@ def _lsim_discrete(M, N, C, U):
 
 def step_comparison(params: Params, controller: str = "C1", *, continuous: bool = True,
                     F0: float | None = None, dF: float | None = None, t_rise: float = 0.05,
-                    t0: float = 0.1, t_final: float = 6.0, **overrides) -> StepComparison:
+                    t0: float = 0.1, t_final: float = 6.0, dt: float | None = None,
+                    substeps: int | None = None, **overrides) -> StepComparison:
     """Small septic force step ``dF`` over ``t_rise`` s at ``t0`` about ``F0``.
 
     Defaults: ``F0 = F_max/2``, ``dF = F_max/100``.  Linear models: the ideal loop
@@ -892,9 +893,10 @@ def step_comparison(params: Params, controller: str = "C1", *, continuous: bool 
     F0 = 0.5 * F_max if F0 is None else float(F0)
     dF = 0.01 * F_max if dF is None else float(dF)
     P, X0 = operating_point(params, controller, F0, **overrides)
-    dt = params.run.dt
+    dt = params.run.dt if dt is None else float(dt)
     ts, logs, S = run_custom(params, controller, P, X0, kind=REF_STEP,
-                             rp=[F0, dF, t0, t_rise], t_final=t_final, continuous=continuous)
+                             rp=[F0, dF, t0, t_rise], t_final=t_final, continuous=continuous,
+                             dt=dt, substeps=substeps)
     if S[0] != 0:
         raise ValueError(f"{controller} step run failed: {_k.STATUS_MESSAGES[S[0]]}")
     t = ts[0]
@@ -1014,6 +1016,7 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
                                  continuous: bool = True, omega=None, F0: float | None = None,
                                  amplitude: float | None = None, min_window: float = 2.0,
                                  settle_factor: float = 12.0, max_transient: float = 40.0,
+                                 dt: float | None = None, substeps: int | None = None,
                                  **overrides) -> FrequencyResponse:
     """Drive the simulator with ``F_r = F0 + a sin(omega t)`` and fit ``F_s`` at ``omega``.
 
@@ -1029,6 +1032,8 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
     settle_factor : float
         Transient discarded: ``settle_factor / sigma`` with ``sigma`` the smallest decay rate of
         the full-order linearisation (capped at ``max_transient`` s).
+    dt, substeps : optional
+        Control period [s] and RK4 steps per period of a sampled run; default ``params.run``.
     **overrides
         Passed to :func:`operating_point` (``D_p``, ``beta_c``, ``d1_on`` ...).
 
@@ -1046,7 +1051,7 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
     w = np.geomspace(0.1, 100.0, 20) if omega is None else np.asarray(omega, float).ravel()
     if np.any(~(w > 0)):
         raise ValueError("omega must be > 0 rad/s")
-    dt = params.run.dt
+    dt = params.run.dt if dt is None else float(dt)
     if not continuous and np.any(w >= math.pi / dt):
         raise ValueError(f"omega must stay below the Nyquist frequency {math.pi / dt:.4g} rad/s")
     P, X0 = operating_point(params, controller, F0, **overrides)
@@ -1078,7 +1083,7 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
     t_final = t_tr + win + 2 * dt
     ts, logs, S = run_custom(params, controller, P, X0, kind=REF_SINE,
                              rp=np.stack([np.full(w.size, F0), np.full(w.size, a), w], 1),
-                             t_final=t_final, continuous=continuous)
+                             t_final=t_final, continuous=continuous, dt=dt, substeps=substeps)
     H = np.full(w.size, np.nan + 0j)
     inner = np.full(w.size, np.nan + 0j)
     rms = np.full(w.size, np.nan)
@@ -1247,9 +1252,11 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                  f"{rho1:.4g} ({'diverges' if rho1 >= 1 else 'stable'}); C1 is compared under "
                  "continuous control.")
     extra = {f"wrong_estimate_sampled_dt={dt:g}": dict(continuous=False)}
+    c1_fast = None
     for f in (0.5, 0.2, 0.1, 0.05):
         if _sampled_rho(params, "C1", F0, dt * f) < 1.0:
             sub = max(1, int(round(params.run.substeps * f)))
+            c1_fast = (dt * f, sub)
             extra[f"wrong_estimate_sampled_dt={dt * f:g}"] = dict(continuous=False, dt=dt * f,
                                                                   substeps=sub)
             notes.append(f"C1 sampled at {dt * f:g} s is stable (linearised spectral radius "
@@ -1262,6 +1269,12 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
     steps = {"C1 continuous": step_comparison(params, "C1", continuous=True)}
     freq = {"C1 continuous": empirical_frequency_response(params, "C1", continuous=True,
                                                           omega=omega)}
+    if c1_fast is not None:
+        lab = f"C1 sampled dt={c1_fast[0]:g}"
+        steps[lab] = step_comparison(params, "C1", continuous=False, dt=c1_fast[0],
+                                     substeps=c1_fast[1])
+        freq[lab] = empirical_frequency_response(params, "C1", continuous=False, omega=omega,
+                                                 dt=c1_fast[0], substeps=c1_fast[1])
     Kx = (params.environment.K_e_rigid,) if K_e_extra is None else tuple(K_e_extra)
     for K in Kx:
         freq[f"C1 continuous K_e={K:.3g}"] = empirical_frequency_response(

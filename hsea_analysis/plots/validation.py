@@ -83,7 +83,7 @@ def _branch(phase_deg, ref_deg):
 
 def bode_figure(res) -> Figure:
     """Empirical F_s/F_r (sine fits) on the linear Bode plots, magnitude and phase."""
-    fig = Figure(figsize=(6.8, 6.0), layout="constrained")
+    fig = Figure(figsize=(6.8, 7.6), layout="constrained")
     axm, axp = fig.subplots(2, 1, sharex=True)
     drawn_ideal = []
     for i, (lab, fr) in enumerate(res.freq.items()):
@@ -113,7 +113,7 @@ def bode_figure(res) -> Figure:
     axp.set_xlabel("omega [rad/s]")
     for ax in (axm, axp):
         ax.grid(True, which="both", lw=0.3)
-    axm.legend(fontsize=7)
+    fig.legend(*axm.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=6.5)
     return fig
 
 
