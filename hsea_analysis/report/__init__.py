@@ -26,7 +26,7 @@ from .html import render_html
 from .jsonout import dumps_summary, to_jsonable, validate_summary
 from .progress import Progress
 from .sections import build_sections, reproducibility_info
-from .stages import Context, ReportError
+from .stages import Context, ReportError, prefetch
 from .typst import compile_pdf, render_typst
 
 __all__ = ["build_report", "ReportError", "OUTPUT_FILES"]
@@ -79,7 +79,7 @@ def _footer(info: dict) -> str:
 
 
 def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True,
-                 cache_dir=None) -> Path:
+                 cache_dir=None, jobs: int | None = None) -> Path:
     """Build the full report of ``params`` into ``out_dir``.
 
     Parameters
@@ -97,6 +97,10 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
         False recomputes every stage (the fresh results are still stored).
     cache_dir : str or Path, optional
         Cache folder; default ``<parent of out_dir>/.hsea_cache`` (git-ignored).
+    jobs : int, optional
+        Processes for the analyses that are not cached (default: the number of CPUs; 1 runs
+        everything in this process).  Independent analyses run side by side; the output is
+        the same for any value.
 
     Returns
     -------
@@ -119,6 +123,7 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
     try:
         with Progress(quiet) as progress:
             ctx = Context(params, cache, progress)
+            prefetch(ctx, (os.cpu_count() or 1) if jobs is None else jobs)
             sections = build_sections(ctx)
             with progress.stage("summary.json"):
                 summary = _summary_json(ctx, sections)

@@ -124,6 +124,18 @@ class Cache:
         self.enabled = enabled
         self.hits: list[str] = []
         self.misses: list[str] = []
+        self.written: list[tuple[str, str]] = []   # (kind, key) stored by this process
+        self._trusted: set[tuple[str, str]] = set()
+
+    def trust(self, entries) -> None:
+        """Read these (kind, key) entries even when disabled: fresh results of this run."""
+        self._trusted.update((k, v) for k, v in entries)
+
+    def has(self, key: str, kind: str = "stage") -> bool:
+        """Whether a usable entry exists (always False when disabled, unless trusted)."""
+        if not self.enabled and (kind, key) not in self._trusted:
+            return False
+        return self._path(key, kind).is_file()
 
     def key(self, stage: str, *parts: str) -> str:
         """Digest of the stage name and its input fingerprints."""
@@ -139,7 +151,7 @@ class Cache:
 
     def get(self, key: str, kind: str = "stage"):
         """``(True, value)`` on a hit, ``(False, None)`` on a miss or an unreadable entry."""
-        if not self.enabled:
+        if not self.enabled and (kind, key) not in self._trusted:
             self.misses.append(key)
             return False, None
         path = self._path(key, kind)
@@ -170,4 +182,5 @@ class Cache:
             os.replace(tmp, path)
         except OSError:
             return False
+        self.written.append((kind, key))
         return True

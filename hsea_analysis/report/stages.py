@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import traceback
+from pathlib import Path
 from dataclasses import dataclass, field
 
 import matplotlib
@@ -126,6 +127,23 @@ class Context:
             self._outcomes[name] = self._run(ANALYSES[name])
         return self._outcomes[name]
 
+    def stage_key(self, name: str) -> str | None:
+        """Cache key of stage ``name`` (None if its module is absent), without running it.
+
+        The key covers the parameters' SI values, the package version, the sources of the
+        module's import closure and the keys of the stages it depends on.
+        """
+        spec = ANALYSES[name]
+        if not _exists(spec.module):
+            return None
+        deps = [f"{d}={self.stage_key(d) or 'absent'}" for d in spec.depends]
+        return self.cache.key(spec.name, self._pfp, module_source_hash(spec.module), *deps)
+
+    def missing(self) -> list[str]:
+        """Stages whose results are not in the cache (they will be computed)."""
+        return [n for n in ANALYSES
+                if (k := self.stage_key(n)) is not None and not self.cache.has(k, kind="data")]
+
     def _absent(self, spec: _Analysis, reason: str) -> Outcome:
         return Outcome(spec.name, False, module=spec.module, reason=reason)
 
@@ -136,9 +154,7 @@ class Context:
             if not _exists(spec.module):
                 st.note("not available")
                 return self._absent(spec, absent)
-            key = self.cache.key(spec.name, self._pfp, module_source_hash(spec.module),
-                                 *(f"{d}={o.key if o.available else 'absent'}"
-                                   for d, o in deps.items()))
+            key = self.stage_key(spec.name)
             hit, data = self.cache.get(key, kind="data")
             if hit:
                 st.note("cached")
@@ -263,3 +279,69 @@ class Context:
                     seen.add(k)
                     out.append(c)
         return out
+
+
+# ----------------------------------------------------------------------------- parallel
+
+
+def _chains(names: list[str]) -> list[list[str]]:
+    """Group stages so that each runs in the same process as the stages it depends on."""
+    chains: list[list[str]] = []
+    placed: dict[str, list[str]] = {}
+    for n in ANALYSES:  # dependency order
+        if n not in names:
+            continue
+        home = next((placed[d] for d in ANALYSES[n].depends if d in placed), None)
+        if home is None:
+            home = []
+            chains.append(home)
+        home.append(n)
+        placed[n] = home
+    return chains
+
+
+def _worker(params, cache_root: str, enabled: bool, chain: list[str]):
+    """Run a chain of stages in a child process; the results reach the parent via the cache.
+
+    Errors are not raised here: the parent then runs the stage itself and reports the error
+    with its full message.
+    """
+    cache = Cache(Path(cache_root), enabled=enabled)
+    from .progress import Progress
+
+    ctx = Context(params, cache, Progress(quiet=True))
+    try:
+        for name in chain:
+            ctx.analysis(name)
+    except BaseException as exc:  # noqa: BLE001 - reported by the parent's own run
+        return cache.written, f"{type(exc).__name__}: {exc}"
+    return cache.written, ""
+
+
+def prefetch(ctx: Context, jobs: int) -> None:
+    """Compute the missing stages in up to ``jobs`` child processes (fork), filling the cache.
+
+    Afterwards :meth:`Context.analysis` finds every stage in the cache (or, if a child
+    failed, recomputes that stage and raises its error).  With ``jobs <= 1`` or fewer than
+    two independent chains of stages to compute, nothing happens.
+    """
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    todo = ctx.missing()
+    chains = _chains(todo)
+    if jobs <= 1 or len(chains) < 2 or "fork" not in mp.get_all_start_methods():
+        return
+    with ctx.progress.stage(f"analyses in {min(jobs, len(chains))} processes: "
+                            f"{', '.join(todo)}") as st:
+        pool = ProcessPoolExecutor(max_workers=min(jobs, len(chains)),
+                                   mp_context=mp.get_context("fork"))
+        try:
+            futures = {pool.submit(_worker, ctx.params, str(ctx.cache.root), ctx.cache.enabled,
+                                   chain): chain for chain in chains}
+            for fut in as_completed(futures):
+                written, err = fut.result()
+                ctx.cache.trust(written)
+                st.note(f"{'+'.join(futures[fut])} {'failed' if err else 'done'}")
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
