@@ -1162,6 +1162,9 @@ class ValidationAnalysis:
         Spectral radius of the 1 kHz sampled C1 linearisation (> 1: diverges).
     c2_paper_sigma : float
         Slowest decay rate of the 1 kHz C2 linearisation at the file's D_p [1/s].
+    amplitude_dependence : dict
+        C1 (continuous) driven at 80 % of F0 against the small-signal drive: magnitude and phase
+        differences and the fit residual (harmonic distortion) per frequency.
     """
 
     params: Params
@@ -1171,6 +1174,7 @@ class ValidationAnalysis:
     notes: list
     c1_sampled_rho: float
     c2_paper_sigma: float
+    amplitude_dependence: dict = field(default_factory=dict)
 
     @property
     def tolerances(self) -> dict:
@@ -1215,6 +1219,7 @@ class ValidationAnalysis:
                       "finite_difference_vs_analytic_rel": fr.fd_vs_analytic_rel, **fr.worst()}
                 for lab, fr in self.freq.items()},
             "tolerances": self.tolerances,
+            "amplitude_dependence": self.amplitude_dependence,
             "c1_sampled_spectral_radius": self.c1_sampled_rho,
             "c2_paper_D_p_decay_rate_1_s": self.c2_paper_sigma,
             "notes": list(self.notes),
@@ -1275,6 +1280,19 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                                      substeps=c1_fast[1])
         freq[lab] = empirical_frequency_response(params, "C1", continuous=False, omega=omega,
                                                  dt=c1_fast[0], substeps=c1_fast[1])
+    # amplitude dependence: the same drive at 80 % of F0 (large signal) at a few frequencies
+    base = freq["C1 continuous"]
+    pick = np.unique(np.linspace(0, base.omega.size - 1, 6).round().astype(int))
+    big = empirical_frequency_response(params, "C1", continuous=True, omega=base.omega[pick],
+                                       amplitude=0.8 * F0)
+    amp = {"amplitude_small_N": base.amplitude, "amplitude_large_N": big.amplitude,
+           "omega_rad_s": big.omega.tolist(),
+           "d_mag_db_large_vs_small": (20 * np.log10(np.abs(big.H_sim / base.H_sim[pick]))
+                                       ).tolist(),
+           "d_phase_deg_large_vs_small": _wrap_deg(np.degrees(np.angle(big.H_sim
+                                                                       / base.H_sim[pick]))
+                                                   ).tolist(),
+           "fit_rms_rel_large": big.fit_rms.tolist()}
     Kx = (params.environment.K_e_rigid,) if K_e_extra is None else tuple(K_e_extra)
     for K in Kx:
         freq[f"C1 continuous K_e={K:.3g}"] = empirical_frequency_response(
@@ -1314,7 +1332,7 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                 ess[lab] = ess_sweep(params, "C2", continuous=False, n=n_K_e,
                                      t_final=ref.t_start + ref.t_rise + min(120.0, 12.0 / s_min)
                                      + 1.0, residual_cases=True, stroke_fraction=0.7, **ov)
-    return ValidationAnalysis(params, ess, steps, freq, notes, rho1, sig2)
+    return ValidationAnalysis(params, ess, steps, freq, notes, rho1, sig2, amp)
 
 
 def _fmt(v, spec=".3g"):
@@ -1453,6 +1471,17 @@ def _check_step(a: ValidationAnalysis) -> Check:
         section="validation")
 
 
+def _amp_text(a: ValidationAnalysis) -> str:
+    d = a.amplitude_dependence
+    if not d:
+        return ""
+    m = max(abs(x) for x in d["d_mag_db_large_vs_small"])
+    ph = max(abs(x) for x in d["d_phase_deg_large_vs_small"])
+    return (f"Driven at {d['amplitude_large_N']:g} N instead of {d['amplitude_small_N']:g} N the "
+            f"response changes by at most {_fmt(m)} dB and {_fmt(ph)} deg (fit residual up to "
+            f"{_fmt(max(d['fit_rms_rel_large']))} of the amplitude). ")
+
+
 def _check_freq(a: ValidationAnalysis) -> Check:
     fr = a.freq["C1 continuous"]
     w = fr.worst()
@@ -1482,7 +1511,7 @@ def _check_freq(a: ValidationAnalysis) -> Check:
                   f"{_fmt(w['max_abs_d_phase_deg_full_order'])} deg. Resonance peak "
                   f"{_fmt(pk['mag_db_sim'] if pk else None)} dB near "
                   f"{_fmt(pk['omega_rad_s'] if pk else None)} rad/s. Tolerances "
-                  f"{FREQ_TOL_DB:g} dB, {FREQ_TOL_DEG:g} deg. " + "; ".join(more)),
+                  f"{FREQ_TOL_DB:g} dB, {FREQ_TOL_DEG:g} deg. " + _amp_text(a) + "; ".join(more)),
         consequence=("The linear Bode plot of the ideal loop is the measured frequency response "
                      "of C1 (continuous control) to within the tolerances; it has a resonance "
                      "peak of F_s over F_r that the paper's time responses do not show."

@@ -207,3 +207,13 @@ def test_finite_difference_model_matches_analytic_linearisation(p):
         assert np.max(np.abs(L.A - fo.A)) <= 1e-8 * np.max(np.abs(L.A))
         H = L.frequency_response(w)[:, 0]
         assert np.max(np.abs(fo.response(w) - H) / np.abs(H)) <= 1e-5
+
+
+def test_c1_continuous_loop_is_amplitude_independent(p):
+    """The DRC cancels the hydraulic nonlinearity exactly (alpha, beta, phi all scale with the
+    bulk modulus, so even the plant/controller mismatch leaves a linear loop): a 40 N sine gives
+    the same F_s/F_r as a 1 N one, to rounding."""
+    w = [1.0, 20.0]
+    small = v.empirical_frequency_response(p, "C1", omega=w, min_window=1.0)
+    big = v.empirical_frequency_response(p, "C1", omega=w, min_window=1.0, amplitude=40.0)
+    assert np.max(np.abs(big.H_sim / small.H_sim - 1.0)) <= 1e-9
