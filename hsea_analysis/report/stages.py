@@ -284,6 +284,9 @@ class Context:
 # ----------------------------------------------------------------------------- parallel
 
 
+_COST_ORDER = ("validation", "simulation", "lmi", "frequency", "ledger")
+
+
 def _chains(names: list[str]) -> list[list[str]]:
     """Group stages so that each runs in the same process as the stages it depends on."""
     chains: list[list[str]] = []
@@ -329,7 +332,10 @@ def prefetch(ctx: Context, jobs: int) -> None:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     todo = ctx.missing()
-    chains = _chains(todo)
+    # longest first (typical costs on the paper's parameters: validation >> simulation + lmi
+    # > frequency > ledger), so the long chain never starts last
+    chains = sorted(_chains(todo), key=lambda c: min(_COST_ORDER.index(n) if n in _COST_ORDER
+                                                    else len(_COST_ORDER) for n in c))
     if jobs <= 1 or len(chains) < 2 or "fork" not in mp.get_all_start_methods():
         return
     with ctx.progress.stage(f"analyses in {min(jobs, len(chains))} processes: "

@@ -123,7 +123,7 @@ def _cell(c: Cell, images: MathImages, width_pt: float) -> str:
                 f"{typst_string(_breakable(c.text))})]")
     if c.style in _STYLE_TEXT:
         return f"[#text(fill: {_STYLE_TEXT[c.style]}, weight: \"bold\", {typst_string(c.text)})]"
-    return _t(c.text)
+    return _t(c.text.replace("_", "_\u200b"))  # long identifiers may break after "_"
 
 
 def _table(t: Table, images: MathImages) -> str:
