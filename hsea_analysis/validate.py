@@ -22,11 +22,20 @@ tracks the paper's ramp only), so this module has its own compiled time loop; it
 simulator's compiled plant and control laws (:mod:`hsea_analysis._sim_kernel`) unchanged and is
 checked against :func:`hsea_analysis.simulate.simulate` on the paper's ramp.
 
-The full-order linearisation here differentiates the same compiled plant and laws numerically
-(central differences) with respect to the state **and** to the reference ``(F_r, F_r', F_r'',
-F_r''')``, which the DRC uses through ``x_c'''``; it is what :mod:`hsea_analysis.linearize` would
-give when that lands (``frequency.numeric_full_order`` gives the same closed-loop matrix but no
-reference input).
+The full-order linear model is :func:`hsea_analysis.linearize.full_order_loop` (analytic,
+sympy-generated Jacobians) for continuous control where it applies (C1, C2).  For the sampled
+loop this module linearises the same compiled plant and laws numerically
+(:func:`full_order_model`: central differences with respect to the state **and** to the
+reference ``(F_r, F_r', F_r'', F_r''')``, which the DRC uses through ``x_c'''``), and discretises
+it as the simulator runs it (ZOH on ``w_p``, forward-Euler controller states); the two
+linearisations are cross-checked in the tests.
+
+Finding recorded by the amplitude check: under continuous control the C1 loop is *exactly*
+linear from ``F_r`` to ``F_s``: ``alpha``, ``beta`` and ``phi`` all scale with ``beta_e`` and
+share the volume dependence, so with ``r = beta_p/beta_c`` the plant gets
+``F_1' = r (xdot_5eq - k z3)`` at any piston position, and ``z3' = (r - 1) xdot_5eq - r k z3``
+with ``x_5eq`` linear in the states and the reference; its measured response does not depend
+on the drive amplitude.
 """
 
 from __future__ import annotations
@@ -50,6 +59,10 @@ __all__ = [
     "operating_point",
     "FullOrderModel",
     "full_order_model",
+    "best_pid_displacement",
+    "REF_SINE",
+    "REF_STEP",
+    "REF_PAPER",
     "EssSweep",
     "ess_sweep",
     "StepComparison",
