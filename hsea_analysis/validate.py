@@ -802,7 +802,10 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                       "mean_E_sim_N": float(np.mean(E[last])) if S[0] == 0 else math.nan,
                       "mean_abs_E_sim_N": float(np.mean(np.abs(E[last]))) if S[0] == 0
                       else math.nan,
-                      "batch_mean_abs_E_N": float(cases["wrong_estimate"]["sim_abs"][i])})
+                      "batch_mean_abs_E_N": float(cases["wrong_estimate"]["sim_abs"][i]),
+                      "max_abs_x_cyl_minus_x_c_m": float(np.max(np.abs(logs[0][:, 1]
+                                                                       - logs[0][:, 2]))),
+                      "max_abs_x_c_m": float(np.max(np.abs(logs[0][:, 2])))})
     mode = "continuous" if continuous else f"sampled dt={dt or params.run.dt:g} s"
     Kd = np.geomspace(min(K[0], K_off[0]), K[-1], 300)
     dense = {"K_e": Kd, "wrong_estimate": ess_formula(params, Kd, Kh),
@@ -1436,6 +1439,11 @@ def _check_prop1(a: ValidationAnalysis) -> Check:
         else math.nan
     ok = s["prop1_ratio"] <= PROP1_TOL and inner_db <= FREQ_TOL_DB and inner_deg <= FREQ_TOL_DEG
     others = []
+    sg = [x for x in a.ess["C1 continuous"].signs if math.isfinite(x["max_abs_x_c_m"])]
+    if sg:
+        rmax = max(x["max_abs_x_cyl_minus_x_c_m"] / x["max_abs_x_c_m"] for x in sg)
+        others.append(f"the paper's {a.params.reference.F_max:g} N ramp (C1 continuous, "
+                      f"{len(sg)} K_e): max |x_cyl - x_c| / max |x_c| = {_fmt(rmax)}")
     for lab, st in a.steps.items():
         if lab != "C1 continuous":
             others.append(f"{lab}: step ratio {_fmt(st.metrics()['prop1_ratio'])}")
