@@ -36,6 +36,7 @@ from hsea_analysis.simulate import (_python_plant, reference_run, scenario_setup
                                     simulate_batch)
 
 CTRL, SCEN = "C1", "adaptive"
+ACCURACY_N = 1e-4  # target max |dF_e| against the tight reference
 
 
 def _closed_loop(params):
@@ -90,26 +91,33 @@ def main(argv=None):
                     f"{1 / dt:g} Hz", "reference": {"method": "solve_ivp DOP853 rtol=atol=1e-12",
                                                      "time_s": t_ref}}
 
-    # python-control
+    # python-control and scipy: the loosest tolerance that meets the accuracy target, so that
+    # all tools are compared at (at least) the same accuracy
     sysnl = ct.nlsys(lambda t, x, u, p: f(t, x), None, states=len(X0), inputs=0, outputs=None,
                      name="hsea_c1")
-    tol = dict(rtol=1e-8, atol=1e-10)
 
-    def run_pc():
+    def run_pc(tol):
         resp = ct.input_output_response(sysnl, T, 0, X0, solve_ivp_method="RK45",
                                         solve_ivp_kwargs=tol)
         return resp.states.T
 
-    t_pc, ts_pc, X_pc = _median_time(run_pc, slow_rep)
-    out["python_control"] = {"median_s": t_pc, "times_s": ts_pc, "method": "RK45", **tol,
-                             "max_abs_dF_e_N": float(np.max(np.abs(_F_e(X_pc, P) - Fe_ref)))}
-
-    def run_sp():
+    def run_sp(tol):
         return solve_ivp(f, (0, t_final), X0, method="DOP853", t_eval=T, **tol).y.T
 
-    t_sp, ts_sp, X_sp = _median_time(run_sp, slow_rep)
-    out["solve_ivp"] = {"median_s": t_sp, "times_s": ts_sp, "method": "DOP853", **tol,
-                        "max_abs_dF_e_N": float(np.max(np.abs(_F_e(X_sp, P) - Fe_ref)))}
+    for key, runner, method in (("python_control", run_pc, "RK45"),
+                                ("solve_ivp", run_sp, "DOP853")):
+        tried = []
+        for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
+            tol = dict(rtol=rtol, atol=rtol * 1e-2)
+            t_x, ts_x, X_x = _median_time(lambda: runner(tol), slow_rep)
+            err = float(np.max(np.abs(_F_e(X_x, P) - Fe_ref)))
+            tried.append({"rtol": rtol, "atol": rtol * 1e-2, "median_s": t_x, "times_s": ts_x,
+                          "max_abs_dF_e_N": err})
+            if err <= ACCURACY_N:
+                break
+        out[key] = {"method": method, **tried[-1], "tried": tried}
+    t_pc = out["python_control"]["median_s"]
+    t_sp = out["solve_ivp"]["median_s"]
 
     hs = {}
     for sub in (2, params.run.substeps):
@@ -150,7 +158,7 @@ def main(argv=None):
         simulate_batch(pp, ctrl, SCEN, values={"K_e": Ke[:2]}, t_final=0.01, **kw)
         t_b, ts_b, b = _median_time(
             lambda: simulate_batch(pp, ctrl, SCEN, values={"K_e": Ke}, **kw),
-            1 if a.quick else 3)
+            1 if (a.quick or kw.get("continuous")) else 3)
         sweeps[label] = {"median_s": t_b, "times_s": ts_b, "failed_runs": int(b.failed.sum())}
     out["sweeps_1000_K_e"] = sweeps
     out["sweep_1000_s"] = sweeps["C1_sampled_k2_5000"]["median_s"]

@@ -20,9 +20,11 @@ def hydraulics(x_cyl, beta, P):
     V1 = P[V_A0] + P[A1] * x_cyl
     V2 = P[V_B0] - P[A2] * x_cyl
     if P[FORM_P] == 0.0:
-        a = beta * P[D_P] * (P[A1] / V1 + P[A2] / V2)
-        b = -beta * (P[A1] * P[A1] / V1 + P[A2] * P[A2] / V2)
-        f = -beta * P[L_P] * (1.0 / V1 + 1.0 / V2)
+        iv1 = 1.0 / V1
+        iv2 = 1.0 / V2
+        a = beta * P[D_P] * (P[A1] * iv1 + P[A2] * iv2)
+        b = -beta * (P[A1] * P[A1] * iv1 + P[A2] * P[A2] * iv2)
+        f = -beta * P[L_P] * (iv1 + iv2)
     else:
         a = (V1 / P[A1] + V2 / P[A2]) * beta * P[D_P]
         b = (P[A1] * P[A1] / V1 + P[A2] * P[A2] / V2) * beta
