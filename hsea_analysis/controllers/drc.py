@@ -70,12 +70,7 @@ def law(t, x, c, r, fe, P, cdot):
     vp = c[VP]
     E, Edot = force_error(x, r, P)
     xp1, xp2, xp3 = impedance_rates(E, Edot, xp, vp, P)
-    cdot[XP] = xp1
-    cdot[VP] = xp2
-    cdot[INTEG] = 0.0
     dK, dB = estimator_rates(x, fe[0], c[KHAT], c[BHAT], P)
-    cdot[KHAT] = dK
-    cdot[BHAT] = dB
     Kes = series_stiffness(c[KHAT], P)
     z1, z2, x5eq, xdot5eq = drc_terms(x, xp, vp, r, Kes, P)
     alpha, beta, phi = hydraulics(x[1], P[BETA_C], P)
@@ -83,4 +78,11 @@ def law(t, x, c, r, fe, P, cdot):
     wa = -beta * x[3] - phi * x[4] + xdot5eq
     if P[DRC_VARIANT] == 1.0:
         wa -= z2 / P[M_CYL]
-    return (wa - P[K3] * z3 - robust_gain(P) * z3) / alpha
+    w = (wa - P[K3] * z3 - robust_gain(P) * z3) / alpha
+    # stores last: a store into cdot may alias P, x or c and would force their reloads
+    cdot[XP] = xp1
+    cdot[VP] = xp2
+    cdot[INTEG] = 0.0
+    cdot[KHAT] = dK
+    cdot[BHAT] = dB
+    return w

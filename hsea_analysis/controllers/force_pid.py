@@ -17,12 +17,13 @@ def law(t, x, c, r, fe, P, cdot):
     ``sign = +1`` is the printed law, ``-1`` the stabilising one; ``e'`` uses the measured
     ``F_e'`` (``fe[1]``).  Same call shape as :func:`hsea_analysis.controllers.drc.law`.
     """
-    cdot[XP] = 0.0
-    cdot[VP] = 0.0
     dK, dB = estimator_rates(x, fe[0], c[KHAT], c[BHAT], P)
-    cdot[KHAT] = dK
-    cdot[BHAT] = dB
     e = fe[0] - r[0]
     ed = fe[1] - r[1]
+    w = P[SIGN3] * (P[KP3] * e + P[KI3] * c[INTEG] + P[KD3] * ed)
+    cdot[XP] = 0.0
+    cdot[VP] = 0.0
     cdot[INTEG] = e
-    return P[SIGN3] * (P[KP3] * e + P[KI3] * c[INTEG] + P[KD3] * ed)
+    cdot[KHAT] = dK
+    cdot[BHAT] = dB
+    return w

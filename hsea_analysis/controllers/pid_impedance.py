@@ -28,12 +28,12 @@ def law(t, x, c, r, fe, P, cdot):
     """C2 pump speed [rad/s]; same call shape as :func:`hsea_analysis.controllers.drc.law`."""
     E, Edot = force_error(x, r, P)
     xp1, xp2, _ = impedance_rates(E, Edot, c[XP], c[VP], P)
-    cdot[XP] = xp1
-    cdot[VP] = xp2
     dK, dB = estimator_rates(x, fe[0], c[KHAT], c[BHAT], P)
-    cdot[KHAT] = dK
-    cdot[BHAT] = dB
     xr, xr1, _, _ = reference_position(r, c[KHAT], P)
     w, e = position_pid(x, c[INTEG], xr + c[XP], xr1 + c[VP], P)
+    cdot[XP] = xp1
+    cdot[VP] = xp2
     cdot[INTEG] = e
+    cdot[KHAT] = dK
+    cdot[BHAT] = dB
     return w

@@ -14,12 +14,12 @@ __all__ = ["law"]
 @njit(cache=True, inline="always")
 def law(t, x, c, r, fe, P, cdot):
     """C4 pump speed [rad/s]; same call shape as :func:`hsea_analysis.controllers.drc.law`."""
-    cdot[XP] = 0.0
-    cdot[VP] = 0.0
     dK, dB = estimator_rates(x, fe[0], c[KHAT], c[BHAT], P)
-    cdot[KHAT] = dK
-    cdot[BHAT] = dB
     xr, xr1, _, _ = reference_position(r, c[KHAT], P)
     w, e = position_pid(x, c[INTEG], xr, xr1, P)
+    cdot[XP] = 0.0
+    cdot[VP] = 0.0
     cdot[INTEG] = e
+    cdot[KHAT] = dK
+    cdot[BHAT] = dB
     return w
