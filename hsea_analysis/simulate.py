@@ -678,6 +678,16 @@ def analyse(params: Params, *, t_final: float | None = None) -> SimulationAnalys
                           "beta_p": _ranges(bp_grid, np.array(lin["beta_p"]) < 1),
                           "dt": _ranges(dts, np.array(lin["dt"]) < 1)},
         "operating_point": {"F_op_N": F_lin, "K_e_N_per_m": K_r}}
+    import control as ct
+
+    from .linearize import full_order_loop
+
+    L = full_order_loop(params, "C1", K_e=K_r, F_op=F_lin)
+    gm, pm, _, w_pc, w_gc, _ = ct.stability_margins(ct.ss(L.loop_A, L.loop_B, L.loop_C,
+                                                          L.loop_D))
+    sweeps["linear_sampled/C1/rigid"].update(
+        continuous_loop_crossover_rad_s=float(w_gc), continuous_loop_phase_margin_deg=float(pm),
+        continuous_loop_gain_margin=float(gm), nyquist_rad_s=math.pi / params.run.dt)
     sign_runs = {}
     for sign in (1.0, -1.0):
         p2 = params.replace("pid_position", sign=sign)

@@ -196,7 +196,11 @@ def _drc_gains(an):
                f" at the paper's gains (dominant eigenvalue {dom[0]:.4g}{dom[1]:+.3g}j: a "
                f"sample-to-sample sign flip, the loop gain too high for the period); |z| < 1 for "
                f"k2 in {lin['stable_ranges']['k2']}, plant beta_e in "
-               f"{lin['stable_ranges']['beta_p']}, dt in {lin['stable_ranges']['dt']}")
+               f"{lin['stable_ranges']['beta_p']}, dt in {lin['stable_ranges']['dt']}"
+               f" | continuous loop broken at w_p: gain crossover "
+               f"{lin['continuous_loop_crossover_rad_s']:.4g} rad/s above the Nyquist frequency "
+               f"pi/dt = {lin['nyquist_rad_s']:.4g} rad/s (phase margin "
+               f"{lin['continuous_loop_phase_margin_deg']:.3g} deg)")
     return Check(
         id="sim-drc-gains-sampled", equations=(36,), section="simulation",
         claim="the DRC gains (36) give the tracking of Figs. 4-10 with the 0.001 s sample time "
