@@ -18,7 +18,8 @@ from .controllers._layout import (A1, A2, B_CYL, B_E, BETA_P, D_P, FORM_P, L_P, 
                                   D1_T0, F_DIV, K_E, K_E_FINAL, K_S, KHAT, M_CYL, M_LOAD, NC,
                                   T_SWITCH, X_E, X_LIM1, X_LIM2, XP)
 
-__all__ = ["STATUS_MESSAGES", "plant_rhs", "control", "run", "batch", "N_METRICS", "METRIC_NAMES"]
+__all__ = ["STATUS_MESSAGES", "METRIC_NAMES", "N_METRICS", "stiffness", "d1", "d1_table", "plant_rhs",
+           "plant_rhs_d", "measure", "control", "reference", "run", "batch", "batch_soa"]
 
 STATUS_MESSAGES = ("ok", "piston end-stop |x_cyl| >= x_lim1 (6)-(7)",
                    "load end-stop |x_load| >= x_lim2 (6)", "non-finite state (NaN/inf)",
@@ -163,24 +164,9 @@ def d1_table(P, dt, n, substeps):
 
 
 @njit(cache=True)
-def _aug_rhs(ctrl, t, X, P, out, r, fe, cdot, xd):
-    """Continuous control: derivative of the augmented state ``(x, c)``; returns ``w_p``."""
-    x = X[:5]
-    c = X[5:]
-    reference(t, P, r)
-    measure(t, x, P, fe)
-    w = control(ctrl, t, x, c, r, fe, P, cdot)
-    plant_rhs(t, x, w, P, xd)
-    for i in range(5):
-        out[i] = xd[i]
-    for i in range(NC):
-        out[5 + i] = cdot[i]
-    return w
-
-
-@njit(cache=True)
 def _aug_rhs2(ctrl, t, x, c, dist, P, pc, out, r, fe, cdot, xd):
-    """:func:`_aug_rhs` on views ``x``, ``c`` with tabulated d1 and the scalar plant."""
+    """Continuous control: rates of the augmented state ``(x, c)`` (views) into ``out``; returns
+    ``w_p``.  ``dist`` is the tabulated d1; the derived hydraulics use the scalar plant."""
     reference(t, P, r)
     measure(t, x, P, fe)
     w = control(ctrl, t, x, c, r, fe, P, cdot)

@@ -164,3 +164,13 @@ def test_analysis_summary_and_verdicts_follow_from_the_traces():
     pr = an.sign_runs[("C4", 1.0)]
     assert (checks["sim-eq37-error-sign"].verdict == "erratum") == (
         pr.failed and not an.sign_runs[("C4", -1.0)].failed)
+    # figures: a failed run is drawn and labelled as failed, never dropped
+    from hsea_analysis.plots.simulation import figures
+
+    figs = figures(an)
+    assert len({slug for slug, _, _ in figs}) == len(figs) >= 9
+    fig = dict((slug, f) for slug, _, f in figs)["sim-rigid-force-sampled-paper"]
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    for c in ("C1", "C2", "C3", "C4"):
+        failed = an.runs[("sampled", "rigid", c)].failed
+        assert any(lab.startswith(c) and (("FAILED" in lab) == failed) for lab in labels), labels
