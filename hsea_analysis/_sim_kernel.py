@@ -18,8 +18,9 @@ from .controllers._layout import (A1, A2, B_CYL, B_E, BETA_P, D_P, FORM_P, L_P, 
                                   D1_T0, F_DIV, K_E, K_E_FINAL, K_S, KHAT, M_CYL, M_LOAD, NC,
                                   T_SWITCH, X_E, X_LIM1, X_LIM2, XP)
 
-__all__ = ["STATUS_MESSAGES", "METRIC_NAMES", "N_METRICS", "stiffness", "d1", "d1_table", "plant_rhs",
-           "plant_rhs_d", "measure", "control", "reference", "run", "batch", "batch_soa"]
+__all__ = ["STATUS_MESSAGES", "METRIC_NAMES", "N_METRICS", "stiffness", "d1", "d1_table",
+           "plant_rhs", "plant_rhs_d", "measure", "control", "reference", "run", "batch",
+           "batch_soa"]
 
 STATUS_MESSAGES = ("ok", "piston end-stop |x_cyl| >= x_lim1 (6)-(7)",
                    "load end-stop |x_load| >= x_lim2 (6)", "non-finite state (NaN/inf)",
@@ -163,7 +164,7 @@ def d1_table(P, dt, n, substeps):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _aug_rhs2(ctrl, t, x, c, dist, P, pc, out, r, fe, cdot, xd):
     """Continuous control: rates of the augmented state ``(x, c)`` (views) into ``out``; returns
     ``w_p``.  ``dist`` is the tabulated d1; the derived hydraulics use the scalar plant."""
@@ -279,17 +280,23 @@ def run(ctrl, P, X0, dt, n, substeps, continuous, T, XL, WL, M, fail):
             for j in range(substeps):
                 ts = t + j * h
                 base = 2 * (k * substeps + j)
-                da, dm, de = dtab[base], dtab[base + 1], dtab[base + 2]
-                _aug_rhs2(ctrl, ts, Xv, Cv, da, P, pc, k1, r, fe, cdot, xd)
                 for i in range(nx):
-                    Xs[i] = X[i] + 0.5 * h * k1[i]
-                _aug_rhs2(ctrl, ts + 0.5 * h, Xsv, Csv, dm, P, pc, k2, r, fe, cdot, xd)
-                for i in range(nx):
-                    Xs[i] = X[i] + 0.5 * h * k2[i]
-                _aug_rhs2(ctrl, ts + 0.5 * h, Xsv, Csv, dm, P, pc, k3, r, fe, cdot, xd)
-                for i in range(nx):
-                    Xs[i] = X[i] + h * k3[i]
-                _aug_rhs2(ctrl, ts + h, Xsv, Csv, de, P, pc, k4, r, fe, cdot, xd)
+                    Xs[i] = X[i]
+                # one call site for the (inlined) law: the four RK4 stages in a loop
+                for st in range(4):
+                    if st == 0:
+                        tt, dd, kk = ts, dtab[base], k1
+                    elif st == 1:
+                        tt, dd, kk = ts + 0.5 * h, dtab[base + 1], k2
+                    elif st == 2:
+                        tt, dd, kk = ts + 0.5 * h, dtab[base + 1], k3
+                    else:
+                        tt, dd, kk = ts + h, dtab[base + 2], k4
+                    _aug_rhs2(ctrl, tt, Xsv, Csv, dd, P, pc, kk, r, fe, cdot, xd)
+                    a = h if st == 2 else 0.5 * h
+                    if st < 3:
+                        for i in range(nx):
+                            Xs[i] = X[i] + a * kk[i]
                 for i in range(nx):
                     X[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                 status = _status(X, P)
