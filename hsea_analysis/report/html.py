@@ -36,7 +36,7 @@ figcaption{font-size:.9rem;color:#333}
 .check{border:1px solid #ccc;border-radius:4px;padding:.4rem .8rem;margin:.8rem 0}
 .check h4{margin:.2rem 0}.check .pd{display:grid;grid-template-columns:1fr 1fr;gap:.6rem}
 .check .pd div{overflow-x:auto}.small{font-size:.85rem;color:#444}
-code.latex{font-size:.8rem}nav ol{columns:2}footer{margin-top:3rem;font-size:.85rem;color:#444}
+code.latex{font-size:.8rem}.lead{font-size:1.1rem;font-weight:bold}nav ol{columns:2}footer{margin-top:3rem;font-size:.85rem;color:#444}
 """
 
 

@@ -257,6 +257,13 @@ def section_summary(ctx: Context) -> Section:
     for c in checks:
         counts[c.verdict] += 1
         errors += bool(c.error)
+    marks = [verdict_mark(c)[0] for c in checks]
+    blocks.insert(0, Para(
+        f"Of {len(checks)} claims checked: {marks.count('[Re]')} replicated [Re], "
+        f"{marks.count('[¬Re]')} not replicated [¬Re] ({counts['erratum']} errata, "
+        f"{counts['gap']} gaps in the argument, {counts['not-reproduced']} simulation claims "
+        f"not reproduced), {marks.count('[?]')} untestable"
+        f"{f', {errors} could not be computed' if errors else ''}.", style="lead"))
     count_rows = [(Cell(v), Cell(_MARKS[v][0], style=_MARKS[v][1]), Cell(str(counts[v])),
                    Cell(_MARKS[v][2])) for v in VERDICTS]
     if errors:

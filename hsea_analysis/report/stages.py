@@ -118,6 +118,7 @@ class Context:
         self.cache = cache
         self.progress = progress
         self._outcomes: dict[str, Outcome] = {}
+        self._keys: dict[str, str | None] = {}
         self._pfp = params_fingerprint(params)
 
     # ------------------------------------------------------------------ analyses
@@ -133,11 +134,15 @@ class Context:
         The key covers the parameters' SI values, the package version, the sources of the
         module's import closure and the keys of the stages it depends on.
         """
-        spec = ANALYSES[name]
-        if not _exists(spec.module):
-            return None
-        deps = [f"{d}={self.stage_key(d) or 'absent'}" for d in spec.depends]
-        return self.cache.key(spec.name, self._pfp, module_source_hash(spec.module), *deps)
+        if name not in self._keys:  # fixed for the run: the code as it was at its start
+            spec = ANALYSES[name]
+            if not _exists(spec.module):
+                self._keys[name] = None
+            else:
+                deps = [f"{d}={self.stage_key(d) or 'absent'}" for d in spec.depends]
+                self._keys[name] = self.cache.key(spec.name, self._pfp,
+                                                  module_source_hash(spec.module), *deps)
+        return self._keys[name]
 
     def missing(self) -> list[str]:
         """Stages whose results are not in the cache (they will be computed)."""
@@ -303,7 +308,7 @@ def _chains(names: list[str]) -> list[list[str]]:
     return chains
 
 
-def _worker(params, cache_root: str, enabled: bool, chain: list[str]):
+def _worker(params, cache_root: str, enabled: bool, chain: list[str], keys: dict):
     """Run a chain of stages in a child process; the results reach the parent via the cache.
 
     Errors are not raised here: the parent then runs the stage itself and reports the error
@@ -313,6 +318,7 @@ def _worker(params, cache_root: str, enabled: bool, chain: list[str]):
     from .progress import Progress
 
     ctx = Context(params, cache, Progress(quiet=True))
+    ctx._keys.update(keys)  # the parent's keys, so both agree even if a file changes meanwhile
     try:
         for name in chain:
             ctx.analysis(name)
@@ -344,7 +350,7 @@ def prefetch(ctx: Context, jobs: int) -> None:
                                    mp_context=mp.get_context("fork"))
         try:
             futures = {pool.submit(_worker, ctx.params, str(ctx.cache.root), ctx.cache.enabled,
-                                   chain): chain for chain in chains}
+                                   chain, dict(ctx._keys)): chain for chain in chains}
             for fut in as_completed(futures):
                 written, err = fut.result()
                 ctx.cache.trust(written)

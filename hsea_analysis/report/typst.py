@@ -177,6 +177,8 @@ def _block(b, images: MathImages, figdir: Path, counter: list[int]) -> str:
     if isinstance(b, Heading):
         return f"#heading(level: {min(max(b.level, 2), 4)}, {_t(b.text)})"
     if isinstance(b, Para):
+        if b.style == "lead":
+            return f"#text(weight: \"bold\", size: 11pt, {typst_string(b.text)})"
         size = ", size: 8.5pt" if b.style == "small" else ""
         return f"#text({typst_string(b.text)}{size})" if size else f"#{typst_string(b.text)}"
     if isinstance(b, Notice):
