@@ -327,6 +327,26 @@ def test_failing_analysis_leaves_old_report(report, summary, tmp_path, cache_dir
             with pytest.raises(ReportError, match=f"'{name}' analysis failed.*synthetic"):
                 build_report(paper_params(), out, quiet=True, cache_dir=cache_dir)
         assert _snapshot(out) == before, name
+    # Ctrl-C inside analyses, in this process (jobs=1) and in worker processes (jobs=2: two
+    # uncached analyses, so two workers)
+    targets = [stages.ANALYSES[n] for n in names[:2]]
+    out = tmp_path / f"out-{names[0]}"
+    before = _snapshot(out)
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    for jobs in (1, 2):
+        with monkeypatch.context() as m:
+            m.setattr(stages, "module_source_hash",
+                      lambda *mods, _r=stages.module_source_hash:
+                      "forced-miss" if any(t.module in mods for t in targets) else _r(*mods))
+            for t in targets:
+                m.setattr(importlib.import_module(t.module), t.call, interrupted)
+            with pytest.raises(KeyboardInterrupt):
+                build_report(paper_params(), out, quiet=True, cache_dir=cache_dir, jobs=jobs)
+        assert _snapshot(out) == before
+    assert [p for p in tmp_path.iterdir() if ".tmp-" in p.name] == []
 
 
 def test_keyboard_interrupt_during_pdf_leaves_old_report(report, tmp_path, cache_dir,
