@@ -443,7 +443,13 @@ def test_cache_roundtrip_and_disabled(tmp_path):
     assert c.get(k) == (True, {"x": [1.0, 2.0]})
     assert c.key("stage", "b") != k
     off = Cache(tmp_path, enabled=False)
-    assert off.get(k) == (False, None)
+    assert off.get(k) == (False, None) and not off.has(k)
+    # --no-cache: only entries written during this run (e.g. by a worker process) are read
+    k2 = off.key("stage", "fresh")
+    assert off.put(k2, 3) and off.written == [("stage", k2)]
+    assert off.get(k2) == (False, None)
+    off.trust(off.written)
+    assert off.get(k2) == (True, 3) and off.get(k) == (False, None)
     (tmp_path / "stage" / f"{k}.pkl").write_bytes(b"not a pickle")
     assert c.get(k) == (False, None)  # corrupt entry: recomputed, not trusted
 
