@@ -217,7 +217,6 @@ def run(ctrl, P, X0, dt, n, substeps, continuous, T, XL, WL, M, fail):
     :data:`STATUS_MESSAGES`) and the sample index; ``(0, n)`` on success.
     """
     nx = 5 + NC
-    log = T.shape[0] == n + 1
     X = X0.copy()
     k1 = np.empty(nx)
     k2 = np.empty(nx)
@@ -228,9 +227,24 @@ def run(ctrl, P, X0, dt, n, substeps, continuous, T, XL, WL, M, fail):
     fe = np.empty(2)
     cdot = np.zeros(NC)
     xd = np.empty(5)
-    h = dt / substeps
     dtab = d1_table(P, dt, n, substeps)
     pc = plant_consts(P) if P[FORM_P] == 0.0 else plant_consts_dummy()
+    return _run_loop(ctrl, P, X, dt, n, substeps, continuous, T, XL, WL, M, fail, k1, k2, k3,
+                     k4, Xs, r, fe, cdot, xd, dtab, pc)
+
+
+@njit(cache=True, _nrt=False)
+def _run_loop(ctrl, P, X, dt, n, substeps, continuous, T, XL, WL, M, fail, k1, k2, k3, k4, Xs,
+              r, fe, cdot, xd, dtab, pc):
+    """The time loop of :func:`run` on its preallocated work arrays.
+
+    Compiled without numba's reference counting (``_nrt=False``): nothing is allocated here,
+    and with it every array view handed to the inlined laws cost two atomic updates of a shared
+    counter (about half of the run time).
+    """
+    nx = 5 + NC
+    log = T.shape[0] == n + 1
+    h = dt / substeps
     Xv = X[:5]
     Cv = X[5:]
     Xsv = Xs[:5]
