@@ -131,32 +131,56 @@ def _rows_table(rows: list, caption: str) -> list:
     return blocks
 
 
-def _columnar(obj: dict) -> list[str]:
-    """Keys of ``obj`` holding lists of scalars of one common length > 6 (at least two)."""
+_INDEX_KEYS = ("values", "grid", "K_e", "K_e_values", "omega_rad_s", "frequency_rad_s")
+
+
+def _index_of(obj: dict):
+    """A sweep axis of ``obj`` (e.g. ``values``), to label the sweep tables beneath it."""
+    for k in _INDEX_KEYS:
+        v = obj.get(k)
+        if isinstance(v, (list, tuple)) and len(v) >= 2 and \
+                all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            return k, list(v)
+    return None
+
+
+def _columnar(obj: dict, index=None) -> list[str]:
+    """Keys of ``obj`` holding lists of scalars of one common length (at least two keys).
+
+    The length must exceed 6, or equal the length of the sweep axis ``index`` above.
+    """
     lens: dict[int, list[str]] = {}
     for k, v in obj.items():
-        if isinstance(v, (list, tuple)) and len(v) > 6 and all(_is_scalar(x) for x in v):
+        if isinstance(v, (list, tuple)) and all(_is_scalar(x) for x in v) and (
+                len(v) > 6 or (index is not None and len(v) == len(index[1]) > 1)):
             lens.setdefault(len(v), []).append(k)
     best = max(lens.values(), key=len, default=[])
-    return best if len(best) >= 2 else []
+    return best if len(best) >= 2 or (best and index is not None) else []
 
 
-def json_blocks(obj, title: str = "", level: int = 2) -> list:
+def json_blocks(obj, title: str = "", level: int = 2, index=None) -> list:
     """Format-neutral blocks showing a JSON-ready summary: scalars, row lists, sub-dicts.
 
     Keys are shown as they are spelled in summary.json, so a reader can find them there.
+    ``index`` is a sweep axis ``(name, values)`` of an enclosing dict: equal-length lists
+    below it become a table with that axis as first column.
     """
     blocks: list = []
     sub = level + 1 if title else level
     if title:
         blocks.append(Heading(title, level=min(level, 4)))
     if isinstance(obj, dict):
-        columns = _columnar(obj)
+        own_index = _index_of(obj)
+        columns = _columnar(obj, index)
         if columns:  # equal-length lists of numbers: one table, one column each
             n = len(obj[columns[0]])
-            blocks.extend(_rows_table([{c: obj[c][i] for c in columns} for i in range(n)],
-                                      caption=""))
+            lead = [index] if index is not None and index[0] not in columns and \
+                len(index[1]) == n else []
+            blocks.extend(_rows_table(
+                [{**{name: vals[i] for name, vals in lead}, **{c: obj[c][i] for c in columns}}
+                 for i in range(n)], caption=""))
             obj = {k: v for k, v in obj.items() if k not in columns}
+        index = own_index or index
         scalars = [(k, v) for k, v in obj.items()
                    if _is_scalar(v) or (isinstance(v, (list, tuple)) and
                                         all(_is_scalar(x) for x in v) and
@@ -174,7 +198,7 @@ def json_blocks(obj, title: str = "", level: int = 2) -> list:
                 blocks.append(Heading(str(k), level=min(sub, 4)))
                 blocks.extend(_rows_table(list(v), caption=""))
             elif isinstance(v, dict) and sub <= 4:
-                blocks.extend(json_blocks(v, str(k), sub))
+                blocks.extend(json_blocks(v, str(k), sub, index))
             elif isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v):
                 blocks.append(Heading(str(k), level=min(sub, 4)))
                 blocks.extend(Para(f"• {x}") for x in v)
