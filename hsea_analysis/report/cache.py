@@ -19,7 +19,7 @@ from functools import lru_cache
 from pathlib import Path
 
 __all__ = ["Cache", "params_fingerprint", "module_source_hash", "module_closure",
-           "default_cache_dir"]
+           "default_cache_dir", "source_file"]
 
 _PACKAGE = "hsea_analysis"
 
@@ -40,7 +40,7 @@ def _package_root() -> Path:
     return Path(__file__).resolve().parents[1]  # .../hsea_analysis
 
 
-def _origin(modname: str) -> Path | None:
+def source_file(modname: str) -> Path | None:
     """Source file of an ``hsea_analysis`` module, found on disk without importing anything."""
     parts = modname.split(".")
     if parts[0] != _PACKAGE:
@@ -89,7 +89,7 @@ def module_closure(modname: str) -> tuple[str, ...]:
         name = todo.pop()
         if name in seen:
             continue
-        path = _origin(name)
+        path = source_file(name)
         if path is None:
             continue
         seen[name] = path
@@ -105,7 +105,7 @@ def module_source_hash(*modnames: str) -> str:
     names = sorted({n for m in modnames for n in module_closure(m)})
     h = hashlib.sha256()
     for name in names:
-        path = _origin(name)
+        path = source_file(name)
         h.update(name.encode() + b"\0")
         h.update(path.read_bytes() if path is not None else b"")
         h.update(b"\0")

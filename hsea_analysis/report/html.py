@@ -54,7 +54,7 @@ def latex_to_mathml(latex: str, display: str = "block") -> str:
     from latex2mathml.converter import convert
 
     from .figures import latex_to_svg
-    from .texmath import UnsupportedLatex, latex_to_typst
+    from .texmath import latex_to_typst
 
     if not latex.strip():
         return '<span class="small">—</span>'

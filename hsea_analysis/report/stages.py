@@ -5,23 +5,26 @@ Each analysis is one *stage*.  Its module may be absent from this version of the
 its section says so.  A module that is present but fails to import or whose analysis
 raises stops the whole run with :class:`ReportError`, so a broken analysis never yields a
 half-true report.
+
+Stages missing from the cache can be computed side by side in forked worker processes
+(:func:`prefetch`); the workers hand their results over through the cache, under keys the
+parent fixed at the start of the run.
 """
 
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import traceback
-from pathlib import Path
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import matplotlib
 
 from ..checks import Check
-from .cache import Cache, _origin, module_source_hash, params_fingerprint
+from .cache import Cache, module_source_hash, params_fingerprint, source_file
 from .figures import figure_to_svg
 
-__all__ = ["ReportError", "Outcome", "Context", "ANALYSES", "import_optional"]
+__all__ = ["ReportError", "Outcome", "Context", "ANALYSES", "import_optional", "prefetch"]
 
 
 class ReportError(RuntimeError):
@@ -107,7 +110,7 @@ class Outcome:
 
 def _exists(modname: str) -> bool:
     """Whether the module's source file is part of this version (found without importing)."""
-    return _origin(modname) is not None
+    return source_file(modname) is not None
 
 
 class Context:
