@@ -441,11 +441,22 @@ def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
     xp_max = np.full(m, -np.inf)
     max_w = np.zeros(m)
     kend = np.full(m, n)
-    n_last = 0
     r = np.empty(4)
     fe = np.empty(2)
     cdot = np.zeros(NC)
     xj = np.empty(5)
+    _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, K1, K2, K3, K4, Y, w, ke,
+              active, sum_e2, max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj)
+
+
+@njit(cache=True, _nrt=False)
+def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, K1, K2, K3, K4, Y, w, ke,
+              active, sum_e2, max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj):
+    """The time loop of :func:`_soa_block` on its preallocated work arrays, compiled without
+    reference counting like :func:`_run_loop` (the per-run rows ``Ps[j]``, ``C[j]`` are views;
+    with counting, two threads updating the counter of the shared ``Ps`` serialise)."""
+    m = Ps.shape[0]
+    n_last = 0
     h = dt / substeps
     t_last = n * dt - 1.0
     for k in range(n + 1):
