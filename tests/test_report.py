@@ -15,6 +15,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import jsonschema
+import numpy as np
 import pytest
 from pypdf import PdfReader
 
@@ -163,8 +164,7 @@ def test_html_figures_are_inline_svg_and_math_is_mathml(report, summary):
     figures = [a for t, a in p.tags if t == "figure"]
     svgs = [a for t, a in p.tags if t == "svg"]
     assert len(figures) >= 1 and len(svgs) >= len(figures)
-    assert "fig-fig3-reference" in {a.get("id") for a in figures} or any(
-        "fig3" in (a.get("id") or "") for a in figures)
+    assert any("fig3" in (a.get("id") or "") for a in figures)
     if any(c["printed"] or c["derived"] for c in summary["checks"]):
         assert any(t == "math" for t, _ in p.tags)
 
@@ -540,3 +540,11 @@ def test_json_blocks_tables_follow_the_data():
                                                         ["3", "30", "3"]]
     assert [b.text for b in blocks if isinstance(b, Heading)] == ["rows", "few", "sweep",
                                                                    "phase_margin_deg"]
+
+
+def test_non_json_summary_value_is_named():
+    from hsea_analysis.report.jsonout import to_jsonable
+
+    assert to_jsonable({"a": (1, np.float64("inf"), np.int64(2))}) == {"a": [1, None, 2]}
+    with pytest.raises(TypeError, match="at '/lmi/P/1'"):
+        to_jsonable({"lmi": {"P": [0, object()]}})

@@ -126,7 +126,10 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
             prefetch(ctx, (os.cpu_count() or 1) if jobs is None else jobs)
             sections = build_sections(ctx)
             with progress.stage("summary.json"):
-                summary = _summary_json(ctx, sections)
+                try:
+                    summary = _summary_json(ctx, sections)
+                except TypeError as exc:  # an analysis put a non-JSON value in its summary
+                    raise ReportError(str(exc)) from exc
                 try:
                     validate_summary(summary)
                 except Exception as exc:  # jsonschema.ValidationError

@@ -93,7 +93,7 @@ def _table(t: Table) -> str:
 
 def _figure(f: Figure, n: int) -> str:
     svg = prefix_svg_ids(strip_svg_prolog(f.svg), f"f{n}-")
-    return (f'<figure id="fig-{_e(f.slug)}">{svg}\n<figcaption>Figure {n}. {_e(f.caption)}'
+    return (f'<figure id="fig{n}-{_e(f.slug)}">{svg}\n<figcaption>Figure {n}. {_e(f.caption)}'
             f"</figcaption></figure>")
 
 

@@ -11,18 +11,23 @@ import numpy as np
 __all__ = ["to_jsonable", "dumps_summary", "load_schema", "validate_summary"]
 
 
-def to_jsonable(obj):
+def to_jsonable(obj, _path: str = ""):
     """Plain JSON types: numpy scalars/arrays converted, non-finite floats -> None, tuples -> lists.
 
     ``None`` for a non-finite number follows the issues' convention (``gain_margin`` is null
     when infinite); the sections that need the sign keep it in a field of their own.
+
+    Raises
+    ------
+    TypeError
+        For any other type, naming where in the document it sits.
     """
     if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
+        return {str(k): to_jsonable(v, f"{_path}/{k}") for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
+        return [to_jsonable(v, f"{_path}/{i}") for i, v in enumerate(obj)]
     if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
+        return to_jsonable(obj.tolist(), _path)
     if isinstance(obj, (bool, np.bool_)):
         return bool(obj)
     if isinstance(obj, (int, np.integer)):
@@ -34,7 +39,8 @@ def to_jsonable(obj):
         return {"re": to_jsonable(obj.real), "im": to_jsonable(obj.imag)}
     if obj is None or isinstance(obj, str):
         return obj
-    raise TypeError(f"summary.json: cannot serialise {type(obj).__name__} {obj!r:.80}")
+    raise TypeError(f"summary.json: cannot serialise {type(obj).__name__} {obj!r:.80} "
+                    f"at '{_path or '/'}'")
 
 
 def dumps_summary(summary: dict) -> str:
