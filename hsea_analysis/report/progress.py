@@ -17,6 +17,26 @@ class _Stage:
         self.notes.append(text)
 
 
+class _Open:
+    """A stage that runs elsewhere (a worker process); :meth:`done` closes it."""
+
+    def __init__(self, progress: "Progress", name: str):
+        self.progress, self.name = progress, name
+        self.t0 = time.perf_counter()
+        self.task = (progress._rich.add_task(name, total=1, note="")
+                     if progress._rich is not None else None)
+
+    def done(self, note: str = "") -> None:
+        dt = time.perf_counter() - self.t0
+        p = self.progress
+        p.timings[self.name] = p.timings.get(self.name, 0.0) + dt
+        if self.task is not None:
+            p._rich.update(self.task, completed=1, note=note)
+        elif not p.quiet:
+            print(f"hsea-report: {self.name}: {note + ', ' if note else ''}{dt:.1f} s",
+                  file=p.stream, flush=True)
+
+
 class Progress:
     """One bar per stage (rich) on a terminal; plain lines on stderr when not; none if quiet.
 
@@ -46,6 +66,10 @@ class Progress:
         if self._rich is not None:
             self._rich.__exit__(*exc)
             self._rich = None
+
+    def start(self, name: str) -> _Open:
+        """Open a bar for a stage running concurrently; call ``.done(note)`` when it ends."""
+        return _Open(self, name)
 
     @contextmanager
     def stage(self, name: str):

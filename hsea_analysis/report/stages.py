@@ -347,16 +347,17 @@ def prefetch(ctx: Context, jobs: int) -> None:
                                                     else len(_COST_ORDER) for n in c))
     if jobs <= 1 or len(chains) < 2 or "fork" not in mp.get_all_start_methods():
         return
-    with ctx.progress.stage(f"analyses in {min(jobs, len(chains))} processes: "
-                            f"{', '.join(todo)}") as st:
-        pool = ProcessPoolExecutor(max_workers=min(jobs, len(chains)),
-                                   mp_context=mp.get_context("fork"))
-        try:
-            futures = {pool.submit(_worker, ctx.params, str(ctx.cache.root), ctx.cache.enabled,
-                                   chain, dict(ctx._keys)): chain for chain in chains}
-            for fut in as_completed(futures):
-                written, err = fut.result()
-                ctx.cache.trust(written)
-                st.note(f"{'+'.join(futures[fut])} {'failed' if err else 'done'}")
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+    n = min(jobs, len(chains))
+    bars = {name: ctx.progress.start(f"analysis: {name} (worker)") for name in todo}
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("fork"))
+    try:
+        futures = {pool.submit(_worker, ctx.params, str(ctx.cache.root), ctx.cache.enabled,
+                               chain, dict(ctx._keys)): chain for chain in chains}
+        for fut in as_completed(futures):
+            written, err = fut.result()
+            ctx.cache.trust(written)
+            for name in futures[fut]:
+                bars[name].done(f"failed ({err[:60]}), rerun here" if err
+                                else f"computed in one of {n} processes")
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
