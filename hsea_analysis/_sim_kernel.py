@@ -380,36 +380,95 @@ def batch(ctrl, Ps, X0s, dt, n, substeps, continuous, M, S, FAIL):
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", boundscheck=False)
-def _soa_stage(x1, x2, x3, x4, x5, w, ke, dist, c, o1, o2, o3, o4, o5):
-    """Plant rhs (8), derived hydraulics, for all runs at once (structure of arrays)."""
+def _soa_rk4(xs, w, ke, da, dm, de, c, h):
+    """One classical RK4 step of the plant (8), derived hydraulics, for all runs at once.
+
+    Scalar eq. (8) as in :func:`_f5` with the four stages fused in one loop over the runs (the
+    stage values stay in registers; the loop vectorises across runs).
+    """
     iml, imc, Bc, Ks, Be, xe, VA0, a1, VB0, a2, ca1, ca2, cb1, cb2, cf = (
         c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13],
         c[14])
-    for j in range(x1.shape[0]):
-        iv1 = 1.0 / (VA0[j] + a1[j] * x2[j])
-        iv2 = 1.0 / (VB0[j] - a2[j] * x2[j])
-        fs = Ks[j] * (x2[j] - x1[j])
-        o1[j] = x3[j]
-        o2[j] = x4[j]
-        o3[j] = (-Be[j] * x3[j] - ke[j] * (x1[j] - xe[j]) + fs) * iml[j]
-        o4[j] = (-Bc[j] * x4[j] - fs + x5[j]) * imc[j]
-        o5[j] = ((ca1[j] * iv1 + ca2[j] * iv2) * w[j] - (cb1[j] * iv1 + cb2[j] * iv2) * x4[j]
-                 - cf[j] * (iv1 + iv2) * x5[j] + dist)
-
-
-@njit(cache=True, fastmath=True, error_model="numpy", boundscheck=False)
-def _soa_axpy(Y, X, a, K):
-    for i in range(Y.shape[0]):
-        for j in range(Y.shape[1]):
-            Y[i, j] = X[i, j] + a * K[i, j]
-
-
-@njit(cache=True, fastmath=True, error_model="numpy", boundscheck=False)
-def _soa_rk4_update(X, h, K1, K2, K3, K4):
+    hh = 0.5 * h
     h6 = h / 6.0
-    for i in range(X.shape[0]):
-        for j in range(X.shape[1]):
-            X[i, j] += h6 * (K1[i, j] + 2.0 * K2[i, j] + 2.0 * K3[i, j] + K4[i, j])
+    x1a, x2a, x3a, x4a, x5a = xs[0], xs[1], xs[2], xs[3], xs[4]
+    for j in range(xs.shape[1]):
+        x1, x2, x3, x4, x5 = x1a[j], x2a[j], x3a[j], x4a[j], x5a[j]
+        wj, kj = w[j], ke[j]
+        iml_j, imc_j, Bc_j, Ks_j, Be_j, xe_j = iml[j], imc[j], Bc[j], Ks[j], Be[j], xe[j]
+        VA0_j, a1_j, VB0_j, a2_j = VA0[j], a1[j], VB0[j], a2[j]
+        ca1_j, ca2_j, cb1_j, cb2_j, cf_j = ca1[j], ca2[j], cb1[j], cb2[j], cf[j]
+        # stage 1
+        iv1 = 1.0 / (VA0_j + a1_j * x2)
+        iv2 = 1.0 / (VB0_j - a2_j * x2)
+        fs = Ks_j * (x2 - x1)
+        p1 = x3
+        p2 = x4
+        p3 = (-Be_j * x3 - kj * (x1 - xe_j) + fs) * iml_j
+        p4 = (-Bc_j * x4 - fs + x5) * imc_j
+        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * x4
+              - cf_j * (iv1 + iv2) * x5 + da)
+        s1, s2, s3, s4, s5 = p1, p2, p3, p4, p5
+        # stage 2
+        y1 = x1 + hh * p1
+        y2 = x2 + hh * p2
+        y3 = x3 + hh * p3
+        y4 = x4 + hh * p4
+        y5 = x5 + hh * p5
+        iv1 = 1.0 / (VA0_j + a1_j * y2)
+        iv2 = 1.0 / (VB0_j - a2_j * y2)
+        fs = Ks_j * (y2 - y1)
+        p1 = y3
+        p2 = y4
+        p3 = (-Be_j * y3 - kj * (y1 - xe_j) + fs) * iml_j
+        p4 = (-Bc_j * y4 - fs + y5) * imc_j
+        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * y4
+              - cf_j * (iv1 + iv2) * y5 + dm)
+        s1 += 2.0 * p1
+        s2 += 2.0 * p2
+        s3 += 2.0 * p3
+        s4 += 2.0 * p4
+        s5 += 2.0 * p5
+        # stage 3
+        y1 = x1 + hh * p1
+        y2 = x2 + hh * p2
+        y3 = x3 + hh * p3
+        y4 = x4 + hh * p4
+        y5 = x5 + hh * p5
+        iv1 = 1.0 / (VA0_j + a1_j * y2)
+        iv2 = 1.0 / (VB0_j - a2_j * y2)
+        fs = Ks_j * (y2 - y1)
+        p1 = y3
+        p2 = y4
+        p3 = (-Be_j * y3 - kj * (y1 - xe_j) + fs) * iml_j
+        p4 = (-Bc_j * y4 - fs + y5) * imc_j
+        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * y4
+              - cf_j * (iv1 + iv2) * y5 + dm)
+        s1 += 2.0 * p1
+        s2 += 2.0 * p2
+        s3 += 2.0 * p3
+        s4 += 2.0 * p4
+        s5 += 2.0 * p5
+        # stage 4
+        y1 = x1 + h * p1
+        y2 = x2 + h * p2
+        y3 = x3 + h * p3
+        y4 = x4 + h * p4
+        y5 = x5 + h * p5
+        iv1 = 1.0 / (VA0_j + a1_j * y2)
+        iv2 = 1.0 / (VB0_j - a2_j * y2)
+        fs = Ks_j * (y2 - y1)
+        p1 = y3
+        p2 = y4
+        p3 = (-Be_j * y3 - kj * (y1 - xe_j) + fs) * iml_j
+        p4 = (-Bc_j * y4 - fs + y5) * imc_j
+        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * y4
+              - cf_j * (iv1 + iv2) * y5 + de)
+        x1a[j] = x1 + h6 * (s1 + p1)
+        x2a[j] = x2 + h6 * (s2 + p2)
+        x3a[j] = x3 + h6 * (s3 + p3)
+        x4a[j] = x4 + h6 * (s4 + p4)
+        x5a[j] = x5 + h6 * (s5 + p5)
 
 
 @njit(cache=True)
@@ -426,11 +485,6 @@ def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
         for i in range(5):
             xs[i, j] = X0s[j, i]
     C = X0s[:, 5:].copy()
-    K1 = np.empty((5, m))
-    K2 = np.empty((5, m))
-    K3 = np.empty((5, m))
-    K4 = np.empty((5, m))
-    Y = np.empty((5, m))
     w = np.zeros(m)
     ke = np.empty(m)
     active = np.ones(m, np.bool_)
@@ -445,13 +499,13 @@ def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
     fe = np.empty(2)
     cdot = np.zeros(NC)
     xj = np.empty(5)
-    _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, K1, K2, K3, K4, Y, w, ke,
-              active, sum_e2, max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj)
+    _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, active, sum_e2,
+              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj)
 
 
 @njit(cache=True, _nrt=False)
-def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, K1, K2, K3, K4, Y, w, ke,
-              active, sum_e2, max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj):
+def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, active, sum_e2,
+              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj):
     """The time loop of :func:`_soa_block` on its preallocated work arrays, compiled without
     reference counting like :func:`_run_loop` (the per-run rows ``Ps[j]``, ``C[j]`` are views;
     with counting, two threads updating the counter of the shared ``Ps`` serialise)."""
@@ -503,18 +557,7 @@ def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, K1, K2, K3,
             base = 2 * (k * substeps + sub)
             for j in range(m):
                 ke[j] = Ps[j, K_E_FINAL] if ts >= Ps[j, T_SWITCH] else Ps[j, K_E]
-            _soa_stage(xs[0], xs[1], xs[2], xs[3], xs[4], w, ke, dtab[base], c,
-                       K1[0], K1[1], K1[2], K1[3], K1[4])
-            _soa_axpy(Y, xs, 0.5 * h, K1)
-            _soa_stage(Y[0], Y[1], Y[2], Y[3], Y[4], w, ke, dtab[base + 1], c,
-                       K2[0], K2[1], K2[2], K2[3], K2[4])
-            _soa_axpy(Y, xs, 0.5 * h, K2)
-            _soa_stage(Y[0], Y[1], Y[2], Y[3], Y[4], w, ke, dtab[base + 1], c,
-                       K3[0], K3[1], K3[2], K3[3], K3[4])
-            _soa_axpy(Y, xs, h, K3)
-            _soa_stage(Y[0], Y[1], Y[2], Y[3], Y[4], w, ke, dtab[base + 2], c,
-                       K4[0], K4[1], K4[2], K4[3], K4[4])
-            _soa_rk4_update(xs, h, K1, K2, K3, K4)
+            _soa_rk4(xs, w, ke, dtab[base], dtab[base + 1], dtab[base + 2], c, h)
             for j in range(m):
                 if not active[j]:
                     continue
