@@ -518,13 +518,13 @@ def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, acti
         last = t >= t_last - 1e-12
         if last:
             n_last += 1
+        reference(t, Ps[0], r)  # the same F_r for all runs (checked by the caller)
         for j in range(m):
             if not active[j]:
                 continue
             P = Ps[j]
             for i in range(5):
                 xj[i] = xs[i, j]
-            reference(t, P, r)
             measure(t, xj, P, fe)
             cj = C[j]
             wj = control(ctrl, t, xj, cj, r, fe, P, cdot)
