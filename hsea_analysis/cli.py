@@ -34,6 +34,8 @@ def _parser_report() -> argparse.ArgumentParser:
                    help=f"output folder (default: ./{DEFAULT_OUT})")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--no-cache", action="store_true", help="recompute every stage")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="processes for the uncached analyses (default: number of CPUs)")
     return p
 
 
@@ -91,12 +93,14 @@ def _cmd_check(argv: list[str]) -> int:
 
 def _cmd_report(argv: list[str]) -> int:
     args = _parser_report().parse_args(argv)
+    if args.jobs is not None and args.jobs < 1:
+        raise UserError(f"--jobs must be a whole number >= 1; got {args.jobs}")
     params = load_params(args.params)
     from .report import ReportError, build_report
 
     try:
         out = build_report(params, Path(args.out), quiet=args.quiet,
-                           use_cache=not args.no_cache)
+                           use_cache=not args.no_cache, jobs=args.jobs)
     except ReportError as exc:
         print(f"hsea-report: error: {exc}\nhsea-report: the previous report in {args.out} "
               f"(if any) was left unchanged", file=sys.stderr)

@@ -378,6 +378,12 @@ def test_cli_reports_failure_cleanly(report, tmp_path, cache_dir, monkeypatch, c
     err = capsys.readouterr().err
     assert "synthetic" in err and "left unchanged" in err and "Traceback" not in err
     assert _snapshot(out) == before
+    seen = {}
+    monkeypatch.setattr(rep, "build_report", lambda params, out, **kw: seen.update(kw) or out)
+    assert main(["--out", str(out), "--quiet", "--no-cache", "--jobs", "1"]) == 0
+    assert seen == {"quiet": True, "use_cache": False, "jobs": 1}
+    assert main(["--out", str(out), "--jobs", "0"]) == 2
+    assert "--jobs must be" in capsys.readouterr().err
 
 
 def test_absent_module_is_labelled_not_available(monkeypatch):
