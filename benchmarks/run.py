@@ -30,6 +30,7 @@ import time
 import numpy as np
 
 from hsea_analysis import _sim_kernel as K
+from hsea_analysis.controllers._layout import idx
 from hsea_analysis.params import paper_params
 from hsea_analysis.plant import rhs as py_rhs
 from hsea_analysis.simulate import (_python_plant, reference_run, scenario_setup, simulate,
@@ -56,7 +57,8 @@ def _closed_loop(params):
 
 
 def _F_e(X, P):
-    return P[4] * X[:, 0] + P[5] * X[:, 2]
+    """Contact force ``K_e (x_load - x_e) + B_e xdot_load`` [N] of augmented states ``X``."""
+    return P[idx("K_e")] * (X[:, 0] - P[idx("x_e")]) + P[idx("B_e")] * X[:, 2]
 
 
 def _median_time(fn, repeats):
@@ -74,6 +76,7 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="one repeat of the slow tools")
     a = ap.parse_args(argv)
+    load_start = os.getloadavg()[0]
     import control as ct
     from scipy.integrate import solve_ivp
 
@@ -148,23 +151,69 @@ def main(argv=None):
         "reference_time_s": t_sref,
         "reference": "one solve_ivp DOP853 (rtol 1e-11) call per control period"}
 
-    # batch: 1000 K_e values
+    # batch: 1000 K_e values.  Substeps for the sweep: the loosest setting (as for the
+    # competitors' tolerances) whose max |dF_e| against reference_run is <= ACCURACY_N at
+    # check points spread over the sweep (both ends included)
     Ke = np.logspace(3.5, 5.0, 1000)
+    checks = Ke[[0, 333, 666, 999]]
+    acc = {}
+    t0 = time.perf_counter()
+    refs = []
+    for ke in checks:
+        Tk, Xk = reference_run(p_s, CTRL, SCEN, t_final=t_final, rtol=1e-11, atol=1e-12,
+                               K_e=float(ke))
+        refs.append(_F_e(Xk, scenario_setup(p_s, SCEN, K_e=float(ke))[0]))
+    t_refs = time.perf_counter() - t0
+    for sub in (1, 2, 4, params.run.substeps):
+        errs = []
+        for ke, Fe_k in zip(checks, refs):
+            r = simulate(p_s, CTRL, SCEN, substeps=sub, K_e=float(ke), on_failure="flag")
+            errs.append(float(np.max(np.abs(r.F_e - Fe_k))) if not r.failed else float("inf"))
+        acc[sub] = errs
+    sweep_sub = min(s_ for s_, e in acc.items() if max(e) <= ACCURACY_N)
     sweeps = {}
     for label, pp, ctrl, kw in (
-            ("C1_sampled_k2_5000", p_s, "C1", {}),
+            (f"C1_sampled_k2_5000_substeps{sweep_sub}", p_s, "C1", dict(substeps=sweep_sub)),
+            ("C1_sampled_k2_5000_substeps2", p_s, "C1", dict(substeps=2)),
+            (f"C1_sampled_k2_5000_substeps{params.run.substeps}", p_s, "C1",
+             dict(substeps=params.run.substeps)),
             ("C4_sampled", params, "C4", {}),
             ("C1_continuous_substeps2", params, "C1", dict(continuous=True, substeps=2))):
+        if label in sweeps:
+            continue
         simulate_batch(pp, ctrl, SCEN, values={"K_e": Ke[:2]}, t_final=0.01, **kw)
-        t_b, ts_b, b = _median_time(
-            lambda: simulate_batch(pp, ctrl, SCEN, values={"K_e": Ke}, **kw),
-            1 if (a.quick or kw.get("continuous")) else 3)
-        sweeps[label] = {"median_s": t_b, "times_s": ts_b, "failed_runs": int(b.failed.sum())}
+        reps = 1 if (a.quick or kw.get("continuous")) else 3
+        times, cpu, b = [], [], None
+        for _ in range(reps):
+            t0, c0 = time.perf_counter(), time.process_time()
+            b = simulate_batch(pp, ctrl, SCEN, values={"K_e": Ke}, **kw)
+            times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        sweeps[label] = {"median_s": statistics.median(times), "times_s": times,
+                         "cpu_over_wall": statistics.median(c / w for c, w in zip(cpu, times)),
+                         "failed_runs": int(b.failed.sum()), "batch": b}
+    key_fast = f"C1_sampled_k2_5000_substeps{sweep_sub}"
+    key_def = f"C1_sampled_k2_5000_substeps{params.run.substeps}"
+    bf, bd = sweeps[key_fast].pop("batch"), sweeps[key_def].pop("batch")
+    for v in sweeps.values():
+        v.pop("batch", None)
     out["sweeps_1000_K_e"] = sweeps
-    out["sweep_1000_s"] = sweeps["C1_sampled_k2_5000"]["median_s"]
+    out["sweep_1000_s"] = sweeps[key_fast]["median_s"]
+    out["sweep_1000_accuracy"] = {
+        "substeps": sweep_sub,
+        "rule": f"smallest substeps with max |dF_e| <= {ACCURACY_N:g} N against reference_run "
+                "(one solve_ivp DOP853 call per period, rtol 1e-11) at the check points",
+        "check_K_e_N_per_m": [float(k) for k in checks],
+        "max_abs_dF_e_N_by_substeps": {str(k): v for k, v in acc.items()},
+        "reference_time_s": t_refs,
+        f"max_abs_d_rms_E_vs_substeps{params.run.substeps}_N": float(
+            np.max(np.abs(bf.metrics["rms_E"] - bd.metrics["rms_E"]))),
+        f"max_abs_d_max_E_vs_substeps{params.run.substeps}_N": float(
+            np.max(np.abs(bf.metrics["max_E"] - bd.metrics["max_E"]))),
+    }
     out["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
                       "numba_threads": int(__import__("numba").get_num_threads()),
-                      "load_avg_1min": os.getloadavg()[0]}
+                      "load_avg_1min": os.getloadavg()[0], "load_avg_1min_start": load_start}
     text = json.dumps(out, indent=2)
     print(text)
     if a.json:
