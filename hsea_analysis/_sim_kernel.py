@@ -471,6 +471,21 @@ def _soa_rk4(xs, w, ke, da, dm, de, c, h):
         x5a[j] = x5 + h6 * (s5 + p5)
 
 
+@njit(cache=True, boundscheck=False)
+def _soa_suspect(xs, lim1, lim2, fdiv):
+    """``True`` if any run may have a status other than ok (:func:`_status` on the plant state):
+    a limit reached or a non-finite component (``v - v != 0`` for NaN and inf).  No fastmath:
+    the NaN tests must survive.  One branch-free pass over the runs (vectorised)."""
+    x1a, x2a, x3a, x4a, x5a = xs[0], xs[1], xs[2], xs[3], xs[4]
+    bad = False
+    for j in range(xs.shape[1]):
+        ok = ((abs(x2a[j]) < lim1[j]) & (abs(x1a[j]) < lim2[j]) & (abs(x5a[j]) <= fdiv[j])
+              & (x3a[j] - x3a[j] == 0.0) & (x4a[j] - x4a[j] == 0.0)
+              & (x5a[j] - x5a[j] == 0.0))
+        bad |= not ok
+    return bad
+
+
 @njit(cache=True)
 def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
     """Sampled-data runs of a block of parameter sets, the plant advanced for all runs at once."""
@@ -499,18 +514,28 @@ def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
     fe = np.empty(2)
     cdot = np.zeros(NC)
     xj = np.empty(5)
+    # per-run scalars read at every substep, contiguous over runs (rows of Ps are far apart)
+    lim = np.empty((6, m))
+    for j in range(m):
+        lim[0, j] = Ps[j, K_E]
+        lim[1, j] = Ps[j, K_E_FINAL]
+        lim[2, j] = Ps[j, T_SWITCH]
+        lim[3, j] = Ps[j, X_LIM1]
+        lim[4, j] = Ps[j, X_LIM2]
+        lim[5, j] = Ps[j, F_DIV]
     _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, active, sum_e2,
-              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj)
+              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj, lim)
 
 
 @njit(cache=True, _nrt=False)
 def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, active, sum_e2,
-              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj):
+              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj, lim):
     """The time loop of :func:`_soa_block` on its preallocated work arrays, compiled without
     reference counting like :func:`_run_loop` (the per-run rows ``Ps[j]``, ``C[j]`` are views;
     with counting, two threads updating the counter of the shared ``Ps`` serialise)."""
     m = Ps.shape[0]
     n_last = 0
+    Ke0, Kef, tsw, lim1, lim2, fdiv = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     h = dt / substeps
     t_last = n * dt - 1.0
     for k in range(n + 1):
@@ -556,8 +581,12 @@ def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, acti
             ts = t + sub * h
             base = 2 * (k * substeps + sub)
             for j in range(m):
-                ke[j] = Ps[j, K_E_FINAL] if ts >= Ps[j, T_SWITCH] else Ps[j, K_E]
+                ke[j] = Kef[j] if ts >= tsw[j] else Ke0[j]
             _soa_rk4(xs, w, ke, dtab[base], dtab[base + 1], dtab[base + 2], c, h)
+            # the controller states change only at the samples, so after the first substep
+            # (checked in full) one cheap pass over the plant states decides whether to check
+            if sub > 0 and not _soa_suspect(xs, lim1, lim2, fdiv):
+                continue
             for j in range(m):
                 if not active[j]:
                     continue
@@ -569,11 +598,11 @@ def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, acti
                     for i in range(NC):
                         if not math.isfinite(C[j, i]):
                             st = 3
-                if st == 0 and abs(xs[1, j]) >= Ps[j, X_LIM1]:
+                if st == 0 and abs(xs[1, j]) >= lim1[j]:
                     st = 1
-                if st == 0 and abs(xs[0, j]) >= Ps[j, X_LIM2]:
+                if st == 0 and abs(xs[0, j]) >= lim2[j]:
                     st = 2
-                if st == 0 and abs(xs[4, j]) > Ps[j, F_DIV]:
+                if st == 0 and abs(xs[4, j]) > fdiv[j]:
                     st = 4
                 if st != 0:
                     S[j] = st
