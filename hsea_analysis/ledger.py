@@ -97,6 +97,11 @@ def _fmt(x: float) -> str:
     return f"{x:.4g}"
 
 
+def _consequence(ok: bool, if_ok: str, if_not: str) -> str:
+    """The consequence text that matches the verdict's own boolean ``ok``."""
+    return if_ok if ok else if_not
+
+
 # =============================================================================== (1)-(8)
 
 
@@ -265,10 +270,14 @@ def _eq9(params):
     z1 = pe.eq9_z1
     x4eq = pe.eq9_x4eq.subs(S.z1, z1)
     r1 = _res(sy.ddt(z1, f) + S.k1 * z1 - pe.eq9_z2.subs(pe.x_4eq, x4eq))
-    return dict(verdict="confirmed" if r1 == 0 else "erratum", printed=_tex(pe.eq9_x4eq),
+    ok = r1 == 0
+    return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq9_x4eq),
                 derived=r"\dot{z}_1 + k_1 z_1 = " + _tex(sp.expand(sy.ddt(z1, f) + S.k1 * z1)),
                 evidence=f"residual (z1' + k1 z1) - (x4 - x4eq) = {r1}",
-                consequence="Step 1 of the backstepping design holds.")
+                consequence=_consequence(
+                    ok, "Step 1 of the backstepping design holds.",
+                    "Step 1 fails as printed: z1' + k1 z1 is not x4 - x4eq, so z2 is not the "
+                    "error variable the later steps assume."))
 
 
 @_check("eq10-z2dot", [8, 9, 10], "Error dynamics of z2 (10).")
@@ -279,9 +288,12 @@ def _eq10(params):
     derived = sy.ddt(z2, f)
     printed = pe.eq10_z2dot.subs(pe.xdot_4eq, sy.ddt(x4eq, f))
     r = _res(printed - derived)
-    return dict(verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq10_z2dot),
+    ok = r == 0
+    return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq10_z2dot),
                 derived=r"\dot{z}_2 = " + _tex(derived), evidence=f"residual = {r}",
-                consequence="Step 2 starts from the right error dynamics.")
+                consequence=_consequence(
+                    ok, "Step 2 starts from the right error dynamics.",
+                    "Step 2 starts from error dynamics that (8) and (9) do not give."))
 
 
 @_check("eq11-x5eq", [10, 11], "Virtual control (11) makes z2' depend on the errors only.")
@@ -320,12 +332,16 @@ def _eq13(params):
     B = sy.derive_backstepping(x4eq, x5eq, extra)
     target = pe.eq13_w_s1 + pe.eq13_w_s2 + S.d1
     r = _res(B.zdot[2] - target)
-    return dict(verdict="confirmed" if r == 0 else "erratum",
+    ok = r == 0
+    return dict(verdict="confirmed" if ok else "erratum",
                 printed=r"w_p = \frac{w_a + w_{s1} + w_{s2}}{\alpha},\ w_a = " + _tex(pe.eq13_w_a),
                 derived=r"\dot{z}_3 = " + _tex(B.zdot[2]),
                 evidence=f"z3' under (13) with (12) read as x_v = x4, minus (w_s1 + w_s2 + d1): {r}",
-                consequence="(13) cancels the model terms exactly when the controller's "
-                            "alpha, beta, varphi equal the plant's; the rest is in d1.")
+                consequence=_consequence(
+                    ok, "(13) cancels the model terms exactly when the controller's alpha, beta, "
+                        "varphi equal the plant's; the rest is in d1.",
+                    "(13) leaves model terms in z3' (the residual above), so z3' is not "
+                    "-k3 z3 + w_s2 + d1."))
 
 
 @_check("eq14-conditions", [13, 14], "Robust conditions (14) on the robust term.")
@@ -362,7 +378,10 @@ def _eq15(params):
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq15_V3),
                 derived=r"\nabla^2 V_3 = " + _tex(Hs),
                 evidence=f"Hessian eigenvalues {ev}, V3(0) = 0",
-                consequence="Positive definite (its units are mixed: see units-eq15).")
+                consequence=_consequence(
+                    ok, "Positive definite (its units are mixed: see units-eq15).",
+                    "V3 is not positive definite, so it cannot serve as the Lyapunov function "
+                    "of Proposition 1."))
 
 
 def _V3dot_versions():
@@ -390,9 +409,14 @@ def _eq16_cross(params):
                           f"iff x5eq gets -c1 z1 and the w_p numerator -c3 z2 with c1 = "
                           f"{gains['c1']}, c3 = {gains['c3']} (for weights w_i in V: c1 = "
                           f"{gains['c1_w']}, c3 = {gains['c3_w']})"),
-                consequence="The printed proof does not establish (16). With the cancelling terms "
-                            "added (the standard backstepping law) V3' = " + str(Bc.V3dot)
-                            + ", and Proposition 1's argument goes through.")
+                consequence=(
+                    "(16) follows from the laws as printed; Proposition 1's argument goes through."
+                    if verdict == "confirmed" else
+                    ("The printed proof does not establish (16): it drops the cross terms. "
+                     if verdict == "gap" else
+                     "(16) differs from V3' beyond the cross terms (residual above). ")
+                    + "With the cancelling terms added (the standard backstepping law) V3' = "
+                    + str(Bc.V3dot) + "."))
 
 
 @_check("eq16-robust-term", [13, 14, 16],
@@ -429,10 +453,13 @@ def _eq16_lambda(params):
                 evidence=f"at the file's gains printed lambda = {_fmt(lam_p)}, derived "
                          f"{_fmt(lam_d)} 1/s; k_i - lambda (printed) = {coeffs_p}, with the "
                          f"derived rates {coeffs_d}",
-                consequence=("The numbers agree for the paper's gains (k1 is the smallest rate); "
-                             "the bound holds with the derived lambda." if abs(lam_p - lam_d) <=
-                             1e-12 * max(1.0, lam_d) else
-                             "The printed lambda overstates the convergence rate."))
+                consequence=(
+                    "The printed lambda is the derived rate; the bound holds." if verdict ==
+                    "confirmed" else
+                    ("The numbers agree for the file's gains (the same rate is the smallest); "
+                     "the bound holds with the derived lambda." if abs(lam_p - lam_d) <=
+                     1e-12 * max(1.0, lam_d) and step_ok else
+                     "The printed lambda overstates the convergence rate at the file's gains.")))
 
 
 @_check("eq17-bound", [16, 17], "V3' <= -2 lambda V3 + eps3 implies the bound (17).")
@@ -442,7 +469,10 @@ def _eq17(params):
     return dict(verdict="confirmed" if ok else "erratum", printed=r"V_3 \leq " + _tex(pe.eq17_bound),
                 derived=r"W' = -2\lambda W + \epsilon_3,\ W(0) = V_3(0)",
                 evidence=f"residual of W' + 2 lambda W - eps3: {ode}; W(0) - V3(0): {ic}",
-                consequence="The comparison lemma gives (17) from the second line of (16).")
+                consequence=_consequence(
+                    ok, "The comparison lemma gives (17) from the second line of (16).",
+                    "(17) is not the solution of the comparison equation: the bound does not "
+                    "follow from (16)."))
 
 
 @_check("prop1", [9, 13, 15, 16, 17],
@@ -483,10 +513,16 @@ def _prop1(params):
     ev += (f"With the controller's beta_e = plant's / rho (rho = {_fmt(rho)} in the file), z3' = "
            f"-rho (k3 + k3s2) z3 + d1 + (rho - 1) xdot_5eq (residual {mm['residual']}): the "
            f"mismatch adds {_fmt(rho - 1)} xdot_5eq to d1, which (39) does not bound")
-    if stable["minimal"]:
+    if stable["minimal"] and printed_closes:
+        cons = ("The printed Lyapunov argument proves it, and at the file's gains the error "
+                "cascade is exponentially stable with z1 ultimately small.")
+    elif stable["minimal"]:
         cons = ("The conclusion survives at the file's gains: the error cascade is exponentially "
                 "stable and z1 is ultimately small; but the printed Lyapunov argument and the "
                 "robust gain (36) do not prove it.")
+    elif printed_closes:
+        cons = ("(16) follows from the laws, but at the file's gains the error dynamics are "
+                "unstable.")
     elif stable["corrected"]:
         cons = "At the file's gains the conclusion needs the cross-term cancelling laws."
     else:
@@ -536,7 +572,10 @@ def _eq36(params):
                           f"k3s2 = {_fmt(k_val)} 1/s"
                           + (" (negative: (ii) fails)" if not meets_ii else "")
                           + f", required >= {_fmt(kappa_min)} 1/s for sup|d1| = {_fmt(h)} N/s"),
-                consequence=(f"With the file's gain k3s2 = {_fmt(k_file)} 1/s the z3 rate is "
+                consequence=(_consequence(meets_i and meets_ii,
+                                          "The printed rule meets (14). ",
+                                          "The printed rule does not meet (14). ")
+                             + f"With the file's gain k3s2 = {_fmt(k_file)} 1/s the z3 rate is "
                              f"k3 + k3s2 = {_fmt(params.drc.k3 + k_file)} 1/s"
                              + ((" > 0, so z3 stays bounded, "
                                  + ("and (14) holds." if file_ok else
@@ -584,8 +623,11 @@ def _eq18(params):
                 derived=r"F_s = " + _tex(Fs) + r",\ x_r = " + _tex(x_r_d),
                 evidence=f"residuals (18): {r18}, (28): {r28}, (29): {r29}; at the file's values "
                          f"K_es = {_fmt(params.K_es)} N/m",
-                consequence="The reference is right when K_es is known; with estimates it uses "
-                            "K_es_hat, so its accuracy rests on Proposition 2.")
+                consequence=_consequence(
+                    ok, "The reference is right when K_es is known; with estimates it uses "
+                        "K_es_hat, so its accuracy rests on Proposition 2.",
+                    "The printed reference does not give F_s = F_r at rest (residuals above): "
+                    "the steady force is off even with exact K_e."))
 
 
 @_check("eq19-21-error", [19, 20, 21], "Estimation error (20) and its regressor form (21).")
@@ -599,8 +641,11 @@ def _eq19(params):
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq20_rhs),
                 derived=r"\tilde{F}_e = " + _tex(A.F_e_tilde) + r",\ \phi = " + _tex(A.phi),
                 evidence=f"residuals (19): {r19}, (20): {r20}, (21) vs (20): {r21}, phi: {list(rphi)}",
-                consequence="Holds with F_e the spring-damper force K_e (x_load - x_e) + B_e "
-                            "xdot_load (not the F_e of (30)).")
+                consequence=_consequence(
+                    ok, "Holds with F_e the spring-damper force K_e (x_load - x_e) + B_e "
+                        "xdot_load (not the F_e of (30)).",
+                    "The printed estimation error or regressor does not follow from (19): the "
+                    "adaptive law (22) built on it is not a gradient law."))
 
 
 @_check("eq22-gradient", [21, 22], "Adaptive law (22) is the gradient law for F_e_tilde^2/2.")
@@ -612,8 +657,10 @@ def _eq22(params):
                 printed=r"\dot{\tilde{\theta}} = -\Gamma^{-1}\phi\tilde{F}_e",
                 derived=r"\dot{\hat{\theta}} = " + _tex(A.theta_tilde_dot),
                 evidence=f"residual {list(r)}",
-                consequence="Implementable with the measured F_e (theta constant, so "
-                            "theta_tilde' = theta_hat').")
+                consequence=_consequence(
+                    ok, "Implementable with the measured F_e (theta constant, so "
+                        "theta_tilde' = theta_hat').",
+                    "The printed law is not the gradient law: (24) does not follow from it."))
 
 
 @_check("eq23-V", [23], "V = theta_tilde^T Gamma theta_tilde is positive definite.")
@@ -624,7 +671,10 @@ def _eq23(params):
     ok = all(e.is_positive for e in ev)
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq23_V),
                 derived=r"Q = " + _tex(Q), evidence=f"eigenvalues {ev} (= {num} at the file's Gamma)",
-                consequence="Positive definite for any positive diagonal Gamma.")
+                consequence=_consequence(
+                    ok, "Positive definite for any positive diagonal Gamma.",
+                    "V is not positive definite: it cannot serve as Proposition 2's Lyapunov "
+                    "function."))
 
 
 @_check("eq24-Vdot", [22, 23, 24], "V' = 2 theta_tilde^T Gamma theta_tilde' = -2 theta_tilde^T phi phi^T theta_tilde < 0.")
@@ -696,7 +746,10 @@ def _eq26(params):
                 derived=r"\frac{X_p}{E} = \frac{1}{" + _tex(pe.eq26_Z_t) + "}",
                 evidence=f"coefficients at the file's values {vals}, poles {np.round(roots, 4).tolist()}, "
                          f"damping ratio {_fmt(zeta)}",
-                consequence="The outer loop filter is stable; (25) and (27) are definitions.")
+                consequence=_consequence(
+                    ok, "The outer loop filter is stable; (25) and (27) are definitions.",
+                    "The target impedance has a non-positive coefficient at the file's values: "
+                    "the outer loop filter 1/Z_t is not stable."))
 
 
 @_check("eq30-forces", [19, 30], "Spring and contact forces (30).")
@@ -795,9 +848,13 @@ def _eq33_poly(params):
                           f"{square} + (positive terms): {cert}. At the file's values "
                           f"{ {k: float(f'{v:.4g}') for k, v in num.items()} }; rigid case all > 0: "
                           f"{all(v > 0 for v in num_r.values())}"),
-                consequence="The ideal loop (x_cyl = x_c) is stable for every positive K_e, B_e, "
-                            "M_t, B_t, K_t, K_s, m_load: a fact the proof of Theorem 1 needs "
-                            "(final-value theorem) but does not state.")
+                consequence=_consequence(
+                    ok, "The ideal loop (x_cyl = x_c) is stable for every positive K_e, B_e, "
+                        "M_t, B_t, K_t, K_s, m_load: a fact the proof of Theorem 1 needs "
+                        "(final-value theorem) but does not state.",
+                    "Stability of the ideal loop is not established for all positive parameters "
+                    "(or the printed denominator is not the derived one), so the final-value "
+                    "theorem in Theorem 1's proof is not justified."))
 
 
 @_check("eq34-ess", [33, 34], "e_ss = K_t/(K_t + K_es) (F_r - K_es x_r - K_es x_e).")
@@ -840,11 +897,16 @@ def _theorem1(params):
                 evidence=(f"printed (34) under (28): {printed} (= {printed_file:g} N at the file's "
                           f"x_e = {x_e:g} m); derived e_ss under (28): {derived}; loop Hurwitz for "
                           f"all positive parameters: {cert}"),
-                consequence=("The theorem holds for the ideal inner loop with exact K_es"
-                             + ("" if printed == 0 else
-                                "; the printed proof reaches 0 only when x_e = 0")
-                             + " and the proof omits the stability the final-value theorem needs. "
-                             "With x_r built from an estimate K_es_hat the error is "
+                consequence=(("The theorem and its printed proof hold for the ideal inner loop "
+                              "with exact K_es. " if verdict == "confirmed" else
+                              "The theorem holds for the ideal inner loop with exact K_es"
+                              + ("" if printed == 0 else
+                                 "; the printed proof reaches 0 only when x_e = 0")
+                              + " and the proof omits the stability the final-value theorem "
+                              "needs. " if verdict == "gap" else
+                              "The theorem fails: the derived e_ss under (28) is not 0 or the "
+                              "loop is not shown stable. ")
+                             + "With x_r built from an estimate K_es_hat the error is "
                              + (str(e_hat_compact) if compact_ok else str(e_hat)) + "."))
 
 
@@ -861,7 +923,11 @@ def _eq35(params):
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq35_Z_t),
                 derived=", ".join(f"{k}: poles {np.round(v[1], 2).tolist()}" for k, v in out.items()),
                 evidence=", ".join(f"{k} Routh-Hurwitz satisfied: {v[0]}" for k, v in out.items()),
-                consequence="The outer loop is stable for both environments of section 4.")
+                consequence=_consequence(
+                    ok, "The outer loop is stable for both environments of section 4.",
+                    "With the printed impedance the ideal loop is unstable for the "
+                    + " and the ".join(k for k, v in out.items() if not v[0])
+                    + " environment of section 4."))
 
 
 # =============================================================================== (37)-(39)
@@ -889,7 +955,9 @@ def _pid_text(p0, val, ok, flipped, flipped_name, section, params):
            if neg else ", positive for all positive parameters" if ok else "")
     ev += f". With {flipped_name}, p(0) = {flipped}"
     cons = ("As printed the loop is positive feedback for a pump with D_p > 0. "
-            if neg else "The printed sign passes the p(0) test. ")
+            if neg else _consequence(ok, "The printed sign passes the p(0) test. ",
+                                     "The printed sign does not give p(0) > 0 for all positive "
+                                     "parameters. "))
     cons += (f"The parameter file sets {section}.sign = {sign:+g} "
              + ("(the stabilising sign)." if sign < 0 else "(as printed)."))
     return ev, cons

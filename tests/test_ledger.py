@@ -91,6 +91,19 @@ MUTATIONS = [
     ("eq36_k3s2", lambda old: S.k3s2, "units-eq36", "erratum", "confirmed"),
     ("eq26_Z_t", lambda old: old.subs(S.B_t, -S.B_t), "eq25-27-impedance", "confirmed", "erratum"),
     ("eq35_Z_t", lambda old: old.subs(S.s, -S.s), "eq35-loop", "confirmed", "erratum"),
+    # the sign of B_t in (35): 100 s -> -100 s
+    ("eq35_Z_t", lambda old: old - 2 * old.coeff(S.s, 1) * S.s, "eq35-loop", "confirmed",
+     "erratum"),
+    ("eq10_z2dot", lambda old: -old, "eq10-z2dot", "confirmed", "erratum"),
+    ("eq20_rhs", lambda old: -old, "eq19-21-error", "confirmed", "erratum"),
+    ("eq23_V", lambda old: old.subs(S.Gamma_B, -S.Gamma_B), "eq23-V", "confirmed", "erratum"),
+    ("eq17_lambda", lambda old: sp.Min(S.k1, S.k2 / S.m_cyl, S.k3), "eq16-lambda", "erratum",
+     "confirmed"),
+    # the standard rule k3s2 = h^2/(4 eps3) with h = 1100 N/s >= sup|d1| of (39)
+    ("eq36_k3s2", lambda old: sp.Integer(1100)**2 / (4 * S.eps3), "eq36-k3s2", "erratum",
+     "confirmed"),
+    ("eq11_x5eqa", lambda old: sy.minimal_laws()[1] - pe.eq11_x5eqs1, "eq11-x5eq", "erratum",
+     "confirmed"),
     ("eq39_d1", lambda old: 2 * old, "eq39-d1", "confirmed", "untestable"),
     ("eq16_line1", lambda old: old + S.z1 * S.z2 + S.z2 * S.z3 / S.m_cyl
      + (S.k2 - S.k2 / S.m_cyl) * S.z2**2 + 2 * S.d1 * S.z3 - S.k3s2 * S.z3**2 - S.k3s2 * S.z3,
@@ -104,6 +117,17 @@ def test_mutation_changes_verdict(monkeypatch, checks, attr, mutate, cid, before
     assert checks[cid].verdict == before
     monkeypatch.setattr(pe, attr, mutate(getattr(pe, attr)))
     assert _verdict(cid) == after
+
+
+@pytest.mark.parametrize("attr, mutate, cid, before, after", MUTATIONS,
+                         ids=[f"{m[0]}->{m[2]}" for m in MUTATIONS])
+def test_consequence_follows_the_verdict(monkeypatch, checks, attr, mutate, cid, before, after):
+    """Every mutation that changes a verdict also changes its consequence text."""
+    monkeypatch.setattr(pe, attr, mutate(getattr(pe, attr)))
+    (c,) = ledger.run_checks(paper_params(), ids=[cid])
+    assert not c.error, c.error
+    assert c.verdict != checks[cid].verdict
+    assert c.consequence and c.consequence != checks[cid].consequence, (cid, c.consequence)
 
 
 def test_mutation_of_both_pid_terms_confirms_38(monkeypatch):
@@ -148,7 +172,9 @@ def test_json_and_table(tmp_path, checks):
         assert set(c) >= {"id", "equations", "claim", "verdict", "derived", "evidence",
                           "consequence", "printed", "section", "error"}
     text = ledger.format_ledger(list(checks.values()))
-    assert "eq3-alpha" in text and "[x_1, x_c" in text.replace("\n", " ") or "x_1" in text
+    assert "eq3-alpha" in text
+    assert "eq8-states" in text and "B_load" in text   # evidence of (8): undefined B_load
+    assert all(c.id[:10] in text for c in checks.values())
     assert f"{len(checks)} checks" in text
 
 
@@ -192,7 +218,7 @@ def test_prop1_fails_when_the_file_destabilises_the_cascade():
     assert c.extra["z1_ultimate_bound_m"] == float("inf")
 
 
-def test_consequence_follows_the_verdict(monkeypatch):
+def test_consequence_of_beta_drops_the_sign_text(monkeypatch):
     monkeypatch.setattr(pe, "eq4_beta", -pe.eq4_beta)
     (c,) = ledger.run_checks(paper_params(), ids=["eq4-beta"])
     assert c.verdict == "confirmed"
