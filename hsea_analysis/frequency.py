@@ -115,6 +115,14 @@ def _rational_jw_kernel(num, den, w, rows, deriv, h, dh):  # pragma: no cover - 
                 if deriv:
                     dD = dD * s + D
                 D = D * s + den[r, c]
+            if D == 0:
+                # a pole exactly on the j-omega axis (e.g. an undamped environment, B_e = 0):
+                # the response is unbounded there, as numpy's N/0 would give; the margin
+                # searches skip non-finite samples
+                h[i, k] = complex(math.nan, math.nan)
+                if deriv:
+                    dh[i, k] = complex(math.nan, math.nan)
+                continue
             h[i, k] = N / D
             if deriv:
                 dh[i, k] = 1j * (dN * D - N * dD) / (D * D)
@@ -294,6 +302,25 @@ def _trim(c: np.ndarray) -> np.ndarray:
     return c[:, nz[0]:] if nz.size else c[:, -1:]
 
 
+def _solve_or_nan(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Batched ``solve(M, b)``; where ``M`` is singular (``s`` exactly at an eigenvalue on the
+    j-omega axis or the unit circle, e.g. an undamped environment) the result is ``nan``."""
+    try:
+        return np.linalg.solve(M, b)
+    except np.linalg.LinAlgError:
+        pass
+    shape = M.shape[:-2]
+    Mf = M.reshape((-1,) + M.shape[-2:])
+    bf = np.broadcast_to(b, shape + b.shape[-2:]).reshape((-1,) + b.shape[-2:])
+    out = np.full(bf.shape, np.nan + 0j)
+    for i in range(Mf.shape[0]):
+        try:
+            out[i] = np.linalg.solve(Mf[i], bf[i])
+        except np.linalg.LinAlgError:
+            continue
+    return out.reshape(shape + b.shape[-2:])
+
+
 @dataclass(frozen=True)
 class StateSpaceBatch:
     """A batch of SISO state-space models ``(A, B, C, D)``, continuous or discrete.
@@ -333,11 +360,11 @@ class StateSpaceBatch:
             ds = 1j * self.dt * s
         k = A.shape[-1]
         M = s[..., None, None] * np.eye(k) - A[:, None]
-        X = np.linalg.solve(M, np.broadcast_to(B[:, None], M.shape[:-1] + (1,)))
+        X = _solve_or_nan(M, np.broadcast_to(B[:, None], M.shape[:-1] + (1,)))
         h = (C[:, None] @ X)[..., 0, 0] + D[:, None, 0, 0]
         if not deriv:
             return h[:, 0] if flat else h
-        Y = np.linalg.solve(M, X)
+        Y = _solve_or_nan(M, X)
         dh = -(C[:, None] @ Y)[..., 0, 0] * ds
         return (h[:, 0], dh[:, 0]) if flat else (h, dh)
 
@@ -400,6 +427,13 @@ def _grid(batch, base_points_per_decade: int = 30) -> np.ndarray:
     sig = np.where(ok, np.abs(r.real), 0.0)
     offs = np.array([0.0, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0, -4.0, 4.0])
     extra = (w0[:, :, None] + offs * sig[:, :, None]).reshape(batch.n, -1)
+    # poles and zeros on (or numerically at) the j-omega axis (an undamped environment): the
+    # response is unbounded or zero there, and a crossover or an extremum of |1 + L| can sit
+    # arbitrarily close (a zero-pole pair K_s/K_e apart); add points at w0 (1 +- 10^-k)
+    axis = ok & (sig <= 1e-9 * np.where(ok, mag, 1.0))
+    rel = np.concatenate([-np.logspace(-1, -9, 17), np.logspace(-9, -1, 17)])
+    near = np.where(axis[:, :, None], w0[:, :, None] * (1.0 + rel), lo)
+    extra = np.concatenate([extra, near.reshape(batch.n, -1)], axis=1)
     extra = np.where((extra > lo) & (extra < hi), extra, lo)
     g = np.concatenate([np.broadcast_to(base, (batch.n, base.size)), extra], axis=1)
     g = np.sort(g, axis=1)
@@ -971,8 +1005,26 @@ def _num(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def _file_K_e(params: Params) -> np.ndarray:
+    """The parameter file's own stiffnesses [N/m]: ``K_e``, ``K_e_rigid``, ``K_e_final`` (> 0)."""
+    env = params.environment
+    vals = np.array([env.K_e, env.K_e_rigid, env.K_e_final], float)
+    return np.unique(vals[np.isfinite(vals) & (vals > 0)])
+
+
+def _with_values(grid: np.ndarray, extra: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+    """``grid`` with the values of ``extra`` merged in (sorted) unless already on it to ``rtol``."""
+    grid = np.asarray(grid, float)
+    add = [v for v in np.asarray(extra, float).ravel()
+           if not np.any(np.abs(grid - v) <= rtol * abs(v))]
+    return np.sort(np.concatenate([grid, np.asarray(add, float)]))
+
+
 def _sweep_points(params: Params, K_e, B_e_values):
-    K_e = default_K_e_grid() if K_e is None else np.asarray(K_e, float)
+    # the default grid also carries the file's own K_e, K_e_rigid, K_e_final (rows flagged
+    # "from_file"), whether or not they fall on the log grid
+    K_e = (_with_values(default_K_e_grid(), _file_K_e(params)) if K_e is None
+           else np.asarray(K_e, float))
     B_vals = default_B_e_values(params) if B_e_values is None else tuple(B_e_values)
     KK, BB = np.meshgrid(K_e, np.asarray(B_vals, float), indexing="xy")
     return KK.ravel(), BB.ravel()
@@ -999,8 +1051,10 @@ def ideal_sweep(params: Params, K_e=None, B_e_values=None) -> IdealSweep:
     poles = closed_loop_poles(loop.char)
     routh = routh_stable(loop.char)
     rows = _loop_rows(Kv, Bv, mg, bw, poles, routh)
+    fk = _file_K_e(params)
     for r in rows:
         r["loop"] = "ideal"
+        r["from_file"] = bool(np.any(np.abs(fk - r["K_e"]) <= 1e-8 * r["K_e"]))
     return IdealSweep(loop, mg, bw, poles, routh, rows)
 
 
@@ -1028,8 +1082,11 @@ def _tustin_filter(params: Params, dt: float, method: str):
     if method == "zoh":
         a, b = _zoh(A[None], B[None], dt)
         return a[0], b[0], C, np.zeros((1, 1))
+    if method == "euler":
+        # forward Euler, as the simulator advances its impedance-filter states
+        return np.eye(2) + dt * A, dt * B, C, np.zeros((1, 1))
     if method != "tustin":
-        raise ValueError(f"filter must be 'tustin' or 'zoh'; got {method!r}")
+        raise ValueError(f"filter must be 'tustin', 'zoh' or 'euler'; got {method!r}")
     # bilinear (Tustin) map s = (2/T)(z - 1)/(z + 1), generalised-bilinear form with alpha = 1/2
     ima = np.linalg.inv(np.eye(2) - 0.5 * dt * A)
     Ad = ima @ (np.eye(2) + 0.5 * dt * A)
@@ -1090,12 +1147,13 @@ def sampled_loop(params: Params, K_e, B_e, dt: float | None = None,
         Environment stiffness [N/m] and damping [N s/m].
     dt : float, optional
         Sample time, s.
-    filter_method : {"tustin", "zoh"}
+    filter_method : {"tustin", "zoh", "euler"}
         How ``1/Z_t`` (26) is implemented digitally.  ``"tustin"`` (default)
         maps the left half plane onto the unit disc, keeps the DC gain
         ``1/K_t`` and acts on ``E[k]`` in the same period, which is how a
         digital filter is normally coded; ``"zoh"`` is the step-invariant
-        equivalent, one sample later.
+        equivalent, one sample later; ``"euler"`` is forward Euler, the way the
+        simulator (:mod:`hsea_analysis.simulate`) advances its filter states.
 
     Returns
     -------
@@ -1165,6 +1223,7 @@ def sampled_sweep(params: Params, ideal: "IdealSweep", filter_method: str = "tus
         r["dt_s"] = loop.dt
         r["filter"] = filter_method
         r["loop"] = "ideal_sampled"
+        r["from_file"] = rc.get("from_file", False)
         for k in ("phase_margin_deg", "crossover_rad_s", "delay_margin_s", "disk_margin"):
             a, b = r[k], rc[k]
             r[f"delta_{k}"] = None if a is None or b is None else a - b
@@ -1671,6 +1730,7 @@ class FrequencyAnalysis:
     robustness: Any = None
     notes: tuple = ()
     filter_comparison: dict = field(default_factory=dict)
+    params: Any = field(default=None, repr=False)
 
     def summary(self) -> dict:
         """JSON-ready ``frequency`` section (field names of issue 4)."""
@@ -1760,7 +1820,9 @@ def analyse(params: Params, K_e=None, B_e_values=None, full_order: bool = True,
     params : Params
         Parameter set; everything is computed from it.
     K_e : array_like, optional
-        Stiffness sweep [N/m]; default :func:`default_K_e_grid` (241 points, 1e2-1e9).
+        Stiffness sweep [N/m]; default :func:`default_K_e_grid` (241 points, 1e2-1e9) plus
+        the file's ``K_e``, ``K_e_rigid`` and ``K_e_final`` where they are not on it (their
+        rows carry ``"from_file": true``).
     B_e_values : sequence of float, optional
         Dampings [N s/m]; default :func:`default_B_e_values`.
     full_order, robustness : bool
@@ -1792,16 +1854,19 @@ def analyse(params: Params, K_e=None, B_e_values=None, full_order: bool = True,
     if robustness:
         rb = _robustness(params, ideal)
     return FrequencyAnalysis(params.title, ideal, sampled, pas, _bode_data(params), fo, rb,
-                             tuple(notes), _filter_comparison(params, ideal, sampled))
+                             tuple(notes), _filter_comparison(params, ideal, sampled), params)
+
+
+_FILTER_EVERY = 6
 
 
 def _filter_comparison(params: Params, ideal: IdealSweep, sampled: SampledSweep,
-                       every: int = 6) -> dict:
-    """Smallest margins of the 1 kHz loop with the Tustin and the ZOH impedance filter."""
+                       every: int = _FILTER_EVERY) -> dict:
+    """Smallest margins of the 1 kHz loop with the Tustin, ZOH and forward-Euler filter."""
     sel = np.arange(0, ideal.loop.K_e.size, every)
     K, B = ideal.loop.K_e[sel], ideal.loop.B_e[sel]
     out = {}
-    for meth in ("tustin", "zoh"):
+    for meth in ("tustin", "zoh", "euler"):
         if meth == sampled.loop.filter_method:
             pm, dm = sampled.margins.pm[sel], sampled.margins.delay_margin[sel]
         else:
@@ -1811,6 +1876,13 @@ def _filter_comparison(params: Params, ideal: IdealSweep, sampled: SampledSweep,
         out[meth] = {"min_phase_margin_deg": _num(np.min(pm[ok])) if ok.any() else None,
                      "min_delay_margin_s": _num(np.min(dm)),
                      "n_points": int(sel.size)}
+        if meth != sampled.loop.filter_method:
+            lp = sampled_loop(params, K, B, filter_method=meth).L
+            out[meth]["all_stable"] = bool(np.all(
+                np.abs(np.linalg.eigvals(lp.closed_loop_A())) < 1))
+        else:
+            out[meth]["all_stable"] = bool(np.all(
+                np.abs(np.linalg.eigvals(sampled.loop.L.closed_loop_A()[sel])) < 1))
     cont = ideal.margins.pm[sel]
     out["continuous"] = {"min_phase_margin_deg": _num(np.min(cont[np.isfinite(cont)])),
                          "min_delay_margin_s": _num(np.min(ideal.margins.delay_margin[sel])),
@@ -1839,9 +1911,11 @@ class FullOrderStudy:
     skipped: tuple
     notes: tuple
     dt: float
+    passivity_point: dict = field(default_factory=dict)
 
     def checks(self, a: "FrequencyAnalysis") -> list[Check]:
-        return [_check_prop1(a, self), _check_c2_stability(self), _check_c1_sampled(self)]
+        return [_check_prop1(a, self), _check_c2_stability(self), _check_c1_sampled(self),
+                _check_fo_passivity(self, "C1"), _check_fo_passivity(self, "C2")]
 
 
 def _fo_row(fo: FullOrderLoop, L: StateSpaceBatch, controller: str, loop: str, dt=None,
@@ -1864,16 +1938,11 @@ def _linearize_crosscheck(params, fo, ctrl, K, B, F, x, ideal, i) -> dict:
 
     Returns the largest relative difference of ``L(jw)`` at the pump input over 0.1-1e4 rad/s
     and the largest relative deviation of the full-order ``F_s/F_r`` from the ideal loop's up
-    to twice the ideal crossover; empty when the module is absent.
+    to twice the ideal crossover.
     """
-    try:
-        from . import linearize
-    except ImportError:
-        return {}
-    fn = getattr(linearize, "full_order_loop", None)
-    if fn is None:
-        return {}
-    ll = fn(params, ctrl, F_op=F, K_e=K, B_e=B, x_cyl=x)
+    from .linearize import full_order_loop
+
+    ll = full_order_loop(params, ctrl, F_op=F, K_e=K, B_e=B, x_cyl=x)
     w = np.geomspace(0.1, 1e4, 200)
     L1 = ll.loop_frequency_response(w)
     L2 = fo.L_wp.response(w, rows=np.zeros(w.size, int))
@@ -1948,7 +2017,9 @@ def _full_order(params: Params) -> FullOrderStudy:
         f"Sampled full order: w_p held over dt = {dt:g} s (ZOH), controller states advanced "
         "by forward Euler, as in the simulator.",
     )
-    return FullOrderStudy(rows, srows, tuple(pas), tuple(loops), tuple(skipped), notes, dt)
+    return FullOrderStudy(rows, srows, tuple(pas), tuple(loops), tuple(skipped), notes, dt,
+                          {"K_e": params.environment.K_e, "B_e": B, "F_op": F_mid,
+                           "x_cyl": x_mid})
 
 
 def _check_prop1(a: "FrequencyAnalysis", s: FullOrderStudy) -> Check:
@@ -2012,6 +2083,36 @@ def _check_c2_stability(s: FullOrderStudy) -> Check:
         section="frequency")
 
 
+def _check_fo_passivity(s: FullOrderStudy, ctrl: str) -> Check:
+    """Port passivity of the full-order (continuous) loop of ``ctrl`` (C1 or C2)."""
+    p = next((q for q in s.passivity if q.label == f"full order {ctrl}"), None)
+    name = {"C1": "the DRC (9)-(13)", "C2": "the position PID (37) with the impedance model"}[ctrl]
+    if p is None:
+        verdict, ev = "untestable", "the operating point could not be linearised."
+        cons = "No full-order passivity verdict: the linearisation failed."
+    else:
+        verdict = "confirmed" if p.verdict == "passive" else "gap"
+        ev = (f"port admittance Y = V_load/F_env of the linearised continuous loop (environment "
+              f"removed; K_e = {s.passivity_point.get('K_e', float('nan')):g} N/m sets the "
+              f"operating point, F_op = {s.passivity_point.get('F_op', float('nan')):g} N): "
+              f"stable = {p.stable}; min Re Y/max|Y| = {p.min_re:.3g}; bands with Re Y < 0: "
+              f"{p.bands or 'none'}; control.ispassive: {p.ispassive}.")
+        cons = (f"With {name} the full-order actuator port is " +
+                ("positive real: coupled stability with every passive environment holds beyond "
+                 "the ideal loop." if p.verdict == "passive" else
+                 ("not positive real" + (f" (Re Y < 0 on {len(p.bands)} band(s))" if p.bands
+                                         else "") + ("" if p.stable else
+                                                     " and the uncoupled port is unstable") +
+                  ": the ideal loop's passivity does not carry over; coupled stability must be "
+                  "checked environment by environment.")))
+    return Check(
+        id=f"freq-port-passivity-{ctrl.lower()}", equations=(13, 26, 27, 30) if ctrl == "C1"
+        else (26, 27, 37),
+        claim=f"The controller interacts safely with an unknown environment (title, Remark 3), "
+              f"read for the full-order continuous loop of {ctrl} ({name}).",
+        verdict=verdict, evidence=ev, consequence=cons, section="frequency")
+
+
 def _check_c1_sampled(s: FullOrderStudy) -> Check:
     c1s = [r for r in s.sampled_rows if r["controller"] == "C1"]
     ok = all(r["stable"] for r in c1s)
@@ -2058,6 +2159,8 @@ class RobustnessStudy:
             bad = []
             for v, pm, gm, st in zip(sw["values"], sw["phase_margin_deg"][lab],
                                      sw["gain_margin_db"][lab], sw["stable"][lab]):
+                if st is None:  # operating point not computable: no verdict either way
+                    continue
                 if (not st) or (pm is not None and pm < self.pm_limit) or (
                         gm is not None and abs(gm) < self.gm_limit_db):
                     bad.append(v)
@@ -2068,44 +2171,94 @@ class RobustnessStudy:
         out = self._check_beta()
         dp = self.sweeps.get("D_p")
         if dp is not None and "C2 w_p" in dp["stable"]:
-            st = dp["stable"]["C2 w_p"]
-            st_d = dp["stable"].get("C2 w_p 1 kHz", [])
-            ok_v = [v for v, s in zip(dp["values"], st) if s]
-            ok_d = [v for v, s in zip(dp["values"], st_d) if s]
-            out.append(Check(
-                id="freq-robust-pump-displacement", equations=(2, 3, 37),
-                claim="Section 4.1.1: the PID gains of C2 were tuned for the best tracking "
-                      "(the pump displacement D_p they act through is not given).",
-                verdict="untestable",
-                evidence=(f"D_p swept over {min(dp['values']):.3g}-{max(dp['values']):.3g} "
-                          f"m^3/rad (file value {self.point.get('D_p', float('nan')):.3g}): C2 "
-                          f"stable (continuous) at D_p = {[float(f'{v:.3g}') for v in ok_v]}, "
-                          f"at 1 kHz at {[float(f'{v:.3g}') for v in ok_d]}; C1 divides D_p out "
-                          f"(its margins do not change)."),
-                consequence="Whether C2 works as the paper shows depends on the unstated D_p; "
-                            "with the file's value it does not (see freq-c2-full-order).",
-                section="frequency"))
+            out.append(self._check_pump_displacement(dp))
         return out
+
+    def _check_pump_displacement(self, dp: dict) -> Check:
+        vals = dp["values"]
+        st = dp["stable"]["C2 w_p"]
+        st_d = dp["stable"].get("C2 w_p 1 kHz", [None] * len(vals))
+        D0 = self.point.get("D_p", float("nan"))
+        known = [(v, s) for v, s in zip(vals, st) if s is not None]
+        ok_v = [v for v, s in known if s]
+        ok_d = [v for v, s in zip(vals, st_d) if s]
+        n_excl = len(vals) - len(known)
+        i0 = int(np.argmin([abs(math.log(v / D0)) for v in vals])) if vals and D0 > 0 else -1
+        at_file = st[i0] if i0 >= 0 and abs(vals[i0] - D0) <= 1e-9 * D0 else None
+        # contiguous runs of stable sweep points (computable points only)
+        runs, cur = [], []
+        for v, s_ in known:
+            if s_:
+                cur.append(v)
+            elif cur:
+                runs.append(cur)
+                cur = []
+        if cur:
+            runs.append(cur)
+        rng = (" and ".join(f"[{r[0]:.3g}, {r[-1]:.3g}]" for r in runs) if runs else "empty")
+        if at_file is None:
+            verdict = "untestable"
+            cons = ("The C2 loop could not be linearised at the file's D_p, so the sweep gives "
+                    "no verdict on it.")
+        else:
+            verdict = "confirmed" if at_file else "not-reproduced"
+            cons = ("Whether C2 works as the paper shows depends on the unstated D_p; with the "
+                    "file's value " + ("the linearised C2 loop is stable." if at_file else
+                                       "it is not (see freq-c2-full-order).") +
+                    (f" C2 is stable for D_p in {rng} m^3/rad of the sweep." if ok_v else
+                     " C2 is unstable at every D_p swept."))
+        return Check(
+            id="freq-robust-pump-displacement", equations=(2, 3, 37),
+            claim="Section 4.1.1: the PID gains of C2 were tuned for the best tracking "
+                  "(the pump displacement D_p they act through is not given): with the file's "
+                  "D_p the tuned C2 loop is stable.",
+            verdict=verdict,
+            evidence=(f"D_p swept over {min(vals):.3g}-{max(vals):.3g} m^3/rad (file value "
+                      f"{D0:.3g}, stable there: {at_file}): C2 stable (continuous) at "
+                      f"{len(ok_v)} of {len(known)} computable points, stable runs of the sweep "
+                      f"{rng}, D_p = {[float(f'{v:.3g}') for v in ok_v]}; at 1 kHz at "
+                      f"{[float(f'{v:.3g}') for v in ok_d]}; {n_excl} point(s) excluded "
+                      f"(no equilibrium could be computed); C1 divides D_p out (its margins do "
+                      f"not change)."),
+            consequence=cons,
+            section="frequency")
 
     def _check_beta(self) -> list[Check]:
         sw = self.sweeps.get("beta_ratio")
         if sw is None:
             return []
         ideal_pm = [v for v in sw["phase_margin_deg"]["ideal"] if v is not None]
-        c1 = sw["stable"].get("C1 w_p", [])
+        c1_all = sw["stable"].get("C1 w_p", [])
+        c1 = [s for s in c1_all if s is not None]
+        c1d = [s for s in sw["stable"].get("C1 w_p 1 kHz", []) if s is not None]
+        n_excl = len(c1_all) - len(c1)
         spread = (max(ideal_pm) - min(ideal_pm)) if ideal_pm else None
+        ok = bool(c1) and all(c1)
+        if not c1:
+            verdict = "untestable"
+            cons = "No operating point of the sweep could be linearised: no verdict."
+        else:
+            verdict = "confirmed" if ok else "gap"
+            cons = (("In continuous time the mismatch is absorbed by the DRC at every ratio "
+                     "swept" if ok else
+                     f"The DRC is unstable at {len(c1) - sum(c1)} of {len(c1)} bulk-modulus "
+                     "ratios swept: the mismatch is not absorbed") +
+                    ("; it does not change the ideal loop at all, which Proposition 1 takes as "
+                     "the model." if spread is not None and spread <= 1e-9 * max(
+                         1.0, max(abs(v) for v in ideal_pm)) else
+                     f"; the ideal loop's phase margin moves by {_fmt(spread, ' deg')}."))
         return [Check(
             id="freq-robust-bulk-modulus", equations=(3, 4, 5, 13),
             claim="Section 4.1.2 / Remark 1: the controller's bulk modulus (7e8 Pa) differs from "
                   "the plant's, and the DRC is robust to it.",
-            verdict="confirmed" if all(c1) else "gap",
+            verdict=verdict,
             evidence=(f"plant/controller bulk-modulus ratio {min(sw['values']):.3g}-"
                       f"{max(sw['values']):.3g}: continuous C1 stable at "
-                      f"{sum(c1)} of {len(c1)}; C1 at 1 kHz stable at "
-                      f"{sum(sw['stable'].get('C1 w_p 1 kHz', []))}; ideal-loop phase margin "
+                      f"{sum(c1)} of {len(c1)} computable points ({n_excl} excluded: no "
+                      f"equilibrium could be computed); C1 at 1 kHz stable at "
+                      f"{sum(c1d)} of {len(c1d)}; ideal-loop phase margin "
                       f"varies by {_fmt(spread, ' deg')} (the bulk moduli do not appear in it)."),
-            consequence="In continuous time the mismatch is absorbed by the DRC; it does not "
-                        "change the ideal loop at all, which Proposition 1 takes as the model.",
+            consequence=cons,
             section="frequency")]
 
 
@@ -2120,7 +2273,7 @@ def _robustness(params: Params, ideal: "IdealSweep" = None, n: int = 7) -> Robus
                        lambda p, v: p.replace("plant", beta_e=v * p.controller.beta_e)),
         "m_load": ("kg", pl.m_load * np.geomspace(0.1, 10.0, n),
                    lambda p, v: p.replace("plant", m_load=v)),
-        "D_p": ("m^3/rad", pl.D_p * np.geomspace(0.1, 100.0, n),
+        "D_p": ("m^3/rad", _with_values(pl.D_p * np.geomspace(0.1, 100.0, n), [pl.D_p]),
                 lambda p, v: p.replace("plant", D_p=v)),
     }
     out = {}
@@ -2132,7 +2285,7 @@ def _robustness(params: Params, ideal: "IdealSweep" = None, n: int = 7) -> Robus
             g = float(gm)
             res["gain_margin_db"].setdefault(lab, []).append(
                 _num(20 * math.log10(g)) if math.isfinite(g) and g > 0 else None)
-            res["stable"].setdefault(lab, []).append(bool(st))
+            res["stable"].setdefault(lab, []).append(None if st is None else bool(st))
 
         for v in values:
             p = apply(params, float(v))
@@ -2143,8 +2296,11 @@ def _robustness(params: Params, ideal: "IdealSweep" = None, n: int = 7) -> Robus
                 try:
                     fo = numeric_full_order(p, ctrl, K, B, F, x)
                 except ValueError:
-                    put(f"{ctrl} w_p", np.nan, np.nan, False)
-                    put(f"{ctrl} w_p 1 kHz", np.nan, np.nan, False)
+                    # no equilibrium there: recorded as not computed (None), not as unstable
+                    put(f"{ctrl} w_p", np.nan, np.nan, None)
+                    if ctrl == "C2":
+                        put(f"{ctrl} E", np.nan, np.nan, None)
+                    put(f"{ctrl} w_p 1 kHz", np.nan, np.nan, None)
                     continue
                 m = margins(fo.L_wp)
                 put(f"{ctrl} w_p", m.pm[0], m.gm[0],
@@ -2228,20 +2384,64 @@ def _check_margins(a: FrequencyAnalysis) -> Check:
         section="frequency")
 
 
+def _static_force_error(params: Params, K_e: np.ndarray, F_r: float, x_e: float,
+                        K_es_hat=None) -> np.ndarray:
+    """Static force error [N] of the ideal loop with the environment at ``x_e`` [m].
+
+    Solves the DC equations of the derived loop, not a closed form: load balance
+    ``K_s (x_c - x_l) - K_e (x_l - x_e) = 0`` (30), ``F_s = K_s (x_c - x_l)``,
+    ``x_c = x_r + E/K_t`` (26)-(27) at s = 0, ``E = F_r - F_s`` (25), with the feedforward
+    ``x_r = x_e + F_r/K_es`` (28), ``K_es`` of (29) unless ``K_es_hat`` [N/m] is given.
+    Unknowns ``(x_l, x_c, F_s, E)``.
+    """
+    Ks, Kt = params.plant.K_s, params.impedance.K_t
+    K_e = np.asarray(K_e, float)
+    n = K_e.size
+    K_es = K_e * Ks / (K_e + Ks) if K_es_hat is None else np.broadcast_to(
+        np.asarray(K_es_hat, float), (n,))
+    x_r = x_e + F_r / K_es
+    M = np.zeros((n, 4, 4))
+    rhs = np.zeros((n, 4))
+    M[:, 0, 0], M[:, 0, 1] = -(Ks + K_e), Ks
+    rhs[:, 0] = -K_e * x_e
+    M[:, 1, 0], M[:, 1, 1], M[:, 1, 2] = Ks, -Ks, 1.0
+    M[:, 2, 1], M[:, 2, 3] = 1.0, -1.0 / Kt
+    rhs[:, 2] = x_r
+    M[:, 3, 2], M[:, 3, 3] = 1.0, 1.0
+    rhs[:, 3] = F_r
+    return np.linalg.solve(M, rhs[..., None])[:, 3, 0]
+
+
 def _check_ess(a: FrequencyAnalysis) -> Check:
     loop = a.ideal.loop
     n = loop.K_e.size
     e0 = np.abs(loop.E_Fr.response(np.zeros(n), rows=np.arange(n)))
-    ok = bool(np.all(e0 < 1e-9))
+    p = a.params
+    Ku = np.unique(loop.K_e)
+    if p is not None:
+        F_r = p.reference.F_max
+        x_e = p.environment.x_e if p.environment.x_e != 0 else 0.01 * p.plant.x_lim2
+        e_xe = np.abs(_static_force_error(p, Ku, F_r, x_e)) / F_r
+    else:  # an analysis assembled without its parameters: the transfer function only
+        F_r, x_e, e_xe = float("nan"), float("nan"), np.zeros(0)
+    ok = bool(np.all(e0 < 1e-9)) and bool(np.all(e_xe < 1e-9))
     return Check(
-        id="freq-eq33-dc-error", equations=(28, 29, 33, 34),
-        claim="With x_r = F_r/K_es + x_e and K_es = K_e K_s/(K_e + K_s), e_ss -> 0.",
-        verdict="confirmed" if ok else "erratum",
-        derived=r"\frac{E}{F_r}(0) = \frac{Z_t(0)\,(K_{es}K_s + K_e(K_{es} - K_s))}"
+        id="freq-eq33-dc-error", equations=(25, 28, 29, 33),
+        claim="The derived (sign-corrected) force error E(s) of (33), with the feedforward "
+              "x_r = x_e + F_r/K_es (28) and the true K_es (29), has no static error "
+              "(the printed (34) is checked by the ledger's eq34-ess).",
+        verdict="confirmed" if ok else "not-reproduced",
+        derived=r"rac{E}{F_r}(0) = rac{Z_t(0)\,(K_{es}K_s + K_e(K_{es} - K_s))}"
                 r"{K_{es}\,\chi(0)} = 0",
-        evidence=f"max |E/F_r(0)| over {n} points = {float(e0.max()):.3g} (x_e = 0).",
-        consequence="The static force error of the ideal loop vanishes for every K_e when the "
-                    "true K_es is used in (28).",
+        evidence=(f"max |E/F_r(0)| of the derived transfer function over {n} points (x_e = 0) = "
+                  f"{float(e0.max()):.3g}; static equations of the derived loop solved with "
+                  f"x_e = {x_e:g} m, F_r = {F_r:g} N at {Ku.size} stiffnesses: max |e_ss|/F_r = "
+                  f"{float(e_xe.max()):.3g}."),
+        consequence=("With the true K_es in (28) the derived loop has zero static force error for "
+                     "every K_e and any x_e; the x_e term left in the printed (34) comes from the "
+                     "sign error in (31), not from the design." if ok else
+                     "The derived loop keeps a static force error: the feedforward (28) does not "
+                     "cancel it."),
         section="frequency")
 
 
@@ -2252,21 +2452,31 @@ def _check_sampled(a: FrequencyAnalysis) -> Check:
     dpm = [r["delta_phase_margin_deg"] for r in rows if r["delta_phase_margin_deg"] is not None]
     gm = ex["min_gain_margin"]
     dmin = ex["min_delay_margin_s"]
-    ok = ex["all_stable"]
+    eul = a.filter_comparison.get("euler") or {}
+    ok_euler = eul.get("all_stable")
+    ok = ex["all_stable"] and ok_euler is not False
     return Check(
         id="freq-sampled-1khz", equations=(26, 27),
         claim="Section 4.1: the controller runs at the fundamental sample time 0.001 s; the "
               "continuous-time proof is taken to carry over.",
         verdict="confirmed" if ok else "gap",
-        evidence=(f"dt = {a.sampled.loop.dt:g} s (ZOH, Tustin filter): all stable = {ok}; "
+        evidence=(f"dt = {a.sampled.loop.dt:g} s, ZOH on x_c, impedance filter 1/Z_t discretised "
+                  f"by {a.sampled.loop.filter_method} (the simulator advances its filter by "
+                  f"forward Euler: with the Euler filter smallest phase margin "
+                  f"{_fmt((a.filter_comparison.get('euler') or {}).get('min_phase_margin_deg'), ' deg')}"
+                  f" on every {_FILTER_EVERY}th point): all stable = {ok}; "
                   f"smallest phase margin {_fmt(pm and pm['value'], ' deg')}; phase margin lost "
                   f"to sampling between {_fmt(-max(dpm) if dpm else None, ' deg')} and "
                   f"{_fmt(-min(dpm) if dpm else None, ' deg')}; the sampled loop gains a finite "
                   f"gain margin, smallest {_fmt(gm and 20 * math.log10(gm['value']), ' dB')}; "
                   f"smallest delay margin {_fmt(dmin and dmin['value'], ' s')} = "
-                  f"{_fmt(dmin and dmin['value'] / a.sampled.loop.dt, ' samples')}."),
-        consequence=("At 1 kHz the ideal loop stays stable over the sweep, with a few degrees "
-                     "less phase margin than in continuous time." if ok else
+                  f"{_fmt(dmin and dmin['value'] / a.sampled.loop.dt, ' samples')}; with the "
+                  f"Euler filter all stable = {ok_euler}."),
+        consequence=(f"At {a.sampled.loop.dt:g} s the ideal loop stays stable over the sweep "
+                     f"(Tustin and Euler filter), with "
+                     f"{_fmt(-max(dpm) if dpm else None, ' deg')} to "
+                     f"{_fmt(-min(dpm) if dpm else None, ' deg')} less phase margin (Tustin) "
+                     f"than in continuous time." if ok else
                      "Sampling destabilises the loop for part of the sweep."),
         section="frequency")
 
@@ -2275,7 +2485,8 @@ def _check_passivity(a: FrequencyAnalysis) -> Check:
     p = a.passivity
     return Check(
         id="freq-port-passivity-ideal", equations=(26, 27, 30),
-        claim="The controller interacts safely with an unknown environment (title, Remark 3).",
+        claim="The controller interacts safely with an unknown environment (title, Remark 3), "
+              "read for the ideal inner loop (x_cyl = x_c) of Theorem 1.",
         verdict="confirmed" if p.verdict == "passive" else "gap",
         derived=r"Z(s) = m_{load}s + \frac{K_s Z_t}{s\,(Z_t + K_s)},\quad "
                 r"\mathrm{Re}\,Z(j\omega) = "

@@ -150,17 +150,13 @@ def test_routh_detects_instability():
     assert fr.routh_stable(good)[0]
 
 
-def test_routh_agrees_with_symbolic_when_present(params, sweep):
-    """Compare with hsea_analysis.symbolic.routh_conditions_numeric if the ledger provides it."""
-    try:
-        from hsea_analysis import symbolic
-    except ImportError:
-        symbolic = None
-    if symbolic is None or not hasattr(symbolic, "routh_conditions_numeric"):
-        pytest.skip("hsea_analysis.symbolic.routh_conditions_numeric not available")
+def test_routh_agrees_with_symbolic(params, sweep):
+    """Compare with hsea_analysis.symbolic.routh_conditions_numeric (a rename fails loudly)."""
+    from hsea_analysis.symbolic import routh_conditions_numeric
+
     imp, pl = params.impedance, params.plant
     for i in range(0, sweep.loop.K_e.size, 3):
-        cond = symbolic.routh_conditions_numeric(float(sweep.loop.K_e[i]), float(sweep.loop.B_e[i]),
+        cond = routh_conditions_numeric(float(sweep.loop.K_e[i]), float(sweep.loop.B_e[i]),
                                                  imp.M_t, imp.B_t, imp.K_t, pl.K_s, pl.m_load)
         assert all(float(v) > 0 for v in cond.values()) == bool(sweep.routh[i])
         # the coefficients it reports equal our characteristic polynomial's
@@ -470,14 +466,10 @@ def test_bad_inputs(params):
         fr.sampled_loop(params, [1e4], [200.0], dt=0.0)
 
 
-def test_agrees_with_linearize_when_present(params):
-    """The finite-difference loops equal hsea_analysis.linearize's analytic ones (if present)."""
-    try:
-        from hsea_analysis import linearize
-    except ImportError:
-        linearize = None
-    if linearize is None or not hasattr(linearize, "full_order_loop"):
-        pytest.skip("hsea_analysis.linearize.full_order_loop not available")
+def test_agrees_with_linearize(params):
+    """The finite-difference loops equal hsea_analysis.linearize's analytic ones."""
+    from hsea_analysis import linearize
+
     w = np.geomspace(0.1, 1e4, 60)
     for ctrl in ("C1", "C2"):
         for K, F, x in ((1e4, 50.0, 0.0), (1e6, 100.0, 0.02)):
@@ -513,5 +505,192 @@ def test_robustness_dependencies(small_analysis):
     for lab, bad in s["m_load"]["below_limits"].items():
         for v, pm, st in zip(s["m_load"]["values"], s["m_load"]["phase_margin_deg"][lab],
                              s["m_load"]["stable"][lab]):
-            if (not st) or (pm is not None and pm < 30):
+            if st is not None and ((not st) or (pm is not None and pm < 30)):
                 assert v in bad
+    # the file's D_p is one of the swept values
+    D0 = small_analysis.robustness.point["D_p"]
+    assert any(abs(v - D0) <= 1e-12 * D0 for v in s["D_p"]["values"])
+
+
+# ----------------------------------------------------------------------------- review fixes
+
+
+def test_axis_pole_gives_nan_not_an_exception():
+    """A pole exactly on the j-omega axis: both engines give a non-finite response there."""
+    num, den = np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 1.0]])
+    for eng in ("numba", "numpy"):
+        h = fr.RationalBatch(num, den, engine=eng).response(np.array([[0.5, 1.0, 2.0]]))
+        assert not np.isfinite(h[0, 1])
+        np.testing.assert_allclose(h[0, [0, 2]], [1 / 0.75, -1 / 3], rtol=1e-14)
+    A = np.array([[[0.0, 1.0], [-1.0, 0.0]]])
+    ss = fr.StateSpaceBatch(A, np.array([[[0.0], [1.0]]]), np.array([[[1.0, 0.0]]]),
+                            np.zeros((1, 1, 1)))
+    h = ss.response(np.array([[0.5, 1.0, 2.0]]))
+    assert not np.isfinite(h[0, 1])
+    np.testing.assert_allclose(h[0, [0, 2]], [1 / 0.75, -1 / 3], rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def undamped(params):
+    p = params.replace("environment", B_e=0.0, B_e_rigid=0.0)
+    return p, fr.analyse(p, K_e=np.geomspace(1e2, 1e9, 20))
+
+
+def test_undamped_environment_runs_and_matches_control(undamped):
+    """B_e = 0 (default_B_e_values supports it): the loop has poles and zeros on the axis.
+
+    Where python-control answers, phase margin and crossover agree; its stability margin is a
+    minimum over its own grid, so ours (refined) is <= it and equals |1 + L| evaluated by
+    python-control at our frequency; its gain margins sit exactly at axis poles/zeros
+    (phase undefined there) and are compared only away from them."""
+    p, a = undamped
+    rows = a.ideal.rows
+    assert {r["B_e"] for r in rows} == {0.0} and all(r["stable"] for r in rows)
+    assert all(c.verdict in ("confirmed", "erratum", "gap", "not-reproduced", "untestable")
+               for c in a.checks())
+    n_cmp = 0
+    for i, r in enumerate(rows):
+        L = a.ideal.loop.L.to_control(i)
+        gm, pm, sm, wpc, wgc, wms = ct.stability_margins(L)
+        if np.isfinite(pm):
+            assert r["phase_margin_deg"] == pytest.approx(pm, rel=1e-6)
+            assert r["crossover_rad_s"] == pytest.approx(wgc, rel=1e-6)
+            n_cmp += 1
+        if np.isfinite(sm):
+            assert r["stability_margin"] <= sm * (1 + 1e-6)
+            w = a.ideal.margins.wms[i]
+            assert r["stability_margin"] == pytest.approx(abs(1 + L(1j * w)), rel=1e-6)
+        roots = np.concatenate([L.poles(), L.zeros()])
+        axis_w = np.abs(roots[np.abs(roots.real) <= 1e-9 * np.abs(roots)].imag)
+        if np.isfinite(wpc) and not np.any(np.abs(axis_w - wpc) <= 1e-6 * wpc):
+            assert r["gain_margin"] == pytest.approx(gm, rel=1e-6)
+        elif not np.isfinite(gm):
+            assert r["gain_margin"] is None
+    assert n_cmp == len(rows)
+    # the closed-loop poles are those python-control finds for the feedback loop
+    for i in (0, len(rows) // 2, len(rows) - 1):
+        cl = ct.feedback(a.ideal.loop.L.to_control(i), 1)
+        assert rows[i]["max_real_pole"] == pytest.approx(max(cl.poles().real), rel=1e-5)
+
+
+def test_default_sweep_includes_file_stiffnesses(params, sweep):
+    env = params.environment
+    file_K = {env.K_e, env.K_e_rigid, env.K_e_final}
+    K = np.unique(sweep.loop.K_e)
+    for k in file_K:
+        assert np.any(np.abs(K - k) <= 1e-12 * k)
+    for r in sweep.rows:
+        assert r["from_file"] == any(abs(r["K_e"] - k) <= 1e-8 * k for k in file_K)
+    assert sum(r["from_file"] for r in sweep.rows) == len(file_K) * np.unique(sweep.loop.B_e).size
+    # an odd stiffness in the file is added to the grid too
+    p2 = params.replace("environment", K_e_final=12345.6)
+    sw2 = fr.ideal_sweep(p2, B_e_values=[200.0])
+    assert any(r["from_file"] and r["K_e"] == pytest.approx(12345.6) for r in sw2.rows)
+    assert np.all(np.diff(sw2.loop.K_e) > 0)
+
+
+def test_static_error_solver_matches_transfer_function(params):
+    """The DC linear solve equals E/F_r(0) of the transfer function, also with a wrong K_es."""
+    K = np.geomspace(1e3, 1e8, 6)
+    Ks = params.plant.K_s
+    Kh = 0.7 * K * Ks / (K + Ks)
+    e = fr._static_force_error(params, K, 100.0, 0.0, K_es_hat=Kh)
+    loop = fr.ideal_loop(params, K, np.full(K.size, 200.0), K_es_hat=Kh)
+    e_tf = 100.0 * loop.E_Fr.response(np.zeros(K.size), rows=np.arange(K.size)).real
+    np.testing.assert_allclose(e, e_tf, rtol=1e-9)
+    assert np.all(np.abs(e) > 1.0)
+    # closed form: e_ss = K_t/(K_t + K_es) (F_r - K_es (x_r - x_e)) with x_r from (28)
+    x_e = 0.004
+    e2 = fr._static_force_error(params, K, 100.0, x_e, K_es_hat=Kh)
+    Kes = K * Ks / (K + Ks)
+    Kt = params.impedance.K_t
+    x_r = x_e + 100.0 / Kh
+    np.testing.assert_allclose(e2, Kt / (Kt + Kes) * (100.0 - Kes * (x_r - x_e)), rtol=1e-9)
+
+
+def test_dc_error_check_follows_the_computation(params, small_analysis):
+    c = {c.id: c for c in small_analysis.checks()}["freq-eq33-dc-error"]
+    assert c.verdict == "confirmed" and 34 not in c.equations
+    K = small_analysis.ideal.loop.K_e
+    Ks = params.plant.K_s
+    bad = fr.ideal_sweep(params, K_e=K, B_e_values=[params.environment.B_e])
+    wrong = fr.ideal_loop(params, bad.loop.K_e, bad.loop.B_e,
+                          K_es_hat=0.5 * bad.loop.K_e * Ks / (bad.loop.K_e + Ks))
+    res = dataclasses.replace(small_analysis, ideal=dataclasses.replace(bad, loop=wrong))
+    assert {c.id: c for c in res.checks()}["freq-eq33-dc-error"].verdict == "not-reproduced"
+
+
+def test_pump_displacement_verdict_is_computed(small_analysis):
+    rb = small_analysis.robustness
+    dp = rb.sweeps["D_p"]
+    D0 = rb.point["D_p"]
+    i0 = int(np.argmin([abs(v - D0) for v in dp["values"]]))
+    c = {c.id: c for c in rb.checks()}["freq-robust-pump-displacement"]
+    expect = "confirmed" if dp["stable"]["C2 w_p"][i0] else "not-reproduced"
+    assert c.verdict == expect
+    assert ("it is not" in c.consequence) == (expect == "not-reproduced")
+
+    def with_c2(values):
+        st = {**dp["stable"], "C2 w_p": values}
+        return dataclasses.replace(rb, sweeps={**rb.sweeps, "D_p": {**dp, "stable": st}})
+
+    flipped = [True] * len(dp["values"])
+    c2 = {c.id: c for c in with_c2(flipped).checks()}["freq-robust-pump-displacement"]
+    assert c2.verdict == "confirmed" and "is stable" in c2.consequence
+    flipped = [False] * len(dp["values"])
+    assert {c.id: c for c in with_c2(flipped).checks()}[
+        "freq-robust-pump-displacement"].verdict == "not-reproduced"
+    none = [None] * len(dp["values"])
+    c3 = {c.id: c for c in with_c2(none).checks()}["freq-robust-pump-displacement"]
+    assert c3.verdict == "untestable" and f"{len(none)} point(s) excluded" in c3.evidence
+
+
+def test_uncomputable_points_are_excluded(small_analysis):
+    rb = small_analysis.robustness
+    sw = rb.sweeps["beta_ratio"]
+    n = len(sw["values"])
+    st = {**sw["stable"], "C1 w_p": [None] + [True] * (n - 1)}
+    rb2 = dataclasses.replace(rb, sweeps={**rb.sweeps, "beta_ratio": {**sw, "stable": st}})
+    c = {c.id: c for c in rb2.checks()}["freq-robust-bulk-modulus"]
+    assert c.verdict == "confirmed" and "1 excluded" in c.evidence
+    assert sw["values"][0] not in rb2.below("beta_ratio")["C1 w_p"]
+    st = {**sw["stable"], "C1 w_p": [False] + [True] * (n - 1)}
+    rb3 = dataclasses.replace(rb, sweeps={**rb.sweeps, "beta_ratio": {**sw, "stable": st}})
+    c3 = {c.id: c for c in rb3.checks()}["freq-robust-bulk-modulus"]
+    assert c3.verdict == "gap" and "absorbed by the DRC at every" not in c3.consequence
+    assert sw["values"][0] in rb3.below("beta_ratio")["C1 w_p"]
+
+
+def test_full_order_passivity_checks(small_analysis):
+    fo = small_analysis.full_order
+    ch = {c.id: c for c in small_analysis.checks()}
+    for ctrl in ("C1", "C2"):
+        p = next(q for q in fo.passivity if q.label == f"full order {ctrl}")
+        expect = "confirmed" if p.verdict == "passive" else "gap"
+        assert ch[f"freq-port-passivity-{ctrl.lower()}"].verdict == expect
+    assert ch["freq-port-passivity-c1"].verdict == "confirmed"
+    assert ch["freq-port-passivity-c2"].verdict == "gap"
+    res = dataclasses.replace(small_analysis, full_order=dataclasses.replace(fo, passivity=()))
+    ch2 = {c.id: c for c in res.checks()}
+    assert ch2["freq-port-passivity-c2"].verdict == "untestable"
+
+
+def test_euler_filter_matches_scipy(params):
+    from scipy.signal import cont2discrete
+
+    imp = params.impedance
+    A = np.array([[0.0, 1.0], [-imp.K_t / imp.M_t, -imp.B_t / imp.M_t]])
+    B = np.array([[0.0], [1.0 / imp.M_t]])
+    C = np.array([[1.0, 0.0]])
+    dt = params.run.dt
+    Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, np.zeros((1, 1))), dt, method="euler")
+    a, b, c, d = fr._tustin_filter(params, dt, "euler")
+    np.testing.assert_allclose(a, Ad, rtol=1e-14)
+    np.testing.assert_allclose(b, Bd, rtol=1e-14)
+    np.testing.assert_allclose(c, Cd)
+    # the Euler-filter sampled loop agrees with python-control's frequency response
+    sl = fr.sampled_loop(params, [1e4], [200.0], filter_method="euler")
+    w = np.geomspace(1.0, 3000.0, 7)
+    sys = sl.L.to_control(0)
+    np.testing.assert_allclose(sl.L.response(w, rows=np.zeros(w.size, int)),
+                               sys(np.exp(1j * w * sl.dt)), rtol=1e-9)
