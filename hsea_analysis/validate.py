@@ -1181,6 +1181,12 @@ class ValidationAnalysis:
     amplitude_dependence : dict
         C1 (continuous) driven at 80 % of F0 against the small-signal drive: magnitude and phase
         differences and the fit residual (harmonic distortion) per frequency.
+    ess_F_r : float
+        Final reference force of the e_ss sweeps [N]: ``reference.F_max``, or lower when the
+        file's ``F_max`` would drive the piston out of the stroke (see ``notes``).
+    F0 : float
+        Operating point of the step and frequency comparisons [N]: ``F_max/2``, or lower so that
+        the steady piston position stays within half the stroke (see ``notes``).
     """
 
     params: Params
@@ -1191,6 +1197,8 @@ class ValidationAnalysis:
     c1_sampled_rho: float
     c2_paper_sigma: float
     amplitude_dependence: dict = field(default_factory=dict)
+    ess_F_r: float | None = None
+    F0: float | None = None
 
     @property
     def tolerances(self) -> dict:
@@ -1238,6 +1246,8 @@ class ValidationAnalysis:
             "amplitude_dependence": self.amplitude_dependence,
             "c1_sampled_spectral_radius": self.c1_sampled_rho,
             "c2_paper_D_p_decay_rate_1_s": self.c2_paper_sigma,
+            "e_ss_reference_force_N": self.ess_F_r,
+            "operating_point_F0_N": self.F0,
             "notes": list(self.notes),
         })
 
@@ -1250,6 +1260,54 @@ class ValidationAnalysis:
 def _sampled_rho(params: Params, controller: str, F0: float, dt: float, **overrides) -> float:
     M, _ = full_order_model(params, controller, F0, **overrides).discrete(dt)
     return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def _operating_force(params: Params, frac: float = 0.5) -> tuple[float, str | None]:
+    """``F_max/2``, clamped so the steady piston position (file's K_e) is within ``frac x_lim1``.
+
+    Returns the force [N] and a note when it was clamped (``None`` otherwise).
+    """
+    F0 = 0.5 * params.reference.F_max
+    env, pl = params.environment, params.plant
+    compliance = 1.0 / env.K_e + 1.0 / pl.K_s          # x_cyl = x_e + F0 * compliance
+    room = frac * pl.x_lim1 - abs(env.x_e)
+    if room <= 0.0:
+        raise ValueError(f"the environment position x_e = {env.x_e:g} m leaves no room inside "
+                         f"{frac:g} of the stroke x_lim1 = {pl.x_lim1:g} m")
+    F_cap = room / compliance
+    if abs(F0) <= F_cap:
+        return F0, None
+    F0c = math.copysign(F_cap, F0)
+    return F0c, (f"F_max/2 = {F0:g} N would put the steady piston at x_cyl = "
+                 f"{env.x_e + F0 * compliance:.4g} m (stroke x_lim1 = {pl.x_lim1:g} m); the step "
+                 f"and frequency comparisons use F0 = {F0c:.4g} N instead, where x_cyl = "
+                 f"{frac:g} x_lim1.")
+
+
+def _ess_params(params: Params, frac: float) -> tuple[Params, str | None]:
+    """``params`` with ``reference.F_max`` halved until the e_ss sweeps' K_e grids fit the stroke.
+
+    Both grids of :func:`ess_sweep` (frozen estimate at ``x_e``, and known K_e at the offset
+    ``0.2 x_lim1``) must keep the predicted steady ``|x_c| < frac x_lim1``.  Returns the
+    parameters and a note when ``F_max`` was lowered.
+    """
+    p = params
+    xo = 0.2 * params.plant.x_lim1
+    for _ in range(40):
+        try:
+            _grid_in_stroke(p, p.adaptation.K_e_hat0, p.environment.x_e, 2, frac=frac)
+            _grid_in_stroke(p.replace("environment", x_e=xo), None, xo, 2, frac=frac)
+        except ValueError:
+            p = p.replace("reference", F_max=0.5 * p.reference.F_max)
+            continue
+        if p is params:
+            return p, None
+        return p, (f"With F_max = {params.reference.F_max:g} N no K_e keeps the steady piston "
+                   f"inside {frac:g} of the stroke (x_lim1 = {params.plant.x_lim1:g} m) with "
+                   f"K_e_hat = {params.adaptation.K_e_hat0:g} N/m; the e_ss sweeps use "
+                   f"F_r = {p.reference.F_max:.4g} N (F_max halved until they fit). (34) is "
+                   "linear in F_r, so the comparison tests the same formula.")
+    raise ValueError("no reference force keeps the e_ss sweeps inside the stroke")
 
 
 def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega=None,
@@ -1267,7 +1325,13 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
     """
     notes = []
     dt = params.run.dt
-    F0 = 0.5 * params.reference.F_max
+    F0, note = _operating_force(params)
+    if note:
+        notes.append(note)
+    dF = 0.02 * F0           # = F_max/100 at the default F0 = F_max/2
+    p_ess, note = _ess_params(params, 0.7)
+    if note:
+        notes.append(note)
     rho1 = _sampled_rho(params, "C1", F0, dt)
     notes.append(f"C1 sampled at {dt:g} s (ZOH): spectral radius of the linearised loop "
                  f"{rho1:.4g} ({'diverges' if rho1 >= 1 else 'stable'}); C1 is compared under "
@@ -1284,23 +1348,25 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                          f"{_sampled_rho(params, 'C1', F0, dt * f):.6g}); the e_ss sweep is "
                          "repeated there.")
             break
-    ess = {"C1 continuous": ess_sweep(params, "C1", continuous=True, n=n_K_e,
+    ess = {"C1 continuous": ess_sweep(p_ess, "C1", continuous=True, n=n_K_e,
                                       t_final=t_final_ess, stroke_fraction=0.7,
                                       extra_modes=extra)}
-    steps = {"C1 continuous": step_comparison(params, "C1", continuous=True)}
+    op = dict(F0=F0)
+    steps = {"C1 continuous": step_comparison(params, "C1", continuous=True, dF=dF, **op)}
     freq = {"C1 continuous": empirical_frequency_response(params, "C1", continuous=True,
-                                                          omega=omega)}
+                                                          omega=omega, amplitude=dF, **op)}
     if c1_fast is not None:
         lab = f"C1 sampled dt={c1_fast[0]:g}"
         steps[lab] = step_comparison(params, "C1", continuous=False, dt=c1_fast[0],
-                                     substeps=c1_fast[1])
+                                     substeps=c1_fast[1], dF=dF, **op)
         freq[lab] = empirical_frequency_response(params, "C1", continuous=False, omega=omega,
-                                                 dt=c1_fast[0], substeps=c1_fast[1])
+                                                 dt=c1_fast[0], substeps=c1_fast[1],
+                                                 amplitude=dF, **op)
     # amplitude dependence: the same drive at 80 % of F0 (large signal) at a few frequencies
     base = freq["C1 continuous"]
     pick = np.unique(np.linspace(0, base.omega.size - 1, 6).round().astype(int))
     big = empirical_frequency_response(params, "C1", continuous=True, omega=base.omega[pick],
-                                       amplitude=0.8 * F0)
+                                       amplitude=0.8 * F0, **op)
     amp = {"amplitude_small_N": base.amplitude, "amplitude_large_N": big.amplitude,
            "omega_rad_s": big.omega.tolist(),
            "d_mag_db_large_vs_small": (20 * np.log10(np.abs(big.H_sim / base.H_sim[pick]))
@@ -1312,7 +1378,7 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
     Kx = (params.environment.K_e_rigid,) if K_e_extra is None else tuple(K_e_extra)
     for K in Kx:
         freq[f"C1 continuous K_e={K:.3g}"] = empirical_frequency_response(
-            params, "C1", continuous=True, omega=omega, K_e=float(K))
+            params, "C1", continuous=True, omega=omega, K_e=float(K), amplitude=dF, **op)
     M2, _ = full_order_model(params, "C2", F0).discrete(dt)
     sig2 = float(np.min(-(np.log(np.linalg.eigvals(M2).astype(complex)) / dt).real))
     if with_c2:
@@ -1332,12 +1398,13 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
         if ov is not None:
             lab = "C2 sampled" + (f" D_p={ov['D_p']:.3g}" if ov else "")
             t_settle = min(60.0, 12.0 / s)
-            steps[lab] = step_comparison(params, "C2", continuous=False, t_final=t_settle, **ov)
+            steps[lab] = step_comparison(params, "C2", continuous=False, t_final=t_settle,
+                                         dF=dF, **op, **ov)
             freq[lab] = empirical_frequency_response(params, "C2", continuous=False,
-                                                     omega=omega, **ov)
-            ref = params.reference
+                                                     omega=omega, amplitude=dF, **op, **ov)
+            ref = p_ess.reference
             # the slowest decay over the sweep's K_e range sets the run length
-            Kg = _grid_in_stroke(params, params.adaptation.K_e_hat0, params.environment.x_e,
+            Kg = _grid_in_stroke(p_ess, params.adaptation.K_e_hat0, params.environment.x_e,
                                  5, frac=0.7)
             s_min = s
             for K in Kg:
@@ -1345,10 +1412,11 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                 s_min = min(s_min, float(np.min(-(np.log(np.linalg.eigvals(M).astype(complex))
                                                   / dt).real)))
             if s_min > 0:
-                ess[lab] = ess_sweep(params, "C2", continuous=False, n=n_K_e,
+                ess[lab] = ess_sweep(p_ess, "C2", continuous=False, n=n_K_e,
                                      t_final=ref.t_start + ref.t_rise + min(120.0, 12.0 / s_min)
                                      + 1.0, residual_cases=True, stroke_fraction=0.7, **ov)
-    return ValidationAnalysis(params, ess, steps, freq, notes, rho1, sig2, amp)
+    return ValidationAnalysis(params, ess, steps, freq, notes, rho1, sig2, amp,
+                              p_ess.reference.F_max, F0)
 
 
 def _fmt(v, spec=".3g"):
@@ -1360,7 +1428,7 @@ def _check_ess(a: ValidationAnalysis) -> Check:
     w = sw.worst("wrong_estimate")
     w0 = sw.worst("wrong_estimate_no_d1") if "wrong_estimate_no_d1" in sw.cases else w
     ex = sw.worst("exact")
-    Fm = a.params.reference.F_max
+    Fm = a.params.reference.F_max if a.ess_F_r is None else a.ess_F_r
     fail = (w["n_ok"] < w["n"]) or ex["n_ok"] < ex["n"]
     ok = (not fail and w["max_abs_rel_diff"] <= ESS_REL_TOL
           and w0["max_abs_rel_diff"] <= ESS_REL_TOL and ex["max_abs_diff_N"] <= ESS_REL_TOL * Fm)
@@ -1405,8 +1473,11 @@ def _check_ess_printed(a: ValidationAnalysis) -> Check:
     ok_run = bool(np.all(c["status"] == 0))
     d_corr = float(np.max(np.abs(c["sim_abs"] - np.abs(c["formula"])))) if ok_run else math.nan
     d_pr = float(np.max(np.abs(c["sim_abs"] - np.abs(c["printed"])))) if ok_run else math.nan
-    tol = ESS_REL_TOL * a.params.reference.F_max
-    if not ok_run:
+    tol = ESS_REL_TOL * (a.params.reference.F_max if a.ess_F_r is None else a.ess_F_r)
+    # how far apart the two forms are on this grid: if not beyond the tolerance, the simulator
+    # cannot tell the signs apart
+    sep = float(np.max(np.abs(np.abs(c["printed"]) - np.abs(c["formula"]))))
+    if not ok_run or sep <= tol:
         verdict = "untestable"
     elif d_corr <= tol < d_pr:
         verdict = "erratum"
@@ -1424,8 +1495,16 @@ def _check_ess_printed(a: ValidationAnalysis) -> Check:
                   f"{len(c['formula'])} K_e: the simulator's |E_ss| differs from the corrected "
                   f"form by at most {_fmt(d_corr)} N and from the printed one by up to "
                   f"{_fmt(d_pr)} N (tolerance {tol:g} N)."),
-        consequence="The printed sign of the x_e term (from the sign of X_e in (31)) is wrong; "
-                    "with x_e = 0, as in the paper's simulations, the two forms coincide.",
+        consequence={
+            "erratum": "The simulator follows the corrected sign: the printed sign of the x_e "
+                       "term (from the sign of X_e in (31)) is wrong; with x_e = 0, as in the "
+                       "paper's simulations, the two forms coincide.",
+            "confirmed": "The simulator follows the printed sign of the x_e term.",
+            "not-reproduced": "The simulator's steady state follows neither form of (34).",
+            "untestable": (f"Not decided: the two forms differ by at most {_fmt(sep)} N on this "
+                           f"grid (tolerance {tol:g} N)" if ok_run else
+                           "Not decided: some of the x_e-offset runs did not complete") + ".",
+        }[verdict],
         section="validation")
 
 
@@ -1442,7 +1521,8 @@ def _check_prop1(a: ValidationAnalysis) -> Check:
     sg = [x for x in a.ess["C1 continuous"].signs if math.isfinite(x["max_abs_x_c_m"])]
     if sg:
         rmax = max(x["max_abs_x_cyl_minus_x_c_m"] / x["max_abs_x_c_m"] for x in sg)
-        others.append(f"the paper's {a.params.reference.F_max:g} N ramp (C1 continuous, "
+        F_r = a.params.reference.F_max if a.ess_F_r is None else a.ess_F_r
+        others.append(f"the {F_r:g} N ramp (C1 continuous, "
                       f"{len(sg)} K_e): max |x_cyl - x_c| / max |x_c| = {_fmt(rmax)}")
     for lab, st in a.steps.items():
         if lab != "C1 continuous":
@@ -1464,10 +1544,15 @@ def _check_prop1(a: ValidationAnalysis) -> Check:
                   f"{FREQ_TOL_DB:g} dB, {FREQ_TOL_DEG:g} deg. At 1 kHz ZOH the C1 "
                   f"linearisation has spectral radius {a.c1_sampled_rho:.4g}. "
                   + "; ".join(others)),
-        consequence=("Under continuous control the DRC makes x_cyl = x_c to the stated accuracy "
-                     "over the band of the impedance loop; with the 1 kHz zero-order hold of "
-                     "section 4.1 it diverges, so the proposition holds for the continuous law "
-                     "only." if ok else "The inner loop does not make x_cyl ~ x_c."),
+        consequence=(("Under continuous control the DRC makes x_cyl = x_c to the stated accuracy "
+                      "over the band of the impedance loop; "
+                      + (f"with the {a.params.run.dt:g} s zero-order hold of section 4.1 it "
+                         f"diverges (spectral radius {a.c1_sampled_rho:.4g}), so the proposition "
+                         "holds for the continuous law only."
+                         if a.c1_sampled_rho >= 1.0 else
+                         f"the {a.params.run.dt:g} s zero-order hold of section 4.1 keeps it "
+                         f"stable (spectral radius {a.c1_sampled_rho:.4g})."))
+                     if ok else "The inner loop does not make x_cyl ~ x_c."),
         section="validation")
 
 
@@ -1510,6 +1595,10 @@ def _check_freq(a: ValidationAnalysis) -> Check:
           and w["max_abs_d_phase_deg"] <= FREQ_TOL_DEG)
     rows = fr.rows()
     pk = max(rows, key=lambda r: r["mag_db_sim"]) if rows else None
+    lo = min(rows, key=lambda r: r["omega_rad_s"]) if rows else None
+    # resonance: the measured |F_s/F_r| rises above its lowest-frequency value by > 1 dB
+    rise = (pk["mag_db_sim"] - lo["mag_db_sim"]) if rows else math.nan
+    resonant = bool(rows) and math.isfinite(rise) and rise > 1.0
     more = []
     for lab, f in a.freq.items():
         if lab == "C1 continuous":
@@ -1533,8 +1622,12 @@ def _check_freq(a: ValidationAnalysis) -> Check:
                   f"{_fmt(pk['mag_db_sim'] if pk else None)} dB near "
                   f"{_fmt(pk['omega_rad_s'] if pk else None)} rad/s. Tolerances "
                   f"{FREQ_TOL_DB:g} dB, {FREQ_TOL_DEG:g} deg. " + _amp_text(a) + "; ".join(more)),
-        consequence=("The linear Bode plot of the ideal loop is the measured frequency response "
-                     "of C1 (continuous control) to within the tolerances; it has a resonance "
-                     "peak of F_s over F_r that the paper's time responses do not show."
+        consequence=(("The linear Bode plot of the ideal loop is the measured frequency response "
+                      "of C1 (continuous control) to within the tolerances; "
+                      + (f"it has a resonance peak of F_s over F_r ({_fmt(rise)} dB above the "
+                         f"lowest frequency, near {_fmt(pk['omega_rad_s'])} rad/s) that the "
+                         "paper's time responses do not show." if resonant else
+                         f"|F_s/F_r| has no resonance peak (at most {_fmt(rise)} dB above its "
+                         "lowest-frequency value)."))
                      if ok else "The linear Bode plot does not match the simulator."),
         section="validation")

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from hsea_analysis import linearize as lin
 from hsea_analysis import validate as v
 from hsea_analysis.params import paper_params
 from hsea_analysis.simulate import scenario_setup, simulate, simulate_batch
@@ -64,12 +65,44 @@ def test_ess_formula_matches_symbolic_derivation(p):
         ref = f(F, x_r, xe, K_e, Ks, Kt)
         got = v.ess_formula(pp, K_e, K_h, F_r=F)
         assert abs(got - ref) <= 1e-9 * max(1.0, abs(ref))
+    # random K_s, K_t too (the formula must not rely on the paper's values)
+    for _ in range(10):
+        K_e, K_h, Ks, Kt = rng.uniform(1e3, 1e6, 4)
+        F, xe = rng.uniform(10, 200), rng.uniform(-0.01, 0.01)
+        pp = (p.replace("environment", x_e=xe).replace("plant", K_s=Ks)
+              .replace("impedance", K_t=Kt))
+        x_r = xe + F / (K_h * Ks / (K_h + Ks))
+        ref = f(F, x_r, xe, K_e, Ks, Kt)
+        assert abs(v.ess_formula(pp, K_e, K_h, F_r=F) - ref) <= 1e-9 * max(1.0, abs(ref))
     # the printed form differs by -2 K_es x_e K_t/(K_t + K_es)
     K_e, xe = 2e4, 0.01
     pp = p.replace("environment", x_e=xe)
     Kes = K_e * p.plant.K_s / (K_e + p.plant.K_s)
     d = v.ess_formula_printed(pp, K_e) - v.ess_formula(pp, K_e)
     assert d == pytest.approx(-2 * Kes * xe * p.impedance.K_t / (p.impedance.K_t + Kes), rel=1e-12)
+
+
+def test_ess_formula_printed_matches_paper_eqs(p):
+    """ess_formula_printed against the transcription pe.eq34_e_ss (with (28), (29)) at random
+    points."""
+    import sympy as sp
+
+    from hsea_analysis import paper_eqs as pe
+    from hsea_analysis import symbols as S
+
+    Kh = sp.Symbol("K_e_hat", positive=True)
+    e = pe.eq34_e_ss.subs(S.x_r, S.x_e + S.F_r / (Kh * S.K_s / (Kh + S.K_s))).subs(
+        S.K_es, pe.eq29_K_es)
+    f = sp.lambdify((S.F_r, S.x_e, S.K_e, Kh, S.K_s, S.K_t), e, "numpy")
+    rng = np.random.default_rng(34)
+    for _ in range(20):
+        K_e, K_h, Ks, Kt = rng.uniform(1e3, 1e6, 4)
+        F, xe = rng.uniform(10, 200), rng.uniform(-0.01, 0.01)
+        pp = (p.replace("environment", x_e=xe).replace("plant", K_s=Ks)
+              .replace("impedance", K_t=Kt))
+        ref = f(F, xe, K_e, K_h, Ks, Kt)
+        got = v.ess_formula_printed(pp, K_e, K_h, F_r=F)
+        assert abs(got - ref) <= 1e-9 * max(1.0, abs(ref))
 
 
 def test_simulated_ess_agrees_with_formula(p):
@@ -185,21 +218,22 @@ def test_ess_sweep_rows_and_signs(small_ess, p):
 
 
 def test_printed_eq34_verdict_follows_the_computation(small_ess, p):
-    """x_e != 0: the printed (34) is an erratum; x_e = 0: the two forms agree, 'confirmed'."""
+    """x_e != 0: the printed (34) is an erratum; x_e = 0: the two forms coincide, so the
+    simulator cannot decide ('untestable'), and the consequence does not call the sign wrong."""
     def verdict(sw):
         a = v.ValidationAnalysis(p, {"C1 continuous": sw}, {}, {}, [], math.nan, math.nan)
         return v._check_ess_printed(a), v._check_ess(a)
 
     pr, ok = verdict(small_ess[0.01])
-    assert pr.verdict == "erratum"
+    assert pr.verdict == "erratum" and "is wrong" in pr.consequence
     assert ok.verdict == "confirmed"
     pr0, _ = verdict(small_ess[0.0])
-    assert pr0.verdict == "confirmed"
+    assert pr0.verdict == "untestable"
+    assert "wrong" not in pr0.consequence and "Not decided" in pr0.consequence
 
 
 def test_finite_difference_model_matches_analytic_linearisation(p):
     """validate.full_order_model (central differences) vs linearize (sympy Jacobians)."""
-    lin = pytest.importorskip("hsea_analysis.linearize")
     w = np.geomspace(0.1, 30.0, 6)
     for ctrl in ("C1", "C2"):
         L = lin.full_order_loop(p, ctrl, F_op=50.0)
@@ -217,3 +251,52 @@ def test_c1_continuous_loop_is_amplitude_independent(p):
     small = v.empirical_frequency_response(p, "C1", omega=w, min_window=1.0)
     big = v.empirical_frequency_response(p, "C1", omega=w, min_window=1.0, amplitude=40.0)
     assert np.max(np.abs(big.H_sim / small.H_sim - 1.0)) <= 1e-9
+
+
+# ------------------------------------------------------------------ out-of-stroke F_max
+
+
+@pytest.fixture(scope="module")
+def big_force(p):
+    """A valid file whose F_max = 1000 N would push the piston far beyond the stroke."""
+    pb = p.replace("reference", F_max=1000.0)
+    return pb, v.analyse(pb, n_K_e=4, t_final_ess=8.0, omega=[0.5, 5.0], with_c2=False,
+                         K_e_extra=())
+
+
+def test_analyse_completes_with_an_out_of_stroke_F_max(big_force, p):
+    pb, a = big_force
+    env, pl = pb.environment, pb.plant
+    # operating point clamped to half the stroke: x_cyl = F0 (1/K_e + 1/K_s) = x_lim1/2
+    assert a.F0 * (1 / env.K_e + 1 / pl.K_s) == pytest.approx(0.5 * pl.x_lim1, rel=1e-12)
+    assert a.steps["C1 continuous"].F0 == a.F0
+    # e_ss force halved until the sweep fits; (34) is then tested at that force
+    assert a.ess_F_r == pytest.approx(1000.0 / 2 ** round(math.log2(1000.0 / a.ess_F_r)))
+    assert a.ess_F_r < 1000.0
+    sw = a.ess["C1 continuous"]
+    assert np.all(sw.cases["wrong_estimate"]["status"] == 0)
+    assert any("F0 =" in n for n in a.notes) and any("e_ss sweeps use" in n for n in a.notes)
+    cs = {c.id: c for c in a.checks()}
+    assert cs["val-ess-eq34"].verdict == "confirmed"
+    assert cs["val-ess-eq34-printed-xe"].verdict == "erratum"
+    s = a.summary()
+    assert s["operating_point_F0_N"] == a.F0 and s["e_ss_reference_force_N"] == a.ess_F_r
+    # the paper's file is not clamped
+    assert v._operating_force(p) == (0.5 * p.reference.F_max, None)
+    assert v._ess_params(p, 0.7) == (p, None)
+
+
+def test_validation_consequences_follow_the_numbers(big_force):
+    import dataclasses as dc
+
+    _, a = big_force
+    c = v._check_prop1(a)
+    assert a.c1_sampled_rho >= 1.0 and "diverges" in c.consequence
+    c_stable = v._check_prop1(dc.replace(a, c1_sampled_rho=0.5))
+    assert c_stable.verdict == c.verdict
+    assert "diverges" not in c_stable.consequence and "keeps it stable" in c_stable.consequence
+    # 0.5 and 5 rad/s lie below the loop's resonance: no peak claimed
+    f = v._check_freq(a)
+    rows = a.freq["C1 continuous"].rows()
+    rise = max(r["mag_db_sim"] for r in rows) - rows[0]["mag_db_sim"]
+    assert ("no resonance peak" in f.consequence) == (rise <= 1.0)
