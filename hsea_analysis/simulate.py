@@ -36,7 +36,16 @@ __all__ = [
     "MODES",
     "SimulationAnalysis",
     "analyse",
+    "rk4_stability",
+    "WORKS_SS_FRACTION",
 ]
+
+#: A run "works" (sweeps, :mod:`hsea_analysis.simulate_checks`): it completes and the mean ``|E|``
+#: over the last second is below this fraction of ``reference.F_max``.
+WORKS_SS_FRACTION = 0.05
+#: RK4 is stable for a mode ``lambda`` iff ``|R(h lambda)| <= 1``,
+#: ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24``; the real-axis limit is ``h |lambda| = 2.785``.
+_RK4_REAL_LIMIT = 2.785
 
 SCENARIOS = ("rigid", "adaptive", "variable", "known")
 AUG_STATE_NAMES = STATE_NAMES + CTRL_STATE_NAMES
@@ -71,7 +80,9 @@ class SimulationResult:
     K_e : ndarray
         True environment stiffness [N/m] (steps in the variable case).
     failed : bool
-        ``True`` if the run stopped early; ``message`` says why, when and in which state.
+        ``True`` if the run stopped early, or if the plant step ``dt / substeps`` is outside the
+        RK4 stability region for the fastest plant mode (:func:`rk4_stability`; the trace is then
+        not a solution of (8)); ``message`` says why, when and in which state.
     metrics : dict
         ``rms_force_error_N``, ``max_force_error_N``, ``steady_state_error_N`` (mean ``|E|`` over
         the last second), ``settling_time_s``, ``x_p_min_m``, ``x_p_max_m``, ``max_abs_w_p_rad_s``,
@@ -96,6 +107,8 @@ class SimulationResult:
     state_units: tuple = STATE_UNITS
     ctrl_state_names: tuple = CTRL_STATE_NAMES
     options: dict = field(default_factory=dict)
+    t_failed_s: float = math.nan
+    """Time the run stopped [s] (``nan`` if it did not fail; 0 for an RK4-unstable step)."""
 
     @property
     def x_p(self) -> np.ndarray:
@@ -217,6 +230,84 @@ def settling_time(t, E, band: float, t_from: float) -> float:
     return float(t[last + 1] - t_from)
 
 
+def _rk4_amp(z):
+    return np.abs(1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24)
+
+
+def _plant_jacobian(P: np.ndarray, x: np.ndarray, t: float = 0.0) -> np.ndarray:
+    """Central-difference Jacobian of the compiled plant rhs (8) at ``x``, ``w_p = 0`` [1/s]."""
+    J = np.empty((5, 5))
+    a, b = np.empty(5), np.empty(5)
+    scale = (1e-3, 1e-3, 1e-3, 1e-3, 1.0)  # m, m, m/s, m/s, N
+    for j in range(5):
+        h = 1e-6 * max(abs(float(x[j])), scale[j])
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        _k.plant_rhs(t, xp, 0.0, P, a)
+        _k.plant_rhs(t, xm, 0.0, P, b)
+        J[:, j] = (a - b) / (2 * h)
+    return J
+
+
+def rk4_stability(P: np.ndarray, x0, dt: float, substeps: int, t_final: float) -> dict:
+    """Check the plant step ``h = dt / substeps`` against the RK4 stability region.
+
+    The plant (8) is linearised at ``x0`` (``w_p = 0``) with the stiffness ``K_e`` and, if the
+    switch falls inside the run, ``K_e_final``.  A damped mode ``lambda`` (``Re lambda < 0``) is
+    integrated stably iff ``|R(h lambda)| <= 1`` with the RK4 amplification
+    ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24`` (real-axis limit ``h |lambda| = 2.785``, imaginary
+    axis ``2 sqrt 2``); growing modes of the plant itself are not the integrator's fault.
+
+    Returns
+    -------
+    dict
+        ``ok``, ``checked`` (False if ``x0`` is not finite: then ``ok`` and nothing was
+        checked), ``lambda_fastest`` ([re, im] of the largest ``|lambda|`` [rad/s]),
+        ``h_lambda_max`` (``h |lambda|`` of it), ``amplification_max`` (largest ``|R(h lambda)|``
+        over damped modes), ``substeps``, ``substeps_needed`` (fewest RK4 steps per ``dt`` with
+        every damped mode inside the region: a stability bound, not an accuracy bound), ``K_e``.
+    """
+    x = np.asarray(x0, dtype=float)[:5].copy()
+    if not np.all(np.isfinite(x)):  # the kernel reports the non-finite state itself
+        return {"ok": True, "checked": False, "lambda_fastest": [math.nan, math.nan],
+                "h_lambda_max": math.nan, "amplification_max": math.nan,
+                "substeps": int(substeps), "substeps_needed": None, "K_e": float(P[idx("K_e")])}
+    cases = [P]
+    if P[idx("t_switch")] <= t_final and P[idx("K_e_final")] != P[idx("K_e")]:
+        P2 = P.copy()
+        P2[idx("K_e")] = P2[idx("K_e_final")]
+        cases.append(P2)
+    ev, ke = [], []
+    for Pc in cases:
+        e = np.linalg.eigvals(_plant_jacobian(Pc, x))
+        ev.extend(e.tolist())
+        ke.extend([float(Pc[idx("K_e")])] * len(e))
+    ev = np.array(ev)
+    damped = ev[ev.real < 0]
+    h = dt / substeps
+    jf = int(np.argmax(np.abs(ev)))
+    amp = float(np.max(_rk4_amp(h * damped))) if len(damped) else 0.0
+    need = 1
+    if len(damped) and np.all(np.isfinite(damped)):
+        need = max(1, math.ceil(dt * float(np.max(np.abs(damped))) / 3.0))  # outside |z| > 2.97
+        while np.max(_rk4_amp(dt / need * damped)) > 1 + 1e-12:
+            need += 1
+    return {"ok": bool(amp <= 1 + 1e-12), "checked": True,
+            "lambda_fastest": [float(ev[jf].real), float(ev[jf].imag)],
+            "h_lambda_max": float(h * abs(ev[jf])), "amplification_max": amp,
+            "substeps": int(substeps), "substeps_needed": int(need), "K_e": ke[jf]}
+
+
+def _rk4_message(rk, dt: float) -> str:
+    lam = complex(*rk["lambda_fastest"])
+    return (f"RK4 step outside its stability region: K_e = {rk['K_e']:.3g} N/m gives a plant mode "
+            f"|lambda| = {abs(lam):.3g} rad/s ({lam.real:.3g}{lam.imag:+.3g}j); RK4 with "
+            f"run.substeps = {rk['substeps']} per {dt * 1e3:.3g} ms has h |lambda| = "
+            f"{rk['h_lambda_max']:.3g} (|R(h lambda)| = {rk['amplification_max']:.3g} > 1; "
+            f"real-axis limit {_RK4_REAL_LIMIT}) and needs run.substeps >= {rk['substeps_needed']}")
+
+
 def _fail_message(status: int, fail: np.ndarray, controller: str, scenario: str, P) -> str:
     t = fail[0]
     st = ", ".join(f"{n}={v:.6g}" for n, v in zip(AUG_STATE_NAMES, fail[1:]))
@@ -278,6 +369,7 @@ def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
                          f"t_final={t_final!r}, substeps={substeps!r}")
     n = int(round(t_final / dt))
     P, X0 = scenario_setup(params, scenario, **overrides)
+    rk = rk4_stability(P, X0, dt, substeps, t_final)
     T = np.empty(n + 1)
     XL = np.full((n + 1, 5 + NC), np.nan)
     WL = np.full(n + 1, np.nan)
@@ -297,6 +389,14 @@ def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
     E = F_r - F_s
     failed = status != 0
     message = _fail_message(status, fail, controller, scenario, P) if failed else "ok"
+    t_failed = float(fail[0]) if failed else math.nan
+    if not rk["ok"]:
+        # the end-stop / divergence the kernel reports is then a numerical artefact
+        then = (f"(the kernel then reported: {message.split(': ', 1)[1]})" if failed
+                else "(the run completed, its trace is invalid)")
+        message = (f"{controller}/{scenario}: {_rk4_message(rk, dt)}; the integration is not a "
+                   f"solution of (8) {then}")
+        failed, t_failed = True, (t_failed if failed else 0.0)
     band = 0.01 * params.reference.F_max if settle_band is None else float(settle_band)
     t_ramp_end = params.reference.t_start + params.reference.t_rise
     metrics = {
@@ -315,7 +415,8 @@ def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
         controller=controller, scenario=scenario, t=T, x=x, c=c, w_p=WL, F_r=F_r, F_s=F_s,
         F_e=F_e, E=E, K_e=K_e_t, failed=failed, message=message, metrics=metrics,
         options=dict(continuous=bool(continuous), dt=dt, t_final=t_final, substeps=substeps,
-                     P=dict(zip(P_NAMES, P.tolist()))))
+                     P=dict(zip(P_NAMES, P.tolist())), rk4=rk, kernel_status=int(status)),
+        t_failed_s=t_failed)
     if failed and on_failure == "raise":
         raise SimulationError(message, res)
     return res
@@ -534,23 +635,36 @@ class SimulationAnalysis:
     reference_traces: dict = field(default_factory=dict)
 
     def scenario_rows(self) -> list:
+        """One JSON row per run.
+
+        A failed run has ``null`` tracking metrics and estimates (the values up to the failure
+        would read as good tracking), ``t_failed_s`` and ``message``; what was measured up to
+        the failure is kept under ``partial_metrics_until_failure``.
+        """
         rows = []
+        partial_keys = ("rms_force_error_N", "max_force_error_N", "x_p_min_m", "x_p_max_m",
+                        "max_abs_w_p_rad_s", "K_e_hat_final", "B_e_hat_final")
         for (mode, scen, ctrl), r in self.runs.items():
             m = r.metrics
             adaptive = scen in ("adaptive", "variable")
-            rows.append({
+            ok = not r.failed
+            row = {
                 "name": scen, "mode": mode, "controller": ctrl,
                 "D_p_m3_per_rad": r.options["P"]["D_p"],
-                "rms_force_error_N": m["rms_force_error_N"],
-                "max_force_error_N": m["max_force_error_N"],
-                "steady_state_error_N": m["steady_state_error_N"],
-                "settling_time_s": m["settling_time_s"],
+                "rms_force_error_N": m["rms_force_error_N"] if ok else None,
+                "max_force_error_N": m["max_force_error_N"] if ok else None,
+                "steady_state_error_N": m["steady_state_error_N"] if ok else None,
+                "settling_time_s": m["settling_time_s"] if ok else None,
                 "x_p_min_m": m["x_p_min_m"], "x_p_max_m": m["x_p_max_m"],
                 "max_abs_w_p_rad_s": m["max_abs_w_p_rad_s"],
-                "K_e_hat_final": m["K_e_hat_final"] if adaptive else None,
-                "B_e_hat_final": m["B_e_hat_final"] if adaptive else None,
-                "failed": r.failed, "message": r.message,
-            })
+                "K_e_hat_final": m["K_e_hat_final"] if (adaptive and ok) else None,
+                "B_e_hat_final": m["B_e_hat_final"] if (adaptive and ok) else None,
+                "failed": r.failed, "t_failed_s": None if ok else r.t_failed_s,
+                "message": r.message,
+            }
+            if not ok:
+                row["partial_metrics_until_failure"] = {k: m[k] for k in partial_keys}
+            rows.append(row)
         return rows
 
     def summary(self) -> dict:
@@ -589,7 +703,8 @@ class SimulationAnalysis:
 
 def _sweep_status(params, controller, scenario, name, grid, **kw):
     b = simulate_batch(params, controller, scenario, values={name: grid}, **kw)
-    ok = (b.status == 0) & (b.metrics["mean_abs_E_last_s"] < 0.05 * params.reference.F_max)
+    ok = ((b.status == 0)
+          & (b.metrics["mean_abs_E_last_s"] < WORKS_SS_FRACTION * params.reference.F_max))
     return {"grid": [float(g) for g in grid], "status": [int(s) for s in b.status],
             "steady_state_error_N": [float(v) for v in b.metrics["mean_abs_E_last_s"]],
             "ok": [bool(o) for o in ok], "ok_ranges": _ranges(grid, ok)}
@@ -638,12 +753,14 @@ def analyse(params: Params, *, t_final: float | None = None) -> SimulationAnalys
                 runs[(f"{mode}-Dp_alt", scen, ctrl)] = simulate(
                     params, ctrl, scen, on_failure="flag", D_p=D_alt, t_final=t_final,
                     continuous=(mode == "continuous"))
-    k2_grid = np.array([1e3, 2e3, 3e3, 4e3, 5e3, 6e3, 7e3, 8e3, 9e3, 1e4, 1.5e4, 2e4, 3e4, 5e4])
+    # grids relative to the parameter file's values (each includes the file's value, factor 1)
+    k2_grid = params.drc.k2 * np.array([0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18,
+                                        0.2, 0.3, 0.4, 0.6, 1.0])
     sweeps["k2/C1/rigid"] = _sweep_status(params, "C1", "rigid", "k2", k2_grid, t_final=t_final)
-    bp_grid = np.logspace(8, 9.5, 16)
+    bp_grid = params.controller.beta_e * np.logspace(-1.0, 0.75, 15)
     sweeps["beta_p/C1/rigid"] = _sweep_status(params, "C1", "rigid", "beta_p", bp_grid,
                                               t_final=t_final)
-    dts = [1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 6e-4, 8e-4, 1e-3]
+    dts = [float(f * params.run.dt) for f in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0)]
     dt_ok = []
     for dt in dts:
         sub = max(1, int(round(params.run.substeps * dt / params.run.dt)))

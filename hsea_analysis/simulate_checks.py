@@ -34,18 +34,56 @@ def _row(run) -> str:
             f"ss {m['steady_state_error_N']:.3g} N, never settles to 1 % F_max")
 
 
-def _better(a, b) -> bool:
-    """Run ``a`` tracks better than ``b``: ``a`` ran, and ``b`` failed, or ``a`` has the lower RMS
-    error, a steady-state error not larger (1 % slack) and settles no later."""
-    if a.failed:
+#: "C1 beats C2" needs C1's RMS error or settling time at least this fraction below C2's
+MARGIN = 0.10
+
+
+def _fail_reason(run) -> str:
+    return run.message.split(": ", 1)[1].split("; state")[0]
+
+
+def _clearly_lower(a: float, b: float) -> bool:
+    """``a`` at least :data:`MARGIN` below ``b``; ``nan`` (never settles) counts as infinite."""
+    a = math.inf if math.isnan(a) else a
+    b = math.inf if math.isnan(b) else b
+    if math.isinf(a):
         return False
-    if b.failed:
-        return True
-    sa, sb = _m(a, "settling_time_s"), _m(b, "settling_time_s")
-    faster = (math.isnan(sb) or (not math.isnan(sa) and sa <= sb))
-    return (_m(a, "rms_force_error_N") < _m(b, "rms_force_error_N")
-            and _m(a, "steady_state_error_N") <= 1.01 * _m(b, "steady_state_error_N") + 1e-9
-            and faster)
+    return math.isinf(b) or a <= (1.0 - MARGIN) * b
+
+
+def _compare(a, b) -> tuple:
+    """Does the working run ``a`` track clearly better than the working run ``b``?
+
+    Both runs must have completed: a claim that compares two working controllers says nothing
+    when one of them hits an end-stop or diverges, so a failure gives ``(None, reason)``
+    (not-reproduced).  Otherwise ``a`` beats ``b`` if it is at least :data:`MARGIN` (10 %) lower
+    on the RMS force error or on the settling time, and not 10 % worse on any of RMS error,
+    steady-state error and settling time.  Why 10 %: the metrics are deterministic, but they
+    depend on choices the paper does not fix (the reference shape and D_p of paper.toml, the
+    1 %-of-F_max settling band, sampled or continuous control); the sampled and continuous runs of
+    the same loop differ by up to ~1 %, and the paper's figures cannot be read to better than
+    ~10 % either, so a smaller difference is a tie, not an advantage.
+
+    Returns
+    -------
+    (bool or None, str)
+        Verdict (``None`` if a run failed) and a per-metric explanation.
+    """
+    failed = [r for r in (a, b) if r.failed]
+    if failed:
+        why = "; ".join(f"{r.controller} failed ({_fail_reason(r)})" for r in failed)
+        return None, f"{why}: no comparison of two working controllers"
+    names = ("rms_force_error_N", "steady_state_error_N", "settling_time_s")
+    lower = {k: _clearly_lower(_m(a, k), _m(b, k)) for k in names}
+    higher = {k: _clearly_lower(_m(b, k), _m(a, k)) for k in names}
+    better = (lower["rms_force_error_N"] or lower["settling_time_s"]) and not any(higher.values())
+    words = []
+    for k, lab in zip(names, ("RMS error", "steady-state error", "settling time")):
+        va, vb = _m(a, k), _m(b, k)
+        state = ("clearly lower" if lower[k] else "clearly higher" if higher[k]
+                 else f"a tie (within {100 * MARGIN:.0f} %)")
+        words.append(f"{lab} {_fmt(va)} vs {_fmt(vb)}: {state}")
+    return bool(better), f"{a.controller} vs {b.controller}: " + ", ".join(words)
 
 
 def _modes(an):
@@ -67,45 +105,60 @@ def _mode_label(mode, an):
 
 def _c1_beats_c2(an, mode):
     R = an.runs
-    verdicts, ev = [], []
+    verdicts, ev, why = [], [], []
     for scen in ("rigid", "adaptive"):
         a, b = R[(mode, scen, "C1")], R[(mode, scen, "C2")]
-        verdicts.append(_better(a, b))
-        ev.append(f"{scen}: {_row(a)}; {_row(b)}")
-    ok = all(verdicts)
+        v, text = _compare(a, b)
+        verdicts.append(v)
+        ev.append(f"{scen}: {_row(a)}; {_row(b)}" + (f"; {text}" if v is not None else ""))
+        if v is not True:
+            why.append(f"{scen}: " + (text if v is None else
+                                       f"C1 is not {100 * MARGIN:.0f} % better ({text})"))
+    ok = all(v is True for v in verdicts)
     return Check(
         id=f"sim-c1-beats-c2-{mode}", equations=(36, 37), section="simulation",
         claim="C1 (DRC inner loop) tracks force with smaller steady-state error and faster "
               "transients than C2 (PID inner loop), rigid and adaptive environments (Figs. 4, 5, 7)",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=f"[{_mode_label(mode, an)}] " + " | ".join(ev),
-        consequence="the DRC advantage holds in this configuration" if ok else
-                    "the comparison of Figs. 4-7 does not hold in this configuration "
-                    "(a failed C1 run cannot beat anything)",
-        extra={"mode": mode, "per_scenario": dict(zip(("rigid", "adaptive"), verdicts))})
+        consequence=("the DRC advantage holds in this configuration (criterion: both run, C1 at "
+                     f"least {100 * MARGIN:.0f} % lower RMS error or settling time, not "
+                     f"{100 * MARGIN:.0f} % worse on any metric)") if ok else
+                    "the comparison of Figs. 4-7 is not reproduced in this configuration: "
+                    + " | ".join(why),
+        extra={"mode": mode, "margin": MARGIN,
+               "per_scenario": dict(zip(("rigid", "adaptive"), verdicts))})
 
 
 def _c4_worst(an, mode):
     runs = [an.runs[(mode, "rigid", c)] for c in ("C1", "C2", "C3", "C4")]
     c4 = runs[3]
     others = runs[:3]
-    if c4.failed:
-        worst = True
-    else:
-        worst = all((not o.failed) and _m(o, "rms_force_error_N") < _m(c4, "rms_force_error_N")
-                    for o in others)
     failed_others = [o.controller for o in others if o.failed]
+    if failed_others:
+        worst = False
+        why = (f"{', '.join(failed_others)} failed ("
+               + "; ".join(f"{o.controller}: {_fail_reason(o)}" for o in others if o.failed)
+               + "): C4 cannot be shown to be the worst of working controllers")
+    elif c4.failed:
+        worst = True
+        why = f"C4 fails ({_fail_reason(c4)}) while C1-C3 complete"
+    else:
+        larger = [o.controller for o in others
+                  if not _clearly_lower(_m(o, "rms_force_error_N"), _m(c4, "rms_force_error_N"))]
+        worst = not larger
+        why = (f"every other RMS error is at least {100 * MARGIN:.0f} % below C4's "
+               f"{_fmt(_m(c4, 'rms_force_error_N'), 'N')}" if worst else
+               f"{', '.join(larger)} have an RMS error not {100 * MARGIN:.0f} % below C4's "
+               f"{_fmt(_m(c4, 'rms_force_error_N'), 'N')}")
     return Check(
         id=f"sim-c4-worst-{mode}", equations=(37,), section="simulation",
         claim="C4 (position PID without the impedance model) has the largest force error in the "
               "rigid environment (Fig. 5)",
         verdict="confirmed" if worst else "not-reproduced",
-        evidence=f"[{_mode_label(mode, an)}] " + " | ".join(_row(r) for r in runs),
-        consequence=("" if worst else
-                     (f"{', '.join(failed_others)} fail (diverge or hit an end-stop), which is worse "
-                      "than C4's finite error" if failed_others else
-                      "another controller has a larger RMS error than C4")),
-        extra={"mode": mode})
+        evidence=f"[{_mode_label(mode, an)}] " + " | ".join(_row(r) for r in runs) + f" | {why}",
+        consequence=why,
+        extra={"mode": mode, "failed_others": failed_others, "margin": MARGIN})
 
 
 def _estimates(an, mode):
@@ -127,14 +180,15 @@ def _estimates(an, mode):
         ev = f"[{_mode_label(mode, an)}] C1 adaptive run failed: {r.message}"
     else:
         ev = (f"[{_mode_label(mode, an)}] after {r.t[-1]:.3g} s: K_e_hat = {Kf:.5g} N/m "
-              f"({100 * dK:.3g} % off 1e4), B_e_hat = {Bf:.4g} N s/m ({100 * dB:.3g} % off 200), "
+              f"({100 * dK:.3g} % off {env.K_e:.4g}), B_e_hat = {Bf:.4g} N s/m "
+              f"({100 * dB:.3g} % off {env.B_e:.4g}), "
               f"from ({ad.K_e_hat0:.4g}, {ad.B_e_hat0:.4g}); excitation over the last second: "
               f"gain_K*mean(phi1^2) = {rate_K:.3g} 1/s (time constant {1 / rate_K:.3g} s), "
               f"gain_B*mean(phi2^2) = {rate_B:.3g} 1/s")
     return Check(
         id=f"sim-estimates-converge-{mode}", equations=(22, 24), section="simulation",
-        claim="the estimates (K_e_hat, B_e_hat) converge to the actual [1e4; 200] (Fig. 8, "
-              "Prop. 2)",
+        claim=f"the estimates (K_e_hat, B_e_hat) converge to the actual [{env.K_e:.4g}; "
+              f"{env.B_e:.4g}] (Fig. 8, Prop. 2)",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=ev,
         consequence="" if ok else
@@ -164,8 +218,8 @@ def _variable(an, mode):
               + "; ".join(_row(an.runs[(mode, 'variable', c)]) for c in ("C2", "C3", "C4")))
     return Check(
         id=f"sim-variable-stiffness-{mode}", equations=(22, 27, 28), section="simulation",
-        claim="with K_e stepping 1.0e4 -> 1.2e4 N/m at 5 s the estimate follows and the force "
-              "tracking recovers (Figs. 9-10)",
+        claim=f"with K_e stepping {env.K_e:.4g} -> {env.K_e_final:.4g} N/m at {env.t_switch:.3g} s "
+              "the estimate follows and the force tracking recovers (Figs. 9-10)",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=ev,
         consequence="" if ok else "the estimate does not reach the new stiffness within the run "
@@ -173,45 +227,97 @@ def _variable(an, mode):
         extra={"mode": mode})
 
 
+def _max_working_dt(grid, ok):
+    """Largest period of the (ascending) grid such that it and every shorter one work [s]."""
+    best = None
+    for g, o in sorted(zip(grid, ok)):
+        if not o:
+            break
+        best = g
+    return best
+
+
 def _drc_gains(an):
+    from .simulate import WORKS_SS_FRACTION
+
     r = an.runs[("sampled", "rigid", "C1")]
     rc = an.runs[("continuous", "rigid", "C1")]
+    r_alt = an.runs.get(("sampled-Dp_alt", "rigid", "C1"))
     sw_k2, sw_b, sw_dt = (an.sweeps["k2/C1/rigid"], an.sweeps["beta_p/C1/rigid"],
                           an.sweeps["dt/C1/rigid"])
-    pl, drc = an.params.plant, an.params.drc
-    ok = not r.failed
-    ev = (f"sampled at {1 / an.params.run.dt:.0f} Hz: "
+    pl, drc, F_max = an.params.plant, an.params.drc, an.params.reference.F_max
+    dt = an.params.run.dt
+    ss = _m(r, "steady_state_error_N")
+    ok = (not r.failed) and ss < WORKS_SS_FRACTION * F_max
+    ev = (f"sampled at {1 / dt:.0f} Hz: "
           + (r.message if r.failed else _row(r))
+          + f" (criterion: completes and mean |E| over the last second < "
+            f"{100 * WORKS_SS_FRACTION:.0f} % F_max = {WORKS_SS_FRACTION * F_max:.3g} N)"
           + f" | continuous control: {_row(rc)}"
           + f" | k2/m_cyl = {drc.k2 / pl.m_cyl:.4g} 1/s against the sampling rate "
-            f"{1 / an.params.run.dt:.0f} 1/s"
-          + f" | stable k2 ranges at 1 kHz [N s/m]: {sw_k2['ok_ranges']}"
+            f"{1 / dt:.0f} 1/s"
+          + f" | stable k2 ranges at {1 / dt:.0f} Hz [N s/m]: {sw_k2['ok_ranges']}"
           + f" | stable plant beta_e ranges at k2 = {drc.k2:.3g} [Pa]: {sw_b['ok_ranges']}"
             f" (controller beta_e = {an.params.controller.beta_e:.3g} Pa)"
           + f" | stable control periods dt at k2 = {drc.k2:.3g} [s]: {sw_dt['ok_ranges']}")
     lin = an.sweeps.get("linear_sampled/C1/rigid")
     if lin:
         dom = lin["paper_gains_dominant_eigenvalue"]
-        ev += (f" | linearised sampled-data loop: spectral radius {lin['paper_gains_spectral_radius']:.4g}"
-               f" at the paper's gains (dominant eigenvalue {dom[0]:.4g}{dom[1]:+.3g}j: a "
-               f"sample-to-sample sign flip, the loop gain too high for the period); |z| < 1 for "
+        rho = lin["paper_gains_spectral_radius"]
+        flip = dom[0] < 0 and abs(dom[1]) <= 1e-9 * abs(dom[0])
+        kind = ("a sample-to-sample sign flip" if flip else
+                "a real, monotone mode" if abs(dom[1]) <= 1e-9 * abs(dom[0]) else
+                "an oscillatory mode")
+        w_gc, w_ny = lin["continuous_loop_crossover_rad_s"], lin["nyquist_rad_s"]
+        ev += (f" | linearised sampled-data loop: spectral radius {rho:.4g} "
+               f"({'unstable' if rho >= 1 else 'stable'}) at the paper's gains (dominant "
+               f"eigenvalue {dom[0]:.4g}{dom[1]:+.3g}j: {kind}); |z| < 1 for "
                f"k2 in {lin['stable_ranges']['k2']}, plant beta_e in "
                f"{lin['stable_ranges']['beta_p']}, dt in {lin['stable_ranges']['dt']}"
-               f" | continuous loop broken at w_p: gain crossover "
-               f"{lin['continuous_loop_crossover_rad_s']:.4g} rad/s above the Nyquist frequency "
-               f"pi/dt = {lin['nyquist_rad_s']:.4g} rad/s (phase margin "
+               f" | continuous loop broken at w_p: gain crossover {w_gc:.4g} rad/s "
+               f"{'above' if w_gc > w_ny else 'below'} the Nyquist frequency "
+               f"pi/dt = {w_ny:.4g} rad/s (phase margin "
                f"{lin['continuous_loop_phase_margin_deg']:.3g} deg)")
+    dt_max = _max_working_dt(sw_dt["grid"], sw_dt["ok"])
+    fixes = []
+    if rc.failed:
+        fixes.append("continuous control fails as well")
+    elif dt_max is not None and dt_max < dt:
+        fixes.append(f"continuous control or sampling at >= {1 / dt_max:.3g} Hz (the longest "
+                     f"working period on the dt grid is {dt_max:.3g} s)")
+    elif dt_max is None:
+        fixes.append(f"continuous control (no period on the dt grid down to "
+                     f"{min(sw_dt['grid']):.3g} s works)")
+    k2_ok = [hi for lo, hi in sw_k2["ok_ranges"] if hi < drc.k2]
+    if k2_ok:
+        fixes.append(f"k2 <= {max(k2_ok):.3g} N s/m at {1 / dt:.0f} Hz (paper {drc.k2:.3g})")
+    bp_ok = sw_b["ok_ranges"]
+    if bp_ok:
+        fixes.append("a plant bulk modulus in "
+                     + ", ".join(f"[{lo:.3g}, {hi:.3g}]" for lo, hi in bp_ok)
+                     + f" Pa (assumed {pl.beta_e:.3g} Pa)")
+    if r_alt is not None and r.failed:
+        same = r_alt.failed and _fail_reason(r_alt) == _fail_reason(r)
+        fixes.append(f"at D_p_alt = {an.D_p_alt:.3g} m^3/rad the run "
+                     + ("fails the same way, so the unstated D_p is not the cause (it cancels "
+                        "in w_p = .../alpha_c)" if same else
+                        f"{'fails differently' if r_alt.failed else 'works'}"))
+    if not ok and r.failed:
+        head = "the paper's DRC gains do not work at the paper's sample time; they need "
+    elif not ok:
+        head = (f"the run completes but its steady-state error {_fmt(ss, 'N')} exceeds the "
+                "criterion; it would need ")
+    else:
+        head = ""
     return Check(
         id="sim-drc-gains-sampled", equations=(36,), section="simulation",
-        claim="the DRC gains (36) give the tracking of Figs. 4-10 with the 0.001 s sample time "
+        claim=f"the DRC gains (36) give the tracking of Figs. 4-10 with the {dt:g} s sample time "
               "of section 4.1",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=ev,
-        consequence="" if ok else
-        "the gains need continuous (or >= 2.5 kHz) control, k2 below the stable bound at 1 kHz, "
-        "or a much softer plant; D_p cancels in the DRC (w_p = .../alpha_c) and plays no role",
+        consequence="" if ok else head + "; ".join(fixes),
         extra={"k2_ranges": sw_k2["ok_ranges"], "beta_p_ranges": sw_b["ok_ranges"],
-               "dt_ranges": sw_dt["ok_ranges"]})
+               "dt_ranges": sw_dt["ok_ranges"], "max_working_dt_s": dt_max})
 
 
 def _pid_gains(an):

@@ -122,7 +122,8 @@ def test_pid_laws_match_hand_written_formulas():
         assert w2 == pytest.approx(want, rel=1e-12)
         assert cd[2] == pytest.approx(e, rel=1e-12)
         E = r[0] - K_s * (x[1] - x[0])
-        assert cd[1] == pytest.approx((E - 100 * c[1] - 250 * c[0]) / 10, rel=1e-12)
+        imp = P0.impedance  # (35): M_t x_p'' + B_t x_p' + K_t x_p = E
+        assert cd[1] == pytest.approx((E - imp.B_t * c[1] - imp.K_t * c[0]) / imp.M_t, rel=1e-12)
         # C4: no impedance
         w4 = pid_position.law(0.0, x, c, r, fe, P, cd)
         e4 = x[1] - xr

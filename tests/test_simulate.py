@@ -158,9 +158,23 @@ def test_analysis_summary_and_verdicts_follow_from_the_traces():
         if c1.failed:
             assert checks[f"sim-c1-beats-c2-{mode}"].verdict == "not-reproduced"
     est = checks["sim-estimates-converge-continuous"]
-    K = an.runs[("continuous", "adaptive", "C1")].K_e_hat[-1]
-    assert (est.verdict == "confirmed") == (abs(K - 1e4) < 500 and
-                                            abs(an.runs[("continuous", "adaptive", "C1")].B_e_hat[-1] - 200) < 10)
+    run = an.runs[("continuous", "adaptive", "C1")]
+    env = P0.environment
+    assert (est.verdict == "confirmed") == (abs(run.K_e_hat[-1] - env.K_e) < 0.05 * env.K_e and
+                                            abs(run.B_e_hat[-1] - env.B_e) < 0.05 * env.B_e)
+    # a failed run's row carries no tracking metrics (they would read as good tracking)
+    for row in s["scenarios"]:
+        run = an.runs[(row["mode"], row["name"], row["controller"])]
+        if run.failed:
+            assert row["rms_force_error_N"] is None and row["K_e_hat_final"] is None
+            # the kernel stops inside the period after the last stored sample
+            assert run.t[-1] <= row["t_failed_s"] <= run.t[-1] + P0.run.dt * (1 + 1e-9)
+        else:
+            assert row["rms_force_error_N"] == run.metrics["rms_force_error_N"]
+    # sim-drc-gains-sampled and the simulated runs agree on the criterion
+    r = an.runs[("sampled", "rigid", "C1")]
+    works = (not r.failed) and r.metrics["steady_state_error_N"] < 0.05 * P0.reference.F_max
+    assert (checks["sim-drc-gains-sampled"].verdict == "confirmed") == works
     pr = an.sign_runs[("C4", 1.0)]
     assert (checks["sim-eq37-error-sign"].verdict == "erratum") == (
         pr.failed and not an.sign_runs[("C4", -1.0)].failed)
@@ -174,3 +188,159 @@ def test_analysis_summary_and_verdicts_follow_from_the_traces():
     for c in ("C1", "C2", "C3", "C4"):
         failed = an.runs[("sampled", "rigid", c)].failed
         assert any(lab.startswith(c) and (("FAILED" in lab) == failed) for lab in labels), labels
+
+
+# ------------------------------------------------------------ verdict logic on synthetic metrics
+
+
+def _fake_run(ctrl, rms=1.0, ss=0.1, settle=1.0, failed=False):
+    from types import SimpleNamespace
+
+    msg = (f"{ctrl}/rigid: piston end-stop |x_cyl| >= x_lim1 (6)-(7) at t = 1 s; state: x_cyl=0.05"
+           if failed else "ok")
+    return SimpleNamespace(controller=ctrl, failed=failed, message=msg, metrics={
+        "rms_force_error_N": rms, "max_force_error_N": 3 * rms, "steady_state_error_N": ss,
+        "settling_time_s": settle, "K_e_hat_final": 1e4, "B_e_hat_final": 200.0})
+
+
+def _fake_analysis(runs_by_ctrl, mode="continuous", scenarios=("rigid", "adaptive")):
+    from types import SimpleNamespace
+
+    runs = {}
+    for scen in scenarios:
+        for ctrl, r in runs_by_ctrl.get(scen, runs_by_ctrl.get("*", {})).items():
+            runs[(mode, scen, ctrl)] = r
+    return SimpleNamespace(params=P0, runs=runs, D_p_alt=1e-8, sweeps={})
+
+
+def _c1c2(rigid, adaptive):
+    from hsea_analysis.simulate_checks import _c1_beats_c2
+
+    an = _fake_analysis({"rigid": dict(zip(("C1", "C2"), rigid)),
+                         "adaptive": dict(zip(("C1", "C2"), adaptive))})
+    return _c1_beats_c2(an, "continuous")
+
+
+def test_c1_beats_c2_needs_two_working_runs_and_a_clear_margin():
+    good, bad = _fake_run("C1", rms=1.0, settle=2.0), _fake_run("C2", rms=2.0, settle=5.0)
+    assert _c1c2((good, bad), (good, bad)).verdict == "confirmed"
+    # C2 failing is not a win for C1: the claim compares two working controllers
+    c = _c1c2((good, _fake_run("C2", rms=1e-3, failed=True)), (good, bad))
+    assert c.verdict == "not-reproduced" and "C2 failed" in c.consequence
+    assert c.extra["per_scenario"] == {"rigid": None, "adaptive": True}
+    # a near tie (5 % on RMS, 3 % on settling, equal steady-state) does not count as "beats"
+    tie = _fake_run("C2", rms=1.05, ss=0.1, settle=2.06)
+    c = _c1c2((good, bad), (good, tie))
+    assert c.verdict == "not-reproduced" and c.extra["per_scenario"]["adaptive"] is False
+    # exactly the 10 % margin on the settling time alone is enough ...
+    c = _c1c2((good, bad), (good, _fake_run("C2", rms=1.0, settle=2.0 / 0.9)))
+    assert c.verdict == "confirmed"
+    # ... unless C1 is clearly worse on another metric (steady-state error 2x)
+    c = _c1c2((good, bad), (good, _fake_run("C2", rms=2.0, ss=0.05, settle=5.0)))
+    assert c.verdict == "not-reproduced"
+    # never settling (nan) is worse than any settling time
+    c = _c1c2((good, bad), (good, _fake_run("C2", rms=1.0, settle=float("nan"))))
+    assert c.verdict == "confirmed"
+
+
+def _c4(c1, c2, c3, c4):
+    from hsea_analysis.simulate_checks import _c4_worst
+
+    return _c4_worst(_fake_analysis({"rigid": dict(C1=c1, C2=c2, C3=c3, C4=c4)},
+                                    scenarios=("rigid",)), "continuous")
+
+
+def test_c4_worst_needs_every_other_controller_working_and_clearly_better():
+    ok = [_fake_run(c, rms=r) for c, r in (("C1", 0.1), ("C2", 5.0), ("C3", 6.0))]
+    assert _c4(*ok, _fake_run("C4", rms=60.0)).verdict == "confirmed"
+    assert _c4(*ok, _fake_run("C4", failed=True)).verdict == "confirmed"
+    # C4 failed but so did C1: not-reproduced, and the check says which failed
+    c = _c4(_fake_run("C1", failed=True), *ok[1:], _fake_run("C4", failed=True))
+    assert c.verdict == "not-reproduced" and c.extra["failed_others"] == ["C1"]
+    assert "C1" in c.consequence and "end-stop" in c.consequence
+    # C3 within 10 % of C4: not clearly the worst
+    c = _c4(*ok[:2], _fake_run("C3", rms=58.0), _fake_run("C4", rms=60.0))
+    assert c.verdict == "not-reproduced" and "C3" in c.consequence
+
+
+def test_drc_gains_check_rejects_a_run_that_completes_with_a_large_error():
+    from hsea_analysis.simulate_checks import _drc_gains
+
+    sweep = {"grid": [1e-4, 1e-3], "ok": [True, False], "ok_ranges": [[1e-4, 1e-4]]}
+    for ss, verdict in ((0.2 * P0.reference.F_max, "not-reproduced"),
+                        (0.01 * P0.reference.F_max, "confirmed")):
+        an = _fake_analysis({"*": {"C1": _fake_run("C1", ss=ss)}},
+                            scenarios=("rigid",), mode="sampled")
+        an.runs[("continuous", "rigid", "C1")] = _fake_run("C1")
+        an.sweeps = {"k2/C1/rigid": sweep, "beta_p/C1/rigid": sweep, "dt/C1/rigid": sweep}
+        c = _drc_gains(an)
+        assert c.verdict == verdict, c.evidence
+    assert "steady-state error" in _drc_gains_consequence_for(0.2 * P0.reference.F_max)
+
+
+def _drc_gains_consequence_for(ss):
+    from hsea_analysis.simulate_checks import _drc_gains
+
+    sweep = {"grid": [1e-4, 1e-3], "ok": [True, False], "ok_ranges": [[1e-4, 1e-4]]}
+    an = _fake_analysis({"*": {"C1": _fake_run("C1", ss=ss)}}, scenarios=("rigid",),
+                        mode="sampled")
+    an.runs[("continuous", "rigid", "C1")] = _fake_run("C1")
+    an.sweeps = {"k2/C1/rigid": sweep, "beta_p/C1/rigid": sweep, "dt/C1/rigid": sweep}
+    return _drc_gains(an).consequence
+
+
+# ------------------------------------------------------------ RK4 stability and failed-run rows
+
+
+def test_too_stiff_environment_names_the_rk4_substeps_needed():
+    """K_e = 1e13 N/m: load mode ~ sqrt((K_e + K_s)/m_load) = 3.16e5 rad/s, nearly undamped, so
+    RK4 needs h |lambda| <= 2 sqrt(2) (imaginary-axis limit): substeps >= dt |lambda| / 2.83."""
+    K_e = 1e13
+    lam = np.sqrt((K_e + P0.plant.K_s) / P0.plant.m_load)
+    closed_form = int(np.ceil(P0.run.dt * lam / (2 * np.sqrt(2))))
+    res = simulate(P0, "C1", "rigid", continuous=True, K_e=K_e, t_final=0.02, on_failure="flag")
+    rk = res.options["rk4"]
+    assert res.failed and not rk["ok"]
+    assert abs(rk["substeps_needed"] - closed_form) <= 1, (rk, closed_form)
+    assert abs(np.hypot(*rk["lambda_fastest"]) - lam) < 1e-3 * lam
+    assert "run.substeps = 10" in res.message and f">= {rk['substeps_needed']}" in res.message
+    assert res.message.index("RK4") < res.message.index("end-stop")  # the cause comes first
+    # with the substeps it names, the same run is stable and tracks
+    ok = simulate(P0, "C1", "rigid", continuous=True, K_e=K_e, t_final=0.02,
+                  substeps=rk["substeps_needed"])
+    assert ok.options["rk4"]["ok"] and not ok.failed
+    assert ok.metrics["max_force_error_N"] < 1e-3
+    # the paper's set is far inside the region
+    assert simulate(P0, "C1", "known", t_final=0.01).options["rk4"]["h_lambda_max"] < 0.5
+
+
+def test_failed_run_rows_have_null_metrics_and_pass_the_schema():
+    import json
+    from pathlib import Path
+
+    import jsonschema
+
+    from hsea_analysis.simulate import SimulationAnalysis
+
+    bad = simulate(P0, "C1", "adaptive", continuous=True, K_e=1e13, t_final=0.02,
+                   on_failure="flag")
+    good = simulate(FAST_SAMPLED, "C1", "adaptive", t_final=0.3)
+    an = SimulationAnalysis(params=P0, runs={("continuous", "adaptive", "C1"): bad,
+                                             ("sampled", "adaptive", "C1"): good},
+                            sweeps={}, sign_runs={}, D_p_alt=1e-8)
+    s = an.summary()
+    json.dumps(s, allow_nan=False)
+    rows = {r["mode"]: r for r in s["scenarios"]}
+    fr = rows["continuous"]
+    for k in ("rms_force_error_N", "max_force_error_N", "steady_state_error_N",
+              "K_e_hat_final", "B_e_hat_final"):
+        assert fr[k] is None, k
+    assert fr["failed"] and "RK4" in fr["message"]
+    assert fr["t_failed_s"] == pytest.approx(bad.t_failed_s)
+    assert fr["partial_metrics_until_failure"]["K_e_hat_final"] == bad.metrics["K_e_hat_final"]
+    gr = rows["sampled"]
+    assert gr["t_failed_s"] is None and "partial_metrics_until_failure" not in gr
+    assert gr["K_e_hat_final"] == pytest.approx(good.K_e_hat[-1], rel=1e-12)
+    schema = json.loads((Path(__file__).parents[1] / "hsea_analysis" / "report" /
+                         "summary.schema.json").read_text())
+    jsonschema.validate(s, schema["properties"]["simulation"])

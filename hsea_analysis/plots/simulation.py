@@ -120,28 +120,37 @@ def figures(result) -> list:
     m = FIG_MODE
     mt = _mode_text(result, m)
     all4 = ("C1", "C2", "C3", "C4")
+    env = result.params.environment
+    rate = f"{1 / result.params.run.dt:.0f} Hz"
+    ke_ad = f"K_e = {env.K_e:.4g} N/m, B_e = {env.B_e:.4g} N s/m"
+    ke_var = (f"K_e {env.K_e:.4g} -> {env.K_e_final:.4g} N/m at {env.t_switch:.3g} s")
+    failed = [c for c in all4 if result.runs[("sampled", "rigid", c)].failed]
+    failed_text = (f"{', '.join(failed)} fail (crosses mark where)" if failed
+                   else "every controller completes the run")
     out = [
         ("sim-fig3-reference", "F_r and its first three derivatives (Fig. 3 equivalent; septic "
          "smoothstep of paper.toml).", _fig_reference(result)),
-        ("sim-fig4-rigid-force", f"Force tracking, rigid environment, C1-C4 (Fig. 4); {mt}.",
+        ("sim-fig4-rigid-force", f"Force tracking, rigid environment (K_e = {env.K_e_rigid:.3g} "
+         f"N/m), C1-C4 (Fig. 4); {mt}.",
          _fig_force(result, m, "rigid", all4)),
         ("sim-fig5-rigid-error", f"Force error E, rigid environment (Fig. 5); {mt}.",
          _fig_force(result, m, "rigid", all4, "error")),
         ("sim-fig6-rigid-xp", f"Impedance perturbation x_p, rigid environment, C1 and C2 "
          f"(Fig. 6); {mt}.", _fig_force(result, m, "rigid", ("C1", "C2"), "x_p")),
-        ("sim-fig7-adaptive-force", f"Force tracking with estimation, K_e = 1e4 N/m (Fig. 7); "
+        ("sim-fig7-adaptive-force", f"Force tracking with estimation, {ke_ad} (Fig. 7); "
          f"{mt}.", _fig_force(result, m, "adaptive", ("C1", "C2"))),
         ("sim-fig8-adaptive-estimates", f"Estimates K_e_hat, B_e_hat (Fig. 8); {mt}.",
          _fig_estimates(result, m, "adaptive", ("C1", "C2"))),
-        ("sim-fig9-variable-force", f"Force tracking, K_e 1e4 -> 1.2e4 N/m at 5 s (Fig. 9); "
+        ("sim-fig9-variable-force", f"Force tracking, {ke_var} (Fig. 9); "
          f"{mt}.", _fig_force(result, m, "variable", ("C1", "C2"))),
         ("sim-fig10-variable-estimates", f"Estimates for the variable stiffness (Fig. 10); {mt}.",
          _fig_estimates(result, m, "variable", ("C1", "C2"))),
         ("sim-rigid-force-sampled-paper", "Force tracking, rigid environment, the paper's gains "
-         f"and the assumed D_p; {_mode_text(result, 'sampled')}: the failures are the finding.",
+         f"and the assumed D_p; {_mode_text(result, 'sampled')}: {failed_text}.",
          _fig_force(result, "sampled", "rigid", all4)),
         ("sim-stability-sweeps", "Which unstated parameters make the paper's gains work: "
-         "D_p for the PID loops C2-C4, k2 and the plant's beta_e for the DRC at 1 kHz.",
+         "D_p for the PID loops C2-C4, k2 and the plant's beta_e for the DRC sampled at "
+         f"{rate}.",
          _fig_sweeps(result)),
     ]
     return out
