@@ -71,10 +71,14 @@ __all__ = [
     "adaptation_rates",
     "ideal_adaptation_trajectory",
     "LMIAnalysis",
+    "PE_RATIO_THRESHOLD",
     "analyse",
 ]
 
 STATUSES = ("certified", "infeasible", "solver_failed", "not_reverified")
+#: Persistent excitation is taken to hold on a window when the smallest eigenvalue of the
+#: Gamma^-1-weighted Gramian is at least this fraction of the largest (condition number 1e3).
+PE_RATIO_THRESHOLD = 1e-3
 _SOLVERS = ("CLARABEL", "SCS")
 _SOLVER_OPTS = {"SCS": {"max_iters": 20000, "eps_abs": 1e-9, "eps_rel": 1e-9}}
 
@@ -244,6 +248,7 @@ def _solve(problem, solvers: Sequence[str]) -> tuple[str, str]:
     import warnings
 
     last = ""
+    uncertain = None
     for name in solvers:
         try:
             with warnings.catch_warnings():
@@ -254,9 +259,14 @@ def _solve(problem, solvers: Sequence[str]) -> tuple[str, str]:
             last = f"{name}: SolverError {exc}"
             continue
         st = problem.status
-        if st in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        if st in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.INFEASIBLE):
             return name, st
+        if st == cp.INFEASIBLE_INACCURATE:
+            # not a proof of infeasibility: try the next solver, keep it as a last answer
+            uncertain = uncertain or (name, st)
         last = f"{name}: {st}"
+    if uncertain is not None:
+        return uncertain
     return "", last or "no solver ran"
 
 
@@ -341,7 +351,11 @@ def _finish(solver, st, Ph_list, Ah, As, rate, rh, margin, sc, expand) -> Certif
     if not solver:
         return Certificate("solver_failed", rate, "", st, sc,
                            message=f"no solver returned a definite status ({st})")
-    if st in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+    if st == cp.INFEASIBLE_INACCURATE:
+        return Certificate("solver_failed", rate, solver, st, sc,
+                           message=("the solver reported infeasible_inaccurate: no certificate, "
+                                    "but no proof that none exists either"))
+    if st == cp.INFEASIBLE:
         return Certificate("infeasible", rate, solver, st, sc,
                            message=("the solver proved that no Lyapunov function of this form "
                                     "certifies the requested rate (with the margin); it does "
@@ -724,7 +738,8 @@ class UltimateBounds:
         Invariant-ellipsoid bound ``sqrt(Q11) h / lambda`` from an LMI certificate
         ``P = Q^-1`` (minimised over Q and over a grid of rates; see ``_lmi_bound``) [m].
     paper_route_arc : float
-        ``sqrt(eps3 / lambda_paper)`` from (17), ``V3 -> eps3/(2 lambda)`` (mixed
+        ``sqrt(eps3 / lambda_paper)`` from (17), ``V3 -> eps3/(2 lambda)``, with the
+        printed lambda read from ``pe.eq17_lambda`` at the file's gains (mixed
         units m, m/s and N inside V3), valid only when condition (14)(i) holds.
     condition_ii_printed : bool
         Whether the printed gain satisfies (14)(ii) ``z3 w_s2 <= 0`` for all z3,
@@ -788,6 +803,36 @@ def _lmi_bound(A: np.ndarray, h: float, lam_max: float, n_rates: int = 12,
     return best
 
 
+def _paper_rates(params: Params, k1: float | None = None) -> dict:
+    """The decay rates the paper prints, read from :mod:`hsea_analysis.paper_eqs`.
+
+    Evaluates the transcription of the rate printed after (17) (``pe.eq17_lambda``)
+    and the per-loop rates of the quadratic form of (16) (``-1/2 d^2/dz_i^2`` of
+    ``pe.eq16_line1``) at the file's gains (``k1`` overrides the file's k1).  sympy
+    is imported here only, at analysis time, never in the numeric kernels.
+
+    Returns
+    -------
+    dict with ``lambda`` (1/s, the stated rate), ``loop_rates`` (the printed
+    coefficients of z1^2, z2^2, z3^2 in (16), units as printed) and ``cross``
+    (largest |off-diagonal| of that quadratic form), and ``lambda_tex``.
+    """
+    import sympy as sp
+
+    from . import paper_eqs as pe
+    from . import symbols as S
+
+    g = params.drc
+    v = {S.k1: g.k1 if k1 is None else float(k1), S.k2: g.k2, S.k3: g.k3, S.k3s2: g.k3s2,
+         S.eps3: g.eps3, S.m_cyl: params.plant.m_cyl}
+    zs = (S.z1, S.z2, S.z3)
+    H = [[float(pe.eq16_line1.diff(a).diff(b).subs(v)) for b in zs] for a in zs]
+    loop = [-0.5 * H[i][i] for i in range(3)]
+    cross = max(abs(0.5 * H[i][j]) for i in range(3) for j in range(3) if i != j)
+    return {"lambda": float(pe.eq17_lambda.subs(v)), "loop_rates": loop, "cross": cross,
+            "lambda_tex": sp.latex(pe.eq17_lambda)}
+
+
 def ultimate_bounds(params: Params, *, with_lmi: bool = True) -> UltimateBounds:
     """Ultimate bounds on |z1| from sup|d1| of (39), with printed k3s2 and the ARC gain.
 
@@ -806,7 +851,7 @@ def ultimate_bounds(params: Params, *, with_lmi: bool = True) -> UltimateBounds:
             lmi_p = _lmi_bound(A, h, -spectral_abscissa(A))[0]
         A = z_dynamics_matrix(params, k3s2=ks2)
         lmi_a = _lmi_bound(A, h, -spectral_abscissa(A))[0]
-    lam_paper = min(g.k1, g.k2, g.k3)
+    lam_paper = _paper_rates(params)["lambda"]
     return UltimateBounds(h, ks2, casc_p, casc_abs, casc_a, lmi_p, lmi_a,
                           math.sqrt(g.eps3 / lam_paper), bool(g.k3s2 >= 0))
 
@@ -1505,6 +1550,8 @@ class LMIAnalysis:
     adaptation_source: str = ""
     adaptation_traj: dict = field(repr=False, default_factory=dict)
     gains: dict = field(default_factory=dict)
+    paper_forms: dict = field(default_factory=dict)
+    K_range: tuple = ()
 
     # ------------------------------------------------------------------ summary
     def summary(self) -> dict:
@@ -1559,6 +1606,7 @@ class LMIAnalysis:
                           "multi-convexity + vertex conditions, B_e at both ends",
                 "tried": list(ra.tried_max),
                 "B_e_range": list(ra.B_e_range),
+                "K_range": list(self.K_range),
                 "common_P_interval": list(rc.interval) if rc.interval else None,
                 "common_P_feasible_on_tried": bool(rc.feasible),
                 "common_P_first_infeasible": (list(rc.first_infeasible[0]) + [
@@ -1591,77 +1639,129 @@ class LMIAnalysis:
     def checks(self) -> list[Check]:
         out = []
         g = self.gains
+        pf = self.paper_forms
         A = self.A_z
         S = 0.5 * (A + A.T)
-        printed_S = np.diag([-g["k1"], -g["k2"], -g["k3"]])
+        lp = self.paper_rate
+        # -- the paper's V3 = |z|^2/2 against the stated rate (both read from pe.eq16/eq17)
+        printed_diag = -np.asarray(pf["loop_rates"])
         off = float(np.max(np.abs(S - np.diag(np.diag(S)))))
-        diag_err = np.abs(np.diag(S) - np.diag(printed_S))
-        v3_ok = off == 0 and bool(np.all(diag_err <= 1e-12 * np.abs(np.diag(printed_S))))
+        diag_rel = np.abs(np.diag(S) - printed_diag) / np.maximum(np.abs(printed_diag), 1e-300)
+        wrong_diag = [Z_NAMES[i] for i in range(3) if diag_rel[i] > 1e-9]
+        v3_ok = self.identity_rate >= lp * (1 - 1e-9)
+        reasons = []
+        if off > pf["cross"] * (1 + 1e-9) + 1e-300:
+            reasons.append(f"cross terms the printed (16) drops (largest |sym A_z| off-diagonal "
+                           f"{off:.4g}, printed {pf['cross']:.3g})")
+        if wrong_diag:
+            reasons.append("z^2 coefficients that differ from the printed (16) for "
+                           + ", ".join(wrong_diag))
         out.append(Check(
-            id="prop1-v3-derivative", equations=(15, 16), section="lmi",
-            claim="Along the DRC loop, V3 = |z|^2/2 has Vdot3 = -k1 z1^2 - k2 z2^2 - k3 z3^2 "
-                  "+ z3 (k3s2 - d1)",
+            id="prop1-v3-rate", equations=(15, 16, 17), section="lmi",
+            claim="The paper's V3 = |z|^2/2 certifies, for the DRC loop at the file's gains "
+                  "(d1 = 0), the decay rate lambda that (17) states",
             verdict="confirmed" if v3_ok else "erratum",
-            printed=r"\dot V_3 = -k_1 z_1^2 - k_2 z_2^2 - k_3 z_3^2 + z_3(k_{3s2} - d_1)",
-            derived=(r"\dot V_3 = -k_1 z_1^2 - \tfrac{k_2}{m_{cyl}} z_2^2 - (k_3 + k_{3s2}) z_3^2"
-                     r" + z_1 z_2 + \tfrac{1}{m_{cyl}} z_2 z_3 + z_3 d_1"),
-            evidence=(f"symmetric part of the closed-loop z-matrix (corrected law) has diagonal "
-                      f"{np.diag(S).tolist()} (printed {np.diag(printed_S).tolist()}) and largest "
-                      f"off-diagonal {off:.4g}; P = I/2 certifies {self.identity_rate:.8g} 1/s "
-                      f"(closed form -lambda_max(sym A) = {self.identity_rate_closed_form:.8g}); "
-                      f"V3 adds m^2, (m/s)^2 and N^2, so the rate depends on units: with z in "
-                      f"mm, mm/s and kN the same P = I/2 gives {self.identity_rate_mm_kN:.4g} 1/s"),
-            consequence=(f"with the backstepping cancellation terms (-m_cyl z1 in x5eq, -z2/m_cyl "
-                         f"in w_p) the cross terms vanish and P = I/2 certifies "
-                         f"{self.identity_rate_backstepping:.6g} 1/s = min(k1, k2/m_cyl, k3+k3s2)"),
+            printed=r"\dot V_3 \le -2\lambda V_3 + \epsilon_3,\ V_3 = \tfrac12|z|^2",
+            derived=r"\lambda_{V_3} = -\lambda_{\max}\big(\tfrac12(A_z + A_z^\top)\big)",
+            evidence=(f"P = I/2 certifies {self.identity_rate:.8g} 1/s (closed form "
+                      f"-lambda_max(sym A_z) = {self.identity_rate_closed_form:.8g}); (17) states "
+                      f"{lp:.6g} 1/s; diagonal of sym A_z {np.diag(S).tolist()} against the "
+                      f"printed (16) {printed_diag.tolist()}, largest off-diagonal {off:.4g}; "
+                      f"V3 adds m^2, (m/s)^2 and N^2, so its rate depends on units: in mm, mm/s "
+                      f"and kN the same P = I/2 gives {self.identity_rate_mm_kN:.4g} 1/s"),
+            consequence=(("the paper's V3 does certify the stated rate at these gains"
+                          if v3_ok else
+                          f"the paper's V3 certifies only {self.identity_rate:.10g} 1/s, "
+                          f"{(lp - self.identity_rate) / lp:.2e} below the stated {lp:.10g} "
+                          f"1/s (in SI units), because of " + "; ".join(reasons or ["its units"]))
+                         + f"; with the backstepping cancellation terms (-m_cyl z1 in x5eq, "
+                         f"-z2/m_cyl in w_p) P = I/2 certifies "
+                         f"{self.identity_rate_backstepping:.6g} 1/s"),
         ))
-        lam, lp = self.decay.rate, self.paper_rate
+        # -- the stated rate against the LMI-certified rate
+        lam = self.decay.rate
         rel = abs(lam - lp) / lp
         reproduced = self.decay.certificate.reverified
-        k1_break = min(g["k2"] / g["m_cyl"], g["k3"] + g["k3s2"])
+        same = rel <= 1e-3
+        own = -np.diag(A)                       # A_z is triangular: its loop rates
+        i_bind = int(np.argmin(np.abs(own - self.exact_rate)))
+        zb = Z_NAMES[i_bind]
+        sw = self.k1_sweep
+        departs = [float(k) for k, a, b in zip(sw["k1"], sw["exact"], sw["paper"])
+                   if abs(a - b) > 1e-3 * b]
+        if not reproduced:
+            cons = ("no re-verified LMI certificate: " + self.decay.certificate.message)
+        elif same:
+            cons = (f"the stated rate is right at these gains because the slowest loop is {zb} "
+                    f"(own rate {own[i_bind]:.6g} 1/s), whose coefficient in the printed (16) is "
+                    f"{pf['loop_rates'][i_bind]:.6g}")
+        else:
+            cons = (f"the stated rate {lp:.6g} 1/s {'overstates' if lp > lam else 'understates'}"
+                    f" the certified {lam:.6g} 1/s: the slowest loop is {zb} with own rate "
+                    f"{own[i_bind]:.6g} 1/s where the printed (16) has "
+                    f"{pf['loop_rates'][i_bind]:.6g}")
+        if departs:
+            cons += (f"; over the k1 sweep the stated rate departs from the exact one for k1 in "
+                     f"{[round(k, 4) for k in departs]} 1/s")
         out.append(Check(
             id="prop1-decay-rate", equations=(16, 17), section="lmi",
-            claim="The DRC error z decays at least at lambda = min{k1, k2, k3}",
-            verdict=("untestable" if not reproduced else
-                     "confirmed" if lam >= lp * (1 - 1e-3) else "erratum"),
-            printed=r"\lambda = \min\{k_1, k_2, k_3\}",
-            derived=r"\lambda^\ast = -\max\operatorname{Re}\,\operatorname{eig}(A_z) = "
-                    r"\min\{k_1, k_2/m_{cyl}, k_3 + k_{3s2}\}",
+            claim="The decay rate the paper states ((17) at the file's gains) equals the decay "
+                  "rate an LMI certifies for the DRC error loop",
+            verdict=("untestable" if not reproduced else "confirmed" if same else "erratum"),
+            printed=r"\lambda = " + pf["lambda_tex"],
+            derived=r"\lambda^\ast = \max\{\lambda : \exists P \succ 0,\ A_z^\top P + P A_z + "
+                    r"2\lambda P \preceq 0\} = -\max\operatorname{Re}\operatorname{eig}(A_z)",
             evidence=(f"LMI bisection certifies lambda* = {lam:.6g} 1/s (infeasible at "
                       f"{self.decay.upper:.6g}, {self.decay.certificate.solver}, reverified "
-                      f"{reproduced}); exact -alpha(A_z) = {self.exact_rate:.6g}; paper "
-                      f"min{{k1,k2,k3}} = {lp:.6g} (with k2/m_cyl: "
-                      f"{self.paper_rate_k2_over_m:.6g}); relative gap {rel:.2e}"),
-            consequence=(f"the rate holds for the paper's gains because k1 = {g['k1']:.4g} binds; "
-                         f"for k1 > {k1_break:.4g} 1/s the printed formula overstates it, since "
-                         f"the z2 and z3 rates are k2/m_cyl and k3 + k3s2, not k2 and k3"),
+                      f"{reproduced}); exact -alpha(A_z) = {self.exact_rate:.6g}; loop rates "
+                      f"-diag(A_z) = {own.tolist()}; (17) at the file's gains {lp:.6g} 1/s; "
+                      f"relative gap {rel:.2e}"),
+            consequence=cons,
         ))
         b = self.bounds
         if b is not None:
+            k = g["k3s2"]
+            ii = k >= 0
+            i_ = k >= b.k_s2_arc
+            ok = ii and i_
+            fails = [c for c, f in (("(i)", not i_), ("(ii)", not ii)) if f]
+            z3_rate = g["k3"] + k
+            if ok:
+                cons = (f"(14) holds, so V3 -> eps3/(2 lambda) in (17) applies; the continuous "
+                        f"matched loop keeps |z1| <= {b.cascade_printed:.3g} m")
+            else:
+                cons = (f"(14){' and '.join(fails)} fail for the file's gain, so the eps3 bound of "
+                        f"(16)-(17) is not established; ")
+                cons += (f"the z3 loop still has rate k3 + k3s2 = {z3_rate:.4g} 1/s > 0 and d1 "
+                         f"alone leaves |z1| <= {b.cascade_printed:.3g} m (with k_s2 = "
+                         f"{b.k_s2_arc:.4g} 1/s: {b.cascade_arc:.3g} m)"
+                         if z3_rate > 0 else
+                         f"k3 + k3s2 = {z3_rate:.4g} 1/s <= 0: the z3 loop is not stable")
             out.append(Check(
-                id="prop1-robust-term", equations=(14, 17, 36, 39), section="lmi",
-                claim="k3s2 = -1/(4 eps3) is a positive robust gain meeting (14), so "
-                      "V3 <= exp(-2 lambda t) V3(0) + eps3/(2 lambda)",
-                verdict="confirmed" if b.condition_ii_printed else "erratum",
+                id="prop1-robust-gain", equations=(14, 17, 39), section="lmi",
+                claim="The parameter file's robust gain k3s2 meets the ARC conditions (14)(i) "
+                      "z3 (w_s2 + d1) <= eps3 and (ii) z3 w_s2 <= 0 for the disturbance (39)",
+                verdict="confirmed" if ok else "erratum",
                 printed=r"k_{3s2} = -\frac{1}{4\epsilon_3}",
-                derived=r"k_{s2} \ge \frac{h^2}{4\epsilon_3},\ h = \sup_t |d_1(t)|",
-                evidence=(f"printed k3s2 = {g['k3s2']:.4g}: z3 w_s2 = -k3s2 z3^2 "
-                          f"{'<=' if b.condition_ii_printed else '>'} 0, so (14)(ii) "
-                          f"{'holds' if b.condition_ii_printed else 'fails'}; sup|d1| = "
-                          f"{b.h:.6g} N/s from (39) gives k_s2 = {b.k_s2_arc:.4g} 1/s; ultimate "
-                          f"|z1| <= {b.cascade_printed:.3g} m with the printed gain (k3 + k3s2 = "
-                          f"{g['k3'] + g['k3s2']:.4g} 1/s), {b.cascade_arc:.3g} m with k_s2"),
-                consequence=(f"the printed gain weakens the z3 loop (rate k3 + k3s2 = "
-                             f"{g['k3'] + g['k3s2']:.4g} 1/s instead of k3 + |k3s2|) instead of "
-                             f"adding robustness; the loop stays stable and d1 alone leaves "
-                             f"|z1| <= {b.cascade_printed:.3g} m in the continuous, matched loop"
-                             if g["k3"] + g["k3s2"] > 0 else
-                             "k3 + k3s2 <= 0: the z3 loop is not stable"),
-                extra={"vs_simulation": self.bound_vs_simulation},
+                derived=r"w_{s2} = -k_{s2} z_3:\ \text{(ii)} \iff k_{s2} \ge 0,\ \text{(i)} "
+                        r"\Leftarrow k_{s2} \ge \frac{h^2}{4\epsilon_3},\ h = \sup_t |d_1(t)|",
+                evidence=(f"file k3s2 = {k:.6g} 1/s; (ii) needs k3s2 >= 0: "
+                          f"{'holds' if ii else 'fails'}; sup|d1| = {b.h:.6g} N/s from the "
+                          f"disturbance parameters of (39), so (i) needs k3s2 >= h^2/(4 eps3) = "
+                          f"{b.k_s2_arc:.6g} 1/s (eps3 = {g['eps3']:g}): "
+                          f"{'holds' if i_ else 'fails'}; ultimate |z1| <= "
+                          f"{b.cascade_printed:.3g} m with the file's gain (k3 + k3s2 = "
+                          f"{z3_rate:.4g} 1/s), {b.cascade_arc:.3g} m with k_s2 = h^2/(4 eps3)"),
+                consequence=cons,
+                extra={"vs_simulation": self.bound_vs_simulation, "k3s2_file": k,
+                       "k3s2_required_min": b.k_s2_arc, "sup_d1": b.h},
             ))
         ra, rc = self.robust_affine, self.robust_common
         if ra is not None and rc is not None:
             whole = ra.feasible and ra.certificate is not None and ra.certificate.reverified
+            kin = [n for n in ("K_e", "K_e_final", "K_e_rigid")
+                   if ra.interval is not None
+                   and ra.interval[0] <= self.K_e_marks[n] <= ra.interval[1]]
             out.append(Check(
                 id="thm1-robust-stability", equations=(31, 33, 34), section="lmi",
                 claim="The force error of the impedance loop converges (e_ss -> 0) for an "
@@ -1678,41 +1778,74 @@ class LMIAnalysis:
                           f"loop (7 states, bulk-modulus mismatch): parameter-dependent P on "
                           f"{_fmt_iv(self.robust_full_affine.interval if self.robust_full_affine else None)}"
                           f", common P on "
-                          f"{_fmt_iv(self.robust_full_common.interval if self.robust_full_common else None)}"),
-                consequence=("the paper takes the final value of (33) without showing stability; "
-                             "for the ideal inner loop stability does hold for every constant "
-                             "K_e (a passive network), so the final-value argument is valid. A "
-                             "common P (stability under arbitrary time-variation of K_e) exists "
-                             "only on the narrow interval above"),
+                          f"{_fmt_iv(self.robust_full_common.interval if self.robust_full_common else None)}"
+                          f"; pointwise stable on the tried range: {ra.pointwise_stable}"),
+                consequence=((f"the paper takes the final value of (33) without showing "
+                              f"stability; a parameter-dependent Lyapunov function shows the "
+                              f"ideal loop stable for every constant K_e on "
+                              f"{_fmt_iv(ra.interval)} N/m (covering {', '.join(kin) or 'none'} "
+                              f"of the file's stiffnesses), so the final-value argument is valid "
+                              f"there" if whole else
+                              f"stability is certified only on {_fmt_iv(ra.interval)} N/m of the "
+                              f"tried {_fmt_iv(ra.tried_max)} N/m (covering "
+                              f"{', '.join(kin) or 'none'} of the file's stiffnesses); outside it "
+                              f"the final-value argument of (33) is not backed")
+                             + (f". A common P (stability under arbitrary time-variation of K_e) "
+                                f"exists only on {_fmt_iv(rc.interval)} N/m"
+                                if not (rc.feasible and rc.certificate is not None
+                                        and rc.certificate.reverified) else
+                                ". A common P covers the whole tried range as well")),
             ))
         if self.excitation is not None and self.rates is not None:
-            phi = self.adaptation_traj["phi"]
-            outer = phi[:, :, None] * phi[:, None, :]
-            ev = np.linalg.eigvalsh(outer)
-            rank_def = float(np.max(np.abs(ev[:, 0]) / np.maximum(ev[:, -1], 1e-300)))
             r = self.rates
             K = self.adaptation_traj.get("K_e_hat")
             B = self.adaptation_traj.get("B_e_hat")
-            semidef = rank_def < 1e-8
+            th = np.asarray(self.adaptation_traj["theta_tilde"])
+            lmin, lmax = float(r.predicted_min[-1]), float(r.predicted_max[-1])
+            ratio = lmin / lmax if lmax > 0 else 0.0
+            pe_ok = ratio >= PE_RATIO_THRESHOLD
+            # weakest direction of the last window's Gamma^-1-weighted Gramian, in eta = G^-1/2 theta~
+            Gh = np.diag(np.sqrt(self.gains["adaptation_gain"]))
+            Mw = Gh @ (self.excitation.matrices[-1] / r.window) @ Gh
+            w_, V_ = np.linalg.eigh(0.5 * (Mw + Mw.T))
+            u = V_[:, 0]
+            frac_B = float(u[1] ** 2 / (u @ u))
+            weak = "B_e" if frac_B >= 0.5 else "K_e"
+            K_true = float(K[-1] - th[-1, 0]) if K is not None else float("nan")
+            B_true = float(B[-1] - th[-1, 1]) if B is not None else float("nan")
+            err_K = float(abs(th[-1, 0]) / abs(K_true)) if K_true else float("nan")
+            err_B = float(abs(th[-1, 1]) / abs(B_true)) if B_true else float("nan")
+            t_end = float(self.excitation.t_start[-1] + r.window)
+            if pe_ok:
+                cons = (f"phi is exciting in the last window: the estimator contracts "
+                        f"|Gamma^1/2 theta~| at between {lmin:.3g} and {lmax:.3g} 1/s there "
+                        f"(observed {r.observed[-1]:.3g} 1/s); final relative errors K_e "
+                        f"{err_K:.2e}, B_e {err_B:.2e}")
+            else:
+                cons = (f"Proposition 2's PE condition fails on this run: the weakly excited "
+                        f"direction is mostly {weak} ({max(frac_B, 1 - frac_B):.0%} of V), so "
+                        f"{weak}_hat need not converge; at t = {t_end:.3g} s the relative errors "
+                        f"are K_e {err_K:.2e}, B_e {err_B:.2e}")
             out.append(Check(
-                id="prop2-excitation", equations=(22, 23, 24), section="lmi",
-                claim="Vdot = -2 theta~' phi phi' theta~ < 0, so K_e_hat -> K_e and B_e_hat -> B_e "
-                      "if F_e is persistently exciting",
-                verdict="erratum" if semidef else "confirmed",
-                printed=r"\dot V = -2\tilde\theta^\top\phi\phi^\top\tilde\theta < 0",
-                derived=r"\dot V = -2(\phi^\top\tilde\theta)^2 \le 0;\ \text{convergence needs "
-                        r"}\int_t^{t+T}\phi\phi^\top\,d\tau \succeq a I",
-                evidence=(f"phi phi' has rank 1 at every sample (max lambda_min/lambda_max "
-                          f"{rank_def:.1e}), so Vdot = 0 whenever theta~ is orthogonal to phi. "
-                          f"Along {self.adaptation_source}: Gamma^-1-weighted window excitation "
-                          f"(T = {r.window} s) has lambda_min {r.predicted_min[-1]:.2e} 1/s and "
-                          f"lambda_max {r.predicted_max[-1]:.2e} 1/s in the last window; observed "
-                          f"rate of |Gamma^1/2 theta~| {r.observed[-1]:.3g} 1/s; estimates at the "
-                          f"end K_e_hat = {float(K[-1]):.5g}, B_e_hat = {float(B[-1]):.5g}"),
-                consequence=("PE is needed on phi = (x_load - x_e, xdot_load), not on F_e; a "
-                             "force set-point leaves xdot_load -> 0, so B_e is not identifiable "
-                             "after the ramp and K_e converges only at the rate "
-                             "gain_K (x_load - x_e)^2"),
+                id="prop2-pe-on-run", equations=(21, 22, 24), section="lmi",
+                claim="On the paper's adaptive run the regressor phi = (x_load - x_e, xdot_load) "
+                      "is persistently exciting over the last window, as Proposition 2 needs for "
+                      "K_e_hat -> K_e and B_e_hat -> B_e",
+                verdict="confirmed" if pe_ok else "not-reproduced",
+                derived=(r"\lambda_{\min}/\lambda_{\max}\Big(\Gamma^{-1/2}\tfrac1T\int_{t}^{t+T}"
+                         r"\phi\phi^\top d\tau\,\Gamma^{-1/2}\Big) \ge "
+                         + f"{PE_RATIO_THRESHOLD:g}"),
+                evidence=(f"along {self.adaptation_source}, last window [{t_end - r.window:.3g}, "
+                          f"{t_end:.3g}] s (T = {r.window} s): Gamma^-1-weighted Gramian "
+                          f"eigenvalues {lmin:.3e} and {lmax:.3e} 1/s, ratio {ratio:.2e} "
+                          f"(threshold {PE_RATIO_THRESHOLD:g}); weakest direction (K_e, B_e) = "
+                          f"({abs(u[0]):.3g}, {abs(u[1]):.3g}) of eta = Gamma^1/2 theta~; observed rate of "
+                          f"|Gamma^1/2 theta~| {r.observed[-1]:.3g} 1/s; estimates at the end "
+                          f"K_e_hat = {float(K[-1]):.6g} (true {K_true:.6g}), B_e_hat = "
+                          f"{float(B[-1]):.6g} (true {B_true:.6g})"),
+                consequence=cons,
+                extra={"gramian_ratio_last_window": ratio, "threshold": PE_RATIO_THRESHOLD,
+                       "weak_direction": u.tolist()},
             ))
         return out
 
@@ -1740,7 +1873,7 @@ def _fmt_iv(iv):
 
 
 def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | None = None,
-            K_range: tuple[float, float] = (1e2, 1e9), window: float = 1.0) -> LMIAnalysis:
+            K_range: tuple[float, float] | None = None, window: float = 1.0) -> LMIAnalysis:
     """Run every certificate of this module for ``params``.
 
     Parameters
@@ -1754,12 +1887,16 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
         Without it the excitation uses :func:`ideal_adaptation_trajectory`.
     k1_values : sequence of float, optional
         k1 values (1/s) for the decay-rate sweep figure.
-    K_range : (float, float)
-        K_e range to certify, N/m.
+    K_range : (float, float), optional
+        K_e range to certify, N/m.  Default: ``[1e2, 1e9]`` widened to cover the
+        file's K_e, K_e_final and K_e_rigid by a factor 10 either side.  A given
+        range is widened only as far as ``[K_e/10, 10 K_e]`` (the expansion centre).
     window : float
         Excitation window, s.
     """
     g, pl, env = params.drc, params.plant, params.environment
+    K_range = _K_range_for(params, K_range)
+    forms = _paper_rates(params)
     A = z_dynamics_matrix(params)
     Ab = z_dynamics_matrix(params, "backstepping")
     dec = max_decay_rate(A)
@@ -1808,7 +1945,7 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
         lam_ex.append(-spectral_abscissa(Ak))
     sweep = {"k1": k1s, "lmi": np.array(lam_lmi), "identity": np.array(lam_id),
              "exact": np.array(lam_ex),
-             "paper": np.minimum(k1s, min(g.k2, g.k3))}
+             "paper": np.array([_paper_rates(params, k1=k)["lambda"] for k in k1s])}
     rc = robust_K_e_interval(params, "common", K_range=K_range)
     ra = robust_K_e_interval(params, "affine", K_range=K_range)
     rfc = robust_K_e_interval(params, "common", K_range=K_range, loop="full")
@@ -1835,10 +1972,11 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
                              [params.adaptation.gain_K, params.adaptation.gain_B], window)
     gains = {"k1": g.k1, "k2": g.k2, "k3": g.k3, "k3s2": g.k3s2, "eps3": g.eps3,
              "m_cyl": pl.m_cyl,
+             "adaptation_gain": [params.adaptation.gain_K, params.adaptation.gain_B],
              "exact_rate_abs_k3s2": -spectral_abscissa(z_dynamics_matrix(params,
                                                                          k3s2=abs(g.k3s2)))}
     return LMIAnalysis(
-        paper_rate=min(g.k1, g.k2, g.k3), paper_rate_k2_over_m=min(g.k1, g.k2 / pl.m_cyl, g.k3),
+        paper_rate=forms["lambda"], paper_rate_k2_over_m=min(g.k1, g.k2 / pl.m_cyl, g.k3),
         exact_rate=-spectral_abscissa(A), decay=dec, identity_rate=id_rate,
         identity_rate_closed_form=id_cf, identity_rate_backstepping=id_b,
         identity_rate_mm_kN=id_mm_kN,
@@ -1847,4 +1985,16 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
         robust_full_common=rfc, robust_full_affine=rfa,
         energy_residual=e_res, K_e_grid=Kg, abscissa_grid=absc, K_e_marks=marks,
         excitation=ex, rates=rates, adaptation_source=traj.get("source", "simulation"),
-        adaptation_traj=traj, gains=gains)
+        adaptation_traj=traj, gains=gains, paper_forms=forms, K_range=tuple(K_range))
+
+
+def _K_range_for(params: Params, K_range) -> tuple[float, float]:
+    """K_e range for the robust certificates, N/m (see :func:`analyse`)."""
+    env = params.environment
+    if K_range is None:
+        Ks = [env.K_e, env.K_e_final, env.K_e_rigid]
+        return (min(1e2, min(Ks) / 10.0), max(1e9, max(Ks) * 10.0))
+    lo, hi = (float(K_range[0]), float(K_range[1]))
+    if not (0 < lo < hi):
+        raise ValueError(f"K_range must be (lo, hi) with 0 < lo < hi N/m; got {K_range!r}")
+    return (min(lo, env.K_e / 10.0), max(hi, env.K_e * 10.0))

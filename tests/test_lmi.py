@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from hsea_analysis import lmi
+from hsea_analysis import lmi, simulate
 from hsea_analysis.params import paper_params
 from hsea_analysis.plant import plant_model, rhs
 
@@ -78,10 +79,9 @@ def test_printed_law_does_not_close_in_z():
 
 def test_z_matrix_matches_symbolic_derivation():
     """The z-Jacobian equals the sympy backstepping derivation of hsea_analysis.symbolic."""
-    symbolic = pytest.importorskip("hsea_analysis.symbolic")
-    if not hasattr(symbolic, "derive_backstepping"):
-        pytest.skip("symbolic.derive_backstepping not available")
     import sympy as sp
+
+    from hsea_analysis import symbolic
 
     from hsea_analysis import symbols as S
 
@@ -200,7 +200,6 @@ def test_cascade_bound_is_the_l1_gain_and_lmi_bound_is_above_it():
 
 def test_bound_against_simulated_position_error():
     """Continuous, matched, known environment: the simulated max |z1| reaches the bound."""
-    simulate = pytest.importorskip("hsea_analysis.simulate")
     r = simulate.simulate(P0, "C1", "known", continuous=True, beta_c=P0.plant.beta_e,
                           drc_robust="printed", t_final=4.0)
     s = lmi._from_simulation(r, P0)
@@ -332,7 +331,6 @@ def test_adaptation_rate_matches_averaged_excitation():
 
 
 def test_ideal_adaptation_agrees_with_simulator():
-    simulate = pytest.importorskip("hsea_analysis.simulate")
     tr = lmi.ideal_adaptation_trajectory(P0)
     r = simulate.simulate(P0, "C1", "adaptive", continuous=True, beta_c=P0.plant.beta_e)
     assert tr["K_e_hat"][-1] == pytest.approx(r.K_e_hat[-1], rel=1e-3)
@@ -351,7 +349,7 @@ def analysis():
 
 
 def test_analyse_summary_fields_and_verdicts_follow_the_parameters(analysis):
-    kw = _FAST
+    kw = dict(_FAST, k1_values=[100.0])   # one sweep point keeps the re-analyses fast
     res = analysis
     s = res.summary()
     for key in ("certified_decay_rate", "paper_decay_rate", "identity_P_decay_rate",
@@ -362,18 +360,30 @@ def test_analyse_summary_fields_and_verdicts_follow_the_parameters(analysis):
     assert "excitation_levels" in s["adaptation"]
     v = {c.id: c.verdict for c in res.checks()}
     assert v["prop1-decay-rate"] == "confirmed"       # k1 binds for the paper's gains
-    assert v["prop1-v3-derivative"] == "erratum"
-    assert v["prop1-robust-term"] == "erratum"
+    assert v["prop1-v3-rate"] == "erratum"            # cross terms: 99.9999 < 100 1/s
+    assert v["prop1-robust-gain"] == "erratum"        # k3s2 = -250 fails (i) and (ii)
     assert v["thm1-robust-stability"] == "confirmed"
-    assert v["prop2-excitation"] == "erratum"
+    assert v["prop2-pe-on-run"] == "not-reproduced"   # xdot_load -> 0: B_e not excited
+    assert s["prop1"]["paper_decay_rate"] == pytest.approx(100.0, rel=1e-12)
     # k1 = 1000 1/s: the paper's min{k1, k2, k3} = 600 exceeds the true k3 + k3s2 = 350
     p2 = P0.replace("drc", k1=1000.0)
     v2 = {c.id: c.verdict for c in lmi.analyse(p2, **kw).checks()}
     assert v2["prop1-decay-rate"] == "erratum"
-    # a positive robust gain satisfies (14)(ii)
+    # a positive robust gain satisfies (14)(ii) but not (i): 250 << h^2/(4 eps3) = 2.75e8 1/s
     p3 = P0.replace("drc", k3s2=250.0)
-    v3 = {c.id: c.verdict for c in lmi.analyse(p3, **kw).checks()}
-    assert v3["prop1-robust-term"] == "confirmed"
+    c3 = {c.id: c for c in lmi.analyse(p3, **kw).checks()}
+    assert c3["prop1-robust-gain"].verdict == "erratum"
+    assert "(14)(i) fail" in c3["prop1-robust-gain"].consequence
+    # the ARC gain from the disturbance parameters, computed here on a dense grid
+    d = P0.disturbance
+    t = np.linspace(0, 60, 600001)
+    h = np.max(np.abs((d.a + d.b * np.exp(-d.c * (t - d.t0))) * np.sin(d.omega * t)))
+    k_arc = h ** 2 / (4 * P0.drc.eps3)
+    assert c3["prop1-robust-gain"].extra["k3s2_required_min"] == pytest.approx(k_arc, rel=1e-6)
+    p4 = P0.replace("drc", k3s2=1.01 * k_arc)
+    c4 = {c.id: c for c in lmi.analyse(p4, **kw).checks()}
+    assert c4["prop1-robust-gain"].verdict == "confirmed"
+    assert c4["prop1-robust-gain"].consequence.startswith("(14) holds")
 
 
 def test_input_errors_name_the_argument():
@@ -389,7 +399,6 @@ def test_input_errors_name_the_argument():
 
 def test_analyse_uses_simulation_runs(analysis):
     """Runs inside a simulation analysis are found; the bound comparison uses the known run."""
-    simulate = pytest.importorskip("hsea_analysis.simulate")
     known = simulate.simulate(P0, "C1", "known", continuous=True, beta_c=P0.plant.beta_e,
                               drc_robust="printed", t_final=3.0)
     adaptive = simulate.simulate(P0, "C1", "adaptive", continuous=True, t_final=3.0)
@@ -432,3 +441,93 @@ def test_ideal_loop_steady_state_force_error_vanishes_with_x_e():
         E2 = F_r - K_s * (x_r2 + xs2[0] - xs2[2])
         assert E2 == pytest.approx(K_t / (K_t + K_es) * (F_r - K_es * x_r2 + K_es * x_e),
                                    rel=1e-9)
+
+
+def test_stated_rate_is_read_from_the_transcription(analysis, monkeypatch):
+    """paper_decay_rate follows pe.eq17_lambda; a changed printed rate flips the verdict."""
+    import sympy as sp
+
+    from hsea_analysis import paper_eqs as pe
+    from hsea_analysis import symbols as S
+
+    g = P0.drc
+    assert lmi._paper_rates(P0)["loop_rates"] == pytest.approx([g.k1, g.k2, g.k3], rel=1e-12)
+    monkeypatch.setattr(pe, "eq17_lambda", sp.Min(2 * S.k1, S.k3))
+    forms = lmi._paper_rates(P0)
+    assert forms["lambda"] == pytest.approx(min(2 * g.k1, g.k3), rel=1e-12)
+    res = dataclasses.replace(analysis, paper_rate=forms["lambda"], paper_forms=forms)
+    c = {c.id: c for c in res.checks()}
+    assert c["prop1-decay-rate"].verdict == "erratum"
+    assert "overstates" in c["prop1-decay-rate"].consequence
+    assert c["prop1-v3-rate"].verdict == "erratum"
+
+
+def test_pe_verdict_follows_the_regressor(analysis):
+    """A two-frequency regressor is PE (closed-form Gramian); a constant one is not."""
+    from scipy.integrate import solve_ivp
+
+    a, b, w = 1.0, 1.0, 50.0
+    G = np.array(analysis.gains["adaptation_gain"])
+    t = np.linspace(0, 4, 8001)
+
+    def run(ph_fun):
+        sol = solve_ivp(lambda tt, th: -G * ph_fun(tt) * (ph_fun(tt) @ th), (0, 4), [1.0, 1.0],
+                        t_eval=t, rtol=1e-10, atol=1e-14, max_step=1e-3)
+        phi = np.array([ph_fun(tt) for tt in t])
+        traj = {"t": t, "phi": phi, "theta_tilde": sol.y.T, "K_e_hat": sol.y[0] + 5.0,
+                "B_e_hat": sol.y[1] + 7.0}
+        ex = lmi.excitation(t, phi, 1.0)
+        rates = lmi.adaptation_rates(t, phi, sol.y.T, G, 1.0)
+        res = dataclasses.replace(analysis, excitation=ex, rates=rates, adaptation_traj=traj,
+                                  adaptation_source="test regressor")
+        return {c.id: c for c in res.checks()}["prop2-pe-on-run"]
+
+    c = run(lambda tt: np.array([a, b * math.sin(w * tt)]))
+    assert c.verdict == "confirmed"
+    # last window [3, 4] s: the weighted Gramian G^1/2 R G^1/2 with R from the closed form
+    s0, e0 = 3.0, 4.0
+    m12 = a * b * (math.cos(w * s0) - math.cos(w * e0)) / w
+    m22 = b * b * (0.5 - (math.sin(2 * w * e0) - math.sin(2 * w * s0)) / (4 * w))
+    R = np.array([[a * a, m12], [m12, m22]])
+    Gh = np.diag(np.sqrt(G))
+    ev = np.linalg.eigvalsh(Gh @ R @ Gh)
+    assert c.extra["gramian_ratio_last_window"] == pytest.approx(ev[0] / ev[1], rel=1e-4)
+    c0 = run(lambda tt: np.array([a, b]))
+    assert c0.verdict == "not-reproduced"
+    assert c0.extra["gramian_ratio_last_window"] < 1e-10
+
+
+def test_inaccurate_infeasibility_is_not_a_proof():
+    import cvxpy as cp
+
+    A = -np.eye(2)
+    sc = lmi.diagonal_scaling([A])
+    c = lmi._finish("CLARABEL", cp.INFEASIBLE_INACCURATE, None, [A], [A], 0.0, 0.0, 1e-5, sc,
+                    lambda P: P)
+    assert c.status == "solver_failed" and not c.feasible
+    c2 = lmi._finish("CLARABEL", cp.INFEASIBLE, None, [A], [A], 0.0, 0.0, 1e-5, sc, lambda P: P)
+    assert c2.status == "infeasible"
+
+
+def test_K_range_covers_extreme_stiffness():
+    """K_e = 1e13 N/m (valid but extreme): analyse widens its K_e range and certifies it."""
+    p = P0.replace("environment", K_e=1e13)
+    res = lmi.analyse(p, k1_values=[100.0])
+    assert res.K_range == (1e2, 1e14)
+    ra = res.robust_affine
+    assert ra.tried_max == (1e2, 1e14)
+    # the ideal loop is stable at K_e = 1e13 (eigenvalues, independently of the LMI)
+    A = lmi.ideal_loop_A(p, 1e13, p.environment.B_e)
+    stable = np.max(np.linalg.eigvals(A).real) < 0
+    assert stable == ra.pointwise_stable
+    c = {c.id: c for c in res.checks()}["thm1-robust-stability"]
+    if ra.interval is not None and ra.interval[0] <= 1e13 <= ra.interval[1]:
+        assert "K_e" in c.consequence.split("covering")[1]
+    np.testing.assert_allclose(
+        res.abscissa_grid[-1], lmi.spectral_abscissa(lmi.ideal_loop_A(p, 1e14, p.environment.B_e)),
+        rtol=1e-12)
+    # K_e_rigid alone also widens the range; the minimum span [1e2, 1e9] stays
+    assert lmi._K_range_for(P0.replace("environment", K_e_rigid=1e13), None) == (1e2, 1e14)
+    assert lmi._K_range_for(P0, None) == (1e2, 1e9)
+    assert lmi._K_range_for(P0, (1e3, 1e5)) == (1e3, 1e5)
+    assert lmi._K_range_for(p, (1e3, 1e5)) == (1e3, 1e14)

@@ -16,7 +16,7 @@ def decay_rate_figure(res) -> Figure:
     ax.loglog(s["k1"], s["exact"], "k-", lw=2.5, alpha=0.35, label="exact  -max Re eig(A_z)")
     ax.loglog(s["k1"], s["lmi"], "C0o-", ms=4, label="LMI bisection lambda*")
     ax.loglog(s["k1"], s["identity"], "C2--", label="P = I/2 (paper's V3), cross terms kept")
-    ax.loglog(s["k1"], s["paper"], "C3:", lw=2, label="paper: min{k1, k2, k3}")
+    ax.loglog(s["k1"], s["paper"], "C3:", lw=2, label="paper: lambda stated in (17)")
     ax.axvline(res.gains["k1"], color="grey", lw=0.8, ls=":")
     ax.set_xlabel("k1 [1/s]")
     ax.set_ylabel("certified decay rate [1/s]")
@@ -91,7 +91,7 @@ def figures(res) -> list[tuple[str, str, Figure]]:
         ("lmi-decay-rate-vs-k1",
          "Decay rate of the DRC error system certified by the LMI (bisection), the exact "
          "spectral abscissa, the rate the paper's V3 = |z|^2/2 certifies once the cross terms "
-         "are kept, and the paper's min{k1, k2, k3}, against k1 (other gains as in (36)).",
+         "are kept, and the rate lambda that (17) states (read from the transcription), against k1 (other gains as in (36)).",
          decay_rate_figure(res)),
         ("lmi-robust-K_e",
          "Ideal impedance loop: spectral abscissa against K_e and the K_e intervals certified "
