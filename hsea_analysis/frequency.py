@@ -778,6 +778,22 @@ def closed_loop_poles(char: np.ndarray) -> np.ndarray:
     return _roots(_trim(np.atleast_2d(char)))
 
 
+# Poles within this relative distance of the j-omega axis (or the unit circle) count as on it:
+# marginal stability (an undamped mode, e.g. B_e = 0) is reported as not asymptotically stable,
+# as python-control's margins treat poles on the axis, rather than decided by rounding.
+_AXIS_RTOL = 1e-13
+
+
+def _asymptotically_stable(poles: np.ndarray, dt: float | None = None) -> np.ndarray:
+    """Per row: every pole strictly inside the left half plane (unit disc for ``dt``),
+    by more than :data:`_AXIS_RTOL` relative to the pole's magnitude (or to 1)."""
+    poles = np.atleast_2d(poles)
+    if dt is None:
+        scale = np.maximum(np.abs(poles), 1e-300)
+        return np.all(poles.real < -_AXIS_RTOL * scale, axis=1)
+    return np.all(np.abs(poles) < 1.0 - _AXIS_RTOL, axis=1)
+
+
 def _dominant(poles: np.ndarray, dt: float | None = None):
     """Max real part (s-plane), damping and natural frequency of the dominant pole or pair."""
     s = poles if dt is None else np.log(poles.astype(complex)) / dt
@@ -961,7 +977,7 @@ def ideal_loop(params: Params, K_e, B_e, K_es_hat=None) -> IdealLoop:
 def _loop_rows(K_e, B_e, mg: Margins, bw, poles, routh, dt=None) -> list[dict]:
     """JSON rows of the sweep table."""
     maxre, zeta, wn, zmin = _dominant(poles, dt)
-    stable = (maxre < 0) if dt is None else (np.max(np.abs(poles), axis=1) < 1)
+    stable = _asymptotically_stable(poles, dt)
     rows = []
     for i in range(len(K_e)):
         gm = float(mg.gm[i])
@@ -1278,7 +1294,8 @@ class PassivityResult:
     min_re : float
         Smallest ``Re Y(jw) / max|Y|`` found.
     stable : bool
-        All poles of ``Y`` in the closed left half plane (simple on the axis).
+        All poles of ``Y`` in the open left half plane (a pole on the axis, marginal
+        stability, counts as not stable).
     w, re_Y : ndarray
         The frequency grid [rad/s] and ``Re Y(jw)`` [m/(N s)] for plotting.
     ispassive : bool or None
@@ -1338,7 +1355,7 @@ def passivity_ideal(params: Params, rel_tol: float = 1e-9, use_control: bool = T
     re = Yw.real
     scale = np.max(np.abs(Yw))
     poles = _roots(_trim(Z.num))[0]
-    stable = bool(np.all(poles.real < 0))
+    stable = bool(_asymptotically_stable(poles[None])[0])
     bands = _negative_bands(w, re, rel_tol * scale)
     verdict = "passive" if stable and not bands else "not passive"
     isp = None
@@ -1359,7 +1376,7 @@ def passivity_statespace(sys: StateSpaceBatch, label: str = "", rel_tol: float =
     scale = np.max(np.abs(Yw))
     re = Yw.real
     lam = np.linalg.eigvals(sys.A[0])
-    stable = bool(np.all(lam.real < 0))
+    stable = bool(_asymptotically_stable(lam[None], sys.dt)[0])
     bands = _negative_bands(w, re, rel_tol * scale)
     verdict = "passive" if stable and not bands else "not passive"
     isp = _ispassive(sys.to_control(0)) if use_control else None
@@ -1879,10 +1896,11 @@ def _filter_comparison(params: Params, ideal: IdealSweep, sampled: SampledSweep,
         if meth != sampled.loop.filter_method:
             lp = sampled_loop(params, K, B, filter_method=meth).L
             out[meth]["all_stable"] = bool(np.all(
-                np.abs(np.linalg.eigvals(lp.closed_loop_A())) < 1))
+                _asymptotically_stable(np.linalg.eigvals(lp.closed_loop_A()), lp.dt)))
         else:
             out[meth]["all_stable"] = bool(np.all(
-                np.abs(np.linalg.eigvals(sampled.loop.L.closed_loop_A()[sel])) < 1))
+                _asymptotically_stable(np.linalg.eigvals(sampled.loop.L.closed_loop_A()[sel]),
+                                       sampled.loop.dt)))
     cont = ideal.margins.pm[sel]
     out["continuous"] = {"min_phase_margin_deg": _num(np.min(cont[np.isfinite(cont)])),
                          "min_delay_margin_s": _num(np.min(ideal.margins.delay_margin[sel])),
@@ -2291,7 +2309,7 @@ def _robustness(params: Params, ideal: "IdealSweep" = None, n: int = 7) -> Robus
             p = apply(params, float(v))
             il = ideal_loop(p, [K], [B])
             mi = margins(il.L)
-            put("ideal", mi.pm[0], mi.gm[0], np.all(closed_loop_poles(il.char).real < 0))
+            put("ideal", mi.pm[0], mi.gm[0], bool(_asymptotically_stable(closed_loop_poles(il.char))[0]))
             for ctrl in ("C1", "C2"):
                 try:
                     fo = numeric_full_order(p, ctrl, K, B, F, x)
@@ -2304,15 +2322,15 @@ def _robustness(params: Params, ideal: "IdealSweep" = None, n: int = 7) -> Robus
                     continue
                 m = margins(fo.L_wp)
                 put(f"{ctrl} w_p", m.pm[0], m.gm[0],
-                    np.all(np.linalg.eigvals(fo.A_cl[0]).real < 0))
+                    bool(_asymptotically_stable(np.linalg.eigvals(fo.A_cl[0])[None])[0]))
                 if fo.L_E is not None:
                     mE = margins(fo.L_E)
                     put(f"{ctrl} E", mE.pm[0], mE.gm[0],
-                        np.all(np.linalg.eigvals(fo.A_cl[0]).real < 0))
+                        bool(_asymptotically_stable(np.linalg.eigvals(fo.A_cl[0])[None])[0]))
                 Ld, Ad = sample_full_order(fo, dt)
                 md = margins(Ld)
                 put(f"{ctrl} w_p 1 kHz", md.pm[0], md.gm[0],
-                    np.all(np.abs(np.linalg.eigvals(Ad[0])) < 1))
+                    bool(_asymptotically_stable(np.linalg.eigvals(Ad[0])[None], dt)[0]))
         out[name] = {"values": [float(v) for v in values], "unit": unit, **res}
     point = {"K_e": K, "B_e": B, "F_op": F, "x_cyl": x,
              "controller_beta_e": params.controller.beta_e, "D_p": pl.D_p,

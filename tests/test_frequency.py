@@ -694,3 +694,13 @@ def test_euler_filter_matches_scipy(params):
     sys = sl.L.to_control(0)
     np.testing.assert_allclose(sl.L.response(w, rows=np.zeros(w.size, int)),
                                sys(np.exp(1j * w * sl.dt)), rtol=1e-9)
+
+
+def test_marginal_stability_is_not_asymptotic():
+    """Poles on the axis (or the unit circle), as the undamped oscillator 1/(s^2 + 1) closed
+    with no damping, are not asymptotically stable; python-control's poles agree."""
+    undamped = ct.feedback(ct.tf([1.0], [1.0, 0.0, 0.0]), 1)  # s^2 + 1
+    assert not fr._asymptotically_stable(undamped.poles()[None])[0]
+    assert fr._asymptotically_stable(np.array([[-1e-3 + 5j, -1e-3 - 5j, -2.0]]))[0]
+    assert not fr._asymptotically_stable(np.array([[1.0 + 0j, 0.5]]), dt=1e-3)[0]
+    assert fr._asymptotically_stable(np.array([[0.999, 0.5j]]), dt=1e-3)[0]

@@ -72,6 +72,12 @@ def margins_figure(res) -> Figure:
             axs[0, 1].semilogx(K, np.where(np.isnan(gm), np.inf, gm), color=col, ls=ls)
             axs[1, 0].semilogx(K, get("disk_margin"), color=col, ls=ls)
             axs[1, 1].loglog(K, get("delay_margin_s"), color=col, ls=ls)
+    ff = [r for r in rows_c if r.get("from_file")]
+    if ff:
+        axs[0, 0].semilogx([r["K_e"] for r in ff],
+                           [np.nan if r["phase_margin_deg"] is None else r["phase_margin_deg"]
+                            for r in ff], "D", color="k", ms=3, ls="none",
+                           label="the file's K_e, K_e_rigid, K_e_final")
     fo = getattr(res, "full_order", None)
     if fo is not None and fo.rows:
         for ctrl, mk in (("C1", "o"), ("C2", "s")):
