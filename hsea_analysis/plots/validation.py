@@ -119,15 +119,26 @@ def bode_figure(res) -> Figure:
 
 def figures(res) -> list:
     """``[(slug, caption, Figure)]`` of a :class:`hsea_analysis.validate.ValidationAnalysis`."""
+    from ..validate import _check_ess_printed
+
     sw = res.ess["C1 continuous"]
     fr = res.freq["C1 continuous"]
     w = fr.worst()
+    xe = sw.cases["x_e_offset"]["x_e"]
+    printed = {
+        "erratum": "where the printed (34) predicts an error the simulator does not show",
+        "confirmed": "where the simulator follows the printed (34)",
+        "not-reproduced": "where the simulator follows neither form of (34)",
+        "untestable": "where the simulator cannot tell the two forms of (34) apart",
+    }[_check_ess_printed(res).verdict]
+    F_r = getattr(res, "ess_F_r", None)
     out = [
         ("validation-ess",
          f"Steady-state force error of the nonlinear simulator ({sw.controller}, {sw.mode}) "
          "against Theorem 1's e_ss (34) over K_e, with a frozen wrong stiffness estimate (non-zero "
-         "prediction), and with the environment at x_e != 0 where the printed (34) predicts an "
-         "error the simulator does not show.",
+         f"prediction), and with the environment at x_e = {xe:g} m {printed}"
+         + (f"; final reference force {F_r:g} N" if F_r is not None
+            and F_r != res.params.reference.F_max else "") + ".",
          ess_figure(res)),
         ("validation-step",
          "Small force step about the operating point: nonlinear simulator, ideal loop "
