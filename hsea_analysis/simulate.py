@@ -691,6 +691,12 @@ class SimulationAnalysis:
                 "sampled": f"control law sampled every run.dt = {self.params.run.dt} s with a "
                            "zero-order hold, plant RK4 with run.substeps steps per period",
                 "continuous": "control law evaluated at every RK4 stage",
+                "failed": "the run hit an end-stop, went non-finite, diverged (|F_1| > F_div) "
+                          "or its RK4 step is outside the stability region of the fastest plant "
+                          "mode; its tracking metrics are then null",
+                "t_failed_s": "time at which a failed run stopped (0 for an RK4-unstable step)",
+                "partial_metrics_until_failure": "metrics of a failed run over the samples "
+                                                 "before it stopped; not a tracking result",
             },
         })
 

@@ -161,6 +161,24 @@ def _c4_worst(an, mode):
         extra={"mode": mode, "failed_others": failed_others, "margin": MARGIN})
 
 
+def _estimate_consequence(r, dK, dB, rate_K, rate_B) -> str:
+    """Why the estimates miss, from the run's excitation (rates of the estimate-error modes)."""
+    if r.failed:
+        return f"the C1 adaptive run fails ({_fail_reason(r)}): there is nothing to converge"
+    parts = []
+    for name, d, rate in (("K_e_hat", dK, rate_K), ("B_e_hat", dB, rate_B)):
+        if d < _TOL_EST:
+            continue
+        if not (rate > 0) or not math.isfinite(rate):
+            parts.append(f"{name} ({100 * d:.3g} % off) is not excited at all at the end")
+        else:
+            parts.append(f"{name} is {100 * d:.3g} % off and its error decays at "
+                         f"{rate:.3g} 1/s over the last second (time constant "
+                         f"{1 / rate:.3g} s against the {r.t[-1]:.3g} s run)")
+    return ("the regressor phi = (x_load - x_e, xdot_load) of the paper.toml reference is not "
+            "persistently exciting enough: " + "; ".join(parts))
+
+
 def _estimates(an, mode):
     env = an.params.environment
     r = an.runs[(mode, "adaptive", "C1")]
@@ -191,10 +209,7 @@ def _estimates(an, mode):
               f"{env.B_e:.4g}] (Fig. 8, Prop. 2)",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=ev,
-        consequence="" if ok else
-        "with the reference of paper.toml the regressor phi = (x_load - x_e, xdot_load) is not "
-        "persistently exciting: xdot_load -> 0 after the ramp, so B_e_hat stops moving, and "
-        "K_e_hat converges with rate gain_K*x_load^2 only",
+        consequence="" if ok else _estimate_consequence(r, dK, dB, rate_K, rate_B),
         extra={"mode": mode, "K_e_hat_final": Kf, "B_e_hat_final": Bf, "rate_K": rate_K,
                "rate_B": rate_B})
 
@@ -222,8 +237,14 @@ def _variable(an, mode):
               "the estimate follows and the force tracking recovers (Figs. 9-10)",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=ev,
-        consequence="" if ok else "the estimate does not reach the new stiffness within the run "
-                                  "and x_r = F_r / K_es_hat stays biased",
+        consequence="" if ok else (
+            f"the C1 variable run fails ({_fail_reason(r)})" if r.failed else
+            "; ".join(w for w in (
+                (f"K_e_hat ends {100 * dK:.3g} % off the new stiffness (criterion "
+                 f"{100 * _TOL_EST:.0f} %)") if dK >= _TOL_EST else "",
+                (f"the mean |E| over the last second, {ss:.3g} N, is not below 1 % F_max "
+                 "(x_r = F_r / K_es_hat stays biased)") if ss >= 0.01 * ref.F_max else "")
+                if w)),
         extra={"mode": mode})
 
 
