@@ -95,6 +95,8 @@ MUTATIONS = [
     ("eq35_Z_t", lambda old: old - 2 * old.coeff(S.s, 1) * S.s, "eq35-loop", "confirmed",
      "erratum"),
     ("eq10_z2dot", lambda old: -old, "eq10-z2dot", "confirmed", "erratum"),
+    ("eq32_E", lambda old: old.subs(S.X_e, -S.X_e), "eq32-E", "erratum", "confirmed"),
+    ("eq33_E", lambda old: old.subs(S.X_e, -S.X_e), "eq33-E", "erratum", "confirmed"),
     ("eq20_rhs", lambda old: -old, "eq19-21-error", "confirmed", "erratum"),
     ("eq23_V", lambda old: old.subs(S.Gamma_B, -S.Gamma_B), "eq23-V", "confirmed", "erratum"),
     ("eq17_lambda", lambda old: sp.Min(S.k1, S.k2 / S.m_cyl, S.k3), "eq16-lambda", "erratum",
@@ -223,6 +225,18 @@ def test_consequence_of_beta_drops_the_sign_text(monkeypatch):
     (c,) = ledger.run_checks(paper_params(), ids=["eq4-beta"])
     assert c.verdict == "confirmed"
     assert "printed sign" not in c.consequence
+
+
+@pytest.mark.parametrize("section, change, cid", [
+    ("drc", {"k3s2": -700.0}, "prop1"),            # k3 + k3s2 < 0: the cascade is unstable
+    ("drc", {"k3s2": 3.0e8}, "eq36-values"),       # the file no longer has the printed gains
+    ("drc", {"k3s2": 3.0e8}, "eq36-k3s2"),         # verdict unchanged, file-gain text changes
+])
+def test_consequence_follows_the_parameter_file(checks, section, change, cid):
+    """Parameter-driven checks: the consequence changes with the computation behind it."""
+    (c,) = ledger.run_checks(paper_params().replace(section, **change), ids=[cid])
+    assert not c.error, c.error
+    assert c.consequence != checks[cid].consequence
 
 
 def test_latex_is_in_the_mathtext_subset(checks):
