@@ -4,8 +4,11 @@ Every certificate is computed on a diagonally scaled, time-normalised copy of th
 system (parameters span 1e-11 to 1e9), solved with Clarabel (SCS as fallback), its
 solver status checked, and then re-verified independently with numpy eigenvalues.
 A result tells "infeasible" (the solver proved no certificate of that form exists)
-apart from "solver_failed" (no answer) and "not_reverified" (the solver claimed a
-certificate that numpy rejects).
+apart from "solver_failed" (no answer, or only cvxpy's ``infeasible_inaccurate``, which
+is no proof) and "not_reverified" (the solver claimed a certificate that numpy rejects).
+
+The rates the paper states are read from :mod:`hsea_analysis.paper_eqs` (``eq16_line1``,
+``eq17_lambda``) at analysis time; the numeric kernels never import sympy.
 
 Contents
 --------
