@@ -371,22 +371,46 @@ def _pid_gains(an):
 
 
 def _sign(an):
+    """Simulated evidence on the PID error signs of (37)-(38).
+
+    The symbolic ledger owns the claim that the printed sign stabilises the plant
+    (``eq37-pid-sign``, ``eq38-pid-sign``); these checks state their own claim about the
+    simulated closed loop and give the runs as numbers.  The printed error is read from
+    :mod:`hsea_analysis.paper_eqs` (lazily: sympy only for the LaTeX of the printed form).
+    """
+    import sympy as sp
+
+    from . import paper_eqs as pe
+    from .simulate import WORKS_SS_FRACTION
+
+    F_max = an.params.reference.F_max
     out = []
-    for ctrl, eq, what, tex in (("C4", 37, "x_cyl - x_r", r"u = k_{p2}(x_{cyl} - x_r) + \dots"),
-                                ("C3", 38, "F_e - F_r", r"u = k_{p3}(F_e - F_r) + \dots")):
+    for ctrl, eq, err, section in (("C4", 37, pe.eq37_error, "pid_position"),
+                                   ("C3", 38, pe.eq38_error, "pid_force")):
         pr, co = an.sign_runs[(ctrl, 1.0)], an.sign_runs[(ctrl, -1.0)]
-        diverges = pr.failed
-        stable = (not co.failed) and co.metrics["steady_state_error_N"] < 0.05 * an.params.reference.F_max
-        verdict = "erratum" if (diverges and stable) else ("confirmed" if not diverges else
-                                                           "not-reproduced")
+
+        def works(r):
+            return (not r.failed) and r.metrics["steady_state_error_N"] < WORKS_SS_FRACTION * F_max
+
+        verdict = ("confirmed" if works(pr) else
+                   "erratum" if works(co) else "not-reproduced")
+        tex = sp.latex(err)
+        cons = {"erratum": f"with the printed error ({tex}) and positive gains the simulated loop "
+                           f"fails ({_fail_reason(pr) if pr.failed else 'large steady error'}) and "
+                           f"with the flipped sign it works: the simulator uses {section}.sign = -1",
+                "not-reproduced": "neither sign gives a working loop in this configuration",
+                "confirmed": ""}[verdict]
         out.append(Check(
             id=f"sim-eq{eq}-error-sign", equations=(eq,), section="simulation",
-            claim=f"the PID of ({eq}) acts on the error ({what}) with positive gains",
-            verdict=verdict, printed=tex,
+            claim=f"simulated: {ctrl} with the error of ({eq}) as printed and positive gains "
+                  f"tracks F_r in the known environment (evidence for the ledger's "
+                  f"eq{eq}-pid-sign)",
+            verdict=verdict, printed=f"e = {tex}",
             evidence=(f"printed sign (+1), {ctrl}, known environment: "
-                      f"{pr.message if pr.failed else _row(pr)} | corrected sign (-1): {_row(co)}"),
-            consequence="the printed sign is positive feedback for D_p > 0; the simulator uses "
-                        "the stabilising sign (paper.toml sign = -1)" if verdict == "erratum" else "",
+                      f"{pr.message if pr.failed else _row(pr)} | corrected sign (-1): {_row(co)}"
+                      f" (works: completes and mean |E| last second < "
+                      f"{100 * WORKS_SS_FRACTION:.0f} % F_max)"),
+            consequence=cons,
             extra={"controller": ctrl}))
     return out
 

@@ -175,9 +175,12 @@ def test_analysis_summary_and_verdicts_follow_from_the_traces():
     r = an.runs[("sampled", "rigid", "C1")]
     works = (not r.failed) and r.metrics["steady_state_error_N"] < 0.05 * P0.reference.F_max
     assert (checks["sim-drc-gains-sampled"].verdict == "confirmed") == works
-    pr = an.sign_runs[("C4", 1.0)]
-    assert (checks["sim-eq37-error-sign"].verdict == "erratum") == (
-        pr.failed and not an.sign_runs[("C4", -1.0)].failed)
+    def works(r):
+        return (not r.failed) and r.metrics["steady_state_error_N"] < 0.05 * P0.reference.F_max
+
+    pr, co = an.sign_runs[("C4", 1.0)], an.sign_runs[("C4", -1.0)]
+    assert (checks["sim-eq37-error-sign"].verdict == "erratum") == (not works(pr) and works(co))
+    assert checks["sim-eq37-error-sign"].printed == "e = x_{cyl} - x_{r}"  # read from paper_eqs
     # figures: a failed run is drawn and labelled as failed, never dropped
     from hsea_analysis.plots.simulation import figures
 
