@@ -1218,7 +1218,8 @@ class ValidationAnalysis:
         for lab, fr in self.freq.items():
             for r in fr.rows():
                 fr_rows.append({"run": lab, "controller": fr.controller, "mode": fr.mode, **r})
-        main = self.ess["C1 continuous"].rows("wrong_estimate")
+        main = (self.ess["C1 continuous"].rows("wrong_estimate") if "C1 continuous" in self.ess
+                else [])
         return _clean({
             "e_ss": [{k: r[k] for k in ("K_e", "K_e_hat", "e_ss_formula_N", "e_ss_sim_N",
                                         "rel_diff", "abs_diff_N")} for r in main],
@@ -1253,6 +1254,11 @@ class ValidationAnalysis:
 
     def checks(self) -> list[Check]:
         """Ledger verdicts (section ``validation``)."""
+        if not all("C1 continuous" in d for d in (self.ess, self.steps, self.freq)):
+            why = self.notes[-1] if self.notes else "the comparisons did not run"
+            return [Check(id=i, equations=eqs, claim=claim, verdict="untestable",
+                          evidence=f"Not run: {why}", consequence="No conclusion.",
+                          section="validation") for i, (eqs, claim) in _CLAIMS.items()]
         return [_check_ess(self), _check_ess_printed(self), _check_prop1(self),
                 _check_step(self), _check_freq(self)]
 
@@ -1325,13 +1331,18 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
     """
     notes = []
     dt = params.run.dt
-    F0, note = _operating_force(params)
-    if note:
-        notes.append(note)
+    try:
+        F0, note = _operating_force(params)
+        if note:
+            notes.append(note)
+        p_ess, note = _ess_params(params, 0.7)
+        if note:
+            notes.append(note)
+    except ValueError as exc:
+        # no operating point inside the stroke: every comparison is untestable (checks() says why)
+        notes.append(f"The comparisons were not run: {exc}.")
+        return ValidationAnalysis(params, {}, {}, {}, notes, math.nan, math.nan)
     dF = 0.02 * F0           # = F_max/100 at the default F0 = F_max/2
-    p_ess, note = _ess_params(params, 0.7)
-    if note:
-        notes.append(note)
     rho1 = _sampled_rho(params, "C1", F0, dt)
     notes.append(f"C1 sampled at {dt:g} s (ZOH): spectral radius of the linearised loop "
                  f"{rho1:.4g} ({'diverges' if rho1 >= 1 else 'stable'}); C1 is compared under "
@@ -1417,6 +1428,22 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                                      + 1.0, residual_cases=True, stroke_fraction=0.7, **ov)
     return ValidationAnalysis(params, ess, steps, freq, notes, rho1, sig2, amp,
                               p_ess.reference.F_max, F0)
+
+
+#: id -> (equations, claim) of the validation checks (used when they cannot run)
+_CLAIMS = {
+    "val-ess-eq34": ((28, 29, 34), "Theorem 1: the steady-state force error is e_ss = "
+                     "K_t/(K_t+K_es)(F_r - K_es x_r +/- K_es x_e), zero when x_r follows (28)."),
+    "val-ess-eq34-printed-xe": ((31, 34), "The printed (34): e_ss = K_t/(K_t+K_es)(F_r - K_es x_r "
+                                "- K_es x_e)."),
+    "val-prop1-inner-loop": ((9, 13, 17), "Proposition 1: the DRC inner loop is 'almost "
+                             "perfect', x_cyl ~ x_c."),
+    "val-step-ideal-loop": ((26, 27, 31, 33), "Theorem 1's linear loop (x_cyl = x_c) describes "
+                            "the closed loop's dynamics."),
+    "val-frequency-response": ((31, 32, 33), "Section 5 leaves the frequency characteristics to "
+                               "future work; the linear F_s/F_r of Theorem 1's loop is the "
+                               "prediction to test."),
+}
 
 
 def _fmt(v, spec=".3g"):

@@ -300,3 +300,19 @@ def test_validation_consequences_follow_the_numbers(big_force):
     rows = a.freq["C1 continuous"].rows()
     rise = max(r["mag_db_sim"] for r in rows) - rows[0]["mag_db_sim"]
     assert ("no resonance peak" in f.consequence) == (rise <= 1.0)
+
+
+def test_untestable_claims_match_the_real_checks(big_force):
+    _, a = big_force
+    assert {c.id: (c.equations, c.claim) for c in a.checks()} == v._CLAIMS
+
+
+def test_no_room_in_the_stroke_gives_untestable_checks_not_an_exception(p):
+    from hsea_analysis.plots import validation as pv
+
+    pb = p.replace("environment", x_e=0.8 * p.plant.x_lim1)
+    a = v.analyse(pb, n_K_e=4, omega=[1.0], with_c2=False, K_e_extra=())
+    cs = a.checks()
+    assert [c.id for c in cs] == list(v._CLAIMS)
+    assert all(c.verdict == "untestable" and "stroke" in c.evidence for c in cs)
+    assert a.summary()["e_ss"] == [] and pv.figures(a) == []

@@ -121,6 +121,8 @@ def figures(res) -> list:
     """``[(slug, caption, Figure)]`` of a :class:`hsea_analysis.validate.ValidationAnalysis`."""
     from ..validate import _check_ess_printed
 
+    if not all("C1 continuous" in d for d in (res.ess, res.steps, res.freq)):
+        return []          # the comparisons did not run (the checks say why)
     sw = res.ess["C1 continuous"]
     fr = res.freq["C1 continuous"]
     w = fr.worst()
