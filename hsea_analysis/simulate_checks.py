@@ -342,9 +342,12 @@ def _drc_gains(an):
 
 
 def _pid_gains(an):
-    pl = an.params.plant
+    from .simulate import WORKS_SS_FRACTION
+
+    pl, F_max = an.params.plant, an.params.reference.F_max
     bad = [(s, c) for (m, s, c), r in an.runs.items()
-           if m == "sampled" and c in ("C2", "C3", "C4") and s in ("rigid", "adaptive") and r.failed]
+           if m == "sampled" and c in ("C2", "C3", "C4") and s in ("rigid", "adaptive")
+           and (r.failed or not r.metrics["steady_state_error_N"] < WORKS_SS_FRACTION * F_max)]
     ranges = {k.split("/", 1)[1]: v["ok_ranges"] for k, v in an.sweeps.items()
               if k.startswith("D_p/")}
     ok = not bad
@@ -353,8 +356,9 @@ def _pid_gains(an):
                  if m == "sampled-Dp_alt" and not r.failed), default=math.nan)
     n_ok = an.sweeps["D_p/all_pid"].get("n_ok_at_alt")
     common = an.sweeps["D_p/all_pid"]["ok_ranges"]
-    ev = (f"assumed D_p = {pl.D_p:.3g} m^3/rad: failing PID runs {bad or 'none'}; stable D_p "
-          f"ranges [m^3/rad] (run completes, mean |E| last second < 5 % F_max): {ranges}; "
+    ev = (f"assumed D_p = {pl.D_p:.3g} m^3/rad: PID runs that fail or miss the criterion "
+          f"{bad or 'none'}; working D_p ranges [m^3/rad] (run completes, mean |E| last second "
+          f"< {100 * WORKS_SS_FRACTION:.0f} % F_max): {ranges}; "
           f"D_p where all of C2, C3, C4 work, rigid and adaptive: {common or 'none on the grid'}; "
           f"best compromise D_p_alt = {_fmt(alt, 'm^3/rad')} = "
           f"{_fmt(alt * 2 * math.pi * 1e6, 'cm^3/rev')} ({n_ok} of 6 PID runs work), needing "
@@ -365,8 +369,10 @@ def _pid_gains(an):
         verdict="confirmed" if ok else "gap",
         evidence=ev,
         consequence="" if ok else
-        "the PID loop gain is proportional to the unstated pump displacement D_p; the printed "
-        "gains only work for the D_p range given, which the paper does not state",
+        (f"at the assumed D_p = {pl.D_p:.3g} m^3/rad (the paper does not state D_p) "
+         f"{len(bad)} of 6 sampled PID runs do not work; the PID loop gain scales with D_p and "
+         + (f"all six work only for D_p in {common} m^3/rad" if common else
+            f"no D_p on the grid makes all six work (at most {n_ok} at D_p_alt)")),
         extra={"ranges": ranges, "D_p_alt": alt})
 
 
