@@ -1862,7 +1862,10 @@ def analyse(params: Params, K_e=None, B_e_values=None, full_order: bool = True,
         "m_load enters the ideal loop through Z_e; the bulk moduli and the pump displacement "
         "D_p do not appear in it at all (Proposition 1 removes the hydraulics).",
         f"Sampled loop: dt = {params.run.dt:g} s, ZOH on x_c, spring force sampled at t_k^-, "
-        "impedance filter 1/Z_t by Tustin.",
+        "impedance filter 1/Z_t by Tustin (the simulator advances its filter by forward "
+        "Euler; sampled_filter_comparison gives the Tustin, ZOH and Euler loops).",
+        "The default K_e grid also carries the file's K_e, K_e_rigid and K_e_final (rows with "
+        "from_file = true).",
     ]
     fo = None
     if full_order:
