@@ -304,8 +304,8 @@ def _available_analyses(summary):
 def test_failing_analysis_leaves_old_report(report, summary, tmp_path, cache_dir, monkeypatch):
     """Each analysis present in this version, made to raise: clear ReportError, report kept."""
     names = _available_analyses(summary)
-    if not names:
-        pytest.skip("no analysis module is part of this version yet")
+    # every analysis module ships in this version: none may be reported as missing
+    assert sorted(names) == sorted(stages.ANALYSES)
     import importlib
 
     for name in names:
