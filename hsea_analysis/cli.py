@@ -105,8 +105,35 @@ def _cmd_report(argv: list[str]) -> int:
         print(f"hsea-report: error: {exc}\nhsea-report: the previous report in {args.out} "
               f"(if any) was left unchanged", file=sys.stderr)
         return 1
-    print(f"wrote {out}")
+    print(finished_message(out))
     return 0
+
+
+def _size(n: int) -> str:
+    for unit in ("B", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000
+    return f"{n} B"  # pragma: no cover
+
+
+def finished_message(out: Path) -> str:
+    """What ``hsea-report`` prints at the end: the three files, their sizes, the headline."""
+    import json
+
+    from .report import OUTPUT_FILES
+
+    lines = [f"wrote {out}/"]
+    for name in OUTPUT_FILES:
+        lines.append(f"  {name:<13} {_size((out / name).stat().st_size):>9}")
+    checks = json.loads((out / "summary.json").read_text(encoding="utf-8")).get("checks", [])
+    counts: dict[str, int] = {}
+    for c in checks:
+        counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
+    others = ", ".join(f"{n} {v}" for v, n in sorted(counts.items()) if v != "confirmed")
+    lines.append(f"{len(checks)} checks: {counts.get('confirmed', 0)} confirmed, "
+                 f"{len(checks) - counts.get('confirmed', 0)} not ({others or 'none'})")
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -418,8 +418,23 @@ def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
                      P=dict(zip(P_NAMES, P.tolist())), rk4=rk, kernel_status=int(status)),
         t_failed_s=t_failed)
     if failed and on_failure == "raise":
-        raise SimulationError(message, res)
+        raise SimulationError(message + _failure_hint(status, continuous, dt, rk["ok"]), res)
     return res
+
+
+def _failure_hint(status: int, continuous: bool, dt: float, rk_ok: bool) -> str:
+    """What to try next when a run raised (appended to the message of :class:`SimulationError`)."""
+    if not rk_ok:
+        return ""
+    hint = ("\n  (pass on_failure='flag' to get the partial run instead of this error)")
+    if not continuous and status != 0:
+        hint = (f"\n  The law was sampled with a zero-order hold at dt = {dt:.3g} s; a loop "
+                f"designed in continuous time (as the paper's DRC gains (36) are) can diverge "
+                f"at that rate. Try simulate(..., continuous=True) for the continuous law, a "
+                f"smaller dt (e.g. dt={dt / 5:.3g}), or smaller gains (params.replace('drc', "
+                f"k2=...)); the report's simulation and frequency sections give the stable "
+                f"ranges." + hint)
+    return hint
 
 
 def simulate_batch(params: Params, controller: str = "C1", scenario: str = "adaptive", *,
