@@ -1,0 +1,667 @@
+"""Batched SISO LTI loops (rational and state-space): frequency responses, crossovers and margins."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "Margins",
+    "RationalBatch",
+    "StateSpaceBatch",
+    "margins",
+]
+
+# Refinement of a bracketed root or extremum, in log(omega): a few bisections to
+# isolate it, then Illinois regula-falsi steps (superlinear); 4 + 14 steps reach
+# the double-precision spacing from a bracket of one grid cell.
+_BISECT_STEPS = 4
+_ILLINOIS_STEPS = 14
+
+
+# ============================================================================ batches
+
+
+def _horner(c: np.ndarray, s: np.ndarray, deriv: bool = False):
+    """Evaluate polynomials ``c`` (rows, highest power first) at ``s`` (rows, points).
+
+    Returns ``p`` and, with ``deriv``, ``dp/ds``.
+    """
+    p = np.zeros(s.shape, dtype=complex) + c[:, :1]
+    dp = np.zeros(s.shape, dtype=complex)
+    for k in range(1, c.shape[1]):
+        if deriv:
+            dp = dp * s + p
+        p = p * s + c[:, k:k + 1]
+    return (p, dp) if deriv else p
+
+
+@njit(cache=True)
+def _rational_jw_kernel(num, den, w, rows, deriv, h, dh):  # pragma: no cover - compiled
+    """``h = num(jw)/den(jw)`` (and ``dh/dw``) by complex Horner; ``rows[i]`` picks the
+    coefficient row of ``w[i, :]``."""
+    n, m = w.shape
+    pn = num.shape[1]
+    pd = den.shape[1]
+    for i in range(n):
+        r = rows[i]
+        for k in range(m):
+            s = 1j * w[i, k]
+            N = num[r, 0] + 0j
+            dN = 0j
+            for c in range(1, pn):
+                if deriv:
+                    dN = dN * s + N
+                N = N * s + num[r, c]
+            D = den[r, 0] + 0j
+            dD = 0j
+            for c in range(1, pd):
+                if deriv:
+                    dD = dD * s + D
+                D = D * s + den[r, c]
+            if D == 0:
+                # a pole exactly on the j-omega axis (e.g. an undamped environment, B_e = 0):
+                # the response is unbounded there, as numpy's N/0 would give; the margin
+                # searches skip non-finite samples
+                h[i, k] = complex(math.nan, math.nan)
+                if deriv:
+                    dh[i, k] = complex(math.nan, math.nan)
+                continue
+            h[i, k] = N / D
+            if deriv:
+                dh[i, k] = 1j * (dN * D - N * dD) / (D * D)
+
+
+def _rational_jw(num, den, w, rows, deriv):
+    """Continuous-time response of a rational batch through :func:`_rational_jw_kernel`."""
+    w = np.ascontiguousarray(w, dtype=float)
+    h = np.empty(w.shape, complex)
+    dh = np.empty(w.shape if deriv else (1, 1), complex)
+    _rational_jw_kernel(np.ascontiguousarray(num, float), np.ascontiguousarray(den, float), w,
+                        np.ascontiguousarray(rows, np.int64), deriv, h, dh)
+    return h, (dh if deriv else None)
+
+
+def _roots(c: np.ndarray) -> np.ndarray:
+    """Roots of each row of ``c`` (leading coefficient non-zero) by companion eigenvalues."""
+    c = np.atleast_2d(np.asarray(c, dtype=float))
+    n, d1 = c.shape
+    deg = d1 - 1
+    if deg < 1:
+        return np.zeros((n, 0), dtype=complex)
+    if np.any(c[:, 0] == 0):
+        raise ValueError("polynomial batch has a zero leading coefficient; trim it first")
+    comp = np.zeros((n, deg, deg))
+    comp[:, 0, :] = -c[:, 1:] / c[:, :1]
+    if deg > 1:
+        comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
+    return np.linalg.eigvals(comp)
+
+
+@dataclass(frozen=True)
+class RationalBatch:
+    """A batch of SISO transfer functions ``num(s)/den(s)`` (or of ``z`` when ``dt``).
+
+    Attributes
+    ----------
+    num, den : ndarray, shape (n, p+1) and (n, q+1)
+        Coefficients, highest power first, one row per parameter point.
+    dt : float or None
+        Sample time in s for a discrete-time batch; ``None`` for continuous time.
+    engine : {"numba", "numpy"}
+        How continuous-time responses are evaluated: a compiled Horner kernel
+        (default) or numpy array Horner; both give the same numbers to rounding.
+    """
+
+    num: np.ndarray
+    den: np.ndarray
+    dt: float | None = None
+    engine: str = "numba"
+
+    def __post_init__(self):
+        if self.engine not in ("numba", "numpy"):
+            raise ValueError(f"engine must be 'numba' or 'numpy'; got {self.engine!r}")
+
+    @property
+    def n(self) -> int:
+        return self.den.shape[0]
+
+    def _var(self, w):
+        """The transform variable at ``w`` and its derivative d/dw."""
+        if self.dt is None:
+            return 1j * w, 1j * np.ones_like(w)
+        z = np.exp(1j * w * self.dt)
+        return z, 1j * self.dt * z
+
+    def response(self, w: np.ndarray, rows: np.ndarray | None = None, deriv: bool = False):
+        """Frequency response at ``w`` [rad/s]; ``w`` shape (n, m), or (k,) with ``rows``.
+
+        With ``deriv`` also returns ``dH/dw``.
+        """
+        w = np.asarray(w, dtype=float)
+        flat = w.ndim == 1
+        if flat:
+            w = w[:, None]
+        if self.dt is None and self.engine == "numba":
+            idx = np.arange(self.n) if rows is None else np.asarray(rows)
+            h, dh = _rational_jw(self.num, self.den, w, idx, deriv)
+            if not deriv:
+                return h[:, 0] if flat else h
+            return (h[:, 0], dh[:, 0]) if flat else (h, dh)
+        num, den = (self.num, self.den) if rows is None else (self.num[rows], self.den[rows])
+        s, ds = self._var(w)
+        N, dN = _horner(num, s, True) if deriv else (_horner(num, s), None)
+        D, dD = _horner(den, s, True) if deriv else (_horner(den, s), None)
+        if deriv:
+            dN, dD = dN * ds, dD * ds
+        with np.errstate(all="ignore"):
+            h = N / D
+            if not deriv:
+                return h[:, 0] if flat else h
+            dh = (dN * D - N * dD) / D ** 2
+        return (h[:, 0], dh[:, 0]) if flat else (h, dh)
+
+    def roots_for_grid(self) -> np.ndarray:
+        """Poles and zeros (rows, k) in the s-plane, used to place grid points."""
+        parts = []
+        for c in (self.num, self.den):
+            c = _trim(c)
+            if c.shape[1] > 1:
+                parts.append(_roots(c))
+        r = np.concatenate(parts, axis=1) if parts else np.zeros((self.n, 0), complex)
+        if self.dt is not None:
+            with np.errstate(all="ignore"):
+                r = np.log(r.astype(complex)) / self.dt
+        return r
+
+    def asymptotic_crossings(self) -> np.ndarray:
+        """Frequencies [rad/s] where the low- and high-frequency asymptotes of ``|H|`` equal 1.
+
+        ``H ~ (n_k/d_j) s^(k-j)`` below every break frequency and
+        ``(n_p/d_q) s^(p-q)`` above; gain crossovers can lie beyond the poles and
+        zeros when these gains are large, so the search grid must reach them.
+        """
+        if self.dt is not None:
+            return np.zeros(0)
+        out = []
+        for pick in (_lowest, _highest):
+            kn, cn = pick(self.num)
+            kd, cd = pick(self.den)
+            r = kn - kd
+            with np.errstate(all="ignore"):
+                w = np.abs(cn / cd) ** (-1.0 / r) if np.all(r != 0) else np.full(self.n, np.nan)
+            out.append(np.where(r != 0, w, np.nan))
+        return np.concatenate(out)
+
+    def to_control(self, i: int):
+        """Row ``i`` as a :class:`control.TransferFunction` (for cross-checks)."""
+        import control as ct
+
+        num = np.trim_zeros(self.num[i], "f")
+        return ct.tf(num if num.size else [0.0], np.trim_zeros(self.den[i], "f"),
+                     *(() if self.dt is None else (self.dt,)))
+
+
+def _lowest(c: np.ndarray):
+    """Power and coefficient of the lowest non-zero term of each row."""
+    d = c.shape[1] - 1
+    nz = c != 0
+    j = d - np.argmax(nz[:, ::-1], axis=1)  # column of lowest non-zero power
+    return d - j, c[np.arange(c.shape[0]), j]
+
+
+def _highest(c: np.ndarray):
+    """Power and coefficient of the highest non-zero term of each row."""
+    d = c.shape[1] - 1
+    j = np.argmax(c != 0, axis=1)
+    return d - j, c[np.arange(c.shape[0]), j]
+
+
+def _trim(c: np.ndarray) -> np.ndarray:
+    """Drop leading columns that are zero in every row."""
+    nz = np.nonzero(np.any(c != 0, axis=0))[0]
+    return c[:, nz[0]:] if nz.size else c[:, -1:]
+
+
+def _solve_or_nan(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Batched ``solve(M, b)``; where ``M`` is singular (``s`` exactly at an eigenvalue on the
+    j-omega axis or the unit circle, e.g. an undamped environment) the result is ``nan``."""
+    try:
+        return np.linalg.solve(M, b)
+    except np.linalg.LinAlgError:
+        pass
+    shape = M.shape[:-2]
+    Mf = M.reshape((-1,) + M.shape[-2:])
+    bf = np.broadcast_to(b, shape + b.shape[-2:]).reshape((-1,) + b.shape[-2:])
+    out = np.full(bf.shape, np.nan + 0j)
+    for i in range(Mf.shape[0]):
+        try:
+            out[i] = np.linalg.solve(Mf[i], bf[i])
+        except np.linalg.LinAlgError:
+            continue
+    return out.reshape(shape + b.shape[-2:])
+
+
+@dataclass(frozen=True)
+class StateSpaceBatch:
+    """A batch of SISO state-space models ``(A, B, C, D)``, continuous or discrete.
+
+    Attributes
+    ----------
+    A : ndarray, shape (n, k, k)
+    B : ndarray, shape (n, k, 1)
+    C : ndarray, shape (n, 1, k)
+    D : ndarray, shape (n, 1, 1)
+    dt : float or None
+        Sample time in s, ``None`` for continuous time.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float | None = None
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+    def response(self, w: np.ndarray, rows: np.ndarray | None = None, deriv: bool = False):
+        """Frequency response ``C (sI - A)^-1 B + D`` at ``w`` [rad/s] (and ``dH/dw``)."""
+        A, B, C, D = ((self.A, self.B, self.C, self.D) if rows is None else
+                      (self.A[rows], self.B[rows], self.C[rows], self.D[rows]))
+        w = np.asarray(w, dtype=float)
+        flat = w.ndim == 1
+        if flat:
+            w = w[:, None]
+        if self.dt is None:
+            s, ds = 1j * w, 1j * np.ones_like(w)
+        else:
+            s = np.exp(1j * w * self.dt)
+            ds = 1j * self.dt * s
+        k = A.shape[-1]
+        M = s[..., None, None] * np.eye(k) - A[:, None]
+        X = _solve_or_nan(M, np.broadcast_to(B[:, None], M.shape[:-1] + (1,)))
+        h = (C[:, None] @ X)[..., 0, 0] + D[:, None, 0, 0]
+        if not deriv:
+            return h[:, 0] if flat else h
+        Y = _solve_or_nan(M, X)
+        dh = -(C[:, None] @ Y)[..., 0, 0] * ds
+        return (h[:, 0], dh[:, 0]) if flat else (h, dh)
+
+    def roots_for_grid(self) -> np.ndarray:
+        """Open- and closed-loop eigenvalues in the s-plane, used to place grid points."""
+        lam = np.linalg.eigvals(self.A)
+        with np.errstate(all="ignore"):
+            Acl = self.A - self.B @ self.C / (1.0 + self.D)
+        lam = np.concatenate([lam, np.linalg.eigvals(Acl)], axis=1)
+        if self.dt is not None:
+            with np.errstate(all="ignore"):
+                lam = np.log(lam.astype(complex)) / self.dt
+        return lam
+
+    def closed_loop_A(self) -> np.ndarray:
+        """State matrix of the unity negative-feedback loop ``u = r - y``."""
+        return self.A - self.B @ self.C / (1.0 + self.D)
+
+    def to_control(self, i: int):
+        """Row ``i`` as a :class:`control.StateSpace` (for cross-checks)."""
+        import control as ct
+
+        return ct.ss(self.A[i], self.B[i], self.C[i], self.D[i],
+                     *(() if self.dt is None else (self.dt,)))
+
+
+# ============================================================================ grids and root search
+
+
+def _grid(batch, base_points_per_decade: int = 30) -> np.ndarray:
+    """Per-row sorted frequency grid [rad/s], shape (n, m).
+
+    A common log-spaced base grid spanning all break frequencies of the batch,
+    plus, for every pole and zero, points at its natural frequency and at
+    +-(0.25, 0.5, 1, 2, 4) times its real part, so that lightly damped
+    resonances narrower than the base spacing are not stepped over.
+    """
+    r = batch.roots_for_grid()
+    mag = np.abs(r)
+    ok = np.isfinite(mag) & (mag > 0)
+    if np.any(ok):
+        lo = np.min(mag[ok]) / 1e2
+        hi = np.max(mag[ok]) * 1e2
+    else:
+        lo, hi = 1e-3, 1e3
+    asym = getattr(batch, "asymptotic_crossings", None)
+    if asym is not None:
+        wa = asym()
+        wa = wa[np.isfinite(wa) & (wa > 0)]
+        if wa.size:
+            lo, hi = min(lo, wa.min() / 10), max(hi, wa.max() * 10)
+    if batch.dt is not None:
+        nyq = math.pi / batch.dt
+        hi = nyq * (1 - 1e-12)
+        lo = min(lo, nyq * 1e-6)
+    ndec = max(np.log10(hi / lo), 1.0)
+    base = np.geomspace(lo, hi, int(ndec * base_points_per_decade) + 1)
+    w0 = np.where(ok, np.abs(r.imag), 0.0)
+    w0 = np.where(w0 > 0, w0, np.where(ok, mag, 0.0))
+    sig = np.where(ok, np.abs(r.real), 0.0)
+    offs = np.array([0.0, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0, -4.0, 4.0])
+    extra = (w0[:, :, None] + offs * sig[:, :, None]).reshape(batch.n, -1)
+    # poles and zeros on (or numerically at) the j-omega axis (an undamped environment): the
+    # response is unbounded or zero there, and a crossover or an extremum of |1 + L| can sit
+    # arbitrarily close (a zero-pole pair K_s/K_e apart); add points at w0 (1 +- 10^-k)
+    axis = ok & (sig <= 1e-9 * np.where(ok, mag, 1.0))
+    rel = np.concatenate([-np.logspace(-1, -9, 17), np.logspace(-9, -1, 17)])
+    near = np.where(axis[:, :, None], w0[:, :, None] * (1.0 + rel), lo)
+    extra = np.concatenate([extra, near.reshape(batch.n, -1)], axis=1)
+    extra = np.where((extra > lo) & (extra < hi), extra, lo)
+    g = np.concatenate([np.broadcast_to(base, (batch.n, base.size)), extra], axis=1)
+    g = np.sort(g, axis=1)
+    # move repeated points (a pole and a zero, or a conjugate pair, at one frequency) to the
+    # geometric mean of their neighbours, so that the grid is strictly increasing
+    for _ in range(4):
+        dup = np.zeros(g.shape, bool)
+        dup[:, 1:-1] = g[:, 1:-1] <= g[:, :-2]
+        if not dup.any():
+            break
+        mid = np.sqrt(g[:, :-2] * g[:, 2:])
+        g[:, 1:-1] = np.where(dup[:, 1:-1], mid, g[:, 1:-1])
+    return g
+
+
+def _brackets(f: np.ndarray):
+    """Row and column indices ``j`` where ``f[:, j]`` and ``f[:, j+1]`` differ in sign."""
+    fin = np.isfinite(f)
+    sa = np.sign(f[:, :-1])
+    sb = np.sign(f[:, 1:])
+    hit = (sa * sb < 0) & fin[:, :-1] & fin[:, 1:]
+    return np.nonzero(hit)
+
+
+def _bisect(fun, rows, lo, hi, f_lo):
+    """Vectorised root refinement of ``fun(rows, w)`` over sign-change brackets ``[lo, hi]``.
+
+    A few bisection steps in log(w), then the Illinois variant of regula falsi,
+    which keeps the bracket and converges superlinearly to a simple root.
+    """
+    a = np.log(lo)
+    b = np.log(hi)
+    fa = np.asarray(f_lo, float)
+    s_lo = np.sign(fa)
+    for _ in range(_BISECT_STEPS):
+        mid = 0.5 * (a + b)
+        fm = fun(rows, np.exp(mid))
+        same = np.sign(fm) == s_lo
+        a = np.where(same, mid, a)
+        b = np.where(same, b, mid)
+    fa = fun(rows, np.exp(a))
+    fb = fun(rows, np.exp(b))
+    for _ in range(_ILLINOIS_STEPS):
+        with np.errstate(all="ignore"):
+            c = b - fb * (b - a) / (fb - fa)
+        inside = np.isfinite(c) & (c >= np.minimum(a, b)) & (c <= np.maximum(a, b))
+        c = np.where(fb == 0, b, np.where(inside, c, 0.5 * (a + b)))
+        fc = fun(rows, np.exp(c))
+        flip = np.sign(fc) != np.sign(fb)
+        a, fa = np.where(flip, b, a), np.where(flip, fb, 0.5 * fa)
+        b, fb = c, fc
+    return np.exp(b)
+
+
+def _group_min(rows, key, n):
+    """Index (into ``rows``) of the smallest ``key`` in each row, -1 where a row has none."""
+    out = np.full(n, -1)
+    if rows.size == 0:
+        return out
+    order = np.lexsort((key, rows))
+    r_sorted = rows[order]
+    first = np.ones(r_sorted.size, bool)
+    first[1:] = r_sorted[1:] != r_sorted[:-1]
+    out[r_sorted[first]] = order[first]
+    return out
+
+
+# ============================================================================ margins
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Margins of a batch of loop gains (python-control's definitions), one entry per row.
+
+    Attributes
+    ----------
+    gm : ndarray
+        Gain margin as a ratio, ``1/|L(j w_pc)|`` at the phase crossover whose
+        margin is closest to 1 in the log sense; ``inf`` when the Nyquist curve
+        never meets the negative real axis.
+    pm : ndarray
+        Phase margin, deg, ``mod(angle L(j w_gc), 360) - 180`` at the gain
+        crossover with the smallest ``|pm|``; ``inf`` when ``|L|`` never crosses 1.
+    sm : ndarray
+        Stability margin ``min |1 + L|`` over the interior local minima (w > 0);
+        ``inf`` when there is none.
+    wpc, wgc, wms : ndarray
+        The frequencies [rad/s] of ``gm``, ``pm`` and ``sm`` (``nan`` when absent).
+    sensitivity_peak : ndarray
+        ``max |S(jw)| = 1/min |1 + L|`` over all frequencies including the ends.
+    disk_margin : ndarray
+        Balanced (skew 0) disk margin ``alpha = 1/max |S - 1/2|``, frequencies
+        including the ends; ``w_disk`` its frequency.
+    disk_gain_margin_db, disk_phase_margin_deg : ndarray
+        The gain (dB) and phase (deg) ranges the disk guarantees:
+        ``20 log10((2 + alpha)/(2 - alpha))`` (``inf`` for ``alpha >= 2``) and
+        ``2 atan(alpha/2)``.
+    delay_margin : ndarray
+        Smallest pure delay [s] that destabilises the loop,
+        ``min_i (pm_i mod 360, in rad) / w_gc_i`` over all gain crossovers.
+    n_gain_crossovers, n_phase_crossovers : ndarray of int
+    """
+
+    gm: np.ndarray
+    pm: np.ndarray
+    sm: np.ndarray
+    wpc: np.ndarray
+    wgc: np.ndarray
+    wms: np.ndarray
+    sensitivity_peak: np.ndarray
+    disk_margin: np.ndarray
+    w_disk: np.ndarray
+    disk_gain_margin_db: np.ndarray
+    disk_phase_margin_deg: np.ndarray
+    delay_margin: np.ndarray
+    n_gain_crossovers: np.ndarray
+    n_phase_crossovers: np.ndarray
+    all_wgc: tuple = field(default=(), repr=False)
+    all_pm: tuple = field(default=(), repr=False)
+
+
+def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = None) -> Margins:
+    """Gain, phase, stability, disk and delay margins of every loop in ``batch``.
+
+    Parameters
+    ----------
+    batch : RationalBatch or StateSpaceBatch
+        The loop gains ``L`` (unity negative feedback).
+    grid : ndarray, shape (n, m), optional
+        Frequencies [rad/s] at which to look for sign changes; by default
+        :func:`_grid` of the batch.
+
+    Returns
+    -------
+    Margins
+
+    Examples
+    --------
+    ``L = 4/(s + 1)^3``: phase crossover at ``sqrt(3)`` rad/s where ``|L| = 1/2``.
+
+    >>> L = RationalBatch(np.array([[0.0, 0.0, 0.0, 4.0]]), np.array([[1.0, 3.0, 3.0, 1.0]]))
+    >>> m = margins(L)
+    >>> round(float(m.gm[0]), 12), round(float(m.wpc[0]) ** 2, 12)
+    (2.0, 3.0)
+
+    Notes
+    -----
+    Crossovers are the sign changes, on the grid, of ``log|L|`` (gain
+    crossover), of ``Im L / |L|`` restricted to ``Re L <= 0`` (phase crossover,
+    plus ``w = 0`` when ``L(0)`` is real and ``<= 0``, as python-control counts
+    it), and of ``d|1+L|/dw`` and ``d|S - 1/2|/dw`` (extrema); each is refined
+    by :data:`_BISECT_STEPS` bisections of the exact response.
+    """
+    n = batch.n
+    g = _grid(batch) if grid is None else np.asarray(grid, float)
+    H = batch.response(g)
+    hr, hi = H.real, H.imag
+    mag2 = hr * hr + hi * hi
+    p2 = (1 + hr) ** 2 + hi * hi  # |1 + L|^2
+    with np.errstate(all="ignore"):
+        q2 = ((1 - hr) ** 2 + hi * hi) / p2  # 4 |S - 1/2|^2
+
+    # --- brackets of the four kinds of root, all refined together
+    r0, j0 = _brackets(mag2 - 1.0)          # gain crossovers |L| = 1
+    r1, j1 = _brackets(hi)                  # real-axis crossings Im L = 0
+    r2, j2 = _local_extrema(p2, minima=True)   # interior minima of |1 + L|
+    r3, j3 = _local_extrema(q2, minima=False)  # interior maxima of |S - 1/2|
+    rows = np.concatenate([r0, r1, r2, r3])
+    kind = np.concatenate([np.full(r0.size, 0), np.full(r1.size, 1), np.full(r2.size, 2),
+                           np.full(r3.size, 3)])
+    lo = np.concatenate([g[r0, j0], g[r1, j1], g[r2, j2 - 1], g[r3, j3 - 1]])
+    hi_ = np.concatenate([g[r0, j0 + 1], g[r1, j1 + 1], g[r2, j2 + 1], g[r3, j3 + 1]])
+
+    def fun(rr, w, kk=kind):
+        h, dh = batch.response(w, rows=rr, deriv=True)
+        with np.errstate(all="ignore"):
+            a = np.abs(h)
+            f0 = np.log(a)
+            f1 = h.imag / a
+            f2 = np.real(np.conj(1 + h) * dh)
+            f3 = np.real(-dh / (1 - h)) - np.real(dh / (1 + h))
+        return np.select([kk == 0, kk == 1, kk == 2], [f0, f1, f2], f3)
+
+    f_lo = fun(rows, lo)
+    f_hi = fun(rows, hi_)
+    good = np.sign(f_lo) * np.sign(f_hi) < 0
+    good &= np.where(kind == 2, f_lo < 0, True) & np.where(kind == 3, f_lo > 0, True)
+    rows, kind, lo, hi_, f_lo = rows[good], kind[good], lo[good], hi_[good], f_lo[good]
+    w_root = _bisect(lambda rr, w: fun(rr, w, kind), rows, lo, hi_, f_lo)
+    h_root = batch.response(w_root, rows=rows)
+
+    def pick(k):
+        m = kind == k
+        return rows[m], w_root[m], h_root[m]
+
+    # --- gain crossovers |L| = 1
+    r, wc, Lc = pick(0)
+    ok = np.isfinite(Lc) & (np.abs(np.log(np.abs(Lc))) < 1e-6)
+    r_gc, wc, Lc = r[ok], wc[ok], Lc[ok]
+    pm_all = np.remainder(np.angle(Lc, deg=True), 360.0) - 180.0
+    i_pm = _group_min(r_gc, np.abs(pm_all), n)
+    has = i_pm >= 0
+    pm = np.full(n, np.inf)
+    wgc = np.full(n, np.nan)
+    pm[has] = pm_all[i_pm[has]]
+    wgc[has] = wc[i_pm[has]]
+    pm_pos = np.deg2rad(np.remainder(pm_all, 360.0))
+    i_dm = _group_min(r_gc, pm_pos / wc, n)
+    delay = np.full(n, np.inf)
+    delay[i_dm >= 0] = (pm_pos / wc)[i_dm[i_dm >= 0]]
+    n_gc = np.bincount(r_gc, minlength=n)
+
+    # --- phase crossovers Im L = 0 with Re L <= 0
+    r, w180, L180 = pick(1)
+    with np.errstate(all="ignore"):
+        ok = np.isfinite(L180) & (L180.real <= 0) & (np.abs(L180.imag) <= 1e-6 * np.abs(L180))
+    r_pc, w180, L180 = r[ok], w180[ok], L180[ok]
+    # w = 0 is a root of Im L(jw) for every real-rational L; python-control keeps it when L(0) <= 0
+    L0 = _dc_response(batch)
+    zero_ok = np.isfinite(L0) & (L0.real <= 0)
+    r_pc = np.concatenate([r_pc, np.nonzero(zero_ok)[0]])
+    w180 = np.concatenate([w180, np.zeros(int(zero_ok.sum()))])
+    L180 = np.concatenate([L180, L0[zero_ok]])
+    with np.errstate(all="ignore"):
+        gm_all = 1.0 / np.abs(L180)
+        key = np.where(np.isfinite(gm_all), np.abs(np.log(gm_all)), np.inf)
+    i_gm = _group_min(r_pc, key, n)
+    gm = np.full(n, np.inf)
+    wpc = np.full(n, np.nan)
+    sel = i_gm >= 0
+    if key.size:
+        sel &= np.isfinite(key[np.maximum(i_gm, 0)])
+    gm[sel] = gm_all[i_gm[sel]]
+    wpc[sel] = w180[i_gm[sel]]
+    n_pc = np.bincount(r_pc, minlength=n)
+
+    # --- stability margin: interior minima of |1 + L|
+    r, wst, hst = pick(2)
+    sm_all = np.abs(1 + hst)
+    i_sm = _group_min(r, sm_all, n)
+    sm = np.full(n, np.inf)
+    wms = np.full(n, np.nan)
+    sel = i_sm >= 0
+    sm[sel] = sm_all[i_sm[sel]]
+    wms[sel] = wst[i_sm[sel]]
+    with np.errstate(all="ignore"):
+        ends = np.minimum(np.abs(1 + H[:, 0]), np.abs(1 + H[:, -1]))
+        s_peak = 1.0 / np.minimum(sm, ends)
+
+    # --- balanced disk margin: max |S - 1/2| = max |1 - L| / (2 |1 + L|), interior or ends
+    r, wk, hk = pick(3)
+    with np.errstate(all="ignore"):
+        dk = np.abs(1 - hk) / (2 * np.abs(1 + hk))
+        Hend = H[:, [0, -1]]
+        dv = np.abs(1 - Hend) / (2 * np.abs(1 + Hend))
+    jmax = np.nanargmax(np.where(np.isfinite(dv), dv, -np.inf), axis=1)
+    peak = dv[np.arange(n), jmax]
+    w_disk = g[:, [0, -1]][np.arange(n), jmax]
+    i_dk = _group_min(r, -dk, n)
+    sel = i_dk >= 0
+    better = np.zeros(n, bool)
+    better[sel] = dk[i_dk[sel]] > peak[sel]
+    peak = np.where(better, np.where(sel, dk[np.maximum(i_dk, 0)], peak), peak)
+    w_disk = np.where(better, np.where(sel, wk[np.maximum(i_dk, 0)], w_disk), w_disk)
+    with np.errstate(all="ignore"):
+        alpha = 1.0 / peak
+        dgm = np.where(alpha < 2, 20 * np.log10((2 + alpha) / (2 - alpha)), np.inf)
+    dpm = np.rad2deg(2 * np.arctan(alpha / 2))
+
+    return Margins(gm=gm, pm=pm, sm=sm, wpc=wpc, wgc=wgc, wms=wms, sensitivity_peak=s_peak,
+                   disk_margin=alpha, w_disk=w_disk, disk_gain_margin_db=dgm,
+                   disk_phase_margin_deg=dpm, delay_margin=delay,
+                   n_gain_crossovers=n_gc, n_phase_crossovers=n_pc,
+                   all_wgc=_split_rows(r_gc, wc, n), all_pm=_split_rows(r_gc, pm_all, n))
+
+
+def _dc_response(batch) -> np.ndarray:
+    """``H(w = 0)`` per row; ``inf`` where the loop has a pole at s = 0 (z = 1)."""
+    n = batch.n
+    try:
+        return batch.response(np.zeros(n), rows=np.arange(n))
+    except np.linalg.LinAlgError:
+        out = np.empty(n, complex)
+        for i in range(n):
+            try:
+                out[i] = batch.response(np.zeros(1), rows=np.array([i]))[0]
+            except np.linalg.LinAlgError:
+                out[i] = np.inf
+        return out
+
+
+def _split_rows(rows, values, n):
+    """Per-row tuples of ``values`` (rows given per value)."""
+    order = np.argsort(rows, kind="stable")
+    cuts = np.searchsorted(rows[order], np.arange(1, n))
+    return tuple(np.split(values[order], cuts))
+
+
+def _local_extrema(f: np.ndarray, minima: bool):
+    """Rows and interior grid columns ``j`` where ``f`` has a strict-left local extremum."""
+    a, b, c = f[:, :-2], f[:, 1:-1], f[:, 2:]
+    with np.errstate(invalid="ignore"):
+        hit = (a > b) & (b <= c) if minima else (a < b) & (b >= c)
+    hit &= np.isfinite(a) & np.isfinite(b) & np.isfinite(c)
+    r, j = np.nonzero(hit)
+    return r, j + 1
+
