@@ -86,19 +86,26 @@ def _rational_jw(num, den, w, rows, deriv):
 
 
 def _roots(c: np.ndarray) -> np.ndarray:
-    """Roots of each row of ``c`` (leading coefficient non-zero) by companion eigenvalues."""
+    """Roots of each row of ``c`` by companion eigenvalues, shape (n, columns - 1).
+
+    Leading zeros of a row lower its degree (a batch may mix degrees); the missing roots
+    of a lower-degree row are ``nan``.  Each row's roots depend on that row only.
+    """
     c = np.atleast_2d(np.asarray(c, dtype=float))
     n, d1 = c.shape
-    deg = d1 - 1
-    if deg < 1:
-        return np.zeros((n, 0), dtype=complex)
-    if np.any(c[:, 0] == 0):
-        raise ValueError("polynomial batch has a zero leading coefficient; trim it first")
-    comp = np.zeros((n, deg, deg))
-    comp[:, 0, :] = -c[:, 1:] / c[:, :1]
-    if deg > 1:
-        comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
-    return np.linalg.eigvals(comp)
+    nz = c != 0
+    lead = np.argmax(nz, axis=1)
+    deg = np.where(nz.any(axis=1), d1 - 1 - lead, 0)
+    out = np.full((n, max(d1 - 1, 0)), np.nan + 0j)
+    for d in np.unique(deg[deg > 0]):
+        rows = np.nonzero(deg == d)[0]
+        cc = c[rows[:, None], lead[rows, None] + np.arange(d + 1)]
+        comp = np.zeros((rows.size, d, d))
+        comp[:, 0, :] = -cc[:, 1:] / cc[:, :1]
+        if d > 1:
+            comp[:, np.arange(1, d), np.arange(d - 1)] = 1.0
+        out[rows, :d] = np.linalg.eigvals(comp)
+    return out
 
 
 @dataclass(frozen=True)
@@ -124,6 +131,15 @@ class RationalBatch:
     def __post_init__(self):
         if self.engine not in ("numba", "numpy"):
             raise ValueError(f"engine must be 'numba' or 'numpy'; got {self.engine!r}")
+
+    @classmethod
+    def stack(cls, nums, dens, dt: float | None = None) -> RationalBatch:
+        """Batch of ``num_i/den_i`` of any degrees (highest power first), zero-padded on the left."""
+        def pad(rows):
+            rows = [np.atleast_1d(np.asarray(r, float)) for r in rows]
+            w = max(r.size for r in rows)
+            return np.array([np.concatenate([np.zeros(w - r.size), r]) for r in rows])
+        return cls(pad(nums), pad(dens), dt)
 
     @property
     def n(self) -> int:
@@ -166,12 +182,7 @@ class RationalBatch:
 
     def roots_for_grid(self) -> np.ndarray:
         """Poles and zeros (rows, k) in the s-plane, used to place grid points."""
-        parts = []
-        for c in (self.num, self.den):
-            c = _trim(c)
-            if c.shape[1] > 1:
-                parts.append(_roots(c))
-        r = np.concatenate(parts, axis=1) if parts else np.zeros((self.n, 0), complex)
+        r = np.concatenate([_roots(self.num), _roots(self.den)], axis=1)
         if self.dt is not None:
             with np.errstate(all="ignore"):
                 r = np.log(r.astype(complex)) / self.dt
@@ -192,8 +203,8 @@ class RationalBatch:
             kd, cd = pick(self.den)
             r = kn - kd
             with np.errstate(all="ignore"):
-                w = np.abs(cn / cd) ** (-1.0 / r) if np.all(r != 0) else np.full(self.n, np.nan)
-            out.append(np.where(r != 0, w, np.nan))
+                w = np.abs(cn / cd) ** (-1.0 / np.where(r != 0, r, 1))
+            out.append(np.where((r != 0) & (cn != 0), w, np.nan))
         return np.concatenate(out)
 
     def to_control(self, i: int):
@@ -257,6 +268,9 @@ class StateSpaceBatch:
     D : ndarray, shape (n, 1, 1)
     dt : float or None
         Sample time in s, ``None`` for continuous time.
+    order : ndarray of int, optional
+        Number of states of each row when the batch mixes orders (:meth:`stack`): row ``i``
+        is its leading ``order[i]`` states; the others are decoupled padding (``B = C = 0``).
     """
 
     A: np.ndarray
@@ -264,6 +278,29 @@ class StateSpaceBatch:
     C: np.ndarray
     D: np.ndarray
     dt: float | None = None
+    order: np.ndarray | None = None
+
+    @classmethod
+    def stack(cls, systems, dt: float | None = None) -> StateSpaceBatch:
+        """Batch of ``(A, B, C, D)`` SISO models of any orders, padded with decoupled states.
+
+        The padding has ``B = C = 0`` and eigenvalue -1 (continuous) or 0 (discrete), which
+        is never on the j-omega axis or the unit circle, so the responses are the models'.
+        """
+        mats = [[np.atleast_2d(np.asarray(x, float)) for x in sysm] for sysm in systems]
+        order = np.array([m[0].shape[0] if m[0].size else 0 for m in mats])
+        k = max(int(order.max()), 1)
+        n = len(mats)
+        A = np.zeros((n, k, k))
+        A[:, np.arange(k), np.arange(k)] = -1.0 if dt is None else 0.0
+        B, C, D = np.zeros((n, k, 1)), np.zeros((n, 1, k)), np.zeros((n, 1, 1))
+        for i, (a, b, c, d) in enumerate(mats):
+            q = order[i]
+            A[i, :q, :q] = a.reshape(q, q)
+            B[i, :q] = b.reshape(q, 1)
+            C[i, :, :q] = c.reshape(1, q)
+            D[i] = d.reshape(1, 1)
+        return cls(A, B, C, D, dt, order)
 
     @property
     def n(self) -> int:
@@ -293,11 +330,17 @@ class StateSpaceBatch:
         return (h[:, 0], dh[:, 0]) if flat else (h, dh)
 
     def roots_for_grid(self) -> np.ndarray:
-        """Open- and closed-loop eigenvalues in the s-plane, used to place grid points."""
-        lam = np.linalg.eigvals(self.A)
+        """Open- and closed-loop eigenvalues in the s-plane, used to place grid points
+        (``nan`` for the padding states of a mixed-order batch)."""
         with np.errstate(all="ignore"):
             Acl = self.A - self.B @ self.C / (1.0 + self.D)
-        lam = np.concatenate([lam, np.linalg.eigvals(Acl)], axis=1)
+        k = self.A.shape[-1]
+        order = np.full(self.n, k) if self.order is None else np.asarray(self.order)
+        lam = np.full((self.n, 2 * k), np.nan + 0j)
+        for q in np.unique(order[order > 0]):
+            rows = np.nonzero(order == q)[0]
+            lam[rows, :q] = np.linalg.eigvals(self.A[rows, :q, :q])
+            lam[rows, k:k + q] = np.linalg.eigvals(Acl[rows, :q, :q])
         if self.dt is not None:
             with np.errstate(all="ignore"):
                 lam = np.log(lam.astype(complex)) / self.dt
@@ -319,48 +362,55 @@ class StateSpaceBatch:
 
 
 def _grid(batch, base_points_per_decade: int = 30) -> np.ndarray:
-    """Per-row sorted frequency grid [rad/s], shape (n, m).
+    """Per-row sorted frequency grid [rad/s], shape (n, m), padded on the right with ``nan``.
 
-    A common log-spaced base grid spanning all break frequencies of the batch,
-    plus, for every pole and zero, points at its natural frequency and at
-    +-(0.25, 0.5, 1, 2, 4) times its real part, so that lightly damped
-    resonances narrower than the base spacing are not stepped over.
+    Each row's grid depends on that row only: a log-spaced base grid spanning its break
+    frequencies (and its asymptotic gain crossovers), plus, for every pole and zero, points
+    at its natural frequency and at +-(0.25, 0.5, 1, 2, 4) times its real part, so that
+    lightly damped resonances narrower than the base spacing are not stepped over.
     """
     r = batch.roots_for_grid()
+    n = batch.n
     mag = np.abs(r)
     ok = np.isfinite(mag) & (mag > 0)
-    if np.any(ok):
-        lo = np.min(mag[ok]) / 1e2
-        hi = np.max(mag[ok]) * 1e2
-    else:
-        lo, hi = 1e-3, 1e3
+    has = ok.any(axis=1)
+    lo = np.where(has, np.min(np.where(ok, mag, np.inf), axis=1) / 1e2, 1e-3)
+    hi = np.where(has, np.max(np.where(ok, mag, 0.0), axis=1) * 1e2, 1e3)
     asym = getattr(batch, "asymptotic_crossings", None)
-    if asym is not None:
-        wa = asym()
-        wa = wa[np.isfinite(wa) & (wa > 0)]
-        if wa.size:
-            lo, hi = min(lo, wa.min() / 10), max(hi, wa.max() * 10)
+    wa = np.zeros(0) if asym is None else asym()
+    if wa.size:
+        wa = wa.reshape(-1, n)
+        wok = np.isfinite(wa) & (wa > 0)
+        lo = np.minimum(lo, np.min(np.where(wok, wa, np.inf), axis=0) / 10)
+        hi = np.maximum(hi, np.max(np.where(wok, wa, 0.0), axis=0) * 10)
     if batch.dt is not None:
         nyq = math.pi / batch.dt
-        hi = nyq * (1 - 1e-12)
-        lo = min(lo, nyq * 1e-6)
-    ndec = max(np.log10(hi / lo), 1.0)
-    base = np.geomspace(lo, hi, int(ndec * base_points_per_decade) + 1)
+        hi = np.full(n, nyq * (1 - 1e-12))
+        lo = np.minimum(lo, nyq * 1e-6)
+    llo, lhi = np.log(lo), np.log(hi)
+    ndec = np.maximum((lhi - llo) / math.log(10.0), 1.0)
+    m = (ndec * base_points_per_decade).astype(int) + 1
+    k = np.arange(int(m.max()))
+    with np.errstate(all="ignore"):
+        base = np.exp(llo[:, None] + (lhi - llo)[:, None] * (k / (m[:, None] - 1)))
+    base[:, 0] = lo
+    base[np.arange(n), m - 1] = hi
+    base[k >= m[:, None]] = np.nan
     w0 = np.where(ok, np.abs(r.imag), 0.0)
     w0 = np.where(w0 > 0, w0, np.where(ok, mag, 0.0))
     sig = np.where(ok, np.abs(r.real), 0.0)
     offs = np.array([0.0, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0, -4.0, 4.0])
-    extra = (w0[:, :, None] + offs * sig[:, :, None]).reshape(batch.n, -1)
+    extra = (w0[:, :, None] + offs * sig[:, :, None]).reshape(n, -1)
     # poles and zeros on (or numerically at) the j-omega axis (an undamped environment): the
     # response is unbounded or zero there, and a crossover or an extremum of |1 + L| can sit
     # arbitrarily close (a zero-pole pair K_s/K_e apart); add points at w0 (1 +- 10^-k)
     axis = ok & (sig <= 1e-9 * np.where(ok, mag, 1.0))
     rel = np.concatenate([-np.logspace(-1, -9, 17), np.logspace(-9, -1, 17)])
-    near = np.where(axis[:, :, None], w0[:, :, None] * (1.0 + rel), lo)
-    extra = np.concatenate([extra, near.reshape(batch.n, -1)], axis=1)
-    extra = np.where((extra > lo) & (extra < hi), extra, lo)
-    g = np.concatenate([np.broadcast_to(base, (batch.n, base.size)), extra], axis=1)
-    g = np.sort(g, axis=1)
+    near = np.where(axis[:, :, None], w0[:, :, None] * (1.0 + rel), np.nan)
+    extra = np.concatenate([extra, near.reshape(n, -1)], axis=1)
+    extra = np.where((extra > lo[:, None]) & (extra < hi[:, None]), extra, np.nan)
+    g = np.sort(np.concatenate([base, extra], axis=1), axis=1)  # nan sorts last
+    g = g[:, :int(np.max(np.sum(np.isfinite(g), axis=1)))]
     # move repeated points (a pole and a zero, or a conjugate pair, at one frequency) to the
     # geometric mean of their neighbours, so that the grid is strictly increasing
     for _ in range(4):
@@ -459,6 +509,20 @@ class Margins:
         Smallest pure delay [s] that destabilises the loop,
         ``min_i (pm_i mod 360, in rad) / w_gc_i`` over all gain crossovers.
     n_gain_crossovers, n_phase_crossovers : ndarray of int
+    all_wgc, all_pm, all_wpc, all_gm, all_wms, all_sm : tuple of ndarray
+        Per row, every gain crossover, phase crossover and interior minimum of ``|1 + L|``
+        with its margin, by increasing frequency (python-control's ``returnall``).
+    all_w_real, all_L_real : tuple of ndarray
+        Per row, every crossing of the real axis (either sign) and ``L`` there, by increasing
+        frequency (python-control's ``phase_crossover_frequencies``).
+
+    Notes
+    -----
+    Band edges follow python-control: ``w = 0`` is a phase crossover when ``L(0)`` is
+    finite and ``<= 0``; a pole at ``s = 0`` (``z = 1``) makes ``L(0) = +inf``, not a
+    crossover (so a type-2 loop has no gain margin there).  Beyond python-control, the
+    Nyquist frequency ``pi/dt`` of a discrete loop and ``w = inf`` of a continuous one are
+    phase crossovers when ``L`` is negative there (``gm = 1/|L(-1)|``, ``1/|L(inf)|``).
     """
 
     gm: np.ndarray
@@ -477,6 +541,12 @@ class Margins:
     n_phase_crossovers: np.ndarray
     all_wgc: tuple = field(default=(), repr=False)
     all_pm: tuple = field(default=(), repr=False)
+    all_wpc: tuple = field(default=(), repr=False)
+    all_gm: tuple = field(default=(), repr=False)
+    all_wms: tuple = field(default=(), repr=False)
+    all_sm: tuple = field(default=(), repr=False)
+    all_w_real: tuple = field(default=(), repr=False)
+    all_L_real: tuple = field(default=(), repr=False)
 
 
 def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = None) -> Margins:
@@ -558,70 +628,54 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
     ok = np.isfinite(Lc) & (np.abs(np.log(np.abs(Lc))) < 1e-6)
     r_gc, wc, Lc = r[ok], wc[ok], Lc[ok]
     pm_all = np.remainder(np.angle(Lc, deg=True), 360.0) - 180.0
-    i_pm = _group_min(r_gc, np.abs(pm_all), n)
-    has = i_pm >= 0
-    pm = np.full(n, np.inf)
-    wgc = np.full(n, np.nan)
-    pm[has] = pm_all[i_pm[has]]
-    wgc[has] = wc[i_pm[has]]
+    pm, wgc = _pick_min(r_gc, np.abs(pm_all), pm_all, wc, n, np.inf)
     pm_pos = np.deg2rad(np.remainder(pm_all, 360.0))
-    i_dm = _group_min(r_gc, pm_pos / wc, n)
-    delay = np.full(n, np.inf)
-    delay[i_dm >= 0] = (pm_pos / wc)[i_dm[i_dm >= 0]]
+    with np.errstate(all="ignore"):
+        delay, _ = _pick_min(r_gc, pm_pos / wc, pm_pos / wc, wc, n, np.inf)
     n_gc = np.bincount(r_gc, minlength=n)
 
-    # --- phase crossovers Im L = 0 with Re L <= 0
-    r, w180, L180 = pick(1)
+    # --- real-axis crossings Im L = 0, plus the band edges, where L is real
+    L0, Lend, wend = _edge_responses(batch)
+    r, wre, Lre = pick(1)
     with np.errstate(all="ignore"):
-        ok = np.isfinite(L180) & (L180.real <= 0) & (np.abs(L180.imag) <= 1e-6 * np.abs(L180))
-    r_pc, w180, L180 = r[ok], w180[ok], L180[ok]
-    # w = 0 is a root of Im L(jw) for every real-rational L; python-control keeps it when L(0) <= 0
-    L0 = _dc_response(batch)
-    zero_ok = np.isfinite(L0) & (L0.real <= 0)
-    r_pc = np.concatenate([r_pc, np.nonzero(zero_ok)[0]])
-    w180 = np.concatenate([w180, np.zeros(int(zero_ok.sum()))])
-    L180 = np.concatenate([L180, L0[zero_ok]])
+        ok = np.isfinite(Lre) & (np.abs(Lre.imag) <= 1e-6 * np.abs(Lre))
+    # w = 0 is a root of Im L(jw) for every real-rational L (python-control lists it, with
+    # L(0) = +inf for a pole at s = 0); the far edge only where L < 0 there (a true crossing)
+    far = np.isfinite(Lend) & (Lend.real < 0)
+    r_re = np.concatenate([r[ok], np.arange(n), np.nonzero(far)[0]])
+    w_re = np.concatenate([wre[ok], np.zeros(n), np.full(int(far.sum()), wend)])
+    L_re = np.concatenate([Lre[ok].real, L0.real, Lend[far].real])
+    # phase crossovers: the crossings of the negative real axis, w = 0 included when L(0) <= 0
+    neg = np.isfinite(L_re) & (L_re <= 0)
+    r_pc, w180, L180 = r_re[neg], w_re[neg], L_re[neg]
     with np.errstate(all="ignore"):
         gm_all = 1.0 / np.abs(L180)
         key = np.where(np.isfinite(gm_all), np.abs(np.log(gm_all)), np.inf)
-    i_gm = _group_min(r_pc, key, n)
-    gm = np.full(n, np.inf)
-    wpc = np.full(n, np.nan)
-    sel = i_gm >= 0
-    if key.size:
-        sel &= np.isfinite(key[np.maximum(i_gm, 0)])
-    gm[sel] = gm_all[i_gm[sel]]
-    wpc[sel] = w180[i_gm[sel]]
+    gm, wpc = _pick_min(r_pc, key, gm_all, w180, n, np.inf)
     n_pc = np.bincount(r_pc, minlength=n)
 
     # --- stability margin: interior minima of |1 + L|
-    r, wst, hst = pick(2)
+    r_sm, wst, hst = pick(2)
     sm_all = np.abs(1 + hst)
-    i_sm = _group_min(r, sm_all, n)
-    sm = np.full(n, np.inf)
-    wms = np.full(n, np.nan)
-    sel = i_sm >= 0
-    sm[sel] = sm_all[i_sm[sel]]
-    wms[sel] = wst[i_sm[sel]]
+    sm, wms = _pick_min(r_sm, sm_all, sm_all, wst, n, np.inf)
     with np.errstate(all="ignore"):
-        ends = np.minimum(np.abs(1 + H[:, 0]), np.abs(1 + H[:, -1]))
+        ends = np.minimum(np.abs(1 + L0), np.abs(1 + Lend))
         s_peak = 1.0 / np.minimum(sm, ends)
 
-    # --- balanced disk margin: max |S - 1/2| = max |1 - L| / (2 |1 + L|), interior or ends
+    # --- balanced disk margin: max |S - 1/2| = max |1 - L| / (2 |1 + L|), interior or edges
     r, wk, hk = pick(3)
+    Hend = np.stack([L0, Lend], axis=1)
     with np.errstate(all="ignore"):
         dk = np.abs(1 - hk) / (2 * np.abs(1 + hk))
-        Hend = H[:, [0, -1]]
-        dv = np.abs(1 - Hend) / (2 * np.abs(1 + Hend))
-    jmax = np.nanargmax(np.where(np.isfinite(dv), dv, -np.inf), axis=1)
+        dv = np.where(np.isinf(Hend), 0.5, np.abs(1 - Hend) / (2 * np.abs(1 + Hend)))
+    dv = np.where(np.isnan(dv), -np.inf, dv)
+    jmax = np.argmax(dv, axis=1)
     peak = dv[np.arange(n), jmax]
-    w_disk = g[:, [0, -1]][np.arange(n), jmax]
-    i_dk = _group_min(r, -dk, n)
-    sel = i_dk >= 0
-    better = np.zeros(n, bool)
-    better[sel] = dk[i_dk[sel]] > peak[sel]
-    peak = np.where(better, np.where(sel, dk[np.maximum(i_dk, 0)], peak), peak)
-    w_disk = np.where(better, np.where(sel, wk[np.maximum(i_dk, 0)], w_disk), w_disk)
+    w_disk = np.where(jmax == 0, 0.0, wend)
+    pk, wpk = _pick_min(r, -dk, dk, wk, n, -np.inf)
+    better = pk > peak
+    peak = np.where(better, pk, peak)
+    w_disk = np.where(better, wpk, w_disk)
     with np.errstate(all="ignore"):
         alpha = 1.0 / peak
         dgm = np.where(alpha < 2, 20 * np.log10((2 + alpha) / (2 - alpha)), np.inf)
@@ -631,27 +685,75 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
                    disk_margin=alpha, w_disk=w_disk, disk_gain_margin_db=dgm,
                    disk_phase_margin_deg=dpm, delay_margin=delay,
                    n_gain_crossovers=n_gc, n_phase_crossovers=n_pc,
-                   all_wgc=_split_rows(r_gc, wc, n), all_pm=_split_rows(r_gc, pm_all, n))
+                   all_wgc=_split_rows(r_gc, wc, n, wc), all_pm=_split_rows(r_gc, pm_all, n, wc),
+                   all_wpc=_split_rows(r_pc, w180, n, w180),
+                   all_gm=_split_rows(r_pc, gm_all, n, w180),
+                   all_wms=_split_rows(r_sm, wst, n, wst), all_sm=_split_rows(r_sm, sm_all, n, wst),
+                   all_w_real=_split_rows(r_re, w_re, n, w_re),
+                   all_L_real=_split_rows(r_re, L_re, n, w_re))
+
+
+def _pick_min(rows, key, value, w, n, missing):
+    """Per row, ``value`` and ``w`` at the smallest finite ``key`` (``missing``, ``nan`` if none)."""
+    key = np.where(np.isnan(key), np.inf, key)
+    i = _group_min(rows, key, n)
+    sel = i >= 0
+    sel[sel] &= np.isfinite(key[i[sel]])
+    out, wout = np.full(n, missing, float), np.full(n, np.nan)
+    out[sel] = value[i[sel]]
+    wout[sel] = w[i[sel]]
+    return out, wout
+
+
+def _edge_responses(batch):
+    """``L`` at ``w = 0`` and at the far band edge (``w = inf``, or ``pi/dt`` for ``dt``), and
+    that edge's frequency; real-valued (complex dtype), ``+inf`` at a pole."""
+    L0 = _dc_response(batch)
+    if batch.dt is None:
+        wend = np.inf
+        if isinstance(batch, RationalBatch):
+            kn, cn = _highest(batch.num)
+            kd, cd = _highest(batch.den)
+            with np.errstate(all="ignore"):
+                Lend = np.where(kn < kd, 0.0, np.where(kn > kd, np.inf, cn / cd))
+        else:
+            Lend = batch.D[:, 0, 0]
+    else:
+        wend = math.pi / batch.dt
+        if isinstance(batch, RationalBatch):
+            zm = -np.ones((batch.n, 1))
+            with np.errstate(all="ignore"):
+                N, D = _horner(batch.num, zm)[:, 0].real, _horner(batch.den, zm)[:, 0].real
+                Lend = np.where(D == 0, np.inf, N / np.where(D == 0, 1.0, D))
+        else:
+            Lend = batch.response(np.full(batch.n, wend), rows=np.arange(batch.n)).real
+            Lend = np.where(np.isnan(Lend), np.inf, Lend)
+    return L0, np.asarray(Lend, complex), wend
 
 
 def _dc_response(batch) -> np.ndarray:
-    """``H(w = 0)`` per row; ``inf`` where the loop has a pole at s = 0 (z = 1)."""
+    """``H(w = 0)`` per row, real-valued (complex dtype); ``+inf`` where the loop has a pole at
+    s = 0 (z = 1), as python-control evaluates it."""
     n = batch.n
-    try:
-        return batch.response(np.zeros(n), rows=np.arange(n))
-    except np.linalg.LinAlgError:
-        out = np.empty(n, complex)
-        for i in range(n):
-            try:
-                out[i] = batch.response(np.zeros(1), rows=np.array([i]))[0]
-            except np.linalg.LinAlgError:
-                out[i] = np.inf
-        return out
+    if isinstance(batch, RationalBatch):
+        if batch.dt is None:
+            kn, cn = _lowest(batch.num)
+            kd, cd = _lowest(batch.den)
+            with np.errstate(all="ignore"):
+                h = np.where(kn > kd, 0.0, np.where(kn < kd, np.inf, cn / cd))
+        else:
+            N, D = batch.num.sum(axis=1), batch.den.sum(axis=1)
+            with np.errstate(all="ignore"):
+                h = np.where(D == 0, np.where(N == 0, np.nan, np.inf), N / np.where(D == 0, 1, D))
+        h = np.where(np.isnan(h), np.inf, h)
+        return np.asarray(h, complex)
+    h = batch.response(np.zeros(n), rows=np.arange(n)).real
+    return np.where(np.isfinite(h), h, np.inf).astype(complex)
 
 
-def _split_rows(rows, values, n):
-    """Per-row tuples of ``values`` (rows given per value)."""
-    order = np.argsort(rows, kind="stable")
+def _split_rows(rows, values, n, w=None):
+    """Per-row tuples of ``values`` (rows given per value), by increasing ``w`` within a row."""
+    order = np.lexsort((w,) + (rows,)) if w is not None else np.argsort(rows, kind="stable")
     cuts = np.searchsorted(rows[order], np.arange(1, n))
     return tuple(np.split(values[order], cuts))
 

@@ -295,7 +295,7 @@ def test_numba_and_numpy_engines_agree(sweep):
     h1, d1 = L.response(g, deriv=True)
     h2, d2 = Ln.response(g, deriv=True)
     np.testing.assert_allclose(h1, h2, rtol=1e-12)
-    np.testing.assert_allclose(d1, d2, rtol=1e-9, atol=1e-12 * np.abs(d2).max())
+    np.testing.assert_allclose(d1, d2, rtol=1e-9, atol=1e-12 * np.nanmax(np.abs(d2)))
     with pytest.raises(ValueError, match="engine"):
         fr.RationalBatch(L.num, L.den, engine="fortran")
 
