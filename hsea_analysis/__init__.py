@@ -41,7 +41,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 # ``hsea-report params``) stays fast and does not load numba, cvxpy or sympy
 _LAZY = {
     "ideal_loop": "hsea_analysis.frequency",
-    "margins": "hsea_analysis.frequency",
+    "margins": "hsea_analysis.lti",
     "run_checks": "hsea_analysis.ledger",
 }
 
