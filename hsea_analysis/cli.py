@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .params import ParameterError, Params, load_params
+from .params import Origin, ParameterError, Params, load_params, parse_set
 
 __all__ = ["main", "UserError"]
 
@@ -20,6 +20,21 @@ class UserError(Exception):
 def _params_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", metavar="FILE", default=None,
                    help="TOML parameter file (default: the paper's set shipped with the package)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
+                   help='change one parameter after the file, e.g. --set plant.K_s="20 N/mm" '
+                        "(the value is read as TOML if it parses as a scalar, else as a number "
+                        "with a unit); repeatable")
+
+
+def _load(args: argparse.Namespace) -> Params:
+    """The parameter set named by ``--params`` with the ``--set`` overrides applied."""
+    overrides = dict(parse_set(text) for text in args.overrides)
+    return load_params(args.params, overrides=overrides or None)
+
+
+def _printable(text: str) -> str:
+    """``text`` with control and other non-printable characters escaped (``\\x1b``, ``\\r``)."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in str(text))
 
 
 def _parser_report() -> argparse.ArgumentParser:
@@ -59,28 +74,38 @@ def _parser_params() -> argparse.ArgumentParser:
 
 
 def format_params_table(params: Params) -> str:
-    """Plain-text parameter table (one row per entry)."""
+    """Plain-text parameter table (one row per entry), non-printable characters escaped.
+
+    When some values were not set in the loaded file itself, each row ends with where
+    it was set: ``[this file]``, ``[inherited: base.toml]``, ``[--set]`` or ``[replace]``.
+    """
     rows = [("name", "value (SI)", "unit", "source / assumed")]
+    mixed = any(e.set_by is not Origin.FILE for e in params.entries)
     for e in params.entries:
         origin = f"source: {e.source}" if e.source else f"ASSUMED: {e.assumed}" if e.assumed else "-"
-        rows.append((f"{e.section}.{e.name}", f"{e.value:.6g}", e.unit or "1", origin))
+        if mixed:
+            origin += ("  [this file]" if e.set_by is Origin.FILE else
+                       f"  [inherited: {e.origin}]" if e.set_by is Origin.INHERITED else
+                       f"  [{e.set_by.value}]")
+        rows.append((f"{e.section}.{e.name}", f"{e.value:.6g}", e.unit or "1",
+                     _printable(origin)))
     w = [max(len(r[i]) for r in rows) for i in range(3)]
     lines = [f"{r[0]:<{w[0]}}  {r[1]:>{w[1]}}  {r[2]:<{w[2]}}  {r[3]}" for r in rows]
     lines.insert(1, "-" * (sum(w) + 6 + 16))
-    head = f"{params.title}\n({params.source_path})\n"
+    head = f"{_printable(params.title)}\n({_printable(params.source_path)})\n"
     return head + "\n".join(lines)
 
 
 def _cmd_params(argv: list[str]) -> int:
     args = _parser_params().parse_args(argv)
-    params = load_params(args.params)
+    params = _load(args)
     print(format_params_table(params))
     return 0
 
 
 def _cmd_check(argv: list[str]) -> int:
     args = _parser_check().parse_args(argv)
-    params = load_params(args.params)
+    params = _load(args)
     from .ledger import run_checks, format_ledger, write_ledger_json
 
     checks = run_checks(params)
@@ -95,7 +120,7 @@ def _cmd_report(argv: list[str]) -> int:
     args = _parser_report().parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs must be a whole number >= 1; got {args.jobs}")
-    params = load_params(args.params)
+    params = _load(args)
     from .report import ReportError, build_report
 
     try:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..checks import VERDICTS, Check
+from ..params import Origin
 from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, Table
 from .figures import figure_to_svg, reference_figure
 from .stages import Context
@@ -331,12 +332,16 @@ def section_parameters(ctx: Context) -> Section:
         else:
             origin, style = "—", ""
         value = e.value if isinstance(e.value, str) else f"{e.value:.6g}"
+        set_in = ("this file" if e.set_by is Origin.FILE else f"inherited: {e.origin}"
+                  if e.set_by is Origin.INHERITED else e.set_by.value)
         rows.append((Cell(f"{e.section}.{e.name}", style="mono"), Cell(value),
-                     Cell(e.unit or "1"), Cell(e.doc), Cell(origin)))
+                     Cell(e.unit or "1"), Cell(e.doc), Cell(origin), Cell(set_in)))
         styles.append(style)
-    blocks.append(Table(("name", "value (SI)", "unit", "meaning", "source or assumption"),
-                        tuple(rows), caption=f"{len(rows)} parameters, {n_assumed} assumed.",
-                        row_styles=tuple(styles), widths=(1.5, 0.9, 0.9, 1.6, 4.0)))
+    n_own = sum(1 for e in p.entries if e.set_by is not Origin.INHERITED)
+    blocks.append(Table(("name", "value (SI)", "unit", "meaning", "source or assumption", "from"),
+                        tuple(rows), caption=f"{len(rows)} parameters, {n_assumed} assumed, "
+                                             f"{len(rows) - n_own} inherited from a base file.",
+                        row_styles=tuple(styles), widths=(1.5, 0.9, 0.9, 1.6, 3.4, 1.2)))
     return Section("parameters", "Parameters and assumptions", tuple(blocks),
                    json_key="parameters", json_value=p.as_dict())
 
