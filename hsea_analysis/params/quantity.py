@@ -43,7 +43,7 @@ class ParameterError(ValueError):
 
 _NUMBER = re.compile(
     r"[+-]?(?:(?:\d{1,40}(?:\.\d{0,40})?|\.\d{1,40})(?:[eE][+-]?\d{1,4})?"
-    r"|inf(?:inity)?|nan)(?![\w.])", re.IGNORECASE)
+    r"|inf(?:inity)?|nan)(?![\d.])", re.IGNORECASE)
 _TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-z_\u00b5\u03bc]+)|(?P<int>\d+)|(?P<op>\*\*|[*/^()-]))")
 _ALLOWED = re.compile(r"[A-Za-z0-9_\u00b5\u03bc *^/()\-.]*")
 
