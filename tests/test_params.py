@@ -196,3 +196,70 @@ def test_readme_lists_every_assumed_value():
     for e in paper_params().entries:
         if e.assumed:
             assert f"`{e.section}.{e.name}`" in readme, f"README does not list {e.section}.{e.name}"
+
+
+# ------------------------------------------------------------------ replace runs the file's checks
+
+
+@pytest.mark.parametrize("section, changes, pattern", [
+    ("pid_position", {"sign": 0.5}, r"pid_position\.sign must be \+1 or -1; got 0\.5"),
+    ("pid_force", {"sign": 0.0}, r"pid_force\.sign must be \+1 or -1"),
+    ("environment", {"x_e": 0.2}, r"environment\.x_e = 0\.2 m lies outside the load travel"),
+    ("plant", {"K_s": True}, r"plant\.K_s expects a stiffness \(N/m\); got the boolean True"),
+    ("plant", {"K_s": None}, r"plant\.K_s expects a stiffness.*got NoneType"),
+    ("plant", {"K_s": "20 kg"}, r"plant\.K_s expects a stiffness \(N/m\); got '20 kg'"),
+    ("run", {"substeps": 2.5}, r"run\.substeps must be a whole number"),
+    ("run", {"substeps": 2000}, r"run\.substeps = 2000 lies outside the plausible range \[1, 200\]"),
+    ("environment", {"K_e": 1e300}, r"plausible range \[0\.001, 1e\+13\] N/m"),
+    ("plant", {"m_cyl": 1e-300}, r"plant\.m_cyl = 1e-300 kg lies outside the plausible range"),
+    ("plant", {"x_lim1": 0.09}, r"chamber volume V1"),
+    ("plant", {"K_ss": 1.0}, r"unknown key 'plant\.K_ss'.*did you mean 'K_s'"),
+    ("plantt", {"K_s": 1.0}, r"unknown section 'plantt'"),
+])
+def test_replace_runs_the_checks_of_a_file(section, changes, pattern):
+    with pytest.raises(ParameterError, match=pattern) as info:
+        paper_params().replace(section, **changes)
+    assert str(info.value).startswith("<replace>:")
+
+
+def test_replace_updates_entries_and_accepts_dotted_keys_and_units():
+    p = paper_params()
+    q = p.replace(**{"plant.K_s": "20 N/mm", "run.substeps": 20.0})
+    assert q.plant.K_s == 2e4 and q.run.substeps == 20 and isinstance(q.run.substeps, int)
+    e = {f"{x.section}.{x.name}": x for x in q.entries}
+    assert e["plant.K_s"].value == 2e4 and e["plant.K_s"].set_by.value == "replace"
+    assert e["plant.K_s"].origin == "replace" and e["plant.K_s"].source is None
+    assert e["plant.m_cyl"] == {f"{x.section}.{x.name}": x for x in p.entries}["plant.m_cyl"]
+    assert q.replace(**{"plant.K_s": 1e4, "run.substeps": 10}) == p  # equal values again
+    with pytest.raises(ParameterError, match=r"'K_s' must be written section\.key"):
+        p.replace(K_s=1.0)
+
+
+def test_work_per_simulation_is_bounded_up_front():
+    with pytest.raises(ParameterError, match=r"run\.t_final / run\.dt \* run\.substeps = .*"
+                                             r"6e\+07 plant steps.*at most 5e\+06"):
+        paper_params().replace("run", dt=1e-5, t_final=600.0, substeps=1)
+
+
+def test_every_field_declares_a_range_holding_the_paper_value():
+    import dataclasses
+
+    p = paper_params()
+    for sec in p.as_dict():
+        for f in dataclasses.fields(getattr(p, sec)):
+            md = f.metadata
+            assert md["lo"] < md["hi"], f"{sec}.{f.name}"
+            assert md["lo"] <= getattr(getattr(p, sec), f.name) <= md["hi"], f"{sec}.{f.name}"
+
+
+def test_params_command_escapes_control_characters(tmp_path, capsys):
+    text = PAPER_TOML.replace('title = "Nie', 'title = "\\u001b]0;pwned\\u0007\\u001b[31mNie', 1)
+    text = text.replace('source = "Table 1" }', 'source = "Table 1\\r\\u001b[2K99999 N/m" }', 1)
+    f = tmp_path / "esc.toml"
+    f.write_text(text)
+    assert "\x1b" in load_params(f).title  # the value itself is kept
+    assert main(["params", "--params", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\r" not in out and "\x07" not in out
+    assert "\\x1b]0;pwned\\x07\\x1b[31mNie" in out
+    assert re.search(r"plant\.m_cyl\s+20\s+kg\s+source: Table 1\\r\\x1b\[2K99999 N/m", out)
