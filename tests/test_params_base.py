@@ -188,8 +188,8 @@ def test_set_on_the_command_line(capsys):
     (["--set", "plant.K_s=20 kg"], r"--set: plant\.K_s expects a stiffness \(N/m\); got '20 kg'"),
     (["--set", "plant.K_s=1,5 N/mm"], r"--set: plant\.K_s .*character ','"),
     (["--set", "plant.D_p=2 cm^3"], r"--set: plant\.D_p .*lacks the angle"),
-    (["--set", "run.substeps=2000"], r"--set: run\.substeps = 2000 lies outside the plausible "
-                                     r"range \[1, 200\]"),
+    (["--set", "run.substeps=2000"],
+     r"--set: run\.substeps = 2000 lies outside the plausible range \[1, 200\]"),
     (["--set", "plant.K_s=true"], r"--set: plant\.K_s expects a stiffness.*boolean"),
     (["--set", "K_s=2e4"], r"--set: 'K_s' must be written section\.key"),
     (["--set", "plant.K_s"], r"--set 'plant\.K_s': expected section\.key=value"),

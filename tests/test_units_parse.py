@@ -216,7 +216,7 @@ def _toml_scalar(kind_value) -> str:
     if kind == "digits":
         return v
     if kind == "float":
-        return {math.inf: "inf", -math.inf: "-inf"}.get(v, "nan" if v != v else repr(v))
+        return {math.inf: "inf", -math.inf: "-inf"}.get(v, "nan" if math.isnan(v) else repr(v))
     if kind == "bool":
         return "true" if v else "false"
     return json.dumps(v)
