@@ -240,3 +240,15 @@ def test_report_parameter_table_marks_where_each_value_was_set():
                   if hasattr(b, "header"))
     row = next(r for r in table2.rows if r[0].text == "environment.K_e")
     assert row[1].text == "20000" and row[-1].text == "replace"
+
+
+def test_symlink_loop_and_folder_as_params_exit_2(tmp_path, capsys):
+    loop = tmp_path / "loop.toml"
+    loop.symlink_to(tmp_path / "loop.toml")
+    err = _cli_error(capsys, "params", "--params", str(loop))
+    assert "loop.toml: cannot read parameter file" in err
+    err = _cli_error(capsys, "params", "--params", str(tmp_path))
+    assert "is a folder, not a parameter file" in err
+    base_loop = _write(tmp_path / "uses-loop.toml", 'base = "loop.toml"\n')
+    err = _cli_error(capsys, "params", "--params", str(base_loop))
+    assert "uses-loop.toml: base 'loop.toml' cannot be resolved" in err
