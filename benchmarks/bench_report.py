@@ -23,7 +23,9 @@ from pathlib import Path
 
 
 def _run(out: Path, params: str | None) -> float:
-    cmd = [sys.executable, "-m", "hsea_analysis.cli", "--out", str(out)]
+    # the cache of a/ or b/ (the default cache is the user's, shared by every run)
+    cmd = [sys.executable, "-m", "hsea_analysis.cli", "--out", str(out),
+           "--cache-dir", str(out.parent / ".hsea_cache")]
     if params:
         cmd += ["--params", params]
     t0 = time.perf_counter()

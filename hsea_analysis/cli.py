@@ -34,6 +34,9 @@ def _parser_report() -> argparse.ArgumentParser:
                    help=f"output folder (default: ./{DEFAULT_OUT})")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--no-cache", action="store_true", help="recompute every stage")
+    p.add_argument("--cache-dir", metavar="DIR", default=None,
+                   help="cache folder (default: $HSEA_CACHE_DIR, else the user's cache folder, "
+                        "e.g. ~/.cache/hsea_analysis)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="processes for the uncached analyses (default: number of CPUs)")
     return p
@@ -81,12 +84,18 @@ def _cmd_params(argv: list[str]) -> int:
 def _cmd_check(argv: list[str]) -> int:
     args = _parser_check().parse_args(argv)
     params = load_params(args.params)
+    if args.json and Path(args.json).is_dir():
+        raise UserError(f"check --json {args.json}: is a folder; give the name of a file")
     from .ledger import run_checks, format_ledger, write_ledger_json
 
     checks = run_checks(params)
     print(format_ledger(checks))
     if args.json:
-        write_ledger_json(checks, Path(args.json))
+        try:
+            write_ledger_json(checks, Path(args.json))
+        except OSError as exc:
+            raise UserError(f"check --json {args.json}: cannot write the file: "
+                            f"{exc.strerror or exc}") from exc
     failed = [c for c in checks if c.error]
     return 1 if failed else 0
 
@@ -96,11 +105,15 @@ def _cmd_report(argv: list[str]) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs must be a whole number >= 1; got {args.jobs}")
     params = load_params(args.params)
-    from .report import ReportError, build_report
+    from .report import OutputError, ReportError, build_report
 
+    extra = {"cache_dir": Path(args.cache_dir)} if args.cache_dir else {}
     try:
         out = build_report(params, Path(args.out), quiet=args.quiet,
-                           use_cache=not args.no_cache, jobs=args.jobs)
+                           use_cache=not args.no_cache, jobs=args.jobs, **extra)
+    except OutputError as exc:
+        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        return 2
     except ReportError as exc:
         print(f"hsea-report: error: {exc}\nhsea-report: the previous report in {args.out} "
               f"(if any) was left unchanged", file=sys.stderr)
@@ -120,9 +133,14 @@ def main(argv: list[str] | None = None) -> int:
     except (ParameterError, UserError) as exc:
         print(f"hsea-report: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("hsea-report: interrupted", file=sys.stderr)
-        return 130
+    except OSError as exc:  # reading --params (a symlink loop, a folder, no permission)
+        print(f"hsea-report: error: {exc.filename or ''}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (report.Interrupted)
+        print("hsea-report: interrupted; the previous report (if any) was left unchanged",
+              file=sys.stderr)
+        return 128 + getattr(exc, "signum", 2)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import platform
+import re
 import subprocess
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -511,19 +512,42 @@ def section_robustness(ctx: Context) -> Section:
 
 
 def _git_info() -> dict:
-    root = Path(__file__).resolve().parents[2]
+    """Commit of the project's own checkout: the git work tree whose top level holds this
+    very ``hsea_analysis`` folder and a tracked pyproject.toml naming the project.
+
+    An installed copy inside some other repository (site-packages in a project's .venv)
+    gives ``None``, not that repository's HEAD.
+    """
+    pkg = Path(__file__).resolve().parents[1]
+    none = {"commit": None, "dirty": None}
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(pkg), *args], capture_output=True, text=True,
+                              timeout=10, check=False)
+
     try:
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
-                                capture_output=True, text=True, timeout=10)
-        if commit.returncode != 0:
-            return {"commit": None, "dirty": None}
-        status = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
-                                 "--untracked-files=no"],
-                                capture_output=True, text=True, timeout=10)
+        top = git("rev-parse", "--show-toplevel")
+        if top.returncode != 0 or not top.stdout.strip():
+            return none
+        root = Path(top.stdout.strip()).resolve()
+        if (root / "hsea_analysis").resolve() != pkg:
+            return none
+        try:
+            pyproject = (root / "pyproject.toml").read_text(encoding="utf-8")
+        except OSError:
+            return none
+        if not re.search(r'(?m)^name\s*=\s*"hsea_analysis"', pyproject):
+            return none
+        tracked = git("ls-files", "--error-unmatch", "--", str(root / "pyproject.toml"),
+                      str(pkg / "__init__.py"))
+        commit = git("rev-parse", "HEAD")
+        if tracked.returncode != 0 or commit.returncode != 0:
+            return none
+        status = git("status", "--porcelain", "--untracked-files=no")
         return {"commit": commit.stdout.strip(),
                 "dirty": bool(status.stdout.strip()) if status.returncode == 0 else None}
     except (OSError, subprocess.SubprocessError):
-        return {"commit": None, "dirty": None}
+        return none
 
 
 def reproducibility_info(ctx: Context) -> dict:

@@ -6,14 +6,22 @@ its section says so.  A module that is present but fails to import or whose anal
 raises stops the whole run with :class:`ReportError`, so a broken analysis never yields a
 half-true report.
 
-Stages missing from the cache can be computed side by side in forked worker processes
-(:func:`prefetch`); the workers hand their results over through the cache, under keys the
-parent fixed at the start of the run.
+Stages missing from the cache are computed in forked child processes (:func:`prefetch`, at
+least one even with ``jobs=1``), so the main process stays responsive to SIGINT/SIGTERM;
+the children hand their results over through the cache, under keys the parent fixed at the
+start of the run.  Children die with the parent (``PR_SET_PDEATHSIG`` on Linux, plus a
+watchdog thread) and are killed when the parent is interrupted.
+
+Every entry read from the cache is checked for the shape its reader needs (a wrong shape is
+a miss, recomputed), so an entry of an unexpected type can never crash a later build.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
+import signal
+import threading
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +32,8 @@ from ..checks import Check
 from .cache import Cache, module_source_hash, params_fingerprint, source_file
 from .figures import figure_to_svg
 
-__all__ = ["ReportError", "Outcome", "Context", "ANALYSES", "import_optional", "prefetch"]
+__all__ = ["ANALYSES", "Context", "Outcome", "ReportError", "figures_shape", "import_optional",
+           "prefetch", "result_shape", "stage_data_shape"]
 
 
 class ReportError(RuntimeError):
@@ -77,6 +86,38 @@ def import_optional(modname: str):
 def _where(exc: BaseException) -> str:
     tb = traceback.extract_tb(exc.__traceback__)
     return f"  (at {tb[-1].filename}:{tb[-1].lineno}, in {tb[-1].name})" if tb else ""
+
+
+def stage_data_shape(value, ledger: bool = False) -> str | None:
+    """Why ``value`` is not a stage's cached ``{"summary": dict, "checks": [Check]}`` (or None)."""
+    if not isinstance(value, dict) or set(value) != {"summary", "checks"}:
+        return f"expected a dict with keys 'summary' and 'checks', got {type(value).__name__}"
+    summary, checks = value["summary"], value["checks"]
+    if not (summary is None if ledger else isinstance(summary, dict)):
+        return f"'summary' is {type(summary).__name__}"
+    if not isinstance(checks, list) or not all(isinstance(c, Check) for c in checks):
+        return "'checks' is not a list of hsea_analysis.checks.Check"
+    return None
+
+
+def figures_shape(value) -> str | None:
+    """Why ``value`` is not a list of ``(slug, caption, svg)`` strings (or None)."""
+    if not isinstance(value, list) or not all(
+            isinstance(f, tuple) and len(f) == 3 and all(isinstance(x, str) for x in f)
+            for f in value):
+        return "expected a list of (slug, caption, svg) string triples"
+    return None
+
+
+def result_shape(value, ledger: bool = False) -> str | None:
+    """Why ``value`` is not an analysis result (or None): a list of Check for the ledger,
+    else an object with ``summary()`` and ``checks()`` methods."""
+    if ledger:
+        ok = isinstance(value, list) and all(isinstance(c, Check) for c in value)
+        return None if ok else "expected a list of hsea_analysis.checks.Check"
+    if not all(callable(getattr(value, m, None)) for m in ("summary", "checks")):
+        return f"{type(value).__name__} has no summary()/checks() methods"
+    return None
 
 
 @dataclass
@@ -163,7 +204,9 @@ class Context:
                 st.note("not available")
                 return self._absent(spec, absent)
             key = self.stage_key(spec.name)
-            hit, data = self.cache.get(key, kind="data")
+            ledger = spec.name == "ledger"
+            hit, data = self.cache.get(key, kind="data",
+                                       expect=lambda v: stage_data_shape(v, ledger))
             if hit:
                 st.note("cached")
                 out = Outcome(spec.name, True, key=key, module=spec.module, cached=True,
@@ -194,7 +237,8 @@ class Context:
         return fn if callable(fn) else None
 
     def _load_or_compute(self, spec: _Analysis, key: str, deps: dict, fn=None):
-        hit, result = self.cache.get(key, kind="object")
+        hit, result = self.cache.get(key, kind="object",
+                                     expect=lambda v: result_shape(v, spec.name == "ledger"))
         if hit:
             return result
         fn = fn or self._function(spec)
@@ -242,7 +286,7 @@ class Context:
         key = self.cache.key("figures:" + spec.name, out.key, module_source_hash(spec.plots),
                              matplotlib.__version__)
         with self.progress.stage(f"figures: {spec.name}") as st:
-            hit, svgs = self.cache.get(key, kind="data")
+            hit, svgs = self.cache.get(key, kind="data", expect=figures_shape)
             if not hit:
                 plots = import_optional(spec.plots)
                 fn = getattr(plots, "figures", None) if plots is not None else None
@@ -299,10 +343,10 @@ def _chains(names: list[str]) -> list[list[str]]:
     """Group stages so that each runs in the same process as the stages it depends on."""
     chains: list[list[str]] = []
     placed: dict[str, list[str]] = {}
-    for n in ANALYSES:  # dependency order
+    for n, spec in ANALYSES.items():  # dependency order
         if n not in names:
             continue
-        home = next((placed[d] for d in ANALYSES[n].depends if d in placed), None)
+        home = next((placed[d] for d in spec.depends if d in placed), None)
         if home is None:
             home = []
             chains.append(home)
@@ -311,53 +355,114 @@ def _chains(names: list[str]) -> list[list[str]]:
     return chains
 
 
-def _worker(params, cache_root: str, enabled: bool, chain: list[str], keys: dict):
-    """Run a chain of stages in a child process; the results reach the parent via the cache.
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent: int) -> None:
+    """In a child: be killed when ``parent`` dies (Linux prctl; elsewhere a watchdog thread)."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch():
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            threading.Event().wait(0.5)
+
+    threading.Thread(target=watch, daemon=True, name="hsea-parent-watchdog").start()
+
+
+def _child(conn, parent: int, params, cache_root: str, enabled: bool, chain: list[str],
+           keys: dict) -> None:
+    """Entry of a forked child: run ``chain``, send (written, rejected, error) to the parent.
 
     Errors are not raised here: the parent then runs the stage itself and reports the error
-    with its full message.
+    with its full message.  SIGINT is ignored (the parent decides and kills its children);
+    SIGTERM kills at once.
     """
+    _die_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     cache = Cache(Path(cache_root), enabled=enabled)
     from .progress import Progress
 
     ctx = Context(params, cache, Progress(quiet=True))
     ctx._keys.update(keys)  # the parent's keys, so both agree even if a file changes meanwhile
+    err = ""
     try:
         for name in chain:
             ctx.analysis(name)
     except BaseException as exc:  # noqa: BLE001 - reported by the parent's own run
-        return cache.written, f"{type(exc).__name__}: {exc}"
-    return cache.written, ""
+        err = f"{type(exc).__name__}: {exc}"
+    conn.send((cache.written, cache.rejected, err))
+    conn.close()
 
 
 def prefetch(ctx: Context, jobs: int) -> None:
-    """Compute the missing stages in up to ``jobs`` child processes (fork), filling the cache.
+    """Compute the missing stages in up to ``jobs`` forked child processes, filling the cache.
 
+    At least one child runs even with ``jobs=1``: the numeric work then never blocks the
+    main process, which stays able to act on a signal within a fraction of a second.
     Afterwards :meth:`Context.analysis` finds every stage in the cache (or, if a child
-    failed, recomputes that stage and raises its error).  With ``jobs <= 1`` or fewer than
-    two independent chains of stages to compute, nothing happens.
+    failed, recomputes that stage and raises its error).  On any exception here (Ctrl-C,
+    SIGTERM turned into an exception by the caller) the children are killed, their
+    half-written cache files removed, and the exception re-raised.  Without ``fork``
+    (not POSIX) nothing happens and the stages run in this process.
     """
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from multiprocessing.connection import wait
 
     todo = ctx.missing()
+    if not todo or "fork" not in mp.get_all_start_methods():
+        return
     # longest first (typical costs on the paper's parameters: validation >> simulation + lmi
     # > frequency > ledger), so the long chain never starts last
     chains = sorted(_chains(todo), key=lambda c: min(_COST_ORDER.index(n) if n in _COST_ORDER
                                                     else len(_COST_ORDER) for n in c))
-    if jobs <= 1 or len(chains) < 2 or "fork" not in mp.get_all_start_methods():
-        return
-    n = min(jobs, len(chains))
+    n = max(1, min(jobs, len(chains)))
+    fork = mp.get_context("fork")
     bars = {name: ctx.progress.start(f"analysis: {name} (worker)") for name in todo}
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("fork"))
+    running: dict = {}  # connection -> (process, chain)
+    pending = list(chains)
+    me = os.getpid()
     try:
-        futures = {pool.submit(_worker, ctx.params, str(ctx.cache.root), ctx.cache.enabled,
-                               chain, dict(ctx._keys)): chain for chain in chains}
-        for fut in as_completed(futures):
-            written, err = fut.result()
-            ctx.cache.trust(written)
-            for name in futures[fut]:
-                bars[name].done(f"failed ({err[:60]}), rerun here" if err
-                                else f"computed in one of {n} processes")
+        while pending or running:
+            while pending and len(running) < n:
+                chain = pending.pop(0)
+                recv, send = fork.Pipe(duplex=False)
+                proc = fork.Process(target=_child, name=f"hsea-{'+'.join(chain)}",
+                                    args=(send, me, ctx.params, str(ctx.cache.root),
+                                          ctx.cache.enabled, chain, dict(ctx._keys)))
+                proc.start()
+                send.close()
+                running[recv] = (proc, chain)
+            for conn in wait(list(running), timeout=1.0):
+                proc, chain = running.pop(conn)
+                try:
+                    written, rejected, err = conn.recv()
+                except (EOFError, OSError):
+                    written, rejected, err = [], [], "the worker process died"
+                conn.close()
+                proc.join()
+                ctx.cache.trust(written)
+                ctx.cache.rejected += [r for r in rejected if r not in ctx.cache.rejected]
+                for name in chain:
+                    bars[name].done(f"failed ({err[:60]}), rerun here" if err
+                                    else f"computed in one of {n} processes")
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        if running:
+            procs = [p for p, _ in running.values()]
+            for p in procs:
+                p.kill()
+            for p in procs:
+                p.join()
+            ctx.cache.clean_temp({p.pid for p in procs})
+            for conn in running:
+                conn.close()

@@ -1,0 +1,427 @@
+"""Putting the three report files in place together, and the output faults found on the way.
+
+:class:`Staging` checks ``--out`` before any computing (a path through a file, a
+pseudo-filesystem such as /proc or /sys, a read-only or full filesystem: :class:`OutputError`),
+gives the build a temporary folder, and publishes the finished set:
+
+* **swap** (the usual case): the temporary folder ``.<name>.tmp-<pid>-*`` beside ``--out``
+  takes ``--out``'s place in one ``renameat2(RENAME_EXCHANGE)`` (Linux), or in two renames
+  with roll-back when the exchange is not available; the old folder is then removed — only
+  the files this tool wrote; anything else that appeared in it is moved back.
+* **in place under a manifest** when ``--out`` cannot be renamed (a mount point, a parent
+  folder that is not writable, or files in ``--out`` that the tool did not write): the
+  manifest ``.hsea-report.json`` in ``--out`` first says ``replacing`` with the sha256 of the
+  new files, then each file is replaced, then it says ``complete``.  A run that dies in
+  between leaves a set that the next run detects and completes from the dead run's staging
+  folder (or, when that is gone, reports and replaces).
+
+Temporary folders of dead runs (their PID in the name, no longer alive) are removed by the
+next run; a folder ``.<name>.old-<pid>-*`` left by a run killed between its two renames is
+renamed back first when ``--out`` is missing.
+"""
+
+from __future__ import annotations
+
+import errno
+import hashlib
+import json
+import os
+import re
+import shutil
+import stat
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from .cache import pid_alive
+from .stages import ReportError
+
+__all__ = ["MANIFEST", "OUTPUT_FILES", "OutputError", "Staging", "exchange", "fs_type",
+           "read_manifest"]
+
+OUTPUT_FILES = ("report.html", "report.pdf", "summary.json")
+MANIFEST = ".hsea-report.json"
+TOOL_FILES = frozenset((*OUTPUT_FILES, MANIFEST))
+MIN_FREE_BYTES = 8 << 20  # a full report is ~7.5 MB; checked before computing
+PSEUDO_FS = frozenset({"proc", "sysfs", "cgroup", "cgroup2", "devpts", "debugfs", "tracefs",
+                       "securityfs", "pstore", "bpf", "configfs", "fusectl", "mqueue",
+                       "efivarfs", "binfmt_misc", "devtmpfs", "autofs", "nsfs"})
+_STAGE_PREFIX = ".hsea-stage-"
+
+
+class OutputError(ReportError):
+    """``--out`` cannot take the report; the message names the path and the reason."""
+
+
+def _fault(path: Path, exc: OSError, doing: str) -> OutputError:
+    reason = exc.strerror or str(exc)
+    hint = {errno.ENOSPC: "the filesystem is full", errno.EDQUOT: "the disk quota is used up",
+            errno.EROFS: "the filesystem is read-only",
+            errno.ENOTDIR: "a part of the path is a file, not a folder",
+            errno.EACCES: "permission denied", errno.EPERM: "operation not permitted"}.get(
+                exc.errno, reason)
+    where = exc.filename or path
+    return OutputError(f"cannot {doing} {where}: {hint} ({reason}); the previous report "
+                       f"(if any) was left unchanged")
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def fs_type(path: Path) -> str | None:
+    """Filesystem type of the mount holding ``path`` (from /proc/self/mountinfo; Linux)."""
+    try:
+        lines = Path("/proc/self/mountinfo").read_text().splitlines()
+    except OSError:
+        return None
+    best, kind = -1, None
+    p = str(path)
+    for line in lines:
+        left, _, right = line.partition(" - ")
+        fields = left.split()
+        if len(fields) < 5 or not right:
+            continue
+        mnt = re.sub(r"\\([0-7]{3})", lambda m: chr(int(m.group(1), 8)), fields[4])
+        if (p == mnt or p.startswith(mnt.rstrip("/") + "/")) and len(mnt) > best:
+            best, kind = len(mnt), right.split()[0]
+    return kind
+
+
+def exchange(a: Path, b: Path) -> bool:
+    """Swap the paths ``a`` and ``b`` atomically (Linux ``renameat2``); False if unsupported.
+
+    Raises
+    ------
+    OSError
+        When the kernel supports the call but the exchange fails (e.g. EXDEV, EBUSY).
+    """
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(a), None, str(b))
+
+
+def _sha256(path: Path) -> str | None:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def read_manifest(out_dir: Path) -> dict | None:
+    """The manifest of ``out_dir`` (None when absent or unreadable)."""
+    try:
+        data = json.loads((Path(out_dir) / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+class Staging:
+    """The temporary folder of one build and the checks and moves around it."""
+
+    def __init__(self, out_dir, quiet: bool = False):
+        self.requested = Path(out_dir)
+        self.out = Path(os.path.abspath(out_dir))
+        try:
+            self.out = self.out.resolve()  # a symlinked --out: work where it points
+        except (OSError, RuntimeError) as exc:
+            raise OutputError(f"--out {out_dir} cannot be resolved ({exc})") from exc
+        self.quiet = quiet
+        self.path: Path | None = None
+        self.inplace = False
+        self.notes: list[str] = []
+        self._keep = False
+        kind = fs_type(self.out)
+        if kind in PSEUDO_FS:
+            raise OutputError(f"--out {out_dir} is on the {kind} pseudo-filesystem, which "
+                              f"cannot hold files; choose a folder on a disk")
+        if self.out.exists() and not self.out.is_dir():
+            raise OutputError(f"--out {out_dir} exists and is not a folder")
+        try:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise _fault(self.out.parent, exc, "create the folder") from exc
+
+    # ------------------------------------------------------------------ before the build
+    def _say(self, text: str) -> None:
+        self.notes.append(text)
+        if not self.quiet:
+            import sys
+
+            print(f"hsea-report: {text}", file=sys.stderr, flush=True)
+
+    def recover(self) -> None:
+        """Undo what dead runs left: a missing --out, a half-replaced set, temp folders."""
+        parent, name = self.out.parent, self.out.name
+        pat = re.compile(rf"^\.{re.escape(name)}\.(tmp|old)-(\d+)-")
+        try:
+            entries = sorted(os.listdir(parent))
+        except OSError:
+            entries = []
+        for entry in entries:
+            m = pat.match(entry)
+            if not m or pid_alive(int(m.group(2))):
+                continue
+            path = parent / entry
+            if m.group(1) == "old" and not self.out.exists():
+                try:
+                    os.rename(path, self.out)
+                    self._say(f"restored {self.out} from {entry} (a run killed while "
+                              f"swapping folders)")
+                    continue
+                except OSError:
+                    pass
+            if m.group(1) == "tmp" and self._repair_from(path):
+                pass
+            shutil.rmtree(path, ignore_errors=True)
+        self._repair_from(None)
+        try:
+            inner = os.listdir(self.out) if self.out.is_dir() else []
+        except OSError:
+            inner = []
+        for entry in inner:
+            m = re.match(rf"^{re.escape(_STAGE_PREFIX)}(\d+)-", entry)
+            if m and not pid_alive(int(m.group(1))):
+                shutil.rmtree(self.out / entry, ignore_errors=True)
+
+    def _repair_from(self, candidate: Path | None) -> bool:
+        """Complete a set the manifest says is being replaced by a dead run."""
+        man = read_manifest(self.out)
+        if not man or man.get("state") != "replacing" or pid_alive(int(man.get("pid", 0))):
+            return False
+        stage = Path(man.get("stage", ""))
+        if candidate is not None and candidate != stage:
+            return False
+        files = man.get("files", {})
+        missing = []
+        for fname, digest in files.items():
+            if fname not in OUTPUT_FILES or _sha256(self.out / fname) == digest:
+                continue
+            src = stage / fname
+            if stage.name and _sha256(src) == digest:
+                try:
+                    self._move(src, self.out / fname)
+                    continue
+                except OSError:
+                    pass
+            missing.append(fname)
+        if missing:
+            self._say(f"the report files in {self.out} are a mixed set from an interrupted "
+                      f"run (not from build {man.get('build_id')}: {', '.join(missing)}); "
+                      f"this run replaces them")
+            return False
+        man["state"] = "complete"
+        self._write_manifest(man, self.out)
+        self._say(f"completed the report set in {self.out} left half-replaced by an "
+                  f"interrupted run (build {man.get('build_id')})")
+        return True
+
+    def create(self) -> Path:
+        """Make the temporary folder (beside --out, or inside it when it is a mount point).
+
+        Raises
+        ------
+        OutputError
+            When neither place is writable, or the filesystem has less than
+            :data:`MIN_FREE_BYTES` (or 1.25 times the current report) free.
+        """
+        self.recover()
+        out, parent = self.out, self.out.parent
+        self.inplace = out.is_dir() and os.path.ismount(out)
+        try:
+            if self.inplace:
+                self.path = Path(tempfile.mkdtemp(dir=out, prefix=f"{_STAGE_PREFIX}{os.getpid()}-"))
+            else:
+                self.path = Path(tempfile.mkdtemp(
+                    dir=parent, prefix=f".{out.name}.tmp-{os.getpid()}-"))
+        except OSError as exc:
+            if self.inplace or not out.is_dir():
+                raise _fault(out if self.inplace else parent, exc,
+                             "write the report into") from exc
+            try:  # a read-only parent but a writable --out: replace inside it
+                self.path = Path(tempfile.mkdtemp(
+                    dir=out, prefix=f"{_STAGE_PREFIX}{os.getpid()}-"))
+                self.inplace = True
+            except OSError:
+                raise _fault(parent, exc, "write the report into") from exc
+        if not self.inplace:  # the new folder gets the old one's mode (mkdtemp made it 0700)
+            mode = (stat.S_IMODE(out.stat().st_mode) if out.is_dir()
+                    else 0o777 & ~_umask())
+            os.chmod(self.path, mode | 0o700)
+        old = sum((out / n).stat().st_size for n in OUTPUT_FILES if (out / n).is_file())
+        need = max(MIN_FREE_BYTES, int(1.25 * old))
+        st = os.statvfs(self.path)
+        free = st.f_bavail * st.f_frsize
+        if free < need:
+            self.discard()
+            raise OutputError(
+                f"cannot write the report into {self.requested}: only {free / 1e6:.2f} MB free "
+                f"on its filesystem, the report needs about {need / 1e6:.1f} MB; the previous "
+                f"report (if any) was left unchanged")
+        return self.path
+
+    def scratch(self, name: str) -> Path:
+        """A folder for intermediate files inside the staging folder (remove it when done)."""
+        path = self.path / f".{name}"
+        path.mkdir()
+        return path
+
+    @contextmanager
+    def writing(self):
+        """Turn an OSError from writing the staging folder (ENOSPC, EROFS, ...) into OutputError."""
+        try:
+            yield
+        except OSError as exc:
+            fname = str(exc.filename or "")
+            ours = self.path is not None and fname.startswith(str(self.path))
+            if ours or exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS):
+                raise _fault(self.path or self.out, exc, "write") from exc
+            raise
+
+    # ------------------------------------------------------------------ publishing
+    def _move(self, src: Path, dst: Path) -> None:
+        try:
+            os.replace(src, dst)
+        except OSError as exc:
+            if exc.errno != errno.EXDEV:
+                raise
+            fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.tmp-{os.getpid()}-")
+            try:
+                with os.fdopen(fd, "wb") as fh, open(src, "rb") as fin:
+                    shutil.copyfileobj(fin, fh)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+                os.replace(tmp, dst)
+            except BaseException:
+                if os.path.lexists(tmp):
+                    os.unlink(tmp)
+                raise
+            os.unlink(src)
+
+    def _write_manifest(self, man: dict, folder: Path) -> None:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{MANIFEST}.tmp-{os.getpid()}-")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                json.dump(man, fh, indent=1, sort_keys=True)
+                fh.write("\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, folder / MANIFEST)
+        except BaseException:
+            if os.path.lexists(tmp):
+                os.unlink(tmp)
+            raise
+
+    def publish(self, build_id: str) -> None:
+        """Put the staged files in place together (see the module docstring)."""
+        files = {n: _sha256(self.path / n) for n in OUTPUT_FILES}
+        man = {"build_id": build_id, "files": files, "pid": os.getpid(),
+               "stage": str(self.path), "state": "complete",
+               "written_by": "hsea_analysis (only the files listed here)"}
+        try:
+            if not self.inplace:
+                self._write_manifest(man, self.path)
+                if self._swap():
+                    return
+            self._replace_inside(man)
+        except OSError as exc:
+            raise _fault(self.out, exc, "put the new report in place in") from exc
+
+    def _foreign(self) -> list[str]:
+        try:
+            return sorted(n for n in os.listdir(self.out) if n not in TOOL_FILES)
+        except FileNotFoundError:
+            return []
+
+    def _swap(self) -> bool:
+        """The folder swap; False when --out must be replaced inside instead."""
+        out = self.out
+        if not out.exists():
+            try:
+                os.rename(self.path, out)
+                self.path = None
+                return True
+            except OSError as exc:
+                if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                    raise
+        if self._foreign():
+            return False
+        try:
+            swapped = exchange(self.path, out)
+        except OSError as exc:
+            if exc.errno in (errno.EXDEV, errno.EBUSY):
+                return False
+            raise
+        if swapped:
+            old = self.path
+        else:
+            old = out.parent / f".{out.name}.old-{os.getpid()}-{os.urandom(4).hex()}"
+            try:
+                os.rename(out, old)
+            except OSError as exc:
+                if exc.errno in (errno.EXDEV, errno.EBUSY):
+                    return False
+                raise
+            try:
+                os.rename(self.path, out)
+            except BaseException:
+                os.rename(old, out)  # roll back: the old complete set stays
+                raise
+        self.path = None
+        self._drop_old(old)
+        return True
+
+    def _drop_old(self, old: Path) -> None:
+        """Remove the tool's files of the swapped-out folder; move anything else back."""
+        for n in TOOL_FILES:
+            try:
+                os.unlink(old / n)
+            except OSError:
+                pass
+        try:
+            os.rmdir(old)
+            return
+        except OSError:
+            pass
+        for n in os.listdir(old):  # appeared during the swap: the user's, keep it
+            if not (self.out / n).exists():
+                os.rename(old / n, self.out / n)
+        try:
+            os.rmdir(old)
+        except OSError:
+            self._say(f"files that appeared in {self.out} during the swap were kept in {old}")
+
+    def _replace_inside(self, man: dict) -> None:
+        man = dict(man, state="replacing")
+        self._write_manifest(man, self.out)
+        done = []
+        try:
+            for n in OUTPUT_FILES:
+                self._move(self.path / n, self.out / n)
+                done.append(n)
+        except OSError:
+            self._keep = True  # the next run completes the set from this folder
+            raise
+        man["state"] = "complete"
+        self._write_manifest(man, self.out)
+
+    def discard(self) -> None:
+        """Remove the staging folder (kept when an in-place replacement stopped halfway)."""
+        if self.path is not None and not self._keep:
+            shutil.rmtree(self.path, ignore_errors=True)
+            self.path = None
