@@ -151,6 +151,12 @@ class Staging:
                               f"cannot hold files; choose a folder on a disk")
         if self.out.exists() and not self.out.is_dir():
             raise OutputError(f"--out {out_dir} exists and is not a folder")
+        above = self.out.parent
+        while not os.path.lexists(above) and above != above.parent:
+            above = above.parent
+        if not above.is_dir():
+            raise OutputError(f"--out {out_dir}: a part of the path is a file, not a folder "
+                              f"({above})")
         try:
             self.out.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:

@@ -1,0 +1,330 @@
+"""Output faults and the publishing of the three files (issue 17, issue 10 item 3).
+
+Builds here run the ledger only (the other analyses are made 'not part of this version'),
+so each takes seconds.  Read-only and full filesystems are real tmpfs mounts (the tests
+skip, saying why, where mounting is not permitted).  The user's config and cache folders
+point into a temporary folder.
+"""
+
+from __future__ import annotations
+
+import errno
+import io
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import hsea_analysis.report as rep
+import hsea_analysis.report.cache as cache_mod
+from hsea_analysis.cli import main
+from hsea_analysis.params import parse_params
+from hsea_analysis.report import (
+    OUTPUT_FILES,
+    OutputError,
+    ReportError,
+    build_report,
+    publish,
+    stages,
+)
+
+PAPER_TOML = (Path(__file__).parents[1] / "hsea_analysis" / "paper.toml").read_text()
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory):
+    """Private config/cache folders and a ledger-only report, for the whole module."""
+    base = tmp_path_factory.mktemp("faults-env")
+    with pytest.MonkeyPatch.context() as m:
+        m.setenv("XDG_CONFIG_HOME", str(base / "config"))
+        m.setenv("XDG_CACHE_HOME", str(base / "xdg-cache"))
+        m.setenv("HSEA_CACHE_DIR", str(base / "cache"))
+        m.setattr(cache_mod, "_KEYS", {})
+        for name in stages.ANALYSES:
+            if name != "ledger":
+                m.setitem(stages.ANALYSES, name, stages._Analysis(
+                    name, f"hsea_analysis._absent_{name}_for_test", "analyse", ""))
+        yield base
+
+
+def _params(title: str):
+    return parse_params(PAPER_TOML.replace("title = ", f'title = "{title}" #', 1))
+
+
+def _ids(out: Path) -> dict:
+    """The build id each of the three files carries."""
+    from pypdf import PdfReader
+
+    summary = json.loads((out / "summary.json").read_text())
+    html = (out / "report.html").read_text()
+    pdf = PdfReader(io.BytesIO((out / "report.pdf").read_bytes()))
+    text = pdf.pages[0].extract_text()
+    import re
+
+    hid = re.search(r"build ([0-9a-f]{16})", html)
+    pid = re.search(r"build ([0-9a-f]{16})", text)
+    return {"summary.json": summary["report"]["build_id"],
+            "report.html": hid.group(1) if hid else None,
+            "report.pdf": pid.group(1) if pid else None}
+
+
+def _consistent(out: Path) -> str:
+    ids = _ids(out)
+    assert len(set(ids.values())) == 1, ids
+    return ids["summary.json"]
+
+
+def _snapshot(out: Path) -> dict:
+    return {p.name: p.read_bytes() for p in sorted(out.iterdir()) if p.is_file()}
+
+
+def _leftovers(folder: Path) -> list[str]:
+    return [p.name for p in folder.iterdir() if ".tmp-" in p.name or ".old-" in p.name
+            or p.name.startswith(".hsea-stage-")]
+
+
+def _mount_tmpfs(where: Path, size: str) -> None:
+    where.mkdir(parents=True, exist_ok=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
+                       capture_output=True, text=True, check=False)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.strip() or r.returncode})")
+
+
+def _umount(where: Path) -> None:
+    subprocess.run(["umount", "-l", str(where)], check=False)
+
+
+@pytest.fixture
+def no_compute(monkeypatch):
+    """Fail the test if the analyses start (a fault must be found before computing)."""
+    def boom(*a, **k):
+        raise AssertionError("the analyses ran although the output fault is known up front")
+
+    monkeypatch.setattr(rep, "prefetch", boom)
+    monkeypatch.setattr(rep, "build_sections", boom)
+
+
+# ----------------------------------------------------------------------------- publishing
+
+
+def test_build_id_in_all_three_and_swap(env, tmp_path):
+    out = tmp_path / "out"
+    build_report(_params("A"), out, quiet=True)
+    a = _consistent(out)
+    build_report(_params("B"), out, quiet=True)
+    b = _consistent(out)
+    assert a != b and _leftovers(tmp_path) == []
+    man = publish.read_manifest(out)
+    assert man["state"] == "complete" and man["build_id"] == b
+    assert sorted(os.listdir(out)) == sorted((*OUTPUT_FILES, publish.MANIFEST))
+
+
+def test_two_rename_swap_failing_halfway_keeps_old_set(env, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    build_report(_params("A"), out, quiet=True)
+    a, before = _consistent(out), _snapshot(out)
+    monkeypatch.setattr(publish, "exchange", lambda x, y: False)  # the two-rename dance
+    real, calls = os.rename, []
+
+    def flaky(src, dst, *args, **kw):
+        calls.append((src, dst))
+        if len(calls) == 2:
+            raise OSError(errno.EIO, "Input/output error (injected)", str(src))
+        return real(src, dst, *args, **kw)
+
+    monkeypatch.setattr(publish.os, "rename", flaky)
+    with pytest.raises(OutputError, match="injected"):
+        build_report(_params("B"), out, quiet=True)
+    assert len(calls) == 3  # out -> .old, (new -> out fails), .old -> out
+    assert _snapshot(out) == before and _consistent(out) == a
+    assert _leftovers(tmp_path) == []
+    monkeypatch.setattr(publish.os, "rename", real)
+    build_report(_params("B"), out, quiet=True)
+    assert _consistent(out) != a and _leftovers(tmp_path) == []
+
+
+def test_user_files_survive_and_inplace_failure_is_repaired(env, tmp_path, monkeypatch):
+    """A notes.txt in --out: replaced in place under the manifest, never deleted.  A failure
+    after the first file leaves a set the manifest marks; the next run completes it."""
+    out = tmp_path / "out"
+    build_report(_params("A"), out, quiet=True)
+    a = _consistent(out)
+    (out / "notes.txt").write_text("mine")
+    real, calls = os.replace, []
+
+    def flaky(src, dst, *args, **kw):
+        calls.append(Path(dst).name)
+        if Path(dst).name == "report.pdf":
+            raise OSError(errno.EIO, "Input/output error (injected)", str(dst))
+        return real(src, dst, *args, **kw)
+
+    monkeypatch.setattr(publish.os, "replace", flaky)
+    with pytest.raises(OutputError, match="injected"):
+        build_report(_params("B"), out, quiet=True)
+    monkeypatch.setattr(publish.os, "replace", real)
+    ids = _ids(out)
+    assert ids["summary.json"] == a and ids["report.html"] != a  # mixed, and it shows:
+    man = publish.read_manifest(out)
+    assert man["state"] == "replacing" and man["build_id"] == ids["report.html"]
+    assert (out / "notes.txt").read_text() == "mine"
+    # the next run (its owner is now dead) completes the set from the kept staging folder
+    monkeypatch.setattr(publish, "pid_alive", lambda pid: pid != os.getpid())
+    st = publish.Staging(out, quiet=True)
+    st.create()
+    st.discard()
+    assert _consistent(out) == man["build_id"] and publish.read_manifest(out)["state"] == "complete"
+    assert any("completed the report set" in n for n in st.notes)
+    assert _leftovers(tmp_path) == [] and (out / "notes.txt").read_text() == "mine"
+
+
+def test_dead_runs_are_cleaned_and_a_lost_folder_restored(env, tmp_path):
+    out = tmp_path / "out"
+    build_report(_params("A"), out, quiet=True)
+    a, before = _consistent(out), _snapshot(out)
+    dead_tmp = tmp_path / ".out.tmp-999999999-abc"
+    dead_tmp.mkdir()
+    (dead_tmp / "report.html").write_text("half")
+    live_tmp = tmp_path / ".out.tmp-1-abc"  # pid 1 is alive: not ours to remove
+    live_tmp.mkdir()
+    publish.Staging(out, quiet=True).recover()
+    assert not dead_tmp.exists() and live_tmp.exists()
+    live_tmp.rmdir()
+    # killed between the two renames: --out missing, the old set under .out.old-<pid>-*
+    os.rename(out, tmp_path / ".out.old-999999999-xyz")
+    st = publish.Staging(out, quiet=True)
+    st.recover()
+    assert _snapshot(out) == before and _consistent(out) == a and _leftovers(tmp_path) == []
+
+
+# ----------------------------------------------------------------------------- faults
+
+
+def test_out_under_a_file_and_pseudo_fs(env, tmp_path, capsys, no_compute):
+    (tmp_path / "file").write_text("x")
+    cases = [(tmp_path / "file" / "out", "a part of the path is a file"),
+             (tmp_path / "file", "exists and is not a folder"),
+             (Path("/proc/hsea_out"), "pseudo-filesystem"),
+             (Path("/sys/kernel/hsea_out"), "pseudo-filesystem")]
+    for out, why in cases:
+        if why == "pseudo-filesystem" and publish.fs_type(out) not in publish.PSEUDO_FS:
+            continue  # not Linux, or /proc not mounted
+        assert main(["--out", str(out), "--quiet"]) == 2, out
+        err = capsys.readouterr().err
+        assert why in err and "Traceback" not in err, err
+
+
+def test_read_only_out_and_parent(env, tmp_path, capsys, no_compute):
+    mnt = tmp_path / "ro"
+    _mount_tmpfs(mnt, "4m")
+    try:
+        (mnt / "out").mkdir()
+        for n in OUTPUT_FILES:
+            (mnt / "out" / n).write_text(f"old {n}")
+        subprocess.run(["mount", "-o", "remount,ro", str(mnt)], check=True)
+        before = _snapshot(mnt / "out")
+        for out in (mnt / "out", mnt / "new" / "out"):
+            assert main(["--out", str(out), "--quiet"]) == 2
+            err = capsys.readouterr().err
+            assert "read-only" in err and str(mnt) in err and "Traceback" not in err, err
+        assert _snapshot(mnt / "out") == before
+    finally:
+        _umount(mnt)
+
+
+def test_full_disk_up_front(env, tmp_path, capsys, no_compute):
+    mnt = tmp_path / "small"
+    _mount_tmpfs(mnt, "64k")
+    try:
+        assert main(["--out", str(mnt / "out"), "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert "MB free" in err and "Traceback" not in err, err
+        assert os.listdir(mnt) == []
+    finally:
+        _umount(mnt)
+
+
+def test_full_disk_while_writing_keeps_old_report(env, tmp_path, capsys, monkeypatch):
+    """The free-space estimate passes (set to 0) but the disk fills while writing: exit 2,
+    the previous report byte-identical, no temporary file left on the small filesystem."""
+    mnt = tmp_path / "small"
+    _mount_tmpfs(mnt, "256k")
+    try:
+        out = mnt / "out"
+        out.mkdir()
+        for n in OUTPUT_FILES:
+            (out / n).write_text(f"old {n}")
+        before = _snapshot(out)
+        monkeypatch.setattr(publish, "MIN_FREE_BYTES", 0)
+        assert main(["--out", str(out), "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert "the filesystem is full" in err and "Traceback" not in err, err
+        assert _snapshot(out) == before and sorted(os.listdir(mnt)) == ["out"]
+    finally:
+        _umount(mnt)
+
+
+def test_out_is_a_mount_point(env, tmp_path):
+    """--out on another filesystem than its parent: replaced inside under the manifest."""
+    out = tmp_path / "parent" / "out"
+    _mount_tmpfs(out, "64m")
+    try:
+        (out / "notes.txt").write_text("mine")
+        build_report(_params("A"), out, quiet=True)
+        a = _consistent(out)
+        build_report(_params("B"), out, quiet=True)
+        assert _consistent(out) != a and publish.read_manifest(out)["state"] == "complete"
+        assert (out / "notes.txt").read_text() == "mine"
+        assert _leftovers(out) == [] and _leftovers(out.parent) == []
+    finally:
+        _umount(out)
+
+
+def test_check_json_folder_and_symlink_loop_params(env, tmp_path, capsys, monkeypatch):
+    from hsea_analysis import ledger
+
+    monkeypatch.setattr(ledger, "run_checks", lambda p: pytest.fail("checks ran"))
+    assert main(["check", "--json", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "is a folder" in err and str(tmp_path) in err and "Traceback" not in err
+    loop = tmp_path / "loop.toml"
+    loop.symlink_to(tmp_path / "loop2.toml")
+    (tmp_path / "loop2.toml").symlink_to(loop)
+    for argv in (["--params", str(loop), "--quiet", "--out", str(tmp_path / "o")],
+                 ["params", "--params", str(loop)], ["check", "--params", str(loop)]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert "loop.toml" in err and "Traceback" not in err, err
+
+
+# ----------------------------------------------------------------------------- issue 10.3
+
+
+def test_schema_machinery_failure_is_not_a_schema_mismatch(monkeypatch):
+    summary = {"report": {}}
+    monkeypatch.setitem(sys.modules, "jsonschema", None)  # import jsonschema -> ImportError
+    with pytest.raises(ReportError) as exc:
+        rep._validated(summary)
+    msg = str(exc.value)
+    assert "jsonschema" in msg and "importing" in msg and "does not match" not in msg
+    monkeypatch.delitem(sys.modules, "jsonschema")
+    from hsea_analysis.report import jsonout
+
+    def broken():
+        raise KeyError("synthetic bug")
+
+    monkeypatch.setattr(jsonout, "load_schema", broken)
+    with pytest.raises(ReportError) as exc:
+        rep._validated(summary)
+    msg = str(exc.value)
+    assert "KeyError" in msg and "internal error" in msg and "does not match" not in msg
+
+
+def test_schema_violation_names_the_json_path():
+    with pytest.raises(ReportError, match=r"does not match .*schema.json at '/reproducibility':"
+                                          r" 'package_version' is a required property"):
+        rep._validated({"parameters": {"plant": {"K_s": 1.0}}, "checks": [],
+                        "reproducibility": {}, "report": {"title": "t", "sections": []}})
