@@ -379,12 +379,17 @@ def batch(ctrl, Ps, X0s, dt, n, substeps, continuous, M, S, FAIL):
 
 
 
-@njit(cache=True, fastmath=True, error_model="numpy", boundscheck=False)
+@njit(cache=True, error_model="numpy", boundscheck=False)
 def _soa_rk4(xs, w, ke, da, dm, de, c, h):
     """One classical RK4 step of the plant (8), derived hydraulics, for all runs at once.
 
     Scalar eq. (8) as in :func:`_f5` with the four stages fused in one loop over the runs (the
     stage values stay in registers; the loop vectorises across runs).
+
+    Compiled without ``fastmath``: with it, the rounding depended on how LLVM had optimised the
+    inlined copy, which differs between a kernel compiled in this process and one loaded from
+    numba's disk cache (the first run after installing gave other results, up to 1e-4
+    relative, than every later run).  IEEE arithmetic gives the same bits on either path.
     """
     iml, imc, Bc, Ks, Be, xe, VA0, a1, VB0, a2, ca1, ca2, cb1, cb2, cf = (
         c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13],
