@@ -1607,7 +1607,10 @@ def numeric_full_order(params: Params, controller: str, K_e: float, B_e: float,
     X = np.zeros(5 + NC)
     X[:5] = (x1, x1 + F_op / Ks, 0.0, 0.0, F_op)
     if controller == "C2":
-        X[5 + 2] = w_op / (params.pid_position.sign * params.pid_position.ki)
+        from .linearize import pid_integral_state
+
+        X[5 + 2] = pid_integral_state(w_op, params.pid_position.ki,
+                                      params.pid_position.sign)
     X[5 + 3], X[5 + 4] = K_e, B_e
     r = np.array([F_op, 0.0, 0.0, 0.0])
     fe = np.empty(2)

@@ -22,7 +22,8 @@ from . import _linearize_generated as _g
 from .controllers._layout import idx, pack
 from .params import Params
 
-__all__ = ["LinearLoop", "full_order_loop", "operating_point", "sampled_loop_eigenvalues"]
+__all__ = ["LinearLoop", "full_order_loop", "operating_point", "pid_integral_state",
+           "sampled_loop_eigenvalues"]
 
 OUTPUT_NAMES = ("F_s", "E")
 
@@ -151,9 +152,31 @@ def operating_point(params: Params, controller: str = "C1", *, F_op: float | Non
     w_op = -phi * F / alpha
     X = [x1, x2, 0.0, 0.0, F, 0.0, 0.0]
     if controller == "C2":
-        pid = params.pid_position
-        X.append(w_op / (pid.sign * pid.ki))
+        X.append(pid_integral_state(w_op, params.pid_position.ki, params.pid_position.sign))
     return np.array(X), w_op, x_e
+
+
+def pid_integral_state(w_op: float, ki: float, sign: float) -> float:
+    """Integral state of the position PID (37) that holds the pump speed ``w_op`` [rad/s].
+
+    At an equilibrium the position error is zero, so the integral term alone supplies
+    ``w_op``: ``sign ki integ = w_op`` (``ki``, ``sign``: ``pid_position.ki``, ``.sign``).
+
+    Raises
+    ------
+    ValueError
+        When ``pid_position.ki = 0`` and ``w_op != 0`` (leakage ``L_p > 0``): without integral
+        action no equilibrium exists at this force (the PID needs a position error to supply
+        ``w_op``, and that error makes the integral state ramp).
+    """
+    if ki == 0.0:
+        if w_op == 0.0:
+            return 0.0
+        raise ValueError(f"pid_position.ki = 0: no equilibrium of C2 at this force, the integral "
+                         f"term cannot supply the leakage pump speed w_op = {w_op:.4g} rad/s "
+                         f"(the position error that would supply it makes the integral state "
+                         f"ramp)")
+    return w_op / (sign * ki)
 
 
 def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | None = None,

@@ -183,10 +183,12 @@ def _estimates(an, mode):
     env = an.params.environment
     r = an.runs[(mode, "adaptive", "C1")]
     Kf, Bf = _m(r, "K_e_hat_final"), _m(r, "B_e_hat_final")
-    dK = abs(Kf - env.K_e) / env.K_e
-    dB = abs(Bf - env.B_e) / env.B_e
-    ok = (not r.failed) and dK < _TOL_EST and dB < _TOL_EST
     ad = an.params.adaptation
+    dK = abs(Kf - env.K_e) / env.K_e
+    # relative to the actual B_e; for B_e = 0, to the initial error |B_e_hat0 - 0|
+    B_ref = abs(env.B_e) if env.B_e != 0.0 else abs(ad.B_e_hat0)
+    dB = abs(Bf - env.B_e) / B_ref if B_ref > 0.0 else (0.0 if Bf == env.B_e else math.inf)
+    ok = (not r.failed) and dK < _TOL_EST and dB < _TOL_EST
     # excitation actually present at the end of the run: the rate of the K_e_hat error mode is
     # gain_K * phi_1^2; phi_2 = xdot_load ~ 0 once the ramp is over, so B_e_hat is not excited
     last = r.t >= r.t[-1] - 1.0
@@ -199,9 +201,12 @@ def _estimates(an, mode):
     else:
         ev = (f"[{_mode_label(mode, an)}] after {r.t[-1]:.3g} s: K_e_hat = {Kf:.5g} N/m "
               f"({100 * dK:.3g} % off {env.K_e:.4g}), B_e_hat = {Bf:.4g} N s/m "
-              f"({100 * dB:.3g} % off {env.B_e:.4g}), "
+              f"({100 * dB:.3g} % off {env.B_e:.4g}"
+              + (f", relative to |B_e_hat0| = {B_ref:.4g} as B_e = 0" if env.B_e == 0.0 else "")
+              + "), "
               f"from ({ad.K_e_hat0:.4g}, {ad.B_e_hat0:.4g}); excitation over the last second: "
-              f"gain_K*mean(phi1^2) = {rate_K:.3g} 1/s (time constant {1 / rate_K:.3g} s), "
+              f"gain_K*mean(phi1^2) = {rate_K:.3g} 1/s (time constant "
+              f"{1 / rate_K if rate_K else math.inf:.3g} s), "
               f"gain_B*mean(phi2^2) = {rate_B:.3g} 1/s")
     return Check(
         id=f"sim-estimates-converge-{mode}", equations=(22, 24), section="simulation",

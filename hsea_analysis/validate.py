@@ -423,7 +423,9 @@ def operating_point(params: Params, controller: str, F0: float, *, K_e: float | 
     f = -P[idx("L_p")] * (1.0 / V1 + 1.0 / V2)
     w_op = -f * F0 / a
     if controller in ("C2", "C4"):
-        X0[5 + INTEG] = w_op / (P[idx("sign2")] * P[idx("ki2")])
+        from .linearize import pid_integral_state
+
+        X0[5 + INTEG] = pid_integral_state(w_op, P[idx("ki2")], P[idx("sign2")])
     elif controller == "C3":
         raise ValueError("C3 (force PID) has no position inner loop to validate here")
     return P, X0
@@ -1390,9 +1392,13 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
     for K in Kx:
         freq[f"C1 continuous K_e={K:.3g}"] = empirical_frequency_response(
             params, "C1", continuous=True, omega=omega, K_e=float(K), amplitude=dF, **op)
-    M2, _ = full_order_model(params, "C2", F0).discrete(dt)
-    sig2 = float(np.min(-(np.log(np.linalg.eigvals(M2).astype(complex)) / dt).real))
-    if with_c2:
+    try:
+        M2, _ = full_order_model(params, "C2", F0).discrete(dt)
+        sig2 = float(np.min(-(np.log(np.linalg.eigvals(M2).astype(complex)) / dt).real))
+    except ValueError as exc:  # no C2 equilibrium (pid_position.ki = 0 with leakage)
+        notes.append(f"C2 not compared: {exc}.")
+        sig2 = math.nan
+    if with_c2 and not math.isnan(sig2):
         ov = None
         if sig2 > 0:
             ov, s = {}, sig2
