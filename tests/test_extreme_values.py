@@ -79,9 +79,18 @@ def test_zero_leakage_and_zero_integral_gain_c2_operating_point():
     assert X0[5 + 2] == 0.0 and np.all(np.isfinite(X0))
 
 
-@pytest.mark.parametrize("D_p", [1e-12])
+def test_displacement_below_the_plausible_range_is_a_parameter_error():
+    """D_p = 1e-12 m^3/rad (6e-6 cm^3/rev) is no pump: rejected with the range, not analysed."""
+    from hsea_analysis.params import ParameterError
+
+    with pytest.raises(ParameterError, match=r"plant\.D_p.*1e-09"):
+        paper_params().replace("plant", D_p=1e-12)
+
+
+@pytest.mark.parametrize("D_p", [1e-9, 3e-9])
 def test_tiny_displacement_validation_operating_point(D_p):
-    """A tiny D_p keeps a finite operating point: w_op = -phi F / alpha grows as 1/D_p."""
+    """The smallest plausible D_p keeps a finite operating point: w_op = -phi F / alpha grows
+    as 1/D_p."""
     p0 = paper_params()
     p = p0.replace("plant", D_p=D_p)
     F = 0.5 * p.reference.F_max

@@ -94,9 +94,8 @@ class Plant:
     A2: float = _p("m^2", "rod-side piston area", 1e-7, 1.0)
     V_A0: float = _p("m^3", "chamber A volume at x_cyl = 0", 1e-9, 1.0)
     V_B0: float = _p("m^3", "chamber B volume at x_cyl = 0", 1e-9, 1.0)
-    L_p: float = _p("m^5/(N*s)", "total leakage coefficient", 1e-18, 1e-8,
-                    why="L_p = 0 (no leakage at all) leaves the pressure mode undamped and the "
-                        "equilibrium pressure undefined in the analyses")
+    L_p: float = _p("m^5/(N*s)", "total leakage coefficient", 0.0, 1e-8, positive=False,
+                    nonneg=True)
     D_p: float = _p("m^3/rad", "pump displacement", 1e-9, 1e-3,
                     why="6.3e-3 to 6300 cm^3/rev")
     x_lim1: float = _p("m", "piston stroke limit |x_cyl| <= x_lim1", 1e-4, 10.0)
@@ -153,9 +152,7 @@ class PositionPID:
     """Position PID of C2 and C4, eq. (37): u = w_p in rad/s."""
 
     kp: float = _p("rad/s/m", "proportional gain", 1e-6, 1e9)
-    ki: float = _p("rad/s^2/m", "integral gain", 1e-9, 1e10,
-                   why="ki = 0 (a PD) has no equilibrium integrator state w_p/ki, which the "
-                       "linearised analyses need")
+    ki: float = _p("rad/s^2/m", "integral gain", 0.0, 1e10, positive=False, nonneg=True)
     kd: float = _p("rad/m", "derivative gain", 0.0, 1e8, positive=False, nonneg=True)
     sign: float = _p("", "+1 as printed (x_cyl - x_r), -1 for x_r - x_cyl", -1.0, 1.0,
                      positive=False, kind="sign")
@@ -166,9 +163,7 @@ class ForcePID:
     """Direct force PID of C3, eq. (38)."""
 
     kp: float = _p("rad/s/N", "proportional gain", 1e-9, 1e7)
-    ki: float = _p("rad/s^2/N", "integral gain", 1e-12, 1e8,
-                   why="ki = 0 (a PD) has no equilibrium integrator state w_p/ki, which the "
-                       "linearised analyses need")
+    ki: float = _p("rad/s^2/N", "integral gain", 0.0, 1e8, positive=False, nonneg=True)
     kd: float = _p("rad/N", "derivative gain", 0.0, 1e6, positive=False, nonneg=True)
     sign: float = _p("", "+1 as printed (F_e - F_r), -1 for F_r - F_e", -1.0, 1.0,
                      positive=False, kind="sign")
