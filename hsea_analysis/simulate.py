@@ -427,7 +427,7 @@ def _failure_hint(status: int, continuous: bool, dt: float, rk_ok: bool) -> str:
     if not rk_ok:
         return ""
     hint = ("\n  (pass on_failure='flag' to get the partial run instead of this error)")
-    if not continuous and status != 0:
+    if not continuous and status in (3, 4):  # non-finite state, divergence
         hint = (f"\n  The law was sampled with a zero-order hold at dt = {dt:.3g} s; a loop "
                 f"designed in continuous time (as the paper's DRC gains (36) are) can diverge "
                 f"at that rate. Try simulate(..., continuous=True) for the continuous law, a "

@@ -1,8 +1,8 @@
 """The report: PDF and HTML contents, self-containment, escaping, atomicity, schema, determinism.
 
-The full report is built once per session (fixture ``report``) with the real analyses that
-this version contains; its cache lives in pytest's cache folder, so later sessions are
-warm.  The cache is content-addressed (parameters, package version, analysis sources), so a
+The full report is built once per session (fixture ``report`` of conftest.py, shared with
+test_golden.py) with the real analyses that this version contains; its cache lives in pytest's
+cache folder, so later sessions are warm.  The cache is content-addressed (parameters, package version, analysis sources), so a
 warm build is the same report a cold one gives; ``test_cold_build_is_identical`` checks
 that claim itself.
 """
@@ -33,19 +33,7 @@ PAPER_TOML = (Path(__file__).parents[1] / "hsea_analysis" / "paper.toml").read_t
 HOSTILE = 'Evil </h1><script>alert(1)</script> #set page(width: 1cm) $x^2$ *b* _i_ `r` @ref <l> [c] \\ "q" & end'
 
 
-@pytest.fixture(scope="session")
-def cache_dir(request, tmp_path_factory) -> Path:
-    cache = getattr(request.config, "cache", None)  # None under -p no:cacheprovider
-    if cache is None:
-        return tmp_path_factory.mktemp("hsea_cache")
-    return Path(cache.mkdir("hsea_report_cache"))
-
-
-@pytest.fixture(scope="session")
-def report(tmp_path_factory, cache_dir) -> Path:
-    out = tmp_path_factory.mktemp("paper") / "out"
-    build_report(paper_params(), out, quiet=True, cache_dir=cache_dir)
-    return out
+# ``cache_dir`` and ``report`` (the paper's report, built once per session) are in conftest.py
 
 
 @pytest.fixture(scope="session")
@@ -433,8 +421,10 @@ def test_cache_key_depends_on_values_not_title():
 
 def test_module_closure_follows_imports():
     # reference imports params; importing it runs hsea_analysis/__init__ (which imports params)
+    # (params is a package: its __init__ imports its three modules)
     assert module_closure("hsea_analysis.reference") == (
-        "hsea_analysis", "hsea_analysis.params", "hsea_analysis.reference")
+        "hsea_analysis", "hsea_analysis.params", "hsea_analysis.params.files",
+        "hsea_analysis.params.model", "hsea_analysis.params.quantity", "hsea_analysis.reference")
     closure = module_closure("hsea_analysis.report.stages")
     for name in ("hsea_analysis.checks", "hsea_analysis.report.cache",
                  "hsea_analysis.report.figures", "hsea_analysis.report",

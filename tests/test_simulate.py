@@ -69,7 +69,8 @@ def test_end_stop_is_reported_with_time_and_state():
     res = err.value.result
     assert res.failed and abs(res.x[-1, 1]) < P0.plant.x_lim1 <= abs(float(msg.split("x_cyl=")[1].split(",")[0]))
     flagged = simulate(P0, "C2", "rigid", on_failure="flag")
-    assert flagged.failed and flagged.message == msg
+    # the raised message is the flagged one plus advice on what to pass instead
+    assert flagged.failed and msg.startswith(flagged.message) and "on_failure='flag'" in msg
 
 
 def test_nan_is_reported():
