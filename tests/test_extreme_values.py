@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from hsea_analysis import frequency, simulate, validate
+from hsea_analysis import frequency, simulate, validation
 from hsea_analysis.linearize import full_order_loop, pid_integral_state
 from hsea_analysis.params import paper_params
 from hsea_analysis.simulate_checks import _TOL_EST
@@ -44,7 +44,7 @@ def test_zero_integral_gain_has_no_c2_equilibrium_with_leakage():
     with pytest.raises(ValueError, match=r"pid_position.ki = 0"):
         frequency.numeric_full_order(p, "C2", p.environment.K_e, p.environment.B_e, F, 0.0)
     with pytest.raises(ValueError, match=r"pid_position.ki = 0"):
-        validate.operating_point(p, "C2", F)
+        validation.operating_point(p, "C2", F)
     with pytest.raises(ValueError, match=r"pid_position.ki = 0"):
         full_order_loop(p, "C2", F_op=F, K_e=p.environment.K_e, B_e=p.environment.B_e,
                         x_cyl=0.0)
@@ -75,7 +75,7 @@ def test_zero_integral_gain_full_order_study_skips_with_reason():
 def test_zero_leakage_and_zero_integral_gain_c2_operating_point():
     """L_p = 0 and ki = 0: w_op = 0, the integral state is 0 and the operating point exists."""
     p = paper_params().replace("plant", L_p=0.0).replace("pid_position", ki=0.0)
-    _, X0 = validate.operating_point(p, "C2", 0.5 * p.reference.F_max)
+    _, X0 = validation.operating_point(p, "C2", 0.5 * p.reference.F_max)
     assert X0[5 + 2] == 0.0 and np.all(np.isfinite(X0))
 
 
@@ -94,7 +94,7 @@ def test_tiny_displacement_validation_operating_point(D_p):
     p0 = paper_params()
     p = p0.replace("plant", D_p=D_p)
     F = 0.5 * p.reference.F_max
-    _, X0 = validate.operating_point(p0, "C2", F)
-    _, X1 = validate.operating_point(p, "C2", F)
+    _, X0 = validation.operating_point(p0, "C2", F)
+    _, X1 = validation.operating_point(p, "C2", F)
     assert math.isfinite(X1[5 + 2])
     assert X1[5 + 2] == pytest.approx(X0[5 + 2] * p0.plant.D_p / D_p, rel=1e-12)

@@ -26,7 +26,7 @@ RANKS = {
     "linear": 3, "linearize": 3, "_linearize_generated": 3, "lti": 3,
     "sim": 4, "simulate": 4, "simulate_checks": 4, "_sim_kernel": 4,
     "frequency": 5, "lmi": 5, "ledger": 5,
-    "validation": 6, "validate": 6, "proofs": 6,
+    "validation": 6, "proofs": 6,
     "plots": 7,
     "report": 8,
     "cli": 9,
@@ -35,7 +35,7 @@ RANKS = {
 #: modules still over MAX_LINES, to be split (issue 11); the test fails when one is no longer
 #: over, so that the list only shrinks
 OVERSIZE_ALLOWED = {
-    "_sim_kernel", "frequency", "ledger", "lmi", "lti", "simulate", "symbolic", "validate",
+    "_sim_kernel", "frequency", "ledger", "lmi", "lti", "simulate", "symbolic",
     "report.sections",
 }
 #: import cycles still to be broken, as sorted tuples of module names

@@ -1,4 +1,4 @@
-"""Tests of the linear-against-nonlinear validation (hsea_analysis.validate)."""
+"""Tests of the linear-against-nonlinear validation (hsea_analysis.validation)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from hsea_analysis import linearize as lin
-from hsea_analysis import validate as v
+from hsea_analysis import validation as v
 from hsea_analysis.params import paper_params
 from hsea_analysis.simulate import scenario_setup, simulate, simulate_batch
+from hsea_analysis.validation import analysis as va
+from hsea_analysis.validation import claims as vc
 
 
 @pytest.fixture(scope="module")
@@ -222,7 +224,7 @@ def test_printed_eq34_verdict_follows_the_computation(small_ess, p):
     simulator cannot decide ('untestable'), and the consequence does not call the sign wrong."""
     def verdict(sw):
         a = v.ValidationAnalysis(p, {"C1 continuous": sw}, {}, {}, [], math.nan, math.nan)
-        return v._check_ess_printed(a), v._check_ess(a)
+        return vc._check_ess_printed(a), vc._check_ess(a)
 
     pr, ok = verdict(small_ess[0.01])
     assert pr.verdict == "erratum" and "is wrong" in pr.consequence
@@ -233,7 +235,7 @@ def test_printed_eq34_verdict_follows_the_computation(small_ess, p):
 
 
 def test_finite_difference_model_matches_analytic_linearisation(p):
-    """validate.full_order_model (central differences) vs linearize (sympy Jacobians)."""
+    """validation.full_order_model (central differences) vs linearize (sympy Jacobians)."""
     w = np.geomspace(0.1, 30.0, 6)
     for ctrl in ("C1", "C2"):
         L = lin.full_order_loop(p, ctrl, F_op=50.0)
@@ -282,21 +284,21 @@ def test_analyse_completes_with_an_out_of_stroke_F_max(big_force, p):
     s = a.summary()
     assert s["operating_point_F0_N"] == a.F0 and s["e_ss_reference_force_N"] == a.ess_F_r
     # the paper's file is not clamped
-    assert v._operating_force(p) == (0.5 * p.reference.F_max, None)
-    assert v._ess_params(p, 0.7) == (p, None)
+    assert va._operating_force(p) == (0.5 * p.reference.F_max, None)
+    assert va._ess_params(p, 0.7) == (p, None)
 
 
 def test_validation_consequences_follow_the_numbers(big_force):
     import dataclasses as dc
 
     _, a = big_force
-    c = v._check_prop1(a)
+    c = vc._check_prop1(a)
     assert a.c1_sampled_rho >= 1.0 and "diverges" in c.consequence
-    c_stable = v._check_prop1(dc.replace(a, c1_sampled_rho=0.5))
+    c_stable = vc._check_prop1(dc.replace(a, c1_sampled_rho=0.5))
     assert c_stable.verdict == c.verdict
     assert "diverges" not in c_stable.consequence and "keeps it stable" in c_stable.consequence
     # 0.5 and 5 rad/s lie below the loop's resonance: no peak claimed
-    f = v._check_freq(a)
+    f = vc._check_freq(a)
     rows = a.freq["C1 continuous"].rows()
     rise = max(r["mag_db_sim"] for r in rows) - rows[0]["mag_db_sim"]
     assert ("no resonance peak" in f.consequence) == (rise <= 1.0)
@@ -304,7 +306,7 @@ def test_validation_consequences_follow_the_numbers(big_force):
 
 def test_untestable_claims_match_the_real_checks(big_force):
     _, a = big_force
-    assert {c.id: (c.equations, c.claim) for c in a.checks()} == v._CLAIMS
+    assert {c.id: (c.equations, c.claim) for c in a.checks()} == vc._CLAIMS
 
 
 def test_no_room_in_the_stroke_gives_untestable_checks_not_an_exception(p):
@@ -313,6 +315,6 @@ def test_no_room_in_the_stroke_gives_untestable_checks_not_an_exception(p):
     pb = p.replace("environment", x_e=0.8 * p.plant.x_lim1)
     a = v.analyse(pb, n_K_e=4, omega=[1.0], with_c2=False, K_e_extra=())
     cs = a.checks()
-    assert [c.id for c in cs] == list(v._CLAIMS)
+    assert [c.id for c in cs] == list(vc._CLAIMS)
     assert all(c.verdict == "untestable" and "stroke" in c.evidence for c in cs)
     assert a.summary()["e_ss"] == [] and pv.figures(a) == []

@@ -118,8 +118,8 @@ def bode_figure(res) -> Figure:
 
 
 def figures(res) -> list:
-    """``[(slug, caption, Figure)]`` of a :class:`hsea_analysis.validate.ValidationAnalysis`."""
-    from ..validate import _check_ess_printed
+    """``[(slug, caption, Figure)]`` of a :class:`hsea_analysis.validation.ValidationAnalysis`."""
+    from ..validation.claims import _check_ess_printed
 
     if not all("C1 continuous" in d for d in (res.ess, res.steps, res.freq)):
         return []          # the comparisons did not run (the checks say why)

@@ -55,7 +55,7 @@ ANALYSES = {
                            "hsea_analysis.plots.frequency"),
     "simulation": _Analysis("simulation", "hsea_analysis.simulate", "analyse",
                             "hsea_analysis.plots.simulation"),
-    "validation": _Analysis("validation", "hsea_analysis.validate", "analyse",
+    "validation": _Analysis("validation", "hsea_analysis.validation", "analyse",
                             "hsea_analysis.plots.validation"),
     "lmi": _Analysis("lmi", "hsea_analysis.lmi", "analyse", "hsea_analysis.plots.lmi",
                      depends=("simulation",)),
