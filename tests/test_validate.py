@@ -137,8 +137,8 @@ def test_simulated_ess_agrees_with_formula(p):
 @pytest.mark.parametrize("ctrl,cont", [("C1", True), ("C2", False)])
 def test_custom_loop_reproduces_simulate(p, ctrl, cont):
     P, X0 = scenario_setup(p, "adaptive")
-    ts, logs, S = v.run_custom(p, ctrl, P, X0, kind=v.REF_PAPER, rp=np.zeros(4), t_final=1.0,
-                               continuous=cont)
+    _ts, logs, S = v.run_custom(p, ctrl, P, X0, kind=v.REF_PAPER, rp=np.zeros(4), t_final=1.0,
+                                continuous=cont)
     r = simulate(p, ctrl, "adaptive", continuous=cont, t_final=1.0)
     assert S[0] == 0
     assert np.max(np.abs(logs[0][:, 0] - r.F_s)) <= 1e-9

@@ -15,7 +15,31 @@ from .claims import _CLAIMS, _check_ess, _check_ess_printed, _check_freq, _check
 from .ess import _grid_in_stroke, ess_sweep
 from .frequency_response import empirical_frequency_response
 from .step import step_comparison
-from .study import ESS_REL_TOL, FREQ_TOL_DB, FREQ_TOL_DEG, PROP1_TOL, STEP_TOL
+from .study import (
+    AMPLITUDE_LARGE_OF_F0,
+    C1_SAMPLED_PERIOD_FACTORS,
+    C2_ESS_MAX_SETTLE_S,
+    C2_ESS_N_SLOW_K_E,
+    C2_STEP_MAX_SETTLE_S,
+    DRIVE_OF_F0,
+    ESS_LAST_WINDOW_S,
+    ESS_N_K_E,
+    ESS_REL_TOL,
+    F0_OF_F_MAX,
+    FREQ_TOL_DB,
+    FREQ_TOL_DEG,
+    N_AMPLITUDE_FREQUENCIES,
+    OPERATING_STROKE_FRACTION,
+    PID_D_P_FACTOR_MAX,
+    PID_D_P_FACTOR_MIN,
+    PID_D_P_N,
+    PROP1_TOL,
+    SETTLE_TIME_CONSTANTS,
+    STEP_TOL,
+    STUDY_ESS_STROKE_FRACTION,
+    STUDY_ESS_T_FINAL_S,
+    X_E_OFFSET_OF_X_LIM1,
+)
 
 __all__ = ["ValidationAnalysis", "analyse", "best_pid_displacement"]
 
@@ -28,8 +52,9 @@ def best_pid_displacement(params: Params, controller: str = "C2", F0: float | No
     full-order linearisation (:meth:`FullOrderModel.discrete`) and returns the displacement
     with the largest slowest-decay rate ``sigma`` [1/s] (negative: unstable everywhere).
     """
-    F0 = 0.5 * params.reference.F_max if F0 is None else float(F0)
-    fac = np.geomspace(1e-3, 1.0, 25) if factors is None else np.asarray(factors, float)
+    F0 = F0_OF_F_MAX * params.reference.F_max if F0 is None else float(F0)
+    fac = (np.geomspace(PID_D_P_FACTOR_MIN, PID_D_P_FACTOR_MAX, PID_D_P_N) if factors is None
+           else np.asarray(factors, float))
     best = (math.nan, -math.inf)
     for f in fac:
         D = params.plant.D_p * f
@@ -150,12 +175,13 @@ def _sampled_rho(params: Params, controller: str, F0: float, dt: float, **overri
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
-def _operating_force(params: Params, frac: float = 0.5) -> tuple[float, str | None]:
+def _operating_force(params: Params,
+                     frac: float = OPERATING_STROKE_FRACTION) -> tuple[float, str | None]:
     """``F_max/2``, clamped so the steady piston position (file's K_e) is within ``frac x_lim1``.
 
     Returns the force [N] and a note when it was clamped (``None`` otherwise).
     """
-    F0 = 0.5 * params.reference.F_max
+    F0 = F0_OF_F_MAX * params.reference.F_max
     env, pl = params.environment, params.plant
     compliance = 1.0 / env.K_e + 1.0 / pl.K_s          # x_cyl = x_e + F0 * compliance
     room = frac * pl.x_lim1 - abs(env.x_e)
@@ -180,7 +206,7 @@ def _ess_params(params: Params, frac: float) -> tuple[Params, str | None]:
     parameters and a note when ``F_max`` was lowered.
     """
     p = params
-    xo = 0.2 * params.plant.x_lim1
+    xo = X_E_OFFSET_OF_X_LIM1 * params.plant.x_lim1
     for _ in range(40):
         try:
             _grid_in_stroke(p, p.adaptation.K_e_hat0, p.environment.x_e, 2, frac=frac)
@@ -198,7 +224,8 @@ def _ess_params(params: Params, frac: float) -> tuple[Params, str | None]:
     raise ValueError("no reference force keeps the e_ss sweeps inside the stroke")
 
 
-def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega=None,
+def analyse(params: Params, *, n_K_e: int = ESS_N_K_E,
+            t_final_ess: float = STUDY_ESS_T_FINAL_S, omega=None,
             with_c2: bool = True, K_e_extra=None) -> ValidationAnalysis:
     """Run the three comparisons (e_ss sweep, step, empirical frequency response).
 
@@ -217,34 +244,35 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
         F0, note = _operating_force(params)
         if note:
             notes.append(note)
-        p_ess, note = _ess_params(params, 0.7)
+        p_ess, note = _ess_params(params, STUDY_ESS_STROKE_FRACTION)
         if note:
             notes.append(note)
     except ValueError as exc:
         # no operating point inside the stroke: every comparison is untestable (checks() says why)
         notes.append(f"The comparisons were not run: {exc}.")
         return ValidationAnalysis(params, {}, {}, {}, notes, math.nan, math.nan)
-    dF = 0.02 * F0           # = F_max/100 at the default F0 = F_max/2
+    dF = DRIVE_OF_F0 * F0           # = F_max/100 at the default F0 = F_max/2
     rho1 = _sampled_rho(params, "C1", F0, dt)
     notes.append(f"C1 sampled at {dt:g} s (ZOH): spectral radius of the linearised loop "
                  f"{rho1:.4g} ({'diverges' if rho1 >= 1 else 'stable'}); C1 is compared under "
                  "continuous control.")
-    extra = {f"wrong_estimate_sampled_dt={dt:g}": dict(continuous=False)}
+    extra = {f"wrong_estimate_sampled_dt={dt:g}": {"continuous": False}}
     c1_fast = None
-    for f in (0.5, 0.2, 0.1, 0.05):
+    for f in C1_SAMPLED_PERIOD_FACTORS:
         if _sampled_rho(params, "C1", F0, dt * f) < 1.0:
-            sub = max(1, int(round(params.run.substeps * f)))
+            sub = max(1, round(params.run.substeps * f))
             c1_fast = (dt * f, sub)
-            extra[f"wrong_estimate_sampled_dt={dt * f:g}"] = dict(continuous=False, dt=dt * f,
-                                                                  substeps=sub)
+            extra[f"wrong_estimate_sampled_dt={dt * f:g}"] = {"continuous": False, "dt": dt * f,
+                                                               "substeps": sub}
             notes.append(f"C1 sampled at {dt * f:g} s is stable (linearised spectral radius "
                          f"{_sampled_rho(params, 'C1', F0, dt * f):.6g}); the e_ss sweep is "
                          "repeated there.")
             break
     ess = {"C1 continuous": ess_sweep(p_ess, "C1", continuous=True, n=n_K_e,
-                                      t_final=t_final_ess, stroke_fraction=0.7,
+                                      t_final=t_final_ess,
+                                      stroke_fraction=STUDY_ESS_STROKE_FRACTION,
                                       extra_modes=extra)}
-    op = dict(F0=F0)
+    op = {"F0": F0}
     steps = {"C1 continuous": step_comparison(params, "C1", continuous=True, dF=dF, **op)}
     freq = {"C1 continuous": empirical_frequency_response(params, "C1", continuous=True,
                                                           omega=omega, amplitude=dF, **op)}
@@ -257,9 +285,10 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                                                  amplitude=dF, **op)
     # amplitude dependence: the same drive at 80 % of F0 (large signal) at a few frequencies
     base = freq["C1 continuous"]
-    pick = np.unique(np.linspace(0, base.omega.size - 1, 6).round().astype(int))
+    pick = np.unique(np.linspace(0, base.omega.size - 1, N_AMPLITUDE_FREQUENCIES).round()
+                     .astype(int))
     big = empirical_frequency_response(params, "C1", continuous=True, omega=base.omega[pick],
-                                       amplitude=0.8 * F0, **op)
+                                       amplitude=AMPLITUDE_LARGE_OF_F0 * F0, **op)
     amp = {"amplitude_small_N": base.amplitude, "amplitude_large_N": big.amplitude,
            "omega_rad_s": big.omega.tolist(),
            "d_mag_db_large_vs_small": (20 * np.log10(np.abs(big.H_sim / base.H_sim[pick]))
@@ -294,7 +323,7 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                             "No displacement in 1e-3..1 times D_p stabilises it; C2 skipped."))
         if ov is not None:
             lab = "C2 sampled" + (f" D_p={ov['D_p']:.3g}" if ov else "")
-            t_settle = min(60.0, 12.0 / s)
+            t_settle = min(C2_STEP_MAX_SETTLE_S, SETTLE_TIME_CONSTANTS / s)
             steps[lab] = step_comparison(params, "C2", continuous=False, t_final=t_settle,
                                          dF=dF, **op, **ov)
             freq[lab] = empirical_frequency_response(params, "C2", continuous=False,
@@ -302,7 +331,7 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
             ref = p_ess.reference
             # the slowest decay over the sweep's K_e range sets the run length
             Kg = _grid_in_stroke(p_ess, params.adaptation.K_e_hat0, params.environment.x_e,
-                                 5, frac=0.7)
+                                 C2_ESS_N_SLOW_K_E, frac=STUDY_ESS_STROKE_FRACTION)
             s_min = s
             for K in Kg:
                 M, _ = full_order_model(params, "C2", F0, K_e=float(K), **ov).discrete(dt)
@@ -310,7 +339,9 @@ def analyse(params: Params, *, n_K_e: int = 24, t_final_ess: float = 12.0, omega
                                                   / dt).real)))
             if s_min > 0:
                 ess[lab] = ess_sweep(p_ess, "C2", continuous=False, n=n_K_e,
-                                     t_final=ref.t_start + ref.t_rise + min(120.0, 12.0 / s_min)
-                                     + 1.0, residual_cases=True, stroke_fraction=0.7, **ov)
+                                     t_final=ref.t_start + ref.t_rise + min(C2_ESS_MAX_SETTLE_S,
+                                                                   SETTLE_TIME_CONSTANTS / s_min)
+                                     + ESS_LAST_WINDOW_S, residual_cases=True,
+                                     stroke_fraction=STUDY_ESS_STROKE_FRACTION, **ov)
     return ValidationAnalysis(params, ess, steps, freq, notes, rho1, sig2, amp,
                               p_ess.reference.F_max, F0)

@@ -11,24 +11,29 @@ import math
 import numpy as np
 
 from ..checks import Check
-from .study import ESS_REL_TOL, FREQ_TOL_DB, FREQ_TOL_DEG, PROP1_TOL, STEP_TOL
+from .study import ESS_REL_TOL, FREQ_TOL_DB, FREQ_TOL_DEG, PROP1_TOL, RESONANCE_RISE_DB, STEP_TOL
 
-__all__ = ["_CLAIMS", "_check_ess", "_check_ess_printed", "_check_freq", "_check_prop1", "_check_step"]
+__all__ = ["_CLAIMS", "_check_ess", "_check_ess_printed", "_check_freq", "_check_prop1",
+           "_check_step"]
 
 
 #: id -> (equations, claim) of the validation checks (used when they cannot run)
 _CLAIMS = {
-    "val-ess-eq34": ((28, 29, 34), "Theorem 1: the steady-state force error is e_ss = "
-                     "K_t/(K_t+K_es)(F_r - K_es x_r +/- K_es x_e), zero when x_r follows (28)."),
-    "val-ess-eq34-printed-xe": ((31, 34), "The printed (34): e_ss = K_t/(K_t+K_es)(F_r - K_es x_r "
-                                "- K_es x_e)."),
-    "val-prop1-inner-loop": ((9, 13, 17), "Proposition 1: the DRC inner loop is 'almost "
-                             "perfect', x_cyl ~ x_c."),
-    "val-step-ideal-loop": ((26, 27, 31, 33), "Theorem 1's linear loop (x_cyl = x_c) describes "
-                            "the closed loop's dynamics."),
-    "val-frequency-response": ((31, 32, 33), "Section 5 leaves the frequency characteristics to "
-                               "future work; the linear F_s/F_r of Theorem 1's loop is the "
-                               "prediction to test."),
+    "val-ess-eq34": ((28, 29, 34),
+                     ("Theorem 1: the steady-state force error is e_ss = K_t/(K_t+K_es)(F_r - K_es "
+                      "x_r +/- K_es x_e), zero when x_r follows (28).")),
+    "val-ess-eq34-printed-xe": ((31, 34),
+                                ("The printed (34): e_ss = K_t/(K_t+K_es)(F_r - K_es x_r - K_es "
+                                 "x_e).")),
+    "val-prop1-inner-loop": ((9, 13, 17),
+                             "Proposition 1: the DRC inner loop is 'almost perfect', x_cyl ~ x_c."),
+    "val-step-ideal-loop": ((26, 27, 31, 33),
+                            ("Theorem 1's linear loop (x_cyl = x_c) describes the closed loop's "
+                             "dynamics.")),
+    "val-frequency-response": ((31, 32, 33),
+                               ("Section 5 leaves the frequency characteristics to future work; "
+                                "the linear F_s/F_r of Theorem 1's loop is the prediction to "
+                                "test.")),
 }
 
 
@@ -209,9 +214,10 @@ def _check_freq(a) -> Check:
     rows = fr.rows()
     pk = max(rows, key=lambda r: r["mag_db_sim"]) if rows else None
     lo = min(rows, key=lambda r: r["omega_rad_s"]) if rows else None
-    # resonance: the measured |F_s/F_r| rises above its lowest-frequency value by > 1 dB
+    # resonance: the measured |F_s/F_r| rises above its lowest-frequency value by more than
+    # RESONANCE_RISE_DB
     rise = (pk["mag_db_sim"] - lo["mag_db_sim"]) if rows else math.nan
-    resonant = bool(rows) and math.isfinite(rise) and rise > 1.0
+    resonant = bool(rows) and math.isfinite(rise) and rise > RESONANCE_RISE_DB
     more = []
     for lab, f in a.freq.items():
         if lab == "C1 continuous":

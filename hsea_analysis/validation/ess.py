@@ -10,6 +10,22 @@ import numpy as np
 from ..controllers._layout import idx
 from ..params import Params
 from ._timeloop import REF_PAPER, run_custom
+from .study import (
+    DENSE_N_K_E,
+    ESS_K_E_CANDIDATES,
+    ESS_K_E_MAX_OF_K_E,
+    ESS_K_E_MIN,
+    ESS_LAST_WINDOW_S,
+    ESS_N_K_E,
+    ESS_OFFSET_K_E_DIVISOR,
+    ESS_OFFSET_MIN_K_E,
+    ESS_REL_FLOOR_OF_F_MAX,
+    ESS_SIGN_POINTS,
+    ESS_STROKE_FRACTION,
+    ESS_T_FINAL_S,
+    GRID_STROKE_FRACTION,
+    X_E_OFFSET_OF_X_LIM1,
+)
 
 __all__ = ["EssSweep", "ess_formula", "ess_formula_printed", "ess_sweep"]
 
@@ -117,10 +133,11 @@ class EssSweep:
                 "n_ok": sum(r["status"] == 0 for r in rows), "n": len(rows)}
 
 
-def _grid_in_stroke(params: Params, K_e_hat, x_e, n, lo=1e2, hi=None, frac=0.5):
+def _grid_in_stroke(params: Params, K_e_hat, x_e, n, lo=ESS_K_E_MIN, hi=None,
+                    frac=GRID_STROKE_FRACTION):
     """``n`` log-spaced K_e on [lo, hi] keeping the predicted steady ``|x_c| < frac x_lim1``."""
-    hi = 100.0 * params.environment.K_e if hi is None else hi
-    cand = np.geomspace(lo, hi, 400)
+    hi = ESS_K_E_MAX_OF_K_E * params.environment.K_e if hi is None else hi
+    cand = np.geomspace(lo, hi, ESS_K_E_CANDIDATES)
     Kh = cand if K_e_hat is None else np.full_like(cand, K_e_hat)
     e = ess_formula(params, cand, Kh, x_e=x_e)
     xc = x_e + params.reference.F_max / _series(Kh, params.plant.K_s) + e / params.impedance.K_t
@@ -131,10 +148,11 @@ def _grid_in_stroke(params: Params, K_e_hat, x_e, n, lo=1e2, hi=None, frac=0.5):
 
 
 def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True,
-              dt: float | None = None, substeps: int | None = None, n: int = 24,
-              t_final: float = 15.0, K_e_hat: float | None = None, x_e_offset: float | None = None,
-              residual_cases: bool = True, sign_points: int = 3, extra_modes: dict | None = None,
-              stroke_fraction: float = 0.6, **overrides) -> EssSweep:
+              dt: float | None = None, substeps: int | None = None, n: int = ESS_N_K_E,
+              t_final: float = ESS_T_FINAL_S, K_e_hat: float | None = None,
+              x_e_offset: float | None = None, residual_cases: bool = True,
+              sign_points: int = ESS_SIGN_POINTS, extra_modes: dict | None = None,
+              stroke_fraction: float = ESS_STROKE_FRACTION, **overrides) -> EssSweep:
     """Steady-state error of the simulator against (34) over a ``K_e`` sweep.
 
     Parameters
@@ -182,11 +200,11 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
         b = simulate_batch(params, controller, "adaptive",
                            values={"K_e": K, "gain_K": zeros, "gain_B": zeros},
                            K_e_hat0=Kh, B_e_hat0=params.environment.B_e, **kk)
-        cases[label] = dict(K_e_hat=np.full(n, Kh), x_e=x_e0,
-                            formula=ess_formula(params, K, Kh),
-                            printed=ess_formula_printed(params, K, Kh),
-                            sim_abs=b.metrics["mean_abs_E_last_s"], status=b.status,
-                            description=desc)
+        cases[label] = {"K_e_hat": np.full(n, Kh), "x_e": x_e0,
+                        "formula": ess_formula(params, K, Kh),
+                        "printed": ess_formula_printed(params, K, Kh),
+                        "sim_abs": b.metrics["mean_abs_E_last_s"], "status": b.status,
+                        "description": desc}
 
     wrong("wrong_estimate", f"K_e_hat frozen at {Kh:g} N/m; the paper's plant (d1 on, plant "
           f"beta_e {params.plant.beta_e:g} Pa, controller {params.controller.beta_e:g} Pa)")
@@ -202,21 +220,23 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                 f"{m.get('substeps') or params.run.substeps} RK4 steps per period"))
         wrong(lab, desc, **m)
     b = simulate_batch(params, controller, "known", values={"K_e": K}, **kw)
-    cases["exact"] = dict(K_e_hat=K.copy(), x_e=x_e0, formula=ess_formula(params, K),
-                          printed=ess_formula_printed(params, K),
-                          sim_abs=b.metrics["mean_abs_E_last_s"], status=b.status,
-                          description="K_e_hat = K_e (known environment): (34) predicts 0")
-    xo = 0.2 * params.plant.x_lim1 if x_e_offset is None else float(x_e_offset)
+    cases["exact"] = {"K_e_hat": K.copy(), "x_e": x_e0, "formula": ess_formula(params, K),
+                      "printed": ess_formula_printed(params, K),
+                      "sim_abs": b.metrics["mean_abs_E_last_s"], "status": b.status,
+                      "description": "K_e_hat = K_e (known environment): (34) predicts 0"}
+    xo = X_E_OFFSET_OF_X_LIM1 * params.plant.x_lim1 if x_e_offset is None else float(x_e_offset)
     p_off = params.replace("environment", x_e=xo)
-    K_off = _grid_in_stroke(p_off, None, xo, max(8, n // 3), hi=K[-1], frac=stroke_fraction)
+    K_off = _grid_in_stroke(p_off, None, xo, max(ESS_OFFSET_MIN_K_E, n // ESS_OFFSET_K_E_DIVISOR),
+                            hi=K[-1], frac=stroke_fraction)
     b = simulate_batch(p_off, controller, "known", values={"K_e": K_off}, d1_on=False,
                        x0=(xo, xo, 0.0, 0.0, 0.0), **kw)
-    cases["x_e_offset"] = dict(K_e_hat=K_off.copy(), x_e=xo, K_e=K_off,
-                               formula=ess_formula(p_off, K_off),
-                               printed=ess_formula_printed(p_off, K_off),
-                               sim_abs=b.metrics["mean_abs_E_last_s"], status=b.status,
-                               description=f"x_e = {xo:g} m, K_e known, d1 off: the corrected (34) "
-                                           "predicts 0, the printed one -2 K_es x_e K_t/(K_t+K_es)")
+    cases["x_e_offset"] = {"K_e_hat": K_off.copy(), "x_e": xo, "K_e": K_off,
+                           "formula": ess_formula(p_off, K_off),
+                           "printed": ess_formula_printed(p_off, K_off),
+                           "sim_abs": b.metrics["mean_abs_E_last_s"], "status": b.status,
+                           "description": f"x_e = {xo:g} m, K_e known, d1 off: the corrected "
+                                          "(34) predicts 0, the printed one -2 K_es x_e "
+                                          "K_t/(K_t+K_es)"}
     signs = []
     from ..reference import force_reference
     from ..simulate import scenario_setup
@@ -233,7 +253,7 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                                  substeps=substeps)
         t, Fs = ts[0], logs[0][:, 0]
         E = force_reference(t, params.reference, order=0)[0] - Fs
-        last = t >= t[-1] - 1.0 - 1e-12
+        last = t >= t[-1] - ESS_LAST_WINDOW_S - 1e-12
         signs.append({"K_e": float(K[i]),
                       "e_ss_formula_N": float(cases["wrong_estimate"]["formula"][i]),
                       "mean_E_sim_N": float(np.mean(E[last])) if S[0] == 0 else math.nan,
@@ -244,9 +264,10 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                                                                        - logs[0][:, 2]))),
                       "max_abs_x_c_m": float(np.max(np.abs(logs[0][:, 2])))})
     mode = "continuous" if continuous else f"sampled dt={dt or params.run.dt:g} s"
-    Kd = np.geomspace(min(K[0], K_off[0]), K[-1], 300)
+    Kd = np.geomspace(min(K[0], K_off[0]), K[-1], DENSE_N_K_E)
     dense = {"K_e": Kd, "wrong_estimate": ess_formula(params, Kd, Kh),
              "x_e_offset_corrected": ess_formula(p_off, Kd),
              "x_e_offset_printed": ess_formula_printed(p_off, Kd)}
-    return EssSweep(controller, mode, t_final, K, cases, signs, 1e-3 * params.reference.F_max,
+    return EssSweep(controller, mode, t_final, K, cases, signs,
+                    ESS_REL_FLOOR_OF_F_MAX * params.reference.F_max,
                     dense, {k: float(v) for k, v in overrides.items()})

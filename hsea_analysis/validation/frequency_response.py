@@ -14,6 +14,17 @@ from ._fd_model import _SRC_ANALYTIC, _SRC_FD, _analytic_loop, full_order_model
 from ._operating_point import operating_point
 from ._timeloop import REF_SINE, run_custom
 from .fit import fit_sine
+from .study import (
+    DENSE_N_FREQUENCY,
+    DRIVE_OF_F_MAX,
+    F0_OF_F_MAX,
+    FIT_MIN_WINDOW_S,
+    FREQ_MAX_TRANSIENT_S,
+    OMEGA_MAX,
+    OMEGA_MIN,
+    OMEGA_N,
+    SETTLE_TIME_CONSTANTS,
+)
 
 __all__ = ["FrequencyResponse", "empirical_frequency_response"]
 
@@ -97,8 +108,10 @@ class FrequencyResponse:
 
 def empirical_frequency_response(params: Params, controller: str = "C1", *,
                                  continuous: bool = True, omega=None, F0: float | None = None,
-                                 amplitude: float | None = None, min_window: float = 2.0,
-                                 settle_factor: float = 12.0, max_transient: float = 40.0,
+                                 amplitude: float | None = None,
+                                 min_window: float = FIT_MIN_WINDOW_S,
+                                 settle_factor: float = SETTLE_TIME_CONSTANTS,
+                                 max_transient: float = FREQ_MAX_TRANSIENT_S,
                                  dt: float | None = None, substeps: int | None = None,
                                  **overrides) -> FrequencyResponse:
     """Drive the simulator with ``F_r = F0 + a sin(omega t)`` and fit ``F_s`` at ``omega``.
@@ -129,9 +142,10 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
     from ..frequency import ideal_loop
 
     F_max = params.reference.F_max
-    F0 = 0.5 * F_max if F0 is None else float(F0)
-    a = 0.01 * F_max if amplitude is None else float(amplitude)
-    w = np.geomspace(0.1, 100.0, 20) if omega is None else np.asarray(omega, float).ravel()
+    F0 = F0_OF_F_MAX * F_max if F0 is None else float(F0)
+    a = DRIVE_OF_F_MAX * F_max if amplitude is None else float(amplitude)
+    w = (np.geomspace(OMEGA_MIN, OMEGA_MAX, OMEGA_N) if omega is None
+         else np.asarray(omega, float).ravel())
     if np.any(~(w > 0)):
         raise ValueError("omega must be > 0 rad/s")
     dt = params.run.dt if dt is None else float(dt)
@@ -183,7 +197,7 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
         inner[i] = pc / pxc
     il = ideal_loop(params, P[idx("K_e")], P[idx("B_e")])
     H_ideal = il.Fs_Fr.response(w[None, :])[0]
-    wd = np.geomspace(w.min(), w.max(), 400)
+    wd = np.geomspace(w.min(), w.max(), DENSE_N_FREQUENCY)
     Hd_ideal = il.Fs_Fr.response(wd[None, :])[0]
     if lin is not None:
         Hd_full = lin.frequency_response(wd)[:, 0]

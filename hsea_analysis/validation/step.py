@@ -13,6 +13,7 @@ from ._common import _clean
 from ._fd_model import _SRC_ANALYTIC, _SRC_FD, _analytic_loop, full_order_model
 from ._operating_point import operating_point
 from ._timeloop import REF_STEP, _ref, run_custom
+from .study import DRIVE_OF_F_MAX, F0_OF_F_MAX, STEP_T0_S, STEP_T_FINAL_S, STEP_T_RISE_S
 
 __all__ = ["StepComparison", "step_comparison"]
 
@@ -67,8 +68,8 @@ def _lsim_discrete(M, N, C, U):
 
 
 def step_comparison(params: Params, controller: str = "C1", *, continuous: bool = True,
-                    F0: float | None = None, dF: float | None = None, t_rise: float = 0.05,
-                    t0: float = 0.1, t_final: float = 6.0, dt: float | None = None,
+                    F0: float | None = None, dF: float | None = None, t_rise: float = STEP_T_RISE_S,
+                    t0: float = STEP_T0_S, t_final: float = STEP_T_FINAL_S, dt: float | None = None,
                     substeps: int | None = None, **overrides) -> StepComparison:
     """Small septic force step ``dF`` over ``t_rise`` s at ``t0`` about ``F0``.
 
@@ -82,8 +83,8 @@ def step_comparison(params: Params, controller: str = "C1", *, continuous: bool 
     from ..frequency import ideal_loop
 
     F_max = params.reference.F_max
-    F0 = 0.5 * F_max if F0 is None else float(F0)
-    dF = 0.01 * F_max if dF is None else float(dF)
+    F0 = F0_OF_F_MAX * F_max if F0 is None else float(F0)
+    dF = DRIVE_OF_F_MAX * F_max if dF is None else float(dF)
     P, X0 = operating_point(params, controller, F0, **overrides)
     dt = params.run.dt if dt is None else float(dt)
     ts, logs, S = run_custom(params, controller, P, X0, kind=REF_STEP,
