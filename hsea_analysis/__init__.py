@@ -40,8 +40,8 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 # the numeric entry points are imported on first use, so that ``import hsea_analysis`` (and
 # ``hsea-report params``) stays fast and does not load numba, cvxpy or sympy
 _LAZY = {
-    "ideal_loop": "hsea_analysis.frequency",
-    "margins": "hsea_analysis.lti",
+    "ideal_loop": "hsea_analysis.frequency.ideal",
+    "margins": "hsea_analysis.frequency.stability_margins",
     "run_checks": "hsea_analysis.ledger",
 }
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hsea_analysis import frequency, simulate, validate
+from hsea_analysis.frequency.full_order import _full_order, _full_order_points
 from hsea_analysis.linearize import full_order_loop, pid_integral_state
 from hsea_analysis.params import paper_params
 from hsea_analysis.simulate_checks import _TOL_EST
@@ -55,10 +56,10 @@ def test_zero_integral_gain_full_order_study_skips_with_reason():
     reason; at F_op = 0 (w_op = 0) C2 is linearised, and the unused integral state is a pole
     at the origin (the Jacobian column of a state multiplied by ki = 0 is zero)."""
     p = paper_params().replace("pid_position", ki=0.0)
-    st = frequency._full_order(p)
+    st = _full_order(p)
     skipped = [s for s in st.skipped if s["controller"] == "C2"]
-    ops, Ks = frequency._full_order_points(p)
-    base = frequency._full_order(paper_params()).skipped
+    ops, Ks = _full_order_points(p)
+    base = _full_order(paper_params()).skipped
     # every C2 point with F_op != 0 is skipped (with the ki reason unless skipped for another)
     assert {(s["K_e"], s["F_op"], s["x_cyl"]) for s in skipped} >= {
         (K, F, x) for K in Ks for F, x in ops if F != 0.0} - {

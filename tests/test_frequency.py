@@ -12,6 +12,10 @@ import pytest
 
 from hsea_analysis import frequency as fr
 from hsea_analysis import paper_params
+from hsea_analysis.frequency.ideal import _static_force_error
+from hsea_analysis.frequency.polys import _asymptotically_stable
+from hsea_analysis.frequency.stability_margins import _grid
+from hsea_analysis.frequency.sweeps import _tustin_filter
 
 RTOL = 1e-8
 
@@ -291,7 +295,7 @@ def test_passivity_ideal_and_control_ispassive(params):
 def test_numba_and_numpy_engines_agree(sweep):
     L = sweep.loop.L
     Ln = fr.RationalBatch(L.num, L.den, engine="numpy")
-    g = fr._grid(L)
+    g = _grid(L)
     h1, d1 = L.response(g, deriv=True)
     h2, d2 = Ln.response(g, deriv=True)
     np.testing.assert_allclose(h1, h2, rtol=1e-12)
@@ -484,7 +488,9 @@ def test_agrees_with_linearize(params):
 def test_doctests():
     import doctest
 
-    res = doctest.testmod(fr)
+    from hsea_analysis.frequency import ideal
+
+    res = doctest.testmod(ideal)  # ideal_loop's examples
     assert res.attempted >= 2 and res.failed == 0
 
 
@@ -594,14 +600,14 @@ def test_static_error_solver_matches_transfer_function(params):
     K = np.geomspace(1e3, 1e8, 6)
     Ks = params.plant.K_s
     Kh = 0.7 * K * Ks / (K + Ks)
-    e = fr._static_force_error(params, K, 100.0, 0.0, K_es_hat=Kh)
+    e = _static_force_error(params, K, 100.0, 0.0, K_es_hat=Kh)
     loop = fr.ideal_loop(params, K, np.full(K.size, 200.0), K_es_hat=Kh)
     e_tf = 100.0 * loop.E_Fr.response(np.zeros(K.size), rows=np.arange(K.size)).real
     np.testing.assert_allclose(e, e_tf, rtol=1e-9)
     assert np.all(np.abs(e) > 1.0)
     # closed form: e_ss = K_t/(K_t + K_es) (F_r - K_es (x_r - x_e)) with x_r from (28)
     x_e = 0.004
-    e2 = fr._static_force_error(params, K, 100.0, x_e, K_es_hat=Kh)
+    e2 = _static_force_error(params, K, 100.0, x_e, K_es_hat=Kh)
     Kes = K * Ks / (K + Ks)
     Kt = params.impedance.K_t
     x_r = x_e + 100.0 / Kh
@@ -684,7 +690,7 @@ def test_euler_filter_matches_scipy(params):
     C = np.array([[1.0, 0.0]])
     dt = params.run.dt
     Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, np.zeros((1, 1))), dt, method="euler")
-    a, b, c, d = fr._tustin_filter(params, dt, "euler")
+    a, b, c, d = _tustin_filter(params, dt, "euler")
     np.testing.assert_allclose(a, Ad, rtol=1e-14)
     np.testing.assert_allclose(b, Bd, rtol=1e-14)
     np.testing.assert_allclose(c, Cd)
@@ -700,7 +706,7 @@ def test_marginal_stability_is_not_asymptotic():
     """Poles on the axis (or the unit circle), as the undamped oscillator 1/(s^2 + 1) closed
     with no damping, are not asymptotically stable; python-control's poles agree."""
     undamped = ct.feedback(ct.tf([1.0], [1.0, 0.0, 0.0]), 1)  # s^2 + 1
-    assert not fr._asymptotically_stable(undamped.poles()[None])[0]
-    assert fr._asymptotically_stable(np.array([[-1e-3 + 5j, -1e-3 - 5j, -2.0]]))[0]
-    assert not fr._asymptotically_stable(np.array([[1.0 + 0j, 0.5]]), dt=1e-3)[0]
-    assert fr._asymptotically_stable(np.array([[0.999, 0.5j]]), dt=1e-3)[0]
+    assert not _asymptotically_stable(undamped.poles()[None])[0]
+    assert _asymptotically_stable(np.array([[-1e-3 + 5j, -1e-3 - 5j, -2.0]]))[0]
+    assert not _asymptotically_stable(np.array([[1.0 + 0j, 0.5]]), dt=1e-3)[0]
+    assert _asymptotically_stable(np.array([[0.999, 0.5j]]), dt=1e-3)[0]

@@ -1,7 +1,7 @@
 """python-control's own margin test cases (control/tests/margin_test.py, 0.10.2) through the batch API.
 
 Every SISO, non-FRD case of the installed margin_test.py is transcribed below with the name of
-the python-control test it comes from.  Each runs through :func:`hsea_analysis.lti.margins`
+the python-control test it comes from.  Each runs through :func:`hsea_analysis.frequency.margins`
 twice, as a row of one mixed batch (all cases of the same time base, any degrees, plus
 batch mates) and as a batch of one, and is checked against the test's expected values with the
 test's tolerances and against python-control itself in the same run.  Excluded: FRD and
@@ -21,7 +21,8 @@ from hypothesis import strategies as st
 from numpy import inf, nan
 
 from hsea_analysis.frequency import margins as fr_margins
-from hsea_analysis.lti import RationalBatch, StateSpaceBatch, margins
+from hsea_analysis.frequency.stability_margins import margins
+from hsea_analysis.frequency.systems import RationalBatch, StateSpaceBatch
 
 s = ct.tf("s")
 ZM = {  # margin_test.py, fixture tsys_zmoresystems
@@ -320,7 +321,7 @@ def test_continuous_phase_crossover_at_infinity():
     assert m.n_phase_crossovers[0] == 2  # w = 0 (gm 3) and w = inf (gm 2)
 
 
-def test_frequency_reexports_lti():
+def test_frequency_reexports_margins():
     assert fr_margins is margins
 
 
