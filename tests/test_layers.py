@@ -35,7 +35,7 @@ RANKS = {
 #: modules still over MAX_LINES, to be split (issue 11); the test fails when one is no longer
 #: over, so that the list only shrinks
 OVERSIZE_ALLOWED = {
-    "_sim_kernel", "frequency", "ledger", "lmi", "lti", "simulate", "symbolic", "validate",
+    "_sim_kernel", "frequency", "ledger", "lti", "simulate", "symbolic", "validate",
     "report.sections",
 }
 #: import cycles still to be broken, as sorted tuples of module names

@@ -10,6 +10,16 @@ import pytest
 import scipy.linalg as sla
 
 from hsea_analysis import lmi, simulate
+from hsea_analysis.lmi.analysis import (
+    _ADAPTATION_RUNS,
+    _POSITION_RUNS,
+    _from_simulation,
+    _K_range_for,
+    _pick_run,
+)
+from hsea_analysis.lmi.certificates import _finish
+from hsea_analysis.lmi.prop1 import _paper_rates
+from hsea_analysis.lmi.theorem1 import _full_order_affine
 from hsea_analysis.params import paper_params
 from hsea_analysis.plant import plant_model, rhs
 
@@ -202,7 +212,7 @@ def test_bound_against_simulated_position_error():
     """Continuous, matched, known environment: the simulated max |z1| reaches the bound."""
     r = simulate.simulate(P0, "C1", "known", continuous=True, beta_c=P0.plant.beta_e,
                           drc_robust="printed", t_final=4.0)
-    s = lmi._from_simulation(r, P0)
+    s = _from_simulation(r, P0)
     b = lmi.ultimate_bounds(P0, with_lmi=False)
     cmp = lmi.compare_bound_with_trajectory(s["t"], s["z1"], b.cascade_printed, t_from=0.0)
     assert cmp["within"]
@@ -238,7 +248,7 @@ def test_full_order_loop_is_ideal_loop_plus_z_system_and_affine_in_K_e():
                                  np.linalg.eigvals(lmi.z_dynamics_matrix(P0))])
         np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(J)),
                                    np.sort_complex(expect), rtol=1e-6, atol=1e-6)
-        A0, AK, AB = lmi._full_order_affine(P0, "corrected", False)
+        A0, AK, AB = _full_order_affine(P0, "corrected", False)
         Jm = lmi.full_order_matrix(P0, K_e, B_e, matched=False)
         np.testing.assert_allclose(A0 + K_e * AK + B_e * AB, Jm, rtol=0,
                                    atol=1e-8 * np.abs(Jm).max())
@@ -398,14 +408,24 @@ def test_input_errors_name_the_argument():
 
 
 def test_analyse_uses_simulation_runs(analysis):
-    """Runs inside a simulation analysis are found; the bound comparison uses the known run."""
+    """The runs of a simulation analysis are picked by key; the bound uses the known run."""
     known = simulate.simulate(P0, "C1", "known", continuous=True, beta_c=P0.plant.beta_e,
                               drc_robust="printed", t_final=3.0)
     adaptive = simulate.simulate(P0, "C1", "adaptive", continuous=True, t_final=3.0)
-    holder = {"runs": [adaptive, known]}
-    res = lmi.analyse(P0, simulation=holder, **_FAST)
+    rigid = simulate.simulate(P0, "C1", "rigid", continuous=True, t_final=1.0)
+    # the picks are by key: a sampled run (stored first) is not used; a failed run is skipped
+    sim = simulate.SimulationAnalysis(
+        params=P0, sweeps={}, sign_runs={}, D_p_alt=P0.plant.D_p,
+        runs={("sampled", "adaptive", "C1"): rigid, ("continuous", "rigid", "C1"): rigid,
+              ("continuous", "adaptive", "C1"): adaptive, ("continuous", "known", "C1"): known})
+    assert _pick_run(sim, _ADAPTATION_RUNS) is adaptive
+    assert _pick_run(sim, _POSITION_RUNS) is known
+    sim.runs[("continuous", "known", "C1")] = dataclasses.replace(known, failed=True)
+    assert _pick_run(sim, _POSITION_RUNS) is rigid
+    sim.runs[("continuous", "known", "C1")] = known
+    res = lmi.analyse(P0, simulation=sim, **_FAST)
     vs = res.summary()["prop1"]["ultimate_bound"]["vs_simulation"]
-    assert vs["robust_term"] == "printed k3s2" and vs["beta_matched"]
+    assert vs["robust_term"] == "printed k3s2" and vs["beta_matched"] and vs["continuous"]
     assert vs["max_abs_z1_whole_run_m"] <= res.bounds.cascade_printed
     assert res.adaptation_source.startswith("simulation")
     np.testing.assert_allclose(res.adaptation_traj["K_e_hat"], adaptive.K_e_hat)
@@ -451,9 +471,9 @@ def test_stated_rate_is_read_from_the_transcription(analysis, monkeypatch):
     from hsea_analysis import symbols as S
 
     g = P0.drc
-    assert lmi._paper_rates(P0)["loop_rates"] == pytest.approx([g.k1, g.k2, g.k3], rel=1e-12)
+    assert _paper_rates(P0)["loop_rates"] == pytest.approx([g.k1, g.k2, g.k3], rel=1e-12)
     monkeypatch.setattr(pe, "eq17_lambda", sp.Min(2 * S.k1, S.k3))
-    forms = lmi._paper_rates(P0)
+    forms = _paper_rates(P0)
     assert forms["lambda"] == pytest.approx(min(2 * g.k1, g.k3), rel=1e-12)
     res = dataclasses.replace(analysis, paper_rate=forms["lambda"], paper_forms=forms)
     c = {c.id: c for c in res.checks()}
@@ -502,10 +522,10 @@ def test_inaccurate_infeasibility_is_not_a_proof():
 
     A = -np.eye(2)
     sc = lmi.diagonal_scaling([A])
-    c = lmi._finish("CLARABEL", cp.INFEASIBLE_INACCURATE, None, [A], [A], 0.0, 0.0, 1e-5, sc,
+    c = _finish("CLARABEL", cp.INFEASIBLE_INACCURATE, None, [A], [A], 0.0, 0.0, 1e-5, sc,
                     lambda P: P)
     assert c.status == "solver_failed" and not c.feasible
-    c2 = lmi._finish("CLARABEL", cp.INFEASIBLE, None, [A], [A], 0.0, 0.0, 1e-5, sc, lambda P: P)
+    c2 = _finish("CLARABEL", cp.INFEASIBLE, None, [A], [A], 0.0, 0.0, 1e-5, sc, lambda P: P)
     assert c2.status == "infeasible"
 
 
@@ -527,7 +547,7 @@ def test_K_range_covers_extreme_stiffness():
         res.abscissa_grid[-1], lmi.spectral_abscissa(lmi.ideal_loop_A(p, 1e14, p.environment.B_e)),
         rtol=1e-12)
     # K_e_rigid alone also widens the range; the minimum span [1e2, 1e9] stays
-    assert lmi._K_range_for(P0.replace("environment", K_e_rigid=1e13), None) == (1e2, 1e14)
-    assert lmi._K_range_for(P0, None) == (1e2, 1e9)
-    assert lmi._K_range_for(P0, (1e3, 1e5)) == (1e3, 1e5)
-    assert lmi._K_range_for(p, (1e3, 1e5)) == (1e3, 1e14)
+    assert _K_range_for(P0.replace("environment", K_e_rigid=1e13), None) == (1e2, 1e14)
+    assert _K_range_for(P0, None) == (1e2, 1e9)
+    assert _K_range_for(P0, (1e3, 1e5)) == (1e3, 1e5)
+    assert _K_range_for(p, (1e3, 1e5)) == (1e3, 1e14)
