@@ -35,7 +35,7 @@ RANKS = {
 #: modules still over MAX_LINES, to be split (issue 11); the test fails when one is no longer
 #: over, so that the list only shrinks
 OVERSIZE_ALLOWED = {
-    "_sim_kernel", "ledger", "lmi", "simulate", "symbolic",
+    "_sim_kernel", "ledger", "simulate", "symbolic",
     "report.sections",
 }
 #: import cycles still to be broken, as sorted tuples of module names
