@@ -50,7 +50,8 @@ def main() -> None:
         sy.routh_conditions_numeric(*vals)
     t_fast = (time.perf_counter() - t0) / n
     cond = sy.routh_hurwitz_conditions()
-    sub = dict(zip(sy._LOOP_ARGS, vals))
+    from hsea_analysis.symbolic.impedance import _LOOP_ARGS
+    sub = dict(zip(_LOOP_ARGS, vals))
     t0 = time.perf_counter()
     ref = {k: float(v.subs(sub)) for k, v in cond.items()}
     t_sympy = time.perf_counter() - t0

@@ -822,8 +822,8 @@ def _paper_rates(params: Params, k1: float | None = None) -> dict:
     """
     import sympy as sp
 
-    from . import paper_eqs as pe
-    from . import symbols as S
+    from .symbolic import paper_eqs as pe
+    from .symbolic import symbols as S
 
     g = params.drc
     v = {S.k1: g.k1 if k1 is None else float(k1), S.k2: g.k2, S.k3: g.k3, S.k3s2: g.k3s2,

@@ -391,7 +391,7 @@ def _sign(an):
     """
     import sympy as sp
 
-    from . import paper_eqs as pe
+    from .symbolic import paper_eqs as pe
     from .simulate import WORKS_SS_FRACTION
 
     F_max = an.params.reference.F_max

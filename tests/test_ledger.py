@@ -8,9 +8,9 @@ import pytest
 import sympy as sp
 
 from hsea_analysis import cli, ledger
-from hsea_analysis import paper_eqs as pe
+from hsea_analysis.symbolic import paper_eqs as pe
 from hsea_analysis import symbolic as sy
-from hsea_analysis import symbols as S
+from hsea_analysis.symbolic import symbols as S
 from hsea_analysis.checks import VERDICTS
 from hsea_analysis.params import paper_params
 

@@ -83,7 +83,7 @@ def test_z_matrix_matches_symbolic_derivation():
 
     from hsea_analysis import symbolic
 
-    from hsea_analysis import symbols as S
+    from hsea_analysis.symbolic import symbols as S
 
     g, pl = P0.drc, P0.plant
     subs = {S.k1: g.k1, S.k2: g.k2, S.k3: g.k3, S.k3s2: g.k3s2, S.m_cyl: pl.m_cyl}
@@ -447,8 +447,8 @@ def test_stated_rate_is_read_from_the_transcription(analysis, monkeypatch):
     """paper_decay_rate follows pe.eq17_lambda; a changed printed rate flips the verdict."""
     import sympy as sp
 
-    from hsea_analysis import paper_eqs as pe
-    from hsea_analysis import symbols as S
+    from hsea_analysis.symbolic import paper_eqs as pe
+    from hsea_analysis.symbolic import symbols as S
 
     g = P0.drc
     assert lmi._paper_rates(P0)["loop_rates"] == pytest.approx([g.k1, g.k2, g.k3], rel=1e-12)

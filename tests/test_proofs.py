@@ -5,8 +5,8 @@ from __future__ import annotations
 import difflib
 from pathlib import Path
 
-from hsea_analysis import paper_eqs as pe
-from hsea_analysis import proofs
+from hsea_analysis.ledger import proofs
+from hsea_analysis.symbolic import paper_eqs as pe
 
 COMMITTED = Path(__file__).resolve().parents[1] / "proofs"
 
@@ -16,12 +16,12 @@ def test_transcripts_match_committed(tmp_path):
     assert {p.name for p in paths} == set(proofs.transcripts())
     for p in paths:
         committed = COMMITTED / p.name
-        assert committed.exists(), f"{committed} missing: run python -m hsea_analysis.proofs"
+        assert committed.exists(), f"{committed} missing: run python -m hsea_analysis.ledger.proofs"
         new, old = p.read_text(encoding="utf-8"), committed.read_text(encoding="utf-8")
         if new != old:
             diff = "".join(difflib.unified_diff(old.splitlines(True), new.splitlines(True),
                                                 str(committed), "regenerated", n=1))
-            raise AssertionError(f"{p.name} is stale; run python -m hsea_analysis.proofs\n{diff}")
+            raise AssertionError(f"{p.name} is stale; run python -m hsea_analysis.ledger.proofs\n{diff}")
 
 
 def test_no_stray_transcripts():

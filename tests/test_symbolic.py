@@ -8,7 +8,7 @@ import sympy as sp
 from hypothesis import given, settings, strategies as st
 
 from hsea_analysis import symbolic as sy
-from hsea_analysis import symbols as S
+from hsea_analysis.symbolic import symbols as S
 
 pos = st.floats(min_value=1e-2, max_value=1e5, allow_nan=False, allow_infinity=False)
 
@@ -72,7 +72,7 @@ def test_routh_numeric_rejects_bad_input():
 
 from scipy.integrate import solve_ivp  # noqa: E402
 
-from hsea_analysis import paper_eqs as pe  # noqa: E402
+from hsea_analysis.symbolic import paper_eqs as pe  # noqa: E402
 from hsea_analysis.params import paper_params  # noqa: E402
 from hsea_analysis import plant  # noqa: E402
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from hsea_analysis import paper_eqs as pe
+from hsea_analysis.symbolic import paper_eqs as pe
 from hsea_analysis import symbolic as sy
-from hsea_analysis import symbols as S
-from hsea_analysis import units as U
+from hsea_analysis.symbolic import symbols as S
+from hsea_analysis.symbolic import units as U
 from hsea_analysis.params import paper_params
 
 

@@ -50,7 +50,7 @@ def test_ess_formula_matches_symbolic_derivation(p):
     """Corrected (34) against sympy's E(s -> 0) of the ideal loop, at random points."""
     import sympy as sp
 
-    from hsea_analysis import symbols as S
+    from hsea_analysis.symbolic import symbols as S
     from hsea_analysis.symbolic import derive_impedance_loop
 
     e = derive_impedance_loop().e_ss
@@ -87,8 +87,8 @@ def test_ess_formula_printed_matches_paper_eqs(p):
     points."""
     import sympy as sp
 
-    from hsea_analysis import paper_eqs as pe
-    from hsea_analysis import symbols as S
+    from hsea_analysis.symbolic import paper_eqs as pe
+    from hsea_analysis.symbolic import symbols as S
 
     Kh = sp.Symbol("K_e_hat", positive=True)
     e = pe.eq34_e_ss.subs(S.x_r, S.x_e + S.F_r / (Kh * S.K_s / (Kh + S.K_s))).subs(

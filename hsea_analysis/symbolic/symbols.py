@@ -6,9 +6,9 @@ real symbols.  Time derivatives are separate symbols (``x_c``, ``xdot_c``,
 ``xddot_c``, ...) and :func:`hsea_analysis.symbolic.ddt` differentiates along
 a vector field, which keeps the backstepping algebra polynomial and fast.
 
-Only :mod:`hsea_analysis.paper_eqs`, :mod:`hsea_analysis.symbolic`,
-:mod:`hsea_analysis.units`, :mod:`hsea_analysis.ledger` and
-:mod:`hsea_analysis.proofs` import this module; numeric code never does.
+Only :mod:`hsea_analysis.symbolic` (with :mod:`~hsea_analysis.symbolic.paper_eqs` and
+:mod:`~hsea_analysis.symbolic.units`) and :mod:`hsea_analysis.ledger` (with
+:mod:`~hsea_analysis.ledger.proofs`) import this module; numeric code never does.
 """
 
 from __future__ import annotations

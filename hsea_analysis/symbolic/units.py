@@ -18,7 +18,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-from . import params as P
+from .. import params as P
 from . import symbols as S
 
 __all__ = ["DimensionError", "DimensionCheck", "unit_map", "dimension_of", "check_equation",
