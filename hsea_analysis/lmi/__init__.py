@@ -2,7 +2,7 @@
 
 Every certificate is solved on a scaled copy of the system and re-verified with numpy
 (:mod:`~hsea_analysis.lmi.certificates`).  The rates the paper states are read from
-:mod:`hsea_analysis.paper_eqs` (``eq16_line1``, ``eq17_lambda``) at analysis time; the numeric
+:mod:`hsea_analysis.symbolic.paper_eqs` (``eq16_line1``, ``eq17_lambda``) at analysis time; the numeric
 kernels never import sympy.
 
 Modules

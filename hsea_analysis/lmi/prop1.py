@@ -333,7 +333,7 @@ def _lmi_bound(A: np.ndarray, h: float, lam_max: float, n_rates: int = 12,
 
 
 def _paper_rates(params: Params, k1: float | None = None) -> dict:
-    """The decay rates the paper prints, read from :mod:`hsea_analysis.paper_eqs`.
+    """The decay rates the paper prints, read from :mod:`hsea_analysis.symbolic.paper_eqs`.
 
     Evaluates the transcription of the rate printed after (17) (``pe.eq17_lambda``)
     and the per-loop rates of the quadratic form of (16) (``-1/2 d^2/dz_i^2`` of
@@ -348,8 +348,8 @@ def _paper_rates(params: Params, k1: float | None = None) -> dict:
     """
     import sympy as sp
 
-    from .. import paper_eqs as pe
-    from .. import symbols as S
+    from ..symbolic import paper_eqs as pe
+    from ..symbolic import symbols as S
 
     g = params.drc
     v = {S.k1: g.k1 if k1 is None else float(k1), S.k2: g.k2, S.k3: g.k3, S.k3s2: g.k3s2,
