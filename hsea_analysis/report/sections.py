@@ -460,7 +460,7 @@ def section_simulation(ctx: Context) -> Section:
 def section_validation(ctx: Context) -> Section:
     """Linear against nonlinear validation, including the empirical frequency response.
 
-    From :mod:`hsea_analysis.validate` (steady-state error over K_e against e_ss, small-
+    From :mod:`hsea_analysis.validation` (steady-state error over K_e against e_ss, small-
     signal steps, empirical frequency response), plus any validation figures of the
     simulation.
     """
