@@ -2,17 +2,17 @@
 
 The model is the continuous closed loop of the paper's C1 (DRC (9)-(13) with the impedance model,
 estimator (22)) in the adaptive scenario, d1 (39) on, 10 s, sampled for output at 1 kHz.  Every
-implementation integrates the same right-hand side: :func:`hsea_analysis.plant.rhs` for the
+implementation integrates the same right-hand side: :func:`hsea_analysis.model.plant_python.rhs` for the
 plant and the compiled control law (called from Python for python-control and scipy).
 
 * ``python-control``: ``control.nlsys`` + ``control.input_output_response`` (RK45, its default
   method, with the tolerances below);
 * ``scipy``: ``scipy.integrate.solve_ivp`` (DOP853) on the same ``f(t, X)``;
-* ``hsea``: :func:`hsea_analysis.simulate.simulate` with ``continuous=True`` (fixed-step RK4).
+* ``hsea``: :func:`hsea_analysis.sim.simulate` with ``continuous=True`` (fixed-step RK4).
 
 Accuracy is ``max |dF_e|`` over the 10001 output samples against a tight reference
 (``solve_ivp`` DOP853, rtol = atol = 1e-12).  Also timed: the sampled-data (1 kHz ZOH) run of the
-same scenario with its own accuracy against :func:`hsea_analysis.simulate.reference_run`, and the
+same scenario with its own accuracy against ``tests/oracles/solve_ivp_run.reference_run``, and the
 batch over 1000 K_e values (``sweep_1000_s``).
 
 Run: ``python benchmarks/run.py [--json FILE] [--repeats 5] [--quick]``.
@@ -25,16 +25,20 @@ import json
 import os
 import platform
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from hsea_analysis import _sim_kernel as K
-from hsea_analysis.controllers._layout import idx
+from hsea_analysis.sim import kernel as K
+from hsea_analysis.model.layout import idx
 from hsea_analysis.params import paper_params
-from hsea_analysis.plant import rhs as py_rhs
-from hsea_analysis.simulate import (_python_plant, reference_run, scenario_setup, simulate,
-                                    simulate_batch)
+from hsea_analysis.model.plant_python import rhs as py_rhs
+from hsea_analysis.sim import scenario_setup, simulate, simulate_batch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from oracles.solve_ivp_run import _python_plant, reference_run  # noqa: E402
 
 CTRL, SCEN = "C1", "adaptive"
 ACCURACY_N = 1e-4  # target max |dF_e| against the tight reference

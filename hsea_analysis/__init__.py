@@ -8,7 +8,7 @@ Entry points (the README's "Python API" runs these lines as a doctest):
     The impedance loop of Theorem 1 for environment stiffness ``K_e`` [N/m] and damping
     ``B_e`` [N s/m], and its gain, phase, disk and delay margins (python-control's
     definitions, batched).
-``hsea_analysis.simulate.simulate(params, controller, scenario, continuous=False)``
+``simulate(params, controller, scenario, continuous=False)``
     One run of the nonlinear actuator under C1-C4 (sampled at ``params.run.dt`` with a
     zero-order hold unless ``continuous=True``).
 ``run_checks(params)``
@@ -30,7 +30,7 @@ from importlib.metadata import PackageNotFoundError, version
 from .params import ParameterError, Params, load_params, paper_params
 
 __all__ = ["ParameterError", "Params", "load_params", "paper_params", "ideal_loop", "margins",
-           "run_checks", "__version__"]
+           "run_checks", "simulate", "__version__"]
 
 try:
     __version__ = version("hsea_analysis")
@@ -43,6 +43,7 @@ _LAZY = {
     "ideal_loop": "hsea_analysis.frequency",
     "margins": "hsea_analysis.lti",
     "run_checks": "hsea_analysis.ledger",
+    "simulate": "hsea_analysis.sim",
 }
 
 

@@ -941,9 +941,9 @@ def numeric_full_order(params: Params, controller: str, K_e: float, B_e: float,
     closed-loop rate, which must vanish.
     """
     from .controllers import drc, pid_impedance
-    from .controllers._layout import NC
-    from .plant import plant_model, rhs
-    from .simulate import scenario_setup
+    from .model.layout import NC
+    from .model.plant_python import plant_model, rhs
+    from .sim import scenario_setup
 
     if controller not in ("C1", "C2"):
         raise ValueError(f"controller must be 'C1' or 'C2'; got {controller!r}")
@@ -967,7 +967,7 @@ def numeric_full_order(params: Params, controller: str, K_e: float, B_e: float,
     X = np.zeros(5 + NC)
     X[:5] = (x1, x1 + F_op / Ks, 0.0, 0.0, F_op)
     if controller == "C2":
-        from .linearize import pid_integral_state
+        from .linear import pid_integral_state
 
         X[5 + 2] = pid_integral_state(w_op, params.pid_position.ki,
                                       params.pid_position.sign)
@@ -1324,7 +1324,7 @@ def _linearize_crosscheck(params, fo, ctrl, K, B, F, x, ideal, i) -> dict:
     and the largest relative deviation of the full-order ``F_s/F_r`` from the ideal loop's up
     to twice the ideal crossover.
     """
-    from .linearize import full_order_loop
+    from .linear import full_order_loop
 
     ll = full_order_loop(params, ctrl, F_op=F, K_e=K, B_e=B, x_cyl=x)
     w = np.geomspace(0.1, 1e4, 200)

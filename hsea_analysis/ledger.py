@@ -703,7 +703,7 @@ def _prop2(params):
     pe_sig = pe.prop2_pe_signal
     same = pe_sig.shape == A.phi.shape and all(_zero(a - b) for a, b in zip(pe_sig, A.phi))
     # the regressor along the quasi-static reference response: phi = (F_r/K_e, F_r'/K_e)
-    from .reference import force_reference
+    from .model.reference import force_reference
     ref, K_e = params.reference, params.environment.K_e
     t_end = ref.t_start + ref.t_rise
 

@@ -37,7 +37,7 @@ import scipy.linalg as sla
 
 from .checks import Check
 from .params import Params
-from .plant import PlantModel, hydraulic_coefficients, plant_model, rhs
+from .model.plant_python import PlantModel, hydraulic_coefficients, plant_model, rhs
 
 __all__ = [
     "STATUSES",
@@ -1396,7 +1396,7 @@ def ideal_adaptation_trajectory(params: Params, *, t_final: float | None = None,
     """
     from scipy.integrate import solve_ivp
 
-    from .reference import force_reference
+    from .model.reference import force_reference
 
     env, ad, pl = params.environment, params.adaptation, params.plant
     A = ideal_loop_A(params, env.K_e, env.B_e)

@@ -46,9 +46,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from . import _sim_kernel as _k
+from .sim import kernel as _k
 from .checks import Check
-from .controllers._layout import CTRL_STATE_NAMES, INTEG, K_S, KHAT, NC, VP, X_E, XP, idx
+from .model.layout import CTRL_STATE_NAMES, INTEG, K_S, KHAT, NC, VP, X_E, XP, idx
 from .params import Params
 
 __all__ = [
@@ -403,7 +403,7 @@ def operating_point(params: Params, controller: str, F0: float, *, K_e: float | 
     P : ndarray
     X0 : ndarray, shape (10,)
     """
-    from .simulate import scenario_setup
+    from .sim import scenario_setup
 
     overrides.setdefault("d1_on", False)
     env = params.environment
@@ -423,7 +423,7 @@ def operating_point(params: Params, controller: str, F0: float, *, K_e: float | 
     f = -P[idx("L_p")] * (1.0 / V1 + 1.0 / V2)
     w_op = -f * F0 / a
     if controller in ("C2", "C4"):
-        from .linearize import pid_integral_state
+        from .linear import pid_integral_state
 
         X0[5 + INTEG] = pid_integral_state(w_op, P[idx("ki2")], P[idx("sign2")])
     elif controller == "C3":
@@ -733,7 +733,7 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
     (``gain_K = gain_B = 0`` per run), so that ``simulate_batch`` does not reset the estimate to
     the true ``K_e``.
     """
-    from .simulate import simulate_batch
+    from .sim import simulate_batch
 
     Kh = params.adaptation.K_e_hat0 if K_e_hat is None else float(K_e_hat)
     x_e0 = params.environment.x_e
@@ -783,8 +783,8 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                                description=f"x_e = {xo:g} m, K_e known, d1 off: the corrected (34) "
                                            "predicts 0, the printed one -2 K_es x_e K_t/(K_t+K_es)")
     signs = []
-    from .reference import force_reference
-    from .simulate import scenario_setup
+    from .model.reference import force_reference
+    from .sim import scenario_setup
 
     for i in np.unique(np.linspace(0, n - 1, sign_points).round().astype(int)):
         # the same frozen-estimate run through this module's loop (identical to simulate()),
@@ -829,7 +829,7 @@ def _analytic_loop(params: Params, controller: str, F0: float, overrides: dict):
     if overrides.get("d1_on"):
         return None
     try:
-        from . import linearize
+        from . import linear as linearize
     except ImportError:
         return None
     ov = {k: v for k, v in overrides.items() if k != "d1_on"}

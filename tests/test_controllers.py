@@ -8,13 +8,20 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from hsea_analysis.controllers import _codegen, _layout, adaptive, drc, force_pid
-from hsea_analysis.controllers import pid_impedance, pid_position
-from hsea_analysis.controllers._common import hydraulics, reference
+from hsea_analysis.controllers import (
+    _codegen,
+    adaptive,
+    drc,
+    force_pid,
+    pid_impedance,
+    pid_position,
+)
+from hsea_analysis.model import layout as _layout
+from hsea_analysis.model.hydraulics import hydraulics
+from hsea_analysis.model.plant_python import hydraulic_coefficients, plant_model
+from hsea_analysis.model.plant_python import rhs as plant_rhs
+from hsea_analysis.model.reference import force_reference, reference
 from hsea_analysis.params import paper_params
-from hsea_analysis.plant import hydraulic_coefficients, plant_model
-from hsea_analysis.plant import rhs as plant_rhs
-from hsea_analysis.reference import force_reference
 
 P0 = paper_params()
 RNG = np.random.default_rng(20260613)
@@ -158,7 +165,7 @@ def test_drc_z_errors_decay_as_the_z_dynamics_predict(variant):
     Consistent: z1' = -k1 z1 + z2, z2' = -(k2/m) z2 + z3/m, z3' = -(k3+ks2) z3; backstepping adds
     -z1 to z2' and -z2/m to z3'.  The simulated z(t) must follow expm(A t) z(0).
     """
-    from hsea_analysis.simulate import simulate
+    from hsea_analysis.sim import simulate
 
     beta = P0.plant.beta_e
     x0 = [0.0, 2e-3, 0.0, 0.0, 30.0]  # piston displaced and pre-loaded: z(0) != 0

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import hsea_analysis
-from hsea_analysis import _sim_kernel as K
+from hsea_analysis.sim import kernel as K
 
 ROOT = Path(hsea_analysis.__file__).resolve().parent.parent
 
@@ -20,7 +20,7 @@ ROOT = Path(hsea_analysis.__file__).resolve().parent.parent
 _SCRIPT = r"""
 import numpy as np
 from hsea_analysis.params import paper_params
-from hsea_analysis.simulate import simulate_batch
+from hsea_analysis.sim import simulate_batch
 p = paper_params()
 D = np.logspace(-9, -4, 41)
 for ctrl, scen, kw in (("C2", "adaptive", {}), ("C4", "rigid", {}),

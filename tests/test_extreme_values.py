@@ -5,10 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from hsea_analysis import frequency, simulate, validate
-from hsea_analysis.linearize import full_order_loop, pid_integral_state
+from hsea_analysis import frequency, validate
+from hsea_analysis import sim as simulate
+from hsea_analysis.linear import full_order_loop, pid_integral_state
 from hsea_analysis.params import paper_params
-from hsea_analysis.simulate_checks import _TOL_EST
+from hsea_analysis.sim.claims import _TOL_EST
 
 
 def test_zero_environment_damping_estimate_check_is_computed():

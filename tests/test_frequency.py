@@ -351,7 +351,7 @@ def test_full_order_loop_closes_to_A_cl(params):
 
 def test_sampled_c1_instability_matches_simulation(params):
     """Nonlinear simulator at 1 kHz vs the sampled linearisation: same growth per sample."""
-    from hsea_analysis import simulate as sim
+    from hsea_analysis import sim
 
     K, B = params.environment.K_e, params.environment.B_e
     fo = fr.numeric_full_order(params, "C1", K, B, 0.0, 0.0)
@@ -372,7 +372,7 @@ def test_sampled_c1_instability_matches_simulation(params):
 
 def test_c2_growth_rate_matches_simulation(params):
     """C2's linearised unstable pair predicts the envelope growth of the nonlinear simulation."""
-    from hsea_analysis import simulate as sim
+    from hsea_analysis import sim
 
     K, B = params.environment.K_e, params.environment.B_e
     F = params.reference.F_max
@@ -468,7 +468,7 @@ def test_bad_inputs(params):
 
 def test_agrees_with_linearize(params):
     """The finite-difference loops equal hsea_analysis.linearize's analytic ones."""
-    from hsea_analysis import linearize
+    from hsea_analysis import linear as linearize
 
     w = np.geomspace(0.1, 1e4, 60)
     for ctrl in ("C1", "C2"):

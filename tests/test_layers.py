@@ -21,10 +21,10 @@ RANKS = {
     "": 0, "params": 0, "checks": 0,
     "symbolic": 1, "symbols": 1, "paper_eqs": 1, "units": 1, "_linearize_codegen": 1,
     "controllers._codegen": 1,
-    "model": 1, "plant": 1, "reference": 1, "controllers._layout": 1,
+    "model": 1,
     "controllers": 2,
-    "linear": 3, "linearize": 3, "_linearize_generated": 3, "lti": 3,
-    "sim": 4, "simulate": 4, "simulate_checks": 4, "_sim_kernel": 4,
+    "linear": 3, "lti": 3,
+    "sim": 4,
     "frequency": 5, "lmi": 5, "ledger": 5,
     "validation": 6, "validate": 6, "proofs": 6,
     "plots": 7,
@@ -35,11 +35,11 @@ RANKS = {
 #: modules still over MAX_LINES, to be split (issue 11); the test fails when one is no longer
 #: over, so that the list only shrinks
 OVERSIZE_ALLOWED = {
-    "_sim_kernel", "frequency", "ledger", "lmi", "lti", "simulate", "symbolic", "validate",
+    "frequency", "ledger", "lmi", "lti", "symbolic", "validate",
     "report.sections",
 }
 #: import cycles still to be broken, as sorted tuples of module names
-CYCLES_ALLOWED = {("simulate", "simulate_checks")}
+CYCLES_ALLOWED: set[tuple[str, ...]] = set()
 
 
 def modules() -> dict[str, Path]:

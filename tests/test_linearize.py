@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hsea_analysis import _linearize_codegen, _sim_kernel
-from hsea_analysis.controllers._layout import pack
-from hsea_analysis.linearize import full_order_loop, operating_point
+from hsea_analysis import _linearize_codegen
+from hsea_analysis.linear import full_order_loop, operating_point
+from hsea_analysis.model.layout import pack
+from hsea_analysis.model.reference import force_reference
 from hsea_analysis.params import paper_params
-from hsea_analysis.reference import force_reference
-from hsea_analysis.simulate import simulate
+from hsea_analysis.sim import kernel as _sim_kernel
+from hsea_analysis.sim import simulate
 
 P0 = paper_params()
 
@@ -144,7 +145,7 @@ def test_slow_linear_instability_of_c2_shows_in_the_nonlinear_run_with_the_same_
 
 def test_sampled_data_stability_boundary_in_k2_matches_the_simulator():
     """The linearised 1 kHz ZOH loop and the nonlinear simulator agree on where C1 goes unstable."""
-    from hsea_analysis.linearize import sampled_loop_eigenvalues
+    from hsea_analysis.linear import sampled_loop_eigenvalues
 
     for k2, stable in ((9e3, True), (1e4, False), (5e4, False)):
         p = P0.replace("drc", k2=k2)
@@ -154,7 +155,7 @@ def test_sampled_data_stability_boundary_in_k2_matches_the_simulator():
         assert (rho < 1) == stable
         assert (not res.failed and res.metrics["max_force_error_N"] < 1.0) == stable, res.message
     # the exact discretisation tends to the continuous poles as dt -> 0
-    from hsea_analysis.linearize import full_order_loop as fol
+    from hsea_analysis.linear import full_order_loop as fol
 
     lam_c = fol(P0, "C1", K_e=1e4).eigenvalues()
     z = sampled_loop_eigenvalues(P0, "C1", K_e=1e4, dt=1e-6)

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from hsea_analysis import lmi, simulate
+from hsea_analysis import lmi
+from hsea_analysis import sim as simulate
+from hsea_analysis.model.plant_python import plant_model, rhs
 from hsea_analysis.params import paper_params
-from hsea_analysis.plant import plant_model, rhs
 
 P0 = paper_params()
 
@@ -82,7 +83,6 @@ def test_z_matrix_matches_symbolic_derivation():
     import sympy as sp
 
     from hsea_analysis import symbolic
-
     from hsea_analysis import symbols as S
 
     g, pl = P0.drc, P0.plant

@@ -27,12 +27,10 @@ def test_readme_python_api_runs():
 
 def test_package_docstring_names_the_readme_entry_points():
     doc = hsea_analysis.__doc__
-    for name in ("load_params", "paper_params", "ideal_loop", "margins", "run_checks"):
+    for name in ("load_params", "paper_params", "ideal_loop", "margins", "run_checks", "simulate"):
         assert name in doc
         assert callable(getattr(hsea_analysis, name))
-    from hsea_analysis.simulate import simulate
-
-    assert "simulate.simulate(params, controller" in doc and callable(simulate)
+    assert "simulate(params, controller" in doc
 
 
 def test_package_doctest_runs():
@@ -56,7 +54,7 @@ def test_first_simulation_a_user_tries_says_why_it_fails_and_what_to_pass():
     """README: the default (sampled) C1 run raises, naming the sampling and the alternatives."""
     import pytest
 
-    from hsea_analysis.simulate import SimulationError, simulate
+    from hsea_analysis.sim import SimulationError, simulate
 
     p = hsea_analysis.paper_params()
     with pytest.raises(SimulationError) as err:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from oracles.solve_ivp_run import convergence_study, reference_run
 
-from hsea_analysis import _sim_kernel as K
-from hsea_analysis.controllers._layout import pack
+from hsea_analysis.model.layout import pack
+from hsea_analysis.model.plant_python import plant_model, rhs
 from hsea_analysis.params import paper_params
-from hsea_analysis.plant import plant_model, rhs
-from hsea_analysis.simulate import (SimulationError, convergence_study, reference_run, simulate,
-                                    simulate_batch)
+from hsea_analysis.sim import SimulationError, simulate, simulate_batch
+from hsea_analysis.sim import kernel as K
 
 P0 = paper_params()
 # a short, fast ramp so that tests cover the whole reference in 0.3 s
@@ -140,7 +140,7 @@ def test_bad_arguments_raise_value_errors():
 def test_analysis_summary_and_verdicts_follow_from_the_traces():
     import json
 
-    from hsea_analysis.simulate import analyse
+    from hsea_analysis.sim import analyse
 
     an = analyse(P0)
     s = an.summary()
@@ -218,7 +218,7 @@ def _fake_analysis(runs_by_ctrl, mode="continuous", scenarios=("rigid", "adaptiv
 
 
 def _c1c2(rigid, adaptive):
-    from hsea_analysis.simulate_checks import _c1_beats_c2
+    from hsea_analysis.sim.claims import _c1_beats_c2
 
     an = _fake_analysis({"rigid": dict(zip(("C1", "C2"), rigid)),
                          "adaptive": dict(zip(("C1", "C2"), adaptive))})
@@ -248,7 +248,7 @@ def test_c1_beats_c2_needs_two_working_runs_and_a_clear_margin():
 
 
 def _c4(c1, c2, c3, c4):
-    from hsea_analysis.simulate_checks import _c4_worst
+    from hsea_analysis.sim.claims import _c4_worst
 
     return _c4_worst(_fake_analysis({"rigid": dict(C1=c1, C2=c2, C3=c3, C4=c4)},
                                     scenarios=("rigid",)), "continuous")
@@ -268,7 +268,7 @@ def test_c4_worst_needs_every_other_controller_working_and_clearly_better():
 
 
 def test_drc_gains_check_rejects_a_run_that_completes_with_a_large_error():
-    from hsea_analysis.simulate_checks import _drc_gains
+    from hsea_analysis.sim.claims import _drc_gains
 
     sweep = {"grid": [1e-4, 1e-3], "ok": [True, False], "ok_ranges": [[1e-4, 1e-4]]}
     for ss, verdict in ((0.2 * P0.reference.F_max, "not-reproduced"),
@@ -283,7 +283,7 @@ def test_drc_gains_check_rejects_a_run_that_completes_with_a_large_error():
 
 
 def _drc_gains_consequence_for(ss):
-    from hsea_analysis.simulate_checks import _drc_gains
+    from hsea_analysis.sim.claims import _drc_gains
 
     sweep = {"grid": [1e-4, 1e-3], "ok": [True, False], "ok_ranges": [[1e-4, 1e-4]]}
     an = _fake_analysis({"*": {"C1": _fake_run("C1", ss=ss)}}, scenarios=("rigid",),
@@ -324,7 +324,7 @@ def test_failed_run_rows_have_null_metrics_and_pass_the_schema():
 
     import jsonschema
 
-    from hsea_analysis.simulate import SimulationAnalysis
+    from hsea_analysis.sim import SimulationAnalysis
 
     bad = simulate(P0, "C1", "adaptive", continuous=True, K_e=1e13, t_final=0.02,
                    on_failure="flag")

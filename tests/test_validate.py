@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from hsea_analysis import linearize as lin
+from hsea_analysis import linear as lin
 from hsea_analysis import validate as v
 from hsea_analysis.params import paper_params
-from hsea_analysis.simulate import scenario_setup, simulate, simulate_batch
+from hsea_analysis.sim import scenario_setup, simulate, simulate_batch
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@
 * ``impedance`` -- the impedance filter (26)/(35); ``adaptive`` -- the estimator (22) and ``x_r`` (28).
 
 The laws are compiled with numba and take the packed parameter vector of
-:func:`hsea_analysis.controllers._layout.pack`.
+:func:`hsea_analysis.model.layout.pack`.
 """
 
 __all__ = ["CONTROLLERS", "CONTROLLER_MODULES"]

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._layout import ADAPT, GAIN_B, GAIN_K, X_E
-from ._common import series_stiffness
+from ..model.hydraulics import series_stiffness
+from ..model.layout import ADAPT, GAIN_B, GAIN_K, K_S, X_E
 
 __all__ = ["estimator_rates", "reference_position"]
 
@@ -33,5 +33,5 @@ def reference_position(r, K_e_hat, P):
     ``x_r = x_e + F_r / K_es_hat``, ``K_es_hat = K_e_hat K_s / (K_e_hat + K_s)`` (29).  The
     estimate's own rate is neglected in the derivatives (quasi-static estimate).
     """
-    Kes = series_stiffness(K_e_hat, P)
+    Kes = series_stiffness(K_e_hat, P[K_S])
     return P[X_E] + r[0] / Kes, r[1] / Kes, r[2] / Kes, r[3] / Kes

@@ -2,9 +2,9 @@
 
 ``law(t, x, c, r, fe, P, cdot) -> w_p`` is the call shape of every control law:
 
-* ``t`` time [s]; ``x`` plant state (``hsea_analysis.plant.STATE_NAMES``); ``c`` controller state
-  (``_layout.CTRL_STATE_NAMES``); ``r`` = ``(F_r, F_r', F_r'', F_r''')``; ``fe`` = measured
-  ``(F_e [N], F_e' [N/s])``; ``P`` packed parameters (:func:`_layout.pack`);
+* ``t`` time [s]; ``x`` plant state (``hsea_analysis.model.plant.STATE_NAMES``); ``c`` controller state
+  (``model.layout.CTRL_STATE_NAMES``); ``r`` = ``(F_r, F_r', F_r'', F_r''')``; ``fe`` = measured
+  ``(F_e [N], F_e' [N/s])``; ``P`` packed parameters (:func:`~hsea_analysis.model.layout.pack`);
 * writes the controller-state rates into ``cdot`` and returns the pump speed ``w_p`` [rad/s].
 
 The controller uses **its own** bulk modulus ``P[beta_c]`` (section 4.1.2), the plant ``P[beta_p]``.
@@ -14,10 +14,29 @@ from __future__ import annotations
 
 from numba import njit
 
+from ..model.hydraulics import hydraulics, series_stiffness
+from ..model.layout import (
+    B_CYL,
+    B_T,
+    BETA_C,
+    BHAT,
+    DRC_ROBUST,
+    DRC_VARIANT,
+    INTEG,
+    K1,
+    K2,
+    K3,
+    K3S2,
+    K_S,
+    K_T,
+    KHAT,
+    M_CYL,
+    M_T,
+    VP,
+    X_E,
+    XP,
+)
 from . import _drc_generated as _g
-from ._common import hydraulics, series_stiffness
-from ._layout import (B_CYL, B_T, BETA_C, BHAT, DRC_ROBUST, DRC_VARIANT, INTEG, K1, K2, K3, K3S2,
-                      K_S, K_T, KHAT, M_CYL, M_T, VP, X_E, XP)
 from .adaptive import estimator_rates
 from .impedance import force_error, impedance_rates
 
@@ -71,7 +90,7 @@ def law(t, x, c, r, fe, P, cdot):
     E, Edot = force_error(x, r, P)
     xp1, xp2, xp3 = impedance_rates(E, Edot, xp, vp, P)
     dK, dB = estimator_rates(x, fe[0], c[KHAT], c[BHAT], P)
-    Kes = series_stiffness(c[KHAT], P)
+    Kes = series_stiffness(c[KHAT], P[K_S])
     z1, z2, x5eq, xdot5eq = drc_terms(x, xp, vp, r, Kes, P)
     alpha, beta, phi = hydraulics(x[1], P[BETA_C], P)
     z3 = x[4] - x5eq

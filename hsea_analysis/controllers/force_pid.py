@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._layout import BHAT, INTEG, KD3, KHAT, KI3, KP3, SIGN3, VP, XP
+from ..model.layout import BHAT, INTEG, KD3, KHAT, KI3, KP3, SIGN3, VP, XP
 from .adaptive import estimator_rates
 
 __all__ = ["law"]

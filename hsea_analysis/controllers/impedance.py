@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._layout import B_T, K_S, K_T, M_T
+from ..model.layout import B_T, K_S, K_T, M_T
 
 __all__ = ["force_error", "impedance_rates"]
 

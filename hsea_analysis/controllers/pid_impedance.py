@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._layout import BHAT, INTEG, KD2, KHAT, KI2, KP2, SIGN2, VP, XP
+from ..model.layout import BHAT, INTEG, KD2, KHAT, KI2, KP2, SIGN2, VP, XP
 from .adaptive import estimator_rates, reference_position
 from .impedance import force_error, impedance_rates
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._layout import BHAT, INTEG, KHAT, VP, XP
+from ..model.layout import BHAT, INTEG, KHAT, VP, XP
 from .adaptive import estimator_rates, reference_position
 from .pid_impedance import position_pid
 

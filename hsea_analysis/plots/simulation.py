@@ -112,7 +112,7 @@ def _fig_sweeps(result):
 
 
 def figures(result) -> list:
-    """``[(slug, caption, Figure), ...]`` for a :class:`hsea_analysis.simulate.SimulationAnalysis`.
+    """``[(slug, caption, Figure), ...]`` for a :class:`hsea_analysis.sim.SimulationAnalysis`.
 
     Failed runs are drawn up to the failure time, marked with a cross and labelled with the
     reason, never dropped.

@@ -408,7 +408,7 @@ def section_lmi(ctx: Context) -> Section:
 
 
 def _reference_block(ctx: Context) -> Figure:
-    from ..reference import force_reference
+    from ..model.reference import force_reference
 
     import matplotlib
 
@@ -416,7 +416,7 @@ def _reference_block(ctx: Context) -> Figure:
 
     ref, run = ctx.params.reference, ctx.params.run
     key = ctx.cache.key("figure:reference", params_fingerprint(ctx.params),
-                        module_source_hash("hsea_analysis.reference",
+                        module_source_hash("hsea_analysis.model.reference",
                                            "hsea_analysis.report.figures"),
                         matplotlib.__version__)
     hit, svg = ctx.cache.get(key, kind="data")

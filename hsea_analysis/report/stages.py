@@ -53,7 +53,7 @@ ANALYSES = {
     "ledger": _Analysis("ledger", "hsea_analysis.ledger", "run_checks", ""),
     "frequency": _Analysis("frequency", "hsea_analysis.frequency", "analyse",
                            "hsea_analysis.plots.frequency"),
-    "simulation": _Analysis("simulation", "hsea_analysis.simulate", "analyse",
+    "simulation": _Analysis("simulation", "hsea_analysis.sim", "analyse",
                             "hsea_analysis.plots.simulation"),
     "validation": _Analysis("validation", "hsea_analysis.validate", "analyse",
                             "hsea_analysis.plots.validation"),

@@ -1,7 +1,7 @@
 """Linearisation of the continuous closed loops plant + C1 (DRC) and plant + C2 (PID) with the impedance model.
 
 The Jacobians are analytic (sympy-generated: :mod:`hsea_analysis._linearize_codegen` writes
-:mod:`hsea_analysis._linearize_generated`).  The loop is linearised about the equilibrium with a
+:mod:`hsea_analysis.linear._generated`).  The loop is linearised about the equilibrium with a
 constant force ``F_op`` against a known environment ``(K_e, B_e, x_e)``, no disturbance.
 
 Stable API (consumed by the frequency analysis)::
@@ -18,9 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _linearize_generated as _g
-from .controllers._layout import idx, pack
-from .params import Params
+from ..model.equilibrium import pump_speed, rest_positions, x_e_for
+from ..model.layout import idx, pack
+from ..params import Params
+from . import _generated as _g
 
 __all__ = ["LinearLoop", "full_order_loop", "operating_point", "pid_integral_state",
            "sampled_loop_eigenvalues"]
@@ -135,21 +136,14 @@ def operating_point(params: Params, controller: str = "C1", *, F_op: float | Non
     P = pack(params, K_e=K_e, B_e=B_e, **{k: v for k, v in overrides.items()
                                           if k in ("beta_p", "beta_c", "D_p")})
     Ke, Ks = P[idx("K_e")], P[idx("K_s")]
-    Kes = Ke * Ks / (Ke + Ks)
     if x_cyl is not None:
-        x_e = float(x_cyl) - F / Kes
+        x_e = x_e_for(x_cyl, F, Ke, Ks)
     x_e = P[idx("x_e")] if x_e is None else float(x_e)
-    x1 = x_e + F / Ke
-    x2 = x1 + F / Ks
+    x1, x2 = rest_positions(x_e, F, Ke, Ks)
     if not abs(x2) < P[idx("x_lim1")]:
         raise ValueError(f"operating point x_cyl = {x2:.4g} m is outside the stroke "
                          f"|x_cyl| < x_lim1 = {P[idx('x_lim1')]:.4g} m; lower F_op or move x_e")
-    V1 = P[idx("V_A0")] + P[idx("A1")] * x2
-    V2 = P[idx("V_B0")] - P[idx("A2")] * x2
-    b = P[idx("beta_p")]
-    alpha = b * P[idx("D_p")] * (P[idx("A1")] / V1 + P[idx("A2")] / V2)
-    phi = -b * P[idx("L_p")] * (1 / V1 + 1 / V2)
-    w_op = -phi * F / alpha
+    w_op = pump_speed(x2, F, P)
     X = [x1, x2, 0.0, 0.0, F, 0.0, 0.0]
     if controller == "C2":
         X.append(pid_integral_state(w_op, params.pid_position.ki, params.pid_position.sign))
@@ -200,7 +194,7 @@ def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | Non
     variant : {"consistent", "backstepping"}
         DRC step-2 law (see :mod:`hsea_analysis.controllers._codegen`).
     robust : {"corrected", "printed"}
-        Sign convention of ``k3s2`` (see :func:`hsea_analysis.controllers._layout.pack`).
+        Sign convention of ``k3s2`` (see :func:`hsea_analysis.model.layout.pack`).
     **overrides
         ``beta_p``, ``beta_c``, ``D_p`` (as in :func:`~hsea_analysis.controllers._layout.pack`).
 

@@ -1,12 +1,14 @@
-"""Force reference of Fig. 3: a ramp from 0 to F_max with three continuous derivatives."""
+"""The force reference F_r(t) of Fig. 3: a septic ramp from 0 to F_max with three continuous derivatives."""
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from .params import Reference
+from ..params import Reference
+from .layout import F_MAX, T_RISE, T_START
 
-__all__ = ["force_reference"]
+__all__ = ["force_reference", "reference"]
 
 # Septic smoothstep s(tau) = 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7: s(0)=0, s(1)=1 and
 # the first three derivatives vanish at both ends, so F_r is C^3 as section 4.1.2 requires.
@@ -47,3 +49,33 @@ def force_reference(t, ref: Reference, order: int = 3) -> np.ndarray:
         out[k] = val if k == 0 else np.where(inside, val, 0.0)
         coeffs = np.array([i * coeffs[i] for i in range(1, len(coeffs))] + [0.0])
     return out
+
+
+@njit(cache=True, inline="always")
+def reference(t, P, r):
+    """Write ``F_r`` and its first three derivatives [N, N/s, N/s^2, N/s^3] at ``t`` into ``r``.
+
+    The septic smoothstep of :func:`force_reference` (Fig. 3).
+    """
+    T = P[T_RISE]
+    tau = (t - P[T_START]) / T
+    F = P[F_MAX]
+    if tau <= 0.0:
+        r[0] = 0.0
+        r[1] = 0.0
+        r[2] = 0.0
+        r[3] = 0.0
+    elif tau >= 1.0:
+        r[0] = F
+        r[1] = 0.0
+        r[2] = 0.0
+        r[3] = 0.0
+    else:
+        t2 = tau * tau
+        t3 = t2 * tau
+        t4 = t3 * tau
+        r[0] = F * t4 * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3)
+        r[1] = F / T * t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3)
+        r[2] = F / (T * T) * t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3)
+        r[3] = F / (T * T * T) * tau * (840.0 - 5040.0 * tau + 8400.0 * t2 - 4200.0 * t3)
+    return r

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from .checks import Check
+from ..checks import Check
+from .study import WORKS_SS_FRACTION
 
 __all__ = ["simulation_checks"]
 
@@ -264,7 +265,6 @@ def _max_working_dt(grid, ok):
 
 
 def _drc_gains(an):
-    from .simulate import WORKS_SS_FRACTION
 
     r = an.runs[("sampled", "rigid", "C1")]
     rc = an.runs[("continuous", "rigid", "C1")]
@@ -347,7 +347,6 @@ def _drc_gains(an):
 
 
 def _pid_gains(an):
-    from .simulate import WORKS_SS_FRACTION
 
     pl, F_max = an.params.plant, an.params.reference.F_max
     bad = [(s, c) for (m, s, c), r in an.runs.items()
@@ -391,8 +390,7 @@ def _sign(an):
     """
     import sympy as sp
 
-    from . import paper_eqs as pe
-    from .simulate import WORKS_SS_FRACTION
+    from .. import paper_eqs as pe
 
     F_max = an.params.reference.F_max
     out = []

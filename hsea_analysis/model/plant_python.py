@@ -1,4 +1,4 @@
-"""The 5-state HSEA plant of eq. (8): state layout, hydraulic coefficients, and rhs.
+"""The 5-state HSEA plant of eq. (8) in plain Python (dataclass, hydraulic coefficients, rhs): an independent check.
 
 State ``x = (x_load, x_cyl, xdot_load, xdot_cyl, F_1)`` (eq. (8)); input ``u = w_p``
 (pump speed, rad/s).  The hydraulic coefficients come from chamber continuity
@@ -19,16 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import Params
+from ..params import Params
+from .plant import F1, STATE_NAMES, STATE_UNITS, V_CYL, V_LOAD, X_CYL, X_LOAD  # noqa: F401
 
 __all__ = [
-    "STATE_NAMES",
-    "STATE_UNITS",
-    "X_LOAD",
-    "X_CYL",
-    "V_LOAD",
-    "V_CYL",
-    "F1",
     "PlantModel",
     "plant_model",
     "hydraulic_coefficients",
@@ -37,10 +31,6 @@ __all__ = [
     "rhs",
     "forces",
 ]
-
-STATE_NAMES = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1")
-STATE_UNITS = ("m", "m", "m/s", "m/s", "N")
-X_LOAD, X_CYL, V_LOAD, V_CYL, F1 = range(5)
 
 
 @dataclass(frozen=True)

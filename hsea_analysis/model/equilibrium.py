@@ -1,0 +1,32 @@
+"""The plant's rest point holding a constant force ``F_op`` against the environment (no disturbance)."""
+
+from __future__ import annotations
+
+from .hydraulics import series_stiffness
+from .layout import A1, A2, BETA_P, D_P, L_P, V_A0, V_B0
+
+__all__ = ["x_e_for", "rest_positions", "pump_speed"]
+
+
+def x_e_for(x_cyl: float, F_op: float, K_e: float, K_s: float) -> float:
+    """Environment position ``x_e = x_cyl - F_op / K_es`` [m] that puts the piston at ``x_cyl`` [m]."""
+    return float(x_cyl) - F_op / series_stiffness(K_e, K_s)
+
+
+def rest_positions(x_e: float, F_op: float, K_e: float, K_s: float) -> tuple[float, float]:
+    """``(x_load, x_cyl)`` [m] at rest with ``F_1 = F_s = F_e = F_op`` [N]."""
+    x1 = x_e + F_op / K_e
+    return x1, x1 + F_op / K_s
+
+
+def pump_speed(x_cyl: float, F_op: float, P) -> float:
+    """Pump speed ``w_op = -phi_p F_op / alpha_p`` [rad/s] that makes up the leakage at ``x_cyl``.
+
+    Derived hydraulics (2) with the plant's bulk modulus ``P[beta_p]`` (packed vector ``P``).
+    """
+    V1 = P[V_A0] + P[A1] * x_cyl
+    V2 = P[V_B0] - P[A2] * x_cyl
+    b = P[BETA_P]
+    alpha = b * P[D_P] * (P[A1] / V1 + P[A2] / V2)
+    phi = -b * P[L_P] * (1 / V1 + 1 / V2)
+    return -phi * F_op / alpha

@@ -1,0 +1,291 @@
+"""The sampled-data batch with the plant vectorised over runs (structure of arrays), compiled.
+
+Same plant (the fused derived-hydraulics rate :func:`hsea_analysis.model.plant._f5`, unrolled),
+law dispatch and metrics as :func:`hsea_analysis.sim.kernel.batch`, for all runs of a block at once.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..model.layout import BHAT, F_DIV, K_E, K_E_FINAL, K_S, KHAT, NC, T_SWITCH, X_LIM1, X_LIM2, XP
+from ..model.plant import d1_table, measure, plant_consts
+from ..model.reference import reference
+from .kernel import control
+
+__all__ = ["batch_soa"]
+
+
+@njit(cache=True, error_model="numpy", boundscheck=False)
+def _soa_rk4(xs, w, ke, da, dm, de, c, h):
+    """One classical RK4 step of the plant (8), derived hydraulics, for all runs at once.
+
+    Scalar eq. (8) as in :func:`_f5` with the four stages fused in one loop over the runs (the
+    stage values stay in registers; the loop vectorises across runs).
+
+    Compiled without ``fastmath``: with it, the rounding depended on how LLVM had optimised the
+    inlined copy, which differs between a kernel compiled in this process and one loaded from
+    numba's disk cache (the first run after installing gave other results, up to 1e-4
+    relative, than every later run).  IEEE arithmetic gives the same bits on either path.
+    """
+    iml, imc, Bc, Ks, Be, xe, VA0, a1, VB0, a2, ca1, ca2, cb1, cb2, cf = (
+        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13],
+        c[14])
+    hh = 0.5 * h
+    h6 = h / 6.0
+    x1a, x2a, x3a, x4a, x5a = xs[0], xs[1], xs[2], xs[3], xs[4]
+    for j in range(xs.shape[1]):
+        x1, x2, x3, x4, x5 = x1a[j], x2a[j], x3a[j], x4a[j], x5a[j]
+        wj, kj = w[j], ke[j]
+        iml_j, imc_j, Bc_j, Ks_j, Be_j, xe_j = iml[j], imc[j], Bc[j], Ks[j], Be[j], xe[j]
+        VA0_j, a1_j, VB0_j, a2_j = VA0[j], a1[j], VB0[j], a2[j]
+        ca1_j, ca2_j, cb1_j, cb2_j, cf_j = ca1[j], ca2[j], cb1[j], cb2[j], cf[j]
+        # stage 1
+        iv1 = 1.0 / (VA0_j + a1_j * x2)
+        iv2 = 1.0 / (VB0_j - a2_j * x2)
+        fs = Ks_j * (x2 - x1)
+        p1 = x3
+        p2 = x4
+        p3 = (-Be_j * x3 - kj * (x1 - xe_j) + fs) * iml_j
+        p4 = (-Bc_j * x4 - fs + x5) * imc_j
+        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * x4
+              - cf_j * (iv1 + iv2) * x5 + da)
+        s1, s2, s3, s4, s5 = p1, p2, p3, p4, p5
+        # stage 2
+        y1 = x1 + hh * p1
+        y2 = x2 + hh * p2
+        y3 = x3 + hh * p3
+        y4 = x4 + hh * p4
+        y5 = x5 + hh * p5
+        iv1 = 1.0 / (VA0_j + a1_j * y2)
+        iv2 = 1.0 / (VB0_j - a2_j * y2)
+        fs = Ks_j * (y2 - y1)
+        p1 = y3
+        p2 = y4
+        p3 = (-Be_j * y3 - kj * (y1 - xe_j) + fs) * iml_j
+        p4 = (-Bc_j * y4 - fs + y5) * imc_j
+        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * y4
+              - cf_j * (iv1 + iv2) * y5 + dm)
+        s1 += 2.0 * p1
+        s2 += 2.0 * p2
+        s3 += 2.0 * p3
+        s4 += 2.0 * p4
+        s5 += 2.0 * p5
+        # stage 3
+        y1 = x1 + hh * p1
+        y2 = x2 + hh * p2
+        y3 = x3 + hh * p3
+        y4 = x4 + hh * p4
+        y5 = x5 + hh * p5
+        iv1 = 1.0 / (VA0_j + a1_j * y2)
+        iv2 = 1.0 / (VB0_j - a2_j * y2)
+        fs = Ks_j * (y2 - y1)
+        p1 = y3
+        p2 = y4
+        p3 = (-Be_j * y3 - kj * (y1 - xe_j) + fs) * iml_j
+        p4 = (-Bc_j * y4 - fs + y5) * imc_j
+        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * y4
+              - cf_j * (iv1 + iv2) * y5 + dm)
+        s1 += 2.0 * p1
+        s2 += 2.0 * p2
+        s3 += 2.0 * p3
+        s4 += 2.0 * p4
+        s5 += 2.0 * p5
+        # stage 4
+        y1 = x1 + h * p1
+        y2 = x2 + h * p2
+        y3 = x3 + h * p3
+        y4 = x4 + h * p4
+        y5 = x5 + h * p5
+        iv1 = 1.0 / (VA0_j + a1_j * y2)
+        iv2 = 1.0 / (VB0_j - a2_j * y2)
+        fs = Ks_j * (y2 - y1)
+        p1 = y3
+        p2 = y4
+        p3 = (-Be_j * y3 - kj * (y1 - xe_j) + fs) * iml_j
+        p4 = (-Bc_j * y4 - fs + y5) * imc_j
+        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * y4
+              - cf_j * (iv1 + iv2) * y5 + de)
+        x1a[j] = x1 + h6 * (s1 + p1)
+        x2a[j] = x2 + h6 * (s2 + p2)
+        x3a[j] = x3 + h6 * (s3 + p3)
+        x4a[j] = x4 + h6 * (s4 + p4)
+        x5a[j] = x5 + h6 * (s5 + p5)
+
+
+@njit(cache=True, boundscheck=False)
+def _soa_suspect(xs, lim1, lim2, fdiv):
+    """``True`` if any run may have a status other than ok (:func:`_status` on the plant state):
+    a limit reached or a non-finite component (``v - v != 0`` for NaN and inf).  No fastmath:
+    the NaN tests must survive.  One branch-free pass over the runs (vectorised)."""
+    x1a, x2a, x3a, x4a, x5a = xs[0], xs[1], xs[2], xs[3], xs[4]
+    bad = False
+    for j in range(xs.shape[1]):
+        ok = ((abs(x2a[j]) < lim1[j]) & (abs(x1a[j]) < lim2[j]) & (abs(x5a[j]) <= fdiv[j])
+              & (x3a[j] - x3a[j] == 0.0) & (x4a[j] - x4a[j] == 0.0)
+              & (x5a[j] - x5a[j] == 0.0))
+        bad |= not ok
+    return bad
+
+
+@njit(cache=True)
+def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
+    """Sampled-data runs of a block of parameter sets, the plant advanced for all runs at once."""
+    m = Ps.shape[0]
+    c = np.empty((15, m))
+    for j in range(m):
+        pc = plant_consts(Ps[j])
+        for i in range(15):
+            c[i, j] = pc[i]
+    xs = np.empty((5, m))
+    for j in range(m):
+        for i in range(5):
+            xs[i, j] = X0s[j, i]
+    C = X0s[:, 5:].copy()
+    w = np.zeros(m)
+    ke = np.empty(m)
+    active = np.ones(m, np.bool_)
+    sum_e2 = np.zeros(m)
+    max_e = np.zeros(m)
+    sum_last = np.zeros(m)
+    xp_min = np.full(m, np.inf)
+    xp_max = np.full(m, -np.inf)
+    max_w = np.zeros(m)
+    kend = np.full(m, n)
+    r = np.empty(4)
+    fe = np.empty(2)
+    cdot = np.zeros(NC)
+    xj = np.empty(5)
+    # per-run scalars read at every substep, contiguous over runs (rows of Ps are far apart)
+    lim = np.empty((6, m))
+    for j in range(m):
+        lim[0, j] = Ps[j, K_E]
+        lim[1, j] = Ps[j, K_E_FINAL]
+        lim[2, j] = Ps[j, T_SWITCH]
+        lim[3, j] = Ps[j, X_LIM1]
+        lim[4, j] = Ps[j, X_LIM2]
+        lim[5, j] = Ps[j, F_DIV]
+    _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, active, sum_e2,
+              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj, lim)
+
+
+@njit(cache=True, _nrt=False)
+def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, active, sum_e2,
+              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj, lim):
+    """The time loop of :func:`_soa_block` on its preallocated work arrays, compiled without
+    reference counting like :func:`_run_loop` (the per-run rows ``Ps[j]``, ``C[j]`` are views;
+    with counting, two threads updating the counter of the shared ``Ps`` serialise)."""
+    m = Ps.shape[0]
+    n_last = 0
+    Ke0, Kef, tsw, lim1, lim2, fdiv = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
+    h = dt / substeps
+    t_last = n * dt - 1.0
+    for k in range(n + 1):
+        t = k * dt
+        last = t >= t_last - 1e-12
+        if last:
+            n_last += 1
+        reference(t, Ps[0], r)  # the same F_r for all runs (checked by the caller)
+        for j in range(m):
+            if not active[j]:
+                continue
+            P = Ps[j]
+            for i in range(5):
+                xj[i] = xs[i, j]
+            measure(t, xj, P, fe)
+            cj = C[j]
+            wj = control(ctrl, t, xj, cj, r, fe, P, cdot)
+            E = r[0] - P[K_S] * (xj[1] - xj[0])
+            ae = abs(E)
+            sum_e2[j] += E * E
+            if ae > max_e[j]:
+                max_e[j] = ae
+            if last:
+                sum_last[j] += ae
+            if cj[XP] < xp_min[j]:
+                xp_min[j] = cj[XP]
+            if cj[XP] > xp_max[j]:
+                xp_max[j] = cj[XP]
+            if not math.isfinite(wj):
+                active[j] = False
+                S[j] = 3
+                kend[j] = k
+                FAIL[j, 0] = t
+                wj = 0.0
+            elif abs(wj) > max_w[j]:
+                max_w[j] = abs(wj)
+            w[j] = wj
+            for i in range(NC):
+                cj[i] += dt * cdot[i]
+        if k == n:
+            break
+        for sub in range(substeps):
+            ts = t + sub * h
+            base = 2 * (k * substeps + sub)
+            for j in range(m):
+                ke[j] = Kef[j] if ts >= tsw[j] else Ke0[j]
+            _soa_rk4(xs, w, ke, dtab[base], dtab[base + 1], dtab[base + 2], c, h)
+            # the controller states change only at the samples, so after the first substep
+            # (checked in full) one cheap pass over the plant states decides whether to check
+            if sub > 0 and not _soa_suspect(xs, lim1, lim2, fdiv):
+                continue
+            for j in range(m):
+                if not active[j]:
+                    continue
+                st = 0
+                for i in range(5):
+                    if not math.isfinite(xs[i, j]):
+                        st = 3
+                if st == 0:
+                    for i in range(NC):
+                        if not math.isfinite(C[j, i]):
+                            st = 3
+                if st == 0 and abs(xs[1, j]) >= lim1[j]:
+                    st = 1
+                if st == 0 and abs(xs[0, j]) >= lim2[j]:
+                    st = 2
+                if st == 0 and abs(xs[4, j]) > fdiv[j]:
+                    st = 4
+                if st != 0:
+                    S[j] = st
+                    active[j] = False
+                    kend[j] = k
+                    FAIL[j, 0] = t + dt
+                    for i in range(5):
+                        FAIL[j, 1 + i] = xs[i, j]
+                    for i in range(NC):
+                        FAIL[j, 6 + i] = C[j, i]
+                    for i in range(5):
+                        xs[i, j] = 0.0
+                    w[j] = 0.0
+    for j in range(m):
+        cnt = kend[j] + 1
+        M[j, 0] = math.sqrt(sum_e2[j] / cnt)
+        M[j, 1] = max_e[j]
+        M[j, 2] = sum_last[j] / n_last if (S[j] == 0 and n_last > 0) else np.nan
+        M[j, 3] = C[j, KHAT]
+        M[j, 4] = C[j, BHAT]
+        M[j, 5] = xp_min[j]
+        M[j, 6] = xp_max[j]
+        M[j, 7] = max_w[j]
+
+
+@njit(cache=True, parallel=True)
+def batch_soa(ctrl, Ps, X0s, dt, n, substeps, nblocks, M, S, FAIL):
+    """:func:`batch` for the sampled-data mode with the plant vectorised over runs.
+
+    Requires the derived hydraulics and the same disturbance (39) and reference for all runs
+    (checked by the caller); ``nblocks`` blocks run in parallel.
+    """
+    dtab = d1_table(Ps[0], dt, n, substeps)
+    nrun = Ps.shape[0]
+    size = (nrun + nblocks - 1) // nblocks
+    for b in prange(nblocks):
+        a = b * size
+        e = min(nrun, a + size)
+        if a < e:
+            _soa_block(ctrl, Ps[a:e], X0s[a:e], dt, n, substeps, dtab, M[a:e], S[a:e],
+                       FAIL[a:e])

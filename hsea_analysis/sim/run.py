@@ -1,0 +1,211 @@
+"""One closed-loop run or a batch of runs of the nonlinear actuator under C1-C4 (compiled kernels)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model.layout import CTRL_STATE_NAMES, NC, P_NAMES, idx
+from ..params import Params
+from . import kernel as _k
+from . import kernel_soa as _ks
+from .results import AUG_STATE_NAMES, BatchResult, SimulationError, SimulationResult
+from .scenarios import _ctrl_id, scenario_setup
+from .stability import (
+    _rk4_message,
+    rk4_stability,
+    settling_time,
+)
+
+__all__ = ["simulate", "simulate_batch"]
+
+
+def _fail_message(status: int, fail: np.ndarray, controller: str, scenario: str, P) -> str:
+    t = fail[0]
+    st = ", ".join(f"{n}={v:.6g}" for n, v in zip(AUG_STATE_NAMES, fail[1:]))
+    what = _k.STATUS_MESSAGES[status]
+    lim = ""
+    if status == 1:
+        x = fail[1 + 1]
+        V1 = P[idx("V_A0")] + P[idx("A1")] * x
+        V2 = P[idx("V_B0")] - P[idx("A2")] * x
+        lim = (f" (x_lim1 = {P[idx('x_lim1')]:.4g} m; chamber volumes V1 = {V1:.4g} m^3, "
+               f"V2 = {V2:.4g} m^3 at the limit of (7))")
+    elif status == 2:
+        lim = f" (x_lim2 = {P[idx('x_lim2')]:.4g} m)"
+    elif status == 4:
+        lim = f" (F_div = {P[idx('F_div')]:.4g} N)"
+    return f"{controller}/{scenario}: {what}{lim} at t = {t:.6g} s; state: {st}"
+
+
+def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
+             continuous: bool = False, dt: float | None = None, t_final: float | None = None,
+             substeps: int | None = None, on_failure: str = "raise",
+             settle_band: float | None = None, **overrides) -> SimulationResult:
+    """Simulate one closed loop.
+
+    Parameters
+    ----------
+    params : Params
+        Parameter set.
+    controller : {"C1", "C2", "C3", "C4"}
+        Control law (section 4.1.1).
+    scenario : str
+        See :func:`scenario_setup`.
+    continuous : bool
+        Evaluate the law at every RK4 stage instead of sampling it with a zero-order hold.
+    dt, t_final : float, optional
+        Control period and run length [s]; default ``params.run``.
+    substeps : int, optional
+        RK4 steps per control period; default ``params.run.substeps``.
+    on_failure : {"raise", "flag"}
+        Raise :class:`SimulationError` on an end-stop, NaN or divergence, or return the partial
+        result with ``failed=True``.
+    settle_band : float, optional
+        Band for the settling time [N]; default 1 % of ``reference.F_max``.
+    **overrides
+        Passed to :func:`scenario_setup`.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if on_failure not in ("raise", "flag"):
+        raise ValueError(f"on_failure must be 'raise' or 'flag'; got {on_failure!r}")
+    ctrl = _ctrl_id(controller)
+    dt = params.run.dt if dt is None else float(dt)
+    t_final = params.run.t_final if t_final is None else float(t_final)
+    substeps = params.run.substeps if substeps is None else int(substeps)
+    if not dt > 0 or not t_final > 0 or substeps < 1:
+        raise ValueError(f"need dt > 0 s, t_final > 0 s and substeps >= 1; got dt={dt!r}, "
+                         f"t_final={t_final!r}, substeps={substeps!r}")
+    n = int(round(t_final / dt))
+    P, X0 = scenario_setup(params, scenario, **overrides)
+    rk = rk4_stability(P, X0, dt, substeps, t_final)
+    T = np.empty(n + 1)
+    XL = np.full((n + 1, 5 + NC), np.nan)
+    WL = np.full(n + 1, np.nan)
+    M = np.empty(_k.N_METRICS)
+    fail = np.full(1 + 5 + NC, np.nan)
+    status, k_end = _k.run(ctrl, P, X0, dt, n, substeps, bool(continuous), T, XL, WL, M, fail)
+    m = k_end + 1
+    T, XL, WL = T[:m], XL[:m], WL[:m]
+    x, c = XL[:, :5], XL[:, 5:]
+    K_s = P[idx("K_s")]
+    from ..model.reference import force_reference
+
+    F_r = force_reference(T, params.reference, order=0)[0]
+    K_e_t = np.where(T >= P[idx("t_switch")], P[idx("K_e_final")], P[idx("K_e")])
+    F_s = K_s * (x[:, 1] - x[:, 0])
+    F_e = K_e_t * (x[:, 0] - P[idx("x_e")]) + P[idx("B_e")] * x[:, 2]
+    E = F_r - F_s
+    failed = status != 0
+    message = _fail_message(status, fail, controller, scenario, P) if failed else "ok"
+    t_failed = float(fail[0]) if failed else math.nan
+    if not rk["ok"]:
+        # the end-stop / divergence the kernel reports is then a numerical artefact
+        then = (f"(the kernel then reported: {message.split(': ', 1)[1]})" if failed
+                else "(the run completed, its trace is invalid)")
+        message = (f"{controller}/{scenario}: {_rk4_message(rk, dt)}; the integration is not a "
+                   f"solution of (8) {then}")
+        failed, t_failed = True, (t_failed if failed else 0.0)
+    band = 0.01 * params.reference.F_max if settle_band is None else float(settle_band)
+    t_ramp_end = params.reference.t_start + params.reference.t_rise
+    metrics = {
+        "rms_force_error_N": float(M[0]),
+        "max_force_error_N": float(M[1]),
+        "steady_state_error_N": float(M[2]) if not failed else math.nan,
+        "settling_time_s": settling_time(T, E, band, t_ramp_end) if not failed else math.nan,
+        "settle_band_N": band,
+        "x_p_min_m": float(M[5]),
+        "x_p_max_m": float(M[6]),
+        "max_abs_w_p_rad_s": float(M[7]),
+        "K_e_hat_final": float(M[3]),
+        "B_e_hat_final": float(M[4]),
+    }
+    res = SimulationResult(
+        controller=controller, scenario=scenario, t=T, x=x, c=c, w_p=WL, F_r=F_r, F_s=F_s,
+        F_e=F_e, E=E, K_e=K_e_t, failed=failed, message=message, metrics=metrics,
+        options=dict(continuous=bool(continuous), dt=dt, t_final=t_final, substeps=substeps,
+                     P=dict(zip(P_NAMES, P.tolist())), rk4=rk, kernel_status=int(status)),
+        t_failed_s=t_failed)
+    if failed and on_failure == "raise":
+        raise SimulationError(message + _failure_hint(status, continuous, dt, rk["ok"]), res)
+    return res
+
+
+def _failure_hint(status: int, continuous: bool, dt: float, rk_ok: bool) -> str:
+    """What to try next when a run raised (appended to the message of :class:`SimulationError`)."""
+    if not rk_ok:
+        return ""
+    hint = ("\n  (pass on_failure='flag' to get the partial run instead of this error)")
+    if not continuous and status in (3, 4):  # non-finite state, divergence
+        hint = (f"\n  The law was sampled with a zero-order hold at dt = {dt:.3g} s; a loop "
+                f"designed in continuous time (as the paper's DRC gains (36) are) can diverge "
+                f"at that rate. Try simulate(..., continuous=True) for the continuous law, a "
+                f"smaller dt (e.g. dt={dt / 5:.3g}), or smaller gains (params.replace('drc', "
+                f"k2=...)); the report's simulation and frequency sections give the stable "
+                f"ranges." + hint)
+    return hint
+
+
+def simulate_batch(params: Params, controller: str = "C1", scenario: str = "adaptive", *,
+                   values: dict | None = None, continuous: bool = False,
+                   dt: float | None = None, t_final: float | None = None,
+                   substeps: int | None = None, **overrides) -> BatchResult:
+    """Run one controller/scenario over many parameter sets in parallel (numba ``prange``).
+
+    Parameters
+    ----------
+    values : dict of str -> array_like
+        Per-run values of packed-parameter slots (names of ``_layout.P_NAMES``, e.g.
+        ``{"K_e": np.logspace(3, 5, 1000)}``); all arrays must have the same length.  Setting
+        ``K_e`` in a scenario without estimation also sets the (known) estimate.
+    Other parameters as :func:`simulate`.
+
+    Returns
+    -------
+    BatchResult
+        Failed runs are reported in ``status`` (never dropped).
+    """
+    if not values:
+        raise ValueError("values must map at least one parameter slot to an array of run values")
+    ctrl = _ctrl_id(controller)
+    dt = params.run.dt if dt is None else float(dt)
+    t_final = params.run.t_final if t_final is None else float(t_final)
+    substeps = params.run.substeps if substeps is None else int(substeps)
+    n = int(round(t_final / dt))
+    P, X0 = scenario_setup(params, scenario, **overrides)
+    arrays = {k: np.asarray(v, dtype=float).ravel() for k, v in values.items()}
+    lens = {len(a) for a in arrays.values()}
+    if len(lens) != 1:
+        raise ValueError(f"all value arrays must have the same length; got {sorted(lens)}")
+    nrun = lens.pop()
+    Ps = np.tile(P, (nrun, 1))
+    X0s = np.tile(X0, (nrun, 1))
+    adapt = P[idx("adapt")] != 0.0
+    for k, a in arrays.items():
+        Ps[:, idx(k)] = a
+        if k == "K_e" and not adapt:
+            Ps[:, idx("K_e_final")] = a
+            X0s[:, 5 + CTRL_STATE_NAMES.index("K_e_hat")] = a
+        if k == "B_e" and not adapt:
+            X0s[:, 5 + CTRL_STATE_NAMES.index("B_e_hat")] = a
+    M = np.empty((nrun, _k.N_METRICS))
+    S = np.zeros(nrun, dtype=np.int64)
+    FAIL = np.full((nrun, 1 + 5 + NC), np.nan)
+    same = [idx(k) for k in ("d1_a", "d1_b", "d1_c", "d1_t0", "d1_omega", "d1_on", "F_max",
+                             "t_start", "t_rise", "form_p")]
+    soa = (not continuous and P[idx("form_p")] == 0.0
+           and bool(np.all(Ps[:, same] == Ps[0, same])))
+    if soa:
+        import numba
+
+        nb = max(1, min(numba.get_num_threads(), nrun))
+        _ks.batch_soa(ctrl, Ps, X0s, dt, n, substeps, nb, M, S, FAIL)
+    else:
+        _k.batch(ctrl, Ps, X0s, dt, n, substeps, bool(continuous), M, S, FAIL)
+    metrics = {name: M[:, i].copy() for i, name in enumerate(_k.METRIC_NAMES)}
+    return BatchResult(controller=controller, scenario=scenario, values=arrays, metrics=metrics,
+                       status=S, fail_time=FAIL[:, 0])

@@ -1,0 +1,1 @@
+"""Second implementations used only as test oracles (never imported by the package)."""
