@@ -31,14 +31,14 @@ from pathlib import Path
 
 import numpy as np
 
-from hsea_analysis.sim import kernel as K
 from hsea_analysis.model.layout import idx
-from hsea_analysis.params import paper_params
 from hsea_analysis.model.plant_python import rhs as py_rhs
+from hsea_analysis.params import paper_params
+from hsea_analysis.sim import kernel as K
 from hsea_analysis.sim import scenario_setup, simulate, simulate_batch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from oracles.solve_ivp_run import _python_plant, reference_run  # noqa: E402
+from oracles.solve_ivp_run import _python_plant, reference_run
 
 CTRL, SCEN = "C1", "adaptive"
 ACCURACY_N = 1e-4  # target max |dF_e| against the tight reference
