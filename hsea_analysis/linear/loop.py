@@ -196,7 +196,7 @@ def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | Non
     robust : {"corrected", "printed"}
         Sign convention of ``k3s2`` (see :func:`hsea_analysis.model.layout.pack`).
     **overrides
-        ``beta_p``, ``beta_c``, ``D_p`` (as in :func:`~hsea_analysis.controllers._layout.pack`).
+        ``beta_p``, ``beta_c``, ``D_p`` (as in :func:`~hsea_analysis.model.layout.pack`).
 
     Returns
     -------

@@ -65,7 +65,7 @@ def d1(t, P):
 
 @njit(cache=True)
 def plant_rhs(t, x, w, P, out):
-    """Eq. (8) with the plant's bulk modulus; same model as :func:`hsea_analysis.plant.rhs`."""
+    """Eq. (8) with the plant's bulk modulus; same model as :func:`hsea_analysis.model.plant_python.rhs`."""
     plant_rhs_d(t, x, w, d1(t, P), P, out)
 
 

@@ -130,8 +130,6 @@ class SimulationAnalysis:
 
     def checks(self) -> list:
         """Ledger verdicts computed from the metrics (section ``simulation``)."""
-
-
         return simulation_checks(self)
 
 

@@ -425,7 +425,7 @@ def _sign(an):
 
 
 def simulation_checks(an) -> list:
-    """All simulation verdicts of a :class:`hsea_analysis.simulate.SimulationAnalysis`."""
+    """All simulation verdicts of a :class:`hsea_analysis.sim.SimulationAnalysis`."""
     out = []
     for mode in _modes(an):
         out.append(_c1_beats_c2(an, mode))

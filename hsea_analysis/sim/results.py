@@ -35,7 +35,7 @@ class SimulationResult:
     t : ndarray, shape (n,)
         Sample times [s].
     x : ndarray, shape (n, 5)
-        Plant state, columns :data:`hsea_analysis.plant.STATE_NAMES`.
+        Plant state, columns :data:`hsea_analysis.model.plant.STATE_NAMES`.
     c : ndarray, shape (n, 5)
         Controller state, columns ``CTRL_STATE_NAMES`` (``x_p, v_p, integral, K_e_hat, B_e_hat``).
     w_p : ndarray, shape (n,)

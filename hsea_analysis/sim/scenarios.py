@@ -34,7 +34,7 @@ def scenario_setup(params: Params, scenario: str = "rigid", **overrides):
         ``known``: ``K_e``, ``B_e`` known exactly, no estimation (for comparison with the
         linear analysis).
     **overrides
-        Passed to :func:`hsea_analysis.controllers._layout.pack` (``K_e``, ``B_e``, ``form``,
+        Passed to :func:`hsea_analysis.model.layout.pack` (``K_e``, ``B_e``, ``form``,
         ``d1_on``, ``drc_variant``, ``drc_robust``, ``beta_p``, ``beta_c``, ``D_p``, ``F_div``)
         plus ``K_e_hat0``, ``B_e_hat0`` and ``x0`` (initial plant state).
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 __all__ = ["WORKS_SS_FRACTION", "MODES"]
 
-#: A run "works" (sweeps, :mod:`hsea_analysis.simulate_checks`): it completes and the mean ``|E|``
+#: A run "works" (sweeps, :mod:`hsea_analysis.sim.claims`): it completes and the mean ``|E|``
 #: over the last second is below this fraction of ``reference.F_max``.
 WORKS_SS_FRACTION = 0.05
 
