@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from hsea_analysis import lmi, simulate
+from hsea_analysis import lmi
+from hsea_analysis import sim as simulate
 from hsea_analysis.lmi.analysis import (
     _ADAPTATION_RUNS,
     _POSITION_RUNS,
@@ -20,8 +21,8 @@ from hsea_analysis.lmi.analysis import (
 from hsea_analysis.lmi.certificates import _finish
 from hsea_analysis.lmi.prop1 import _paper_rates
 from hsea_analysis.lmi.theorem1 import _full_order_affine
+from hsea_analysis.model.plant_python import plant_model, rhs
 from hsea_analysis.params import paper_params
-from hsea_analysis.plant import plant_model, rhs
 
 P0 = paper_params()
 

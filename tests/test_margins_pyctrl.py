@@ -442,3 +442,25 @@ def test_row_independent_of_batch_and_agrees(loops, pick):
     if not np.allclose(ours, ref, rtol=1e-7, atol=1e-10, equal_nan=True):
         exact = _mp_margins(num, den)
         np.testing.assert_allclose(ours, exact, rtol=1e-7, atol=1e-10)
+
+
+@pytest.mark.parametrize("K, a", [(1.0, 1.0), (2.0, 1.0), (1.0, 2.0), (3.0, 0.5)])
+def test_crossover_at_a_grid_point_of_a_cancelled_pair(K, a):
+    """L = K (s + a) / (s (s + a)) = K/s: |L| = 1 at w = K, pm = 90 deg (closed form). The
+    pole-zero pair puts grid points at w = a (1 + offsets), so for K = a or K = 2a the crossover
+    is exactly on the grid (found by hypothesis: it was missed, pm = inf)."""
+    m = margins(RationalBatch.stack([np.array([K, K * a])], [np.array([1.0, a, 0.0])]))
+    assert m.n_gain_crossovers[0] == 1
+    np.testing.assert_allclose([m.pm[0], m.wgc[0]], [90.0, K], rtol=1e-9)
+    assert m.gm[0] == np.inf
+
+
+@pytest.mark.parametrize("K", [1.0, 4.0])
+def test_real_loop_over_a_band_has_no_phase_crossover(K):
+    """L = K (s + 1) / (s^2 (s + 1)) = K/s^2 is real and negative for every w: python-control
+    (and the 60-digit reference) report no phase crossover (gm = inf); rounding noise in
+    Im L must not create one. |L| = 1 at w = sqrt(K), pm = 0 (closed form)."""
+    m = margins(RationalBatch.stack([np.array([K, K])], [np.array([1.0, 1.0, 0.0, 0.0])]))
+    assert m.gm[0] == np.inf and m.n_phase_crossovers[0] == 0
+    np.testing.assert_allclose(m.wgc[0], np.sqrt(K), rtol=1e-9)
+    assert abs(m.pm[0]) < 1e-7

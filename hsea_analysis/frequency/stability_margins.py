@@ -87,12 +87,24 @@ def _grid(batch, base_points_per_decade: int = 30) -> np.ndarray:
     return g
 
 
+#: |sin(angle L)| below which L counts as real at both ends of a bracket (rounding level)
+_REAL_AXIS_NOISE = 1e-12
+
+
 def _brackets(f: np.ndarray):
-    """Row and column indices ``j`` where ``f[:, j]`` and ``f[:, j+1]`` differ in sign."""
+    """Row and column indices ``j`` where ``f[:, j]`` and ``f[:, j+1]`` differ in sign.
+
+    A value that is exactly zero on the grid (a root at a grid point: a pole-zero pair at
+    the crossover, say) takes the sign of the last nonzero value before it, so that a
+    crossing through it is bracketed once, by ``[j, j+1]`` with the root at ``j``, and a
+    touch that does not cross is not.
+    """
     fin = np.isfinite(f)
-    sa = np.sign(f[:, :-1])
-    sb = np.sign(f[:, 1:])
-    hit = (sa * sb < 0) & fin[:, :-1] & fin[:, 1:]
+    s = np.sign(f)
+    cols = np.arange(f.shape[1])
+    last = np.maximum.accumulate(np.where(s != 0, cols, 0), axis=1)
+    s = np.take_along_axis(s, last, axis=1)
+    hit = (s[:, :-1] * s[:, 1:] < 0) & fin[:, :-1] & fin[:, 1:]
     return np.nonzero(hit)
 
 
@@ -277,10 +289,21 @@ def margins(batch: RationalBatch | StateSpaceBatch, grid: np.ndarray | None = No
 
     f_lo = fun(rows, lo)
     f_hi = fun(rows, hi_)
-    good = np.sign(f_lo) * np.sign(f_hi) < 0
+    # a root exactly at a grid point (f = 0 at a bracket end) is kept: bisection converges to
+    # that end; the same root found from both of its brackets is counted once (below)
+    good = (np.sign(f_lo) * np.sign(f_hi) <= 0) & ~((f_lo == 0) & (f_hi == 0))
     good &= np.where(kind == 2, f_lo < 0, True) & np.where(kind == 3, f_lo > 0, True)
+    # Im L / |L| = sin(angle L) at rounding level at both ends: L is real over the whole
+    # bracket (e.g. a cancelled pair leaving K/s^2), no isolated crossing of the real axis
+    good &= np.where(kind == 1, np.maximum(np.abs(f_lo), np.abs(f_hi)) > _REAL_AXIS_NOISE, True)
     rows, kind, lo, hi_, f_lo = rows[good], kind[good], lo[good], hi_[good], f_lo[good]
     w_root = _bisect(lambda rr, w: fun(rr, w, kind), rows, lo, hi_, f_lo)
+    order = np.lexsort((w_root, kind, rows))
+    rows, kind, w_root = rows[order], kind[order], w_root[order]
+    again = np.zeros(rows.size, bool)
+    again[1:] = ((rows[1:] == rows[:-1]) & (kind[1:] == kind[:-1])
+                 & (np.abs(w_root[1:] - w_root[:-1]) <= 1e-12 * w_root[1:]))
+    rows, kind, w_root = rows[~again], kind[~again], w_root[~again]
     h_root = batch.response(w_root, rows=rows)
 
     def pick(k):

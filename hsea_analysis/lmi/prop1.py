@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import Params
-from ..plant import PlantModel, hydraulic_coefficients, plant_model, rhs
+from ..model.plant_python import PlantModel, hydraulic_coefficients, plant_model, rhs
 from .certificates import (
     _SOLVERS,
     _scaled,

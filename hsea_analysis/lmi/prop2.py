@@ -226,7 +226,7 @@ def ideal_adaptation_trajectory(params: Params, *, t_final: float | None = None,
     """
     from scipy.integrate import solve_ivp
 
-    from ..reference import force_reference
+    from ..model.reference import force_reference
 
     env, ad, pl = params.environment, params.adaptation, params.plant
     A = ideal_loop_A(params, env.K_e, env.B_e)

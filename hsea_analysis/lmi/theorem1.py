@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import Params
-from ..plant import plant_model, rhs
+from ..model.plant_python import plant_model, rhs
 from .certificates import Certificate, affine_lyapunov_lmi, lyapunov_lmi, spectral_abscissa
 from .prop1 import drc_pump_speed
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _sim_kernel as _k
-from ..controllers._layout import CTRL_STATE_NAMES, INTEG, NC, VP, XP, idx
+from ..sim import kernel as _k
+from ..model.layout import CTRL_STATE_NAMES, INTEG, NC, VP, XP, idx
 from ..params import Params
 from ._operating_point import operating_point
 from ._timeloop import _check_ctrl
@@ -201,7 +201,7 @@ def _analytic_loop(params: Params, controller: str, F0: float, overrides: dict):
     if overrides.get("d1_on"):
         return None
     try:
-        from .. import linearize
+        from .. import linear as linearize
     except ImportError:
         return None
     ov = {k: v for k, v in overrides.items() if k != "d1_on"}

@@ -7,7 +7,7 @@ off).
 
 from __future__ import annotations
 
-from ..controllers._layout import INTEG, idx
+from ..model.layout import INTEG, idx
 from ..params import Params
 
 __all__ = ["operating_point"]
@@ -27,7 +27,7 @@ def operating_point(params: Params, controller: str, F0: float, *, K_e: float | 
     P : ndarray
     X0 : ndarray, shape (10,)
     """
-    from ..simulate import scenario_setup
+    from ..sim import scenario_setup
 
     overrides.setdefault("d1_on", False)
     env = params.environment
@@ -47,7 +47,7 @@ def operating_point(params: Params, controller: str, F0: float, *, K_e: float | 
     f = -P[idx("L_p")] * (1.0 / V1 + 1.0 / V2)
     w_op = -f * F0 / a
     if controller in ("C2", "C4"):
-        from ..linearize import pid_integral_state
+        from ..linear import pid_integral_state
 
         X0[5 + INTEG] = pid_integral_state(w_op, P[idx("ki2")], P[idx("sign2")])
     elif controller == "C3":

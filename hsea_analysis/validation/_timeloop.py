@@ -13,8 +13,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .. import _sim_kernel as _k
-from ..controllers._layout import K_S, KHAT, NC, X_E, XP
+from ..sim import kernel as _k
+from ..model.layout import K_S, KHAT, NC, X_E, XP
 from ..params import Params
 
 __all__ = ["REF_PAPER", "REF_SINE", "REF_STEP", "run_custom"]

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..controllers._layout import idx
+from ..model.layout import idx
 from ..params import Params
 from ._timeloop import REF_PAPER, run_custom
 from .study import (
@@ -186,7 +186,7 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
     (``gain_K = gain_B = 0`` per run), so that ``simulate_batch`` does not reset the estimate to
     the true ``K_e``.
     """
-    from ..simulate import simulate_batch
+    from ..sim import simulate_batch
 
     Kh = params.adaptation.K_e_hat0 if K_e_hat is None else float(K_e_hat)
     x_e0 = params.environment.x_e
@@ -238,8 +238,8 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                                           "(34) predicts 0, the printed one -2 K_es x_e "
                                           "K_t/(K_t+K_es)"}
     signs = []
-    from ..reference import force_reference
-    from ..simulate import scenario_setup
+    from ..model.reference import force_reference
+    from ..sim import scenario_setup
 
     for i in np.unique(np.linspace(0, n - 1, sign_points).round().astype(int)):
         # the same frozen-estimate run through this module's loop (identical to simulate()),

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..controllers._layout import idx
+from ..model.layout import idx
 from ..params import Params
 from ._common import _wrap_deg
 from ._fd_model import _SRC_ANALYTIC, _SRC_FD, _analytic_loop, full_order_model

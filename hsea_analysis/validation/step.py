@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import _sim_kernel as _k
-from ..controllers._layout import idx
+from ..sim import kernel as _k
+from ..model.layout import idx
 from ..params import Params
 from ._common import _clean
 from ._fd_model import _SRC_ANALYTIC, _SRC_FD, _analytic_loop, full_order_model

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from .checks import Check
+from ..checks import Check
+from .study import WORKS_SS_FRACTION
 
 __all__ = ["simulation_checks"]
 
@@ -264,7 +265,6 @@ def _max_working_dt(grid, ok):
 
 
 def _drc_gains(an):
-    from .simulate import WORKS_SS_FRACTION
 
     r = an.runs[("sampled", "rigid", "C1")]
     rc = an.runs[("continuous", "rigid", "C1")]
@@ -347,7 +347,6 @@ def _drc_gains(an):
 
 
 def _pid_gains(an):
-    from .simulate import WORKS_SS_FRACTION
 
     pl, F_max = an.params.plant, an.params.reference.F_max
     bad = [(s, c) for (m, s, c), r in an.runs.items()
@@ -387,12 +386,11 @@ def _sign(an):
     The symbolic ledger owns the claim that the printed sign stabilises the plant
     (``eq37-pid-sign``, ``eq38-pid-sign``); these checks state their own claim about the
     simulated closed loop and give the runs as numbers.  The printed error is read from
-    :mod:`hsea_analysis.paper_eqs` (lazily: sympy only for the LaTeX of the printed form).
+    :mod:`hsea_analysis.symbolic.paper_eqs` (lazily: sympy only for the LaTeX of the printed form).
     """
     import sympy as sp
 
-    from .symbolic import paper_eqs as pe
-    from .simulate import WORKS_SS_FRACTION
+    from ..symbolic import paper_eqs as pe
 
     F_max = an.params.reference.F_max
     out = []
@@ -427,7 +425,7 @@ def _sign(an):
 
 
 def simulation_checks(an) -> list:
-    """All simulation verdicts of a :class:`hsea_analysis.simulate.SimulationAnalysis`."""
+    """All simulation verdicts of a :class:`hsea_analysis.sim.SimulationAnalysis`."""
     out = []
     for mode in _modes(an):
         out.append(_c1_beats_c2(an, mode))
