@@ -11,6 +11,7 @@ import pytest
 
 import hsea_analysis
 from hsea_analysis.sim import kernel as K
+from hsea_analysis.sim import kernel_soa as KS
 
 ROOT = Path(hsea_analysis.__file__).resolve().parent.parent
 
@@ -67,7 +68,7 @@ def test_private_nrt_option_still_removes_reference_counting():
     """``_nrt=False`` (a private numba option the time loops rely on for speed) is still
     accepted and still removes the reference counting of array views: a loop passing views to
     a callee counts references when compiled by default, and not at all with the option."""
-    for loop in (K._run_loop, K._soa_loop):
+    for loop in (K._run_loop, KS._soa_loop):
         assert loop.targetoptions.get("_nrt") is False, loop.__name__
 
     @numba.njit
