@@ -64,7 +64,8 @@ def _parser_check() -> argparse.ArgumentParser:
                     "Exits 0 when every check ran, 1 when any could not be computed.")
     _params_arg(p)
     p.add_argument("--json", metavar="FILE", default=None,
-                   help='write {"checks": [...]} to FILE')
+                   help='write {"checks": [...], "claims": [...]} to FILE (claims: those '
+                        'the checks bear on, with the verdict they give)')
     return p
 
 
@@ -156,7 +157,8 @@ def _size(n: int) -> str:
 
 
 def finished_message(out: Path) -> str:
-    """What ``hsea-report`` prints at the end: the three files, their sizes, the headline."""
+    """What ``hsea-report`` prints at the end: the three files, their sizes, the headline
+    (the claims of the paper by verdict, and the checks behind them)."""
     import json
 
     from .report import OUTPUT_FILES
@@ -164,13 +166,17 @@ def finished_message(out: Path) -> str:
     lines = [f"wrote {out}/"]
     for name in OUTPUT_FILES:
         lines.append(f"  {name:<13} {_size((out / name).stat().st_size):>9}")
-    checks = json.loads((out / "summary.json").read_text(encoding="utf-8")).get("checks", [])
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    claims = summary.get("claims", [])
     counts: dict[str, int] = {}
-    for c in checks:
+    for c in claims:
         counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
     others = ", ".join(f"{n} {v}" for v, n in sorted(counts.items()) if v != "confirmed")
-    lines.append(f"{len(checks)} checks: {counts.get('confirmed', 0)} confirmed, "
-                 f"{len(checks) - counts.get('confirmed', 0)} not ({others or 'none'})")
+    tools = summary.get("toolkit_validation", [])
+    lines.append(f"{len(claims)} claims of the paper: {counts.get('confirmed', 0)} confirmed, "
+                 f"{len(claims) - counts.get('confirmed', 0)} not ({others or 'none'}); "
+                 f"from {len(summary.get('checks', []))} checks, of which {len(tools)} toolkit "
+                 f"validations ({sum(t['passed'] for t in tools)} passed)")
     return "\n".join(lines)
 
 

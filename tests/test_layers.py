@@ -18,7 +18,7 @@ MAX_LINES = 600
 #: rank of each module by its dotted name below ``hsea_analysis`` (longest prefix wins); a
 #: module may import modules of its own or a lower rank only
 RANKS = {
-    "": 0, "params": 0, "checks": 0, "claims_register": 0,
+    "": 0, "params": 0, "checks": 0,
     "symbolic": 1, "_linearize_codegen": 1,
     "controllers._codegen": 1,
     "model": 1, "plant": 1, "reference": 1, "controllers._layout": 1,
@@ -36,7 +36,6 @@ RANKS = {
 #: over, so that the list only shrinks
 OVERSIZE_ALLOWED = {
     "_sim_kernel", "simulate",
-    "report.sections",
 }
 #: import cycles still to be broken, as sorted tuples of module names
 CYCLES_ALLOWED = {("simulate", "simulate_checks")}

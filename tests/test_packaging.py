@@ -97,3 +97,14 @@ def test_test_extra_does_not_count():
 def test_each_runtime_module_imports(mod):
     """Every declared provider really installs an importable module of that name."""
     __import__(mod)
+
+
+def test_package_data_ships_every_data_file_the_package_reads():
+    """`pip install .` copies only what [tool.setuptools.package-data] names: the claims
+    register (hsea_analysis/ledger/claims.toml), paper.toml, the schema and the templates."""
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    patterns = cfg["tool"]["setuptools"]["package-data"]["hsea_analysis"]
+    shipped = {p for pattern in patterns for p in PACKAGE.glob(pattern)}
+    data = {p for ext in ("toml", "json", "typ", "css") for p in PACKAGE.rglob(f"*.{ext}")}
+    assert PACKAGE / "ledger" / "claims.toml" in data
+    assert not sorted(data - shipped), f"data files not in package-data: {sorted(data - shipped)}"

@@ -186,14 +186,13 @@ def test_schema_rejects_malformed_summary(summary):
 
 
 def test_summary_counts_agree_with_html(report, summary):
-    """The [Re]/[¬Re] marks of the summary table are the checks of summary.json."""
+    """The [Re]/[¬Re] marks of the summary's claims table are the claims of summary.json."""
     html = (report / "report.html").read_text(encoding="utf-8")
     sect = html[html.index('<section id="summary">'):html.index('<section id="parameters">')]
-    checks = summary["checks"]
-    n_re = sum(c["verdict"] == "confirmed" and not c["error"] for c in checks)
-    n_nre = sum(c["verdict"] in ("erratum", "gap", "not-reproduced") and not c["error"]
-                for c in checks)
-    # one mark per check row, plus one in the legend row of the counts table
+    claims = summary["claims"]
+    n_re = sum(c["verdict"] == "confirmed" for c in claims)
+    n_nre = sum(c["verdict"] in ("erratum", "gap", "not-reproduced") for c in claims)
+    # one mark per claim row, plus the legend rows of the counts table
     assert sect.count('<td class="re">[Re]</td>') == n_re + 1
     assert sect.count('<td class="nre">[¬Re]</td>') == n_nre + 3
 

@@ -26,7 +26,7 @@ from ._common import _REGISTRY
 from .units import _unit_checks
 # isort: on
 
-__all__ = ["check_ids", "format_ledger", "run_checks", "write_ledger_json"]
+__all__ = ["check_ids", "covered_claims", "format_ledger", "run_checks", "write_ledger_json"]
 
 
 def check_ids() -> list[str]:
@@ -98,9 +98,30 @@ def format_ledger(checks: list[Check]) -> str:
     return console.export_text()
 
 
+def covered_claims(checks: list[Check]) -> list[dict]:
+    """The claims of the register that ``checks`` bear on, each with its verdict from them.
+
+    A claim is listed when at least one of its evidence checks (primary or supporting) is
+    among ``checks``; its verdict follows :data:`.verdicts.RULE` over the checks given, and
+    ``not_run`` names its evidence checks that are not among them (in ``hsea-report check``:
+    the frequency, LMI, simulation and validation checks of the full report).
+    """
+    from .verdicts import judge
+
+    ids = {c.id for c in checks}
+    verdicts, _ = judge(checks)
+    return [{"id": v.claim.id, "where": v.claim.where, "kind": v.claim.kind,
+             "verdict": v.verdict, "checks": list(v.claim.checks),
+             "supporting": list(v.claim.supporting), "decided_by": list(v.decided_by),
+             "not_run": list(v.not_run), "reason": v.reason}
+            for v in verdicts if ids & set(v.claim.checks + v.claim.supporting)]
+
+
 def write_ledger_json(checks: list[Check], path) -> None:
-    """Write ``{"checks": [c.to_json() ...]}`` to ``path`` (UTF-8, indented)."""
+    """Write ``{"checks": [c.to_json() ...], "claims": covered_claims(checks)}`` to ``path``
+    (UTF-8, indented)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps({"checks": [c.to_json() for c in checks]}, indent=2, default=str),
+    p.write_text(json.dumps({"checks": [c.to_json() for c in checks],
+                             "claims": covered_claims(checks)}, indent=2, default=str),
                  encoding="utf-8")

@@ -89,6 +89,8 @@ def _summary_json(ctx: Context, sections) -> dict:
     for s in sections:
         if s.json_key and s.status == "available":
             data[s.json_key] = s.json_value
+        if s.status == "available":
+            data.update(s.json_more)
     data.setdefault("checks", [])
     data.setdefault("reproducibility", reproducibility_info(ctx))
     data["report"] = {"title": ctx.params.title,

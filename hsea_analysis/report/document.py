@@ -10,16 +10,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 __all__ = [
-    "Cell",
-    "Heading",
-    "Para",
-    "Notice",
-    "Math",
-    "Table",
-    "Figure",
-    "CheckBlock",
-    "Section",
     "Block",
+    "Cell",
+    "CheckBlock",
+    "Figure",
+    "Heading",
+    "Math",
+    "Notice",
+    "Para",
+    "Section",
+    "Table",
+    "anchors",
 ]
 
 
@@ -28,12 +29,17 @@ class Cell:
     """One table cell: plain ``text``, or LaTeX ``latex`` (typeset), with an optional style.
 
     ``style`` is one of ``""``, ``"re"`` (replicated), ``"nre"`` (not replicated),
-    ``"unknown"``, ``"assumed"``, ``"mono"``.
+    ``"unknown"``, ``"assumed"``, ``"mono"``.  ``anchor`` makes the cell a link target;
+    ``links`` (``(text, target)`` pairs, shown comma-separated after ``text``) link to other
+    targets: a check block's is ``check-<id>``.  A target absent from the document is shown
+    as plain text.
     """
 
     text: str = ""
     latex: str | None = None
     style: str = ""
+    anchor: str = ""
+    links: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -112,7 +118,8 @@ class Section:
 
     ``status`` is ``"available"`` or ``"not-available"`` (its analysis module is not part
     of this version).  ``json_key`` / ``json_value`` give its part of ``summary.json``
-    (``json_key`` empty: the section adds nothing there).
+    (``json_key`` empty: the section adds nothing there); ``json_more`` holds further
+    ``(key, value)`` pairs it adds.
     """
 
     id: str
@@ -122,3 +129,18 @@ class Section:
     json_key: str = ""
     json_value: object = None
     checks: tuple = field(default=(), repr=False)
+    json_more: tuple = field(default=(), repr=False)
+
+
+def anchors(sections) -> set[str]:
+    """Every link target of ``sections``: ``check-<id>`` of each check block shown once, and
+    each cell anchor (a target shown twice is left out: it would be ambiguous)."""
+    seen: dict[str, int] = {}
+    for s in sections:
+        for b in s.blocks:
+            names = [f"check-{b.id}"] if isinstance(b, CheckBlock) else \
+                [c.anchor for row in b.rows for c in row if c.anchor] if isinstance(b, Table) \
+                else []
+            for n in names:
+                seen[n] = seen.get(n, 0) + 1
+    return {n for n, k in seen.items() if k == 1}

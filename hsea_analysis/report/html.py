@@ -12,7 +12,8 @@ import hashlib
 import html as _html
 import re
 
-from .document import Cell, CheckBlock, Figure, Heading, Math, Notice, Para, Section, Table
+from .document import (Cell, CheckBlock, Figure, Heading, Math, Notice, Para, Section, Table,
+                       anchors)
 from .figures import prefix_svg_ids, strip_svg_prolog
 
 __all__ = ["render_html", "latex_to_mathml"]
@@ -71,13 +72,18 @@ def latex_to_mathml(latex: str, display: str = "block") -> str:
     return f'<code class="latex" title="not typeset">{_e(latex)}</code>'
 
 
-def _cell(c: Cell, tag: str = "td") -> str:
+def _cell(c: Cell, tag: str = "td", known: frozenset = frozenset()) -> str:
     cls = f' class="{_e(c.style)}"' if c.style and c.style != "assumed" else ""
+    ident = f' id="{_e(c.anchor)}"' if c.anchor else ""
     body = latex_to_mathml(c.latex, "inline") if c.latex else _e(c.text)
-    return f"<{tag}{cls}>{body}</{tag}>"
+    links = [f'<a href="#{_e(target)}">{_e(text)}</a>' if target in known else _e(text)
+             for text, target in c.links]
+    if links:
+        body = (body + " " if body else "") + ", ".join(links)
+    return f"<{tag}{ident}{cls}>{body}</{tag}>"
 
 
-def _table(t: Table) -> str:
+def _table(t: Table, known: frozenset = frozenset()) -> str:
     out = ["<table>"]
     if t.caption:
         out.append(f"<caption>{_e(t.caption)}</caption>")
@@ -86,7 +92,7 @@ def _table(t: Table) -> str:
     for i, row in enumerate(t.rows):
         style = t.row_styles[i] if i < len(t.row_styles) else ""
         cls = f' class="{_e(style)}"' if style else ""
-        out.append(f"<tr{cls}>" + "".join(_cell(c) for c in row) + "</tr>")
+        out.append(f"<tr{cls}>" + "".join(_cell(c, known=known) for c in row) + "</tr>")
     out.append("</tbody></table>")
     return "\n".join(out)
 
@@ -117,7 +123,7 @@ def _check(c: CheckBlock) -> str:
     return "\n".join(parts)
 
 
-def _block(b, counter: list[int]) -> str:
+def _block(b, counter: list[int], known: frozenset = frozenset()) -> str:
     if isinstance(b, Heading):
         lvl = min(max(b.level + 1, 3), 5)
         return f"<h{lvl}>{_e(b.text)}</h{lvl}>"
@@ -129,7 +135,7 @@ def _block(b, counter: list[int]) -> str:
     if isinstance(b, Math):
         return latex_to_mathml(b.latex)
     if isinstance(b, Table):
-        return _table(b)
+        return _table(b, known)
     if isinstance(b, Figure):
         counter[0] += 1
         return _figure(b, counter[0])
@@ -151,13 +157,14 @@ def render_html(title: str, subtitle: str, sections: list[Section], footer: str)
         Plain text for the page footer.
     """
     counter = [0]
+    known = frozenset(anchors(sections))
     body = []
     nav = []
     for i, s in enumerate(sections, 1):
         nav.append(f'<li><a href="#{_e(s.id)}">{_e(s.title)}</a>'
                    f"{' (not yet available)' if s.status != 'available' else ''}</li>")
         body.append(f'<section id="{_e(s.id)}">\n<h2>{i}. {_e(s.title)}</h2>')
-        body.extend(_block(b, counter) for b in s.blocks)
+        body.extend(_block(b, counter, known) for b in s.blocks)
         body.append("</section>")
     css = re.sub(r"\s*\n\s*", "", _CSS)
     return "\n".join([

@@ -17,8 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..checks import VERDICTS, Check
+from ..checks import Check
+from ..ledger.verdicts import judge
 from ..params import Origin
+from .claims import claims_blocks
 from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, Table
 from .figures import figure_to_svg, reference_figure
 from .stages import Context
@@ -260,57 +262,31 @@ def _section_checks(ctx: Context, area: str, heading: str = "Verdicts of this an
 
 
 def section_summary(ctx: Context) -> Section:
-    """Summary: one verdict per claim, [Re]/[¬Re] in the spirit of ReScience."""
+    """Summary: the claims of the paper by verdict (:mod:`.claims`), [Re]/[¬Re] in the spirit
+    of ReScience; every check of the report goes to summary.json ``checks``."""
     checks = ctx.all_checks()
-    blocks: list = [Para(
-        "Each claim of the paper gets a verdict computed by the toolkit. [Re]: replicated "
-        "(the printed statement is what the model gives). [¬Re]: not replicated (erratum: the "
-        "printed form is wrong and the corrected form is given; gap: the printed argument does "
-        "not establish the conclusion; not-reproduced: the toolkit's results do not support "
-        "it). [?]: untestable from what the paper gives. [error]: the check could not be "
-        "computed.")]
+    verdicts, tools = judge(checks)
+    blocks: list = claims_blocks(verdicts, tools, checks, ctx.checks_of("ledger"))
+    blocks.insert(4, Para(
+        "Each claim of the paper gets one verdict from its checks. [Re]: replicated. [¬Re]: "
+        "not replicated (erratum: the printed form is wrong and the corrected form is given; "
+        "gap: the printed argument does not establish the conclusion; not-reproduced: the "
+        "toolkit's results do not support it). [?]: untestable from what the paper gives, or "
+        "not yet checked. A check that could not be computed is marked [error] in its own "
+        "block and leaves its claim untestable unless another primary check decides it."))
     missing = [(name, o.reason) for name in ("ledger", "frequency", "simulation", "validation",
                                              "lmi")
                if not (o := ctx.analysis(name)).available]
     if missing:
-        blocks.append(Notice(
+        blocks.insert(1, Notice(
             "This summary is incomplete: the verdicts of " +
             ", ".join(f"'{n}'" for n, _ in missing) +
-            " are not yet available in this version (their modules are absent).",
-            kind="unavailable"))
-    counts = {v: 0 for v in VERDICTS}
-    errors = 0
-    for c in checks:
-        counts[c.verdict] += 1
-        errors += bool(c.error)
-    marks = [verdict_mark(c)[0] for c in checks]
-    blocks.insert(0, Para(
-        f"Of {len(checks)} claims checked: {marks.count('[Re]')} replicated [Re], "
-        f"{marks.count('[¬Re]')} not replicated [¬Re] ({counts['erratum']} errata, "
-        f"{counts['gap']} gaps in the argument, {counts['not-reproduced']} simulation claims "
-        f"not reproduced), {marks.count('[?]')} untestable"
-        f"{f', {errors} could not be computed' if errors else ''}.", style="lead"))
-    count_rows = [(Cell(v), Cell(_MARKS[v][0], style=_MARKS[v][1]), Cell(str(counts[v])),
-                   Cell(_MARKS[v][2])) for v in VERDICTS]
-    if errors:
-        count_rows.append((Cell("could not be computed"), Cell("[error]", style="unknown"),
-                           Cell(str(errors)), Cell("the check raised; see its evidence")))
-    blocks.append(Table(("verdict", "mark", "claims", "meaning"), tuple(count_rows),
-                        caption=f"{len(checks)} claims checked.", widths=(1.2, 0.7, 0.6, 4)))
-    if checks:
-        rows = []
-        for c in checks:
-            mark, style = verdict_mark(c)
-            eqs = ", ".join(f"({e})" for e in c.equations) or "—"
-            rows.append((Cell(mark, style=style), Cell(c.id, style="mono"), Cell(eqs),
-                         Cell(c.claim), Cell(c.verdict), Cell(c.section)))
-        blocks.append(Table(("mark", "id", "eqs", "claim", "verdict", "from"), tuple(rows),
-                            caption="One verdict per claim.",
-                            widths=(0.6, 1.4, 0.8, 4, 1.0, 0.9)))
-    else:
-        blocks.append(Para("No verdicts: no analysis producing them is available."))
+            " are not yet available in this version (their modules are absent); the claims "
+            "they decide are untestable here.", kind="unavailable"))
     return Section("summary", "Summary", tuple(blocks), json_key="checks",
-                   json_value=[c.to_json() for c in checks], checks=tuple(checks))
+                   json_value=[c.to_json() for c in checks], checks=tuple(checks),
+                   json_more=(("claims", [v.to_json() for v in verdicts]),
+                              ("toolkit_validation", [t.to_json() for t in tools])))
 
 
 def section_parameters(ctx: Context) -> Section:

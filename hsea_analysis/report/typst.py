@@ -14,7 +14,8 @@ import hashlib
 import re
 from pathlib import Path
 
-from .document import Cell, CheckBlock, Figure, Heading, Math, Notice, Para, Section, Table
+from .document import (Cell, CheckBlock, Figure, Heading, Math, Notice, Para, Section, Table,
+                       anchors)
 from .figures import latex_to_svg
 
 __all__ = ["typst_string", "render_typst", "compile_pdf", "MathImages"]
@@ -115,7 +116,19 @@ def _math(latex: str, images: MathImages, max_width_pt: float, display: bool = T
     return f'#box(image("{payload}"{width}))'
 
 
-def _cell(c: Cell, images: MathImages, width_pt: float) -> str:
+def _cell(c: Cell, images: MathImages, width_pt: float,
+          known: frozenset = frozenset()) -> str:
+    body = _cell_body(c, images, width_pt)  # a content block "[...]"
+    if c.links:
+        links = [f"#link(<{target}>)[#{typst_string(text)}]" if target in known
+                 else f"#{typst_string(text)}" for text, target in c.links]
+        body = f"[{'#' + body + ' ' if c.text else ''}{', '.join(links)}]"
+    if c.anchor:
+        body = f"[#{body}<{c.anchor}>]"
+    return body
+
+
+def _cell_body(c: Cell, images: MathImages, width_pt: float) -> str:
     if c.latex:
         return f"[{_math(c.latex, images, width_pt, display=False)}]"
     if c.style == "mono":
@@ -126,7 +139,7 @@ def _cell(c: Cell, images: MathImages, width_pt: float) -> str:
     return _t(c.text.replace("_", "_\u200b"))  # long identifiers may break after "_"
 
 
-def _table(t: Table, images: MathImages) -> str:
+def _table(t: Table, images: MathImages, known: frozenset = frozenset()) -> str:
     n = len(t.header)
     widths = t.widths if len(t.widths) == n else (1,) * n
     total = sum(widths)
@@ -140,7 +153,7 @@ def _table(t: Table, images: MathImages) -> str:
         fill = _STYLE_FILL.get(style)
         cells = []
         for j, c in enumerate(row):
-            body = _cell(c, images, 440 * widths[j] / total)
+            body = _cell(c, images, 440 * widths[j] / total, known)
             cells.append(f"table.cell(fill: {fill}){body}" if fill else body)
         parts.append(", ".join(cells) + ",")
     parts.append(")]]")
@@ -149,7 +162,7 @@ def _table(t: Table, images: MathImages) -> str:
     return "\n".join(parts)
 
 
-def _check(c: CheckBlock, images: MathImages) -> str:
+def _check(c: CheckBlock, images: MathImages, known: frozenset = frozenset()) -> str:
     color = _STYLE_TEXT[{"[Re]": "re", "[¬Re]": "nre"}.get(c.mark, "unknown")]
     eqs = ", ".join(f"({e})" for e in c.equations)
     head = f"{c.id}{' — eqs. ' + eqs if eqs else ''} — {c.verdict}"
@@ -169,11 +182,12 @@ def _check(c: CheckBlock, images: MathImages) -> str:
     if c.error:
         out.append(f"#text(size: 8.5pt, fill: {_STYLE_TEXT['nre']})[*Could not be computed:* "
                    f"#{typst_string(c.error)}]")
-    out.append("]")
+    out.append(f"] <check-{c.id}>" if f"check-{c.id}" in known else "]")
     return "\n\n".join(out[:2]) + "\n\n" + "\n\n".join(out[2:-1]) + "\n" + out[-1]
 
 
-def _block(b, images: MathImages, figdir: Path, counter: list[int]) -> str:
+def _block(b, images: MathImages, figdir: Path, counter: list[int],
+           known: frozenset = frozenset()) -> str:
     if isinstance(b, Heading):
         return f"#heading(level: {min(max(b.level, 2), 4)}, {_t(b.text)})"
     if isinstance(b, Para):
@@ -189,14 +203,14 @@ def _block(b, images: MathImages, figdir: Path, counter: list[int]) -> str:
     if isinstance(b, Math):
         return f"#align(center)[{_math(b.latex, images, 440)}]"
     if isinstance(b, Table):
-        return _table(b, images)
+        return _table(b, images, known)
     if isinstance(b, Figure):
         counter[0] += 1
         name = f"fig-{counter[0]:03d}.svg"
         (figdir / name).write_text(b.svg, encoding="utf-8")
         return (f'#figure(image("{name}", width: 100%), caption: {_t(b.caption)})')
     if isinstance(b, CheckBlock):
-        return _check(b, images)
+        return _check(b, images, known)
     raise TypeError(f"unknown block {type(b).__name__}")
 
 
@@ -205,6 +219,7 @@ def render_typst(title: str, subtitle: str, sections: list[Section], root: Path,
     """Typst source for ``sections``; writes figure and formula SVGs into ``root``."""
     images = MathImages(root, cache)
     counter = [0]
+    known = frozenset(anchors(sections))
     out = [
         f"#set document(title: {typst_string(title)}, date: none)",
         '#set page(paper: "a4", margin: (x: 1.8cm, y: 2cm), numbering: "1", '
@@ -226,7 +241,7 @@ def render_typst(title: str, subtitle: str, sections: list[Section], root: Path,
     ]
     for s in sections:
         out.append(f"#heading(level: 1, {_t(s.title)}) <{s.id}>")
-        out.extend(_block(b, images, root, counter) for b in s.blocks)
+        out.extend(_block(b, images, root, counter, known) for b in s.blocks)
     return "\n\n".join(out) + "\n"
 
 

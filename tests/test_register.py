@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from hsea_analysis.claims_register import KINDS, READINGS, load_register, parse_register
+from hsea_analysis.ledger.register import KINDS, READINGS, load_register, parse_register
 from hsea_analysis.params import ParameterError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,7 +96,7 @@ def test_every_proposition_theorem_remark_and_figure_is_covered(register, paper)
 
 
 def test_ids_are_unique_and_kinds_valid_in_the_file_itself():
-    data = tomllib.loads((ROOT / "hsea_analysis" / "claims.toml").read_text(encoding="utf-8"))
+    data = tomllib.loads((ROOT / "hsea_analysis" / "ledger" / "claims.toml").read_text(encoding="utf-8"))
     ids = [c["id"] for c in data["claim"]]
     assert len(ids) == len(set(ids))
     assert {c["kind"] for c in data["claim"]} <= set(KINDS)
@@ -173,6 +173,12 @@ def test_a_minimal_register_loads(tmp_path):
     (lambda t: t + '[[toolkit_validation]]\nid = "eq36-values"\n',
      ["toolkit_validation 'eq36-values'", "'reason'"]),
     (lambda t: t + "[claim2]\n", ["claim2", "top-level"]),
+    (lambda t: t + 'supporting = ["eq3-alpha"]\n', ["claim 'eq3-alpha'", "both", "supporting"]),
+    (lambda t: t.replace('checks = ["eq3-alpha"]', 'checks = []\nsupporting = ["x"]'),
+     ["claim 'eq3-alpha'", "'supporting'", "no primary"]),
+    (lambda t: t + 'supporting = "units-eq3"\n', ["claim 'eq3-alpha'", "'supporting'", "list"]),
+    (lambda t: t + 'supporting = ["u"]\n[[toolkit_validation]]\nid = "u"\nreason = "echo"\n',
+     ["'u'", "toolkit_validation", "evidence"]),
     (lambda t: t.replace("[[claim]]", "[claim"), ["not valid TOML"]),
 ])
 def test_a_malformed_register_is_refused_naming_id_and_field(tmp_path, edit, words):

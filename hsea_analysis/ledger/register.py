@@ -1,8 +1,9 @@
 """The claims register: every claim of the paper as validated data, read from ``claims.toml``.
 
 Checks that test the toolkit itself are listed apart (``toolkit_validation``).  The module sits at
-the bottom of the layers (standard library and :mod:`hsea_analysis.params` only) and knows nothing
-of the checks: :meth:`Register.coverage_of` compares it with a summary's check ids.
+the bottom of the ledger (standard library and :mod:`hsea_analysis.params` only) and knows nothing
+of the checks: :meth:`Register.coverage_of` compares it with a summary's check ids, and
+:mod:`hsea_analysis.ledger.verdicts` turns a claim's checks into its one verdict.
 """
 
 from __future__ import annotations
@@ -13,13 +14,13 @@ from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 
-from .params import SECTIONS, ParameterError
-from .params.model import suggest
+from ..params import SECTIONS, ParameterError
+from ..params.model import suggest
 
 __all__ = ["KINDS", "READINGS", "REGISTER_PATH", "Claim", "Register", "ToolkitCheck",
            "load_register", "parse_register"]
 
-REGISTER_PATH = "hsea_analysis/claims.toml"
+REGISTER_PATH = "hsea_analysis/ledger/claims.toml"
 """Label of the shipped register in messages."""
 
 KINDS = ("derivation", "stability", "performance", "comparison", "identification")
@@ -50,9 +51,10 @@ class Claim:
     kind : str
         One of :data:`KINDS`.
     judged_on : str
-        The stated rule by which the claim's one verdict is decided.
+        The model on which the claim's one verdict is decided.
     checks : tuple of str
-        Ids of the checks (summary.json ``checks``) that are evidence for it.
+        Ids of the checks (summary.json ``checks``) on that model: the primary evidence, which
+        decides the verdict (:func:`hsea_analysis.ledger.verdicts.claim_verdict`).
     assumptions : tuple of str
         Keys ``"section.key"`` (or :data:`READINGS`) that the evidence's computations read and
         the paper leaves unstated or ambiguous.
@@ -60,6 +62,11 @@ class Claim:
         Why no check can exist (then ``checks`` is empty).
     todo : str or None
         The check that is still needed (the evidence is missing or partial).
+    supporting : tuple of str
+        Ids of checks shown with the claim that do not decide it (results on a simplification,
+        e.g. the ideal loop or continuous control, or points of an envelope).
+    split : str or None
+        Why the checks are divided so, where it is not obvious.
     """
 
     id: str
@@ -71,6 +78,8 @@ class Claim:
     assumptions: tuple[str, ...]
     untestable: str | None = None
     todo: str | None = None
+    supporting: tuple[str, ...] = ()
+    split: str | None = None
 
     @property
     def equations(self) -> tuple[int, ...]:
@@ -103,8 +112,8 @@ class Register:
                        f"{suggest(claim_id, [c.id for c in self.claims])}")
 
     def claims_of_check(self, check_id: str) -> tuple[Claim, ...]:
-        """The claims for which check ``check_id`` is evidence."""
-        return tuple(c for c in self.claims if check_id in c.checks)
+        """The claims for which check ``check_id`` is evidence (primary or supporting)."""
+        return tuple(c for c in self.claims if check_id in c.checks + c.supporting)
 
     def counts(self) -> dict[str, int]:
         """Counts of ``claims``, ``with_checks``, ``untestable``, ``todo``, ``toolkit_validation``."""
@@ -121,7 +130,8 @@ class Register:
         ids attached to no claim and not in toolkit_validation (both sorted lists).
         """
         ids = set(check_ids)
-        named = {k for c in self.claims for k in c.checks} | {t.id for t in self.toolkit_validation}
+        named = {k for c in self.claims for k in c.checks + c.supporting} | \
+            {t.id for t in self.toolkit_validation}
         return sorted(named - ids), sorted(ids - named)
 
 
@@ -191,16 +201,26 @@ def _claim(raw, index: int, label: str) -> Claim:
         checks=_strings(entry, "checks", where, label),
         assumptions=_strings(entry, "assumptions", where, label),
         untestable=_text(entry, "untestable", where, label, required=False),
-        todo=_text(entry, "todo", where, label, required=False))
+        todo=_text(entry, "todo", where, label, required=False),
+        supporting=_strings(entry, "supporting", where, label) if "supporting" in entry else (),
+        split=_text(entry, "split", where, label, required=False))
     for key in claim.assumptions:
         _check_assumption(key, where, label)
+    if claim.supporting and not claim.checks:
+        raise ParameterError(f"{label}: {where}: lists 'supporting' checks "
+                             f"{list(claim.supporting)} but no primary 'checks'; the verdict is "
+                             "decided by the primary checks, so give at least one")
     if not (claim.checks or claim.untestable or claim.todo):
         raise ParameterError(f"{label}: {where}: has no evidence; give 'checks' (ids of the "
                              "checks that test it), or 'untestable' (why none can) or 'todo' "
                              "(the check needed)")
-    if claim.checks and claim.untestable:
+    if (claim.checks or claim.supporting) and claim.untestable:
         raise ParameterError(f"{label}: {where}: is 'untestable' yet lists checks "
-                             f"{list(claim.checks)}; keep one")
+                             f"{list(claim.checks + claim.supporting)}; keep one")
+    both = sorted(set(claim.checks) & set(claim.supporting))
+    if both:
+        raise ParameterError(f"{label}: {where}: check(s) {both} are in both 'checks' "
+                             "(primary) and 'supporting'; keep each in one")
     return claim
 
 
@@ -252,11 +272,12 @@ def parse_register(text: str, label: str) -> Register:
         if dup:
             raise ParameterError(f"{label}: {name} id(s) {dup} appear more than once; ids must "
                                  "be unique")
-    both = sorted({k for c in claims for k in c.checks} & {t.id for t in tools})
+    both = sorted({k for c in claims for k in c.checks + c.supporting} & {t.id for t in tools})
     if both:
         raise ParameterError(f"{label}: check(s) {both} are listed in toolkit_validation and "
                              "as evidence of a claim ("
-                             + ", ".join(c.id for c in claims if set(c.checks) & set(both))
+                             + ", ".join(c.id for c in claims
+                                         if set(c.checks + c.supporting) & set(both))
                              + "); a toolkit check is not evidence about the paper")
     return Register(claims, tools)
 
@@ -285,7 +306,8 @@ def load_register(path: str | Path | None = None) -> Register:
     'eq. (3)'
     """
     if path is None:
-        text = resources.files("hsea_analysis").joinpath("claims.toml").read_text(encoding="utf-8")
+        text = resources.files("hsea_analysis.ledger").joinpath("claims.toml").read_text(
+            encoding="utf-8")
         return parse_register(text, REGISTER_PATH)
     try:
         text = Path(path).read_text(encoding="utf-8")
