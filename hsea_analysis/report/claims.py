@@ -97,13 +97,15 @@ def claims_blocks(verdicts: list[ClaimVerdict], tools: list[ToolkitResult],
                      Cell(v.claim.where), Cell(v.claim.kind), Cell(mark, style=style),
                      Cell(v.verdict), deciding,
                      Cell(links=_links([k for k in v.claim.checks if k not in v.decided_by],
-                                       by_id) + _links(v.claim.supporting, by_id))))
+                                       by_id)),
+                     Cell(links=_links(v.claim.supporting, by_id))))
     blocks.append(Table(("id", "where", "kind", "mark", "verdict", "decided by",
-                         "other evidence"), tuple(rows),
-                        caption="One verdict per claim, decided by its primary checks; other "
-                                "evidence: the remaining primary checks, then the supporting "
-                                "ones (on a simplification), each with its own verdict.",
-                        widths=(1.5, 1.0, 0.9, 0.6, 0.9, 2.2, 2.6)))
+                         "other primary", "supporting"), tuple(rows),
+                        caption="One verdict per claim, decided by its primary checks (on the "
+                                "model the claim is judged on); supporting checks (on a "
+                                "simplification, or a point of an envelope) are shown, each "
+                                "with its own verdict, and do not decide.",
+                        widths=(1.5, 0.9, 0.9, 0.6, 0.9, 2.0, 1.8, 2.0)))
     blocks.append(Heading("Toolkit validation", level=2))
     blocks.append(Para("Checks of the toolkit itself (self-consistency, file echo, properties "
                        "the parameter validator guarantees): pass or fail, not evidence about "
