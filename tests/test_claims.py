@@ -86,6 +86,25 @@ def test_toolkit_validation_holds_the_self_checks_and_is_not_counted(register, s
     assert set(checks) == evidence | {t["id"] for t in tools}
 
 
+@pytest.mark.parametrize("edit", [
+    lambda s: s["claims"][0].update(verdict="maybe"),
+    lambda s: s["claims"][0].pop("condition"),
+    lambda s: s["claims"].append(dict(s["claims"][0], id="Not Kebab")),
+    lambda s: s["toolkit_validation"][0].update(passed="yes"),
+    lambda s: s.pop("claims"),
+])
+def test_schema_refuses_a_malformed_claims_list(summary, edit):
+    import jsonschema
+
+    from hsea_analysis.report.jsonout import validate_summary
+
+    validate_summary(summary)
+    bad = json.loads(json.dumps(summary))
+    edit(bad)
+    with pytest.raises(jsonschema.ValidationError):
+        validate_summary(bad)
+
+
 # ----------------------------------------------------------------------------- the report
 
 

@@ -326,5 +326,6 @@ def test_schema_machinery_failure_is_not_a_schema_mismatch(monkeypatch):
 def test_schema_violation_names_the_json_path():
     with pytest.raises(ReportError, match=r"does not match .*schema.json at '/reproducibility':"
                                           r" 'package_version' is a required property"):
-        rep._validated({"parameters": {"plant": {"K_s": 1.0}}, "checks": [],
-                        "reproducibility": {}, "report": {"title": "t", "sections": []}})
+        rep._validated({"parameters": {"plant": {"K_s": 1.0}}, "checks": [], "claims": [],
+                        "toolkit_validation": [], "reproducibility": {},
+                        "report": {"title": "t", "sections": []}})
