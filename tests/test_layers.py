@@ -18,7 +18,7 @@ MAX_LINES = 600
 #: rank of each module by its dotted name below ``hsea_analysis`` (longest prefix wins); a
 #: module may import modules of its own or a lower rank only
 RANKS = {
-    "": 0, "params": 0, "checks": 0, "claims_register": 0,
+    "": 0, "params": 0, "checks": 0,
     "symbolic": 1, "_linearize_codegen": 1,
     "controllers._codegen": 1,
     "model": 1,
@@ -34,9 +34,7 @@ RANKS = {
 
 #: modules still over MAX_LINES, to be split (issue 11); the test fails when one is no longer
 #: over, so that the list only shrinks
-OVERSIZE_ALLOWED = {
-    "report.sections",
-}
+OVERSIZE_ALLOWED: set[str] = set()
 #: import cycles still to be broken, as sorted tuples of module names
 CYCLES_ALLOWED: set[tuple[str, ...]] = set()
 
