@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
-__all__ = ["VERDICTS", "Check"]
+__all__ = ["VERDICTS", "Check", "fmt", "num"]
 
 VERDICTS = ("confirmed", "erratum", "gap", "not-reproduced", "untestable")
 
@@ -60,3 +61,30 @@ class Check:
         d = asdict(self)
         d["equations"] = list(self.equations)
         return d
+
+
+def fmt(v, spec: str = ".3g", unit: str = "", sep: str = " ", nonfinite: str | None = "n/a") -> str:
+    """``v`` formatted with ``spec`` for the evidence texts, with ``unit`` after ``sep``.
+
+    ``None`` gives ``"n/a"``; a non-finite ``v`` gives ``nonfinite`` (``None``: format it,
+    e.g. ``"nan"``).
+
+    Examples
+    --------
+    >>> fmt(1234.5678), fmt(0.5, ".4g", "N"), fmt(float("nan")), fmt(12.0, ".4g", " deg", sep="")
+    ('1.23e+03', '0.5 N', 'n/a', '12 deg')
+    """
+    if v is None:
+        return "n/a"
+    if nonfinite is not None and not math.isfinite(v):
+        return nonfinite
+    s = format(v, spec)
+    return s + sep + unit if unit else s
+
+
+def num(v) -> float | None:
+    """``float(v)`` for the summary, ``None`` when ``v`` is ``None`` or not finite (JSON has no NaN)."""
+    if v is None:
+        return None
+    x = float(v)
+    return x if math.isfinite(x) else None

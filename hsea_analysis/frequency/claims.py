@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..checks import Check
+from ..checks import Check, fmt
 from .ideal import _static_force_error
 from .passivity import _colgate_hogan_text
 from .study import (
@@ -50,15 +50,15 @@ def _check_prop1(a, s) -> Check:
         verdict="confirmed" if ok else "gap",
         evidence=(f"C1 linearised about {len(c1)} points (K_e 1e3-1e7 N/m, several F_op, x_cyl): "
                   f"continuous stable at all = {c1_ok} (largest real pole "
-                  f"{_fmt(worst_c1 and worst_c1['max_real_pole'], ' 1/s')}; it keeps the "
-                  f"ideal loop's four poles to {_fmt(match)} relative and its F_s/F_r "
-                  f"to {_fmt(dev)} up to twice the crossover); at dt = {s.dt:g} s "
+                  f"{fmt(worst_c1 and worst_c1['max_real_pole'], '.4g', '1/s', nonfinite=None)}; it keeps the "
+                  f"ideal loop's four poles to {fmt(match, '.4g', nonfinite=None)} relative and its F_s/F_r "
+                  f"to {fmt(dev, '.4g', nonfinite=None)} up to twice the crossover); at dt = {s.dt:g} s "
                   f"stable at all = {c1s_ok} (largest |z| "
-                  f"{_fmt(max((r['max_abs_z_pole'] for r in c1s), default=None))}); w_p-loop "
-                  f"crossover {_fmt(wc1, ' rad/s')} "
+                  f"{fmt(max((r['max_abs_z_pole'] for r in c1s), default=None), '.4g', nonfinite=None)}); w_p-loop "
+                  f"crossover {fmt(wc1, '.4g', 'rad/s', nonfinite=None)} "
                   f"vs Nyquist {math.pi / s.dt:.4g} rad/s. C2: stable at all = {c2_ok}; outer-loop "
                   f"phase margin kept from the ideal loop: "
-                  f"{_fmt(min(surv) if surv else None)} to {_fmt(max(surv) if surv else None)} "
+                  f"{fmt(min(surv) if surv else None, '.4g', nonfinite=None)} to {fmt(max(surv) if surv else None, '.4g', nonfinite=None)} "
                   f"(ratio full/ideal)."),
         consequence=("The DRC inner loop reproduces the ideal outer loop in continuous time, but "
                      "its crossover lies above the 1 kHz Nyquist frequency: sampled at the "
@@ -79,8 +79,8 @@ def _check_c2_stability(s) -> Check:
               "with a larger error and slower convergence than C1.",
         verdict="confirmed" if n_unst == 0 else "not-reproduced",
         evidence=(f"{n_unst} of {len(c2)} C2 linearisations unstable; largest real pole "
-                  f"{_fmt(worst and worst['max_real_pole'], ' 1/s')} at K_e = "
-                  f"{_fmt(worst and worst['K_e'])} N/m, F_op = {_fmt(worst and worst['F_op'])} N "
+                  f"{fmt(worst and worst['max_real_pole'], '.4g', '1/s', nonfinite=None)} at K_e = "
+                  f"{fmt(worst and worst['K_e'], '.4g', nonfinite=None)} N/m, F_op = {fmt(worst and worst['F_op'], '.4g', nonfinite=None)} N "
                   f"(pump displacement D_p is assumed, see paper.toml; the PID gain acts "
                   f"through D_p, see the robustness sweep)."),
         consequence=("With the assumed D_p the PID inner loop is too slow for the impedance "
@@ -130,7 +130,7 @@ def _check_c1_sampled(s) -> Check:
         verdict="confirmed" if ok else "not-reproduced",
         evidence=(f"C1 sampled at {s.dt:g} s (ZOH on w_p, Euler filter): stable at "
                   f"{sum(r['stable'] for r in c1s)} of {len(c1s)} points; largest |z| = "
-                  f"{_fmt(zmax)}."),
+                  f"{fmt(zmax, '.4g', nonfinite=None)}."),
         consequence=("The DRC with the gains (36) cannot run at 1 kHz with a zero-order hold; "
                      "the paper's Simulink model must have evaluated it (nearly) continuously."
                      if not ok else "C1 runs stably at 1 kHz."),
@@ -211,7 +211,7 @@ def _check_beta(rb) -> list[Check]:
                 ("; it does not change the ideal loop at all, which Proposition 1 takes as "
                  "the model." if spread is not None and spread <= 1e-9 * max(
                      1.0, max(abs(v) for v in ideal_pm)) else
-                 f"; the ideal loop's phase margin moves by {_fmt(spread, ' deg')}."))
+                 f"; the ideal loop's phase margin moves by {fmt(spread, '.4g', 'deg', nonfinite=None)}."))
     return [Check(
         id="freq-robust-bulk-modulus", equations=(3, 4, 5, 13),
         claim="Section 4.1.2 / Remark 1: the controller's bulk modulus (7e8 Pa) differs from "
@@ -222,13 +222,9 @@ def _check_beta(rb) -> list[Check]:
                   f"{sum(c1)} of {len(c1)} computable points ({n_excl} excluded: no "
                   f"equilibrium could be computed); C1 at 1 kHz stable at "
                   f"{sum(c1d)} of {len(c1d)}; ideal-loop phase margin "
-                  f"varies by {_fmt(spread, ' deg')} (the bulk moduli do not appear in it)."),
+                  f"varies by {fmt(spread, '.4g', 'deg', nonfinite=None)} (the bulk moduli do not appear in it)."),
         consequence=cons,
         section="frequency")]
-
-
-def _fmt(x, unit="", digits=4):
-    return "n/a" if x is None else f"{x:.{digits}g}{unit}"
 
 
 def _check_stability(a) -> Check:
@@ -246,8 +242,8 @@ def _check_stability(a) -> Check:
         evidence=(f"{ex['n_points']} points, K_e in [{min(r['K_e'] for r in rows):.3g}, "
                   f"{max(r['K_e'] for r in rows):.3g}] N/m, B_e in "
                   f"{sorted({r['B_e'] for r in rows})} N s/m: all stable = {ex['all_stable']}; "
-                  f"largest real part of a closed-loop pole {_fmt(mrp and mrp['value'], ' 1/s')} "
-                  f"(K_e = {_fmt(mrp and mrp['K_e'])} N/m); Routh-Hurwitz agrees with the "
+                  f"largest real part of a closed-loop pole {fmt(mrp and mrp['value'], '.4g', '1/s', nonfinite=None)} "
+                  f"(K_e = {fmt(mrp and mrp['K_e'], '.4g', nonfinite=None)} N/m); Routh-Hurwitz agrees with the "
                   f"poles at every point: {agree}."),
         consequence=("The ideal loop is stable for every stiffness swept, as Theorem 1 needs; "
                      "it is a quartic with positive coefficients whose Hurwitz determinants stay "
@@ -273,12 +269,12 @@ def _check_margins(a) -> Check:
               "the environment stiffness.",
         verdict="gap" if (low_pm or low_gm) else "confirmed",
         derived=r"L(s) = \frac{K_s Z_e}{Z_t (Z_e + K_s)}",
-        evidence=(f"smallest phase margin {_fmt(pm and pm['value'], ' deg')} at K_e = "
-                  f"{_fmt(pm and pm['K_e'])} N/m, B_e = {_fmt(pm and pm['B_e'])} N s/m; "
+        evidence=(f"smallest phase margin {fmt(pm and pm['value'], '.4g', 'deg', nonfinite=None)} at K_e = "
+                  f"{fmt(pm and pm['K_e'], '.4g', nonfinite=None)} N/m, B_e = {fmt(pm and pm['B_e'], '.4g', nonfinite=None)} N s/m; "
                   f"{n_low} of {len(a.ideal.rows)} points below {PM_LIMIT_DEG:g} deg; gain "
-                  f"margin {'infinite everywhere' if gm is None else _fmt(gm_db, ' dB')}; "
-                  f"smallest disk margin {_fmt(dm and dm['value'])}; least damping of the "
-                  f"dominant pair {_fmt(zmin and zmin['value'])}."),
+                  f"margin {'infinite everywhere' if gm is None else fmt(gm_db, '.4g', 'dB', nonfinite=None)}; "
+                  f"smallest disk margin {fmt(dm and dm['value'], '.4g', nonfinite=None)}; least damping of the "
+                  f"dominant pair {fmt(zmin and zmin['value'], '.4g', nonfinite=None)}."),
         consequence=("Stability holds for every K_e but the margins are small: with (35) the "
                      "loop crosses over where |Z_t| = K_s and Z_t's phase is near 160 deg, so "
                      "the paper's robustness is nominal stability, not a margin; the design gives "
@@ -339,19 +335,19 @@ def _check_sampled(a) -> Check:
         evidence=(f"dt = {a.sampled.loop.dt:g} s, ZOH on x_c, impedance filter 1/Z_t discretised "
                   f"by {a.sampled.loop.filter_method} (the simulator advances its filter by "
                   f"forward Euler: with the Euler filter smallest phase margin "
-                  f"{_fmt((a.filter_comparison.get('euler') or {}).get('min_phase_margin_deg'), ' deg')}"
+                  f"{fmt((a.filter_comparison.get('euler') or {}).get('min_phase_margin_deg'), '.4g', 'deg', nonfinite=None)}"
                   f" on every {FILTER_COMPARISON_EVERY}th point): all stable = {ok}; "
-                  f"smallest phase margin {_fmt(pm and pm['value'], ' deg')}; phase margin lost "
-                  f"to sampling between {_fmt(-max(dpm) if dpm else None, ' deg')} and "
-                  f"{_fmt(-min(dpm) if dpm else None, ' deg')}; the sampled loop gains a finite "
-                  f"gain margin, smallest {_fmt(gm and 20 * math.log10(gm['value']), ' dB')}; "
-                  f"smallest delay margin {_fmt(dmin and dmin['value'], ' s')} = "
-                  f"{_fmt(dmin and dmin['value'] / a.sampled.loop.dt, ' samples')}; with the "
+                  f"smallest phase margin {fmt(pm and pm['value'], '.4g', 'deg', nonfinite=None)}; phase margin lost "
+                  f"to sampling between {fmt(-max(dpm) if dpm else None, '.4g', 'deg', nonfinite=None)} and "
+                  f"{fmt(-min(dpm) if dpm else None, '.4g', 'deg', nonfinite=None)}; the sampled loop gains a finite "
+                  f"gain margin, smallest {fmt(gm and 20 * math.log10(gm['value']), '.4g', 'dB', nonfinite=None)}; "
+                  f"smallest delay margin {fmt(dmin and dmin['value'], '.4g', 's', nonfinite=None)} = "
+                  f"{fmt(dmin and dmin['value'] / a.sampled.loop.dt, '.4g', 'samples', nonfinite=None)}; with the "
                   f"Euler filter all stable = {ok_euler}."),
         consequence=(f"At {a.sampled.loop.dt:g} s the ideal loop stays stable over the sweep "
                      f"(Tustin and Euler filter), with "
-                     f"{_fmt(-max(dpm) if dpm else None, ' deg')} to "
-                     f"{_fmt(-min(dpm) if dpm else None, ' deg')} less phase margin (Tustin) "
+                     f"{fmt(-max(dpm) if dpm else None, '.4g', 'deg', nonfinite=None)} to "
+                     f"{fmt(-min(dpm) if dpm else None, '.4g', 'deg', nonfinite=None)} less phase margin (Tustin) "
                      f"than in continuous time." if ok else
                      "Sampling destabilises the loop for part of the sweep."),
         section="frequency")

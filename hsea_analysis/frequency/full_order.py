@@ -20,7 +20,8 @@ from .passivity import passivity_statespace
 from .polys import closed_loop_poles
 from .stability_margins import margins
 from .study import FULL_ORDER_K_E_GRID, FULL_ORDER_POINTS
-from .sweeps import _loop_rows, _num, _round_row, _zoh
+from ..checks import num
+from .sweeps import _loop_rows, _round_row, _zoh
 from .systems import RationalBatch, StateSpaceBatch
 
 __all__ = [
@@ -398,7 +399,7 @@ def _fo_row(fo: FullOrderLoop, L: StateSpaceBatch, controller: str, loop: str, d
                 "x_cyl": float(fo.op["x_cyl"][0]), "w_p_op_rad_s": float(fo.op["w_p"][0])})
     if dt is not None:
         row["dt_s"] = dt
-        row["delay_margin_samples"] = _num(mg.delay_margin[0] / dt)
+        row["delay_margin_samples"] = num(mg.delay_margin[0] / dt)
     return _round_row(row)
 
 
@@ -446,7 +447,7 @@ def _full_order(params: Params) -> FullOrderStudy:
                     continue
                 loops.append(fo)
                 r = _fo_row(fo, fo.L_wp, ctrl, "w_p")
-                r["ideal_phase_margin_deg"] = _num(ideal_pm[K])
+                r["ideal_phase_margin_deg"] = num(ideal_pm[K])
                 # how closely the full-order loop keeps the ideal loop's four poles
                 q = np.linalg.eigvals(fo.A_cl[0])
                 pi = ideal_poles[K]
@@ -455,12 +456,12 @@ def _full_order(params: Params) -> FullOrderStudy:
                     np.min(np.abs(pi[:, None] - q[None, :]), axis=1) / np.abs(pi)))
                 if fo.L_E is not None:
                     mE = margins(fo.L_E)
-                    r["E_loop_gain_margin"] = _num(mE.gm[0])
-                    r["E_loop_phase_margin_deg"] = _num(mE.pm[0])
-                    r["E_loop_crossover_rad_s"] = _num(mE.wgc[0])
-                    r["E_loop_disk_margin"] = _num(mE.disk_margin[0])
+                    r["E_loop_gain_margin"] = num(mE.gm[0])
+                    r["E_loop_phase_margin_deg"] = num(mE.pm[0])
+                    r["E_loop_crossover_rad_s"] = num(mE.wgc[0])
+                    r["E_loop_disk_margin"] = num(mE.disk_margin[0])
                     pmE, pmI = mE.pm[0], ideal_pm[K]
-                    r["phase_margin_survival"] = (_num(pmE / pmI) if np.isfinite(pmE)
+                    r["phase_margin_survival"] = (num(pmE / pmI) if np.isfinite(pmE)
                                                   and np.isfinite(pmI) else None)
                 r.update(_linearize_crosscheck(params, fo, ctrl, K, B, F, x, ideal, Ks.index(K)))
                 rows.append(_round_row(r))

@@ -23,7 +23,8 @@ from .study import (
     ROBUSTNESS_FORCE_FRACTION,
     ROBUSTNESS_POINTS,
 )
-from .sweeps import IdealSweep, _num, _with_values
+from ..checks import num
+from .sweeps import IdealSweep, _with_values
 
 __all__ = [
     "RobustnessStudy",
@@ -95,10 +96,10 @@ def _robustness(params: Params, ideal: IdealSweep = None, n: int = ROBUSTNESS_PO
         res = {k: {} for k in ("phase_margin_deg", "gain_margin_db", "stable")}
 
         def put(lab, pm, gm, st, res=res):
-            res["phase_margin_deg"].setdefault(lab, []).append(_num(pm))
+            res["phase_margin_deg"].setdefault(lab, []).append(num(pm))
             g = float(gm)
             res["gain_margin_db"].setdefault(lab, []).append(
-                _num(20 * math.log10(g)) if math.isfinite(g) and g > 0 else None)
+                num(20 * math.log10(g)) if math.isfinite(g) and g > 0 else None)
             res["stable"].setdefault(lab, []).append(None if st is None else bool(st))
 
         for v in values:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import num
 from ..params import Params
 from .ideal import IdealLoop, _load_spring_ss, ideal_loop
 from .polys import _asymptotically_stable, _dominant, bandwidth, closed_loop_poles, routh_stable
@@ -44,18 +45,18 @@ def _loop_rows(K_e, B_e, mg: Margins, bw, poles, routh, dt=None) -> list[dict]:
             "K_e": float(K_e[i]), "B_e": float(B_e[i]),
             "gain_margin": None if not math.isfinite(gm) else gm,
             "gain_margin_db": None if not math.isfinite(gm) else 20 * math.log10(gm),
-            "phase_crossover_rad_s": _num(mg.wpc[i]),
-            "phase_margin_deg": _num(mg.pm[i]),
-            "crossover_rad_s": _num(mg.wgc[i]),
+            "phase_crossover_rad_s": num(mg.wpc[i]),
+            "phase_margin_deg": num(mg.pm[i]),
+            "crossover_rad_s": num(mg.wgc[i]),
             "n_gain_crossovers": int(mg.n_gain_crossovers[i]),
-            "stability_margin": _num(mg.sm[i]),
-            "sensitivity_peak": _num(mg.sensitivity_peak[i]),
-            "disk_margin": _num(mg.disk_margin[i]),
-            "disk_gain_margin_db": _num(mg.disk_gain_margin_db[i]),
-            "disk_phase_margin_deg": _num(mg.disk_phase_margin_deg[i]),
-            "disk_margin_rad_s": _num(mg.w_disk[i]),
-            "delay_margin_s": _num(mg.delay_margin[i]),
-            "bandwidth_rad_s": _num(bw[i]),
+            "stability_margin": num(mg.sm[i]),
+            "sensitivity_peak": num(mg.sensitivity_peak[i]),
+            "disk_margin": num(mg.disk_margin[i]),
+            "disk_gain_margin_db": num(mg.disk_gain_margin_db[i]),
+            "disk_phase_margin_deg": num(mg.disk_phase_margin_deg[i]),
+            "disk_margin_rad_s": num(mg.w_disk[i]),
+            "delay_margin_s": num(mg.delay_margin[i]),
+            "bandwidth_rad_s": num(bw[i]),
             "max_real_pole": float(maxre[i]),
             "dominant_damping": float(zeta[i]),
             "dominant_wn_rad_s": float(wn[i]),
@@ -73,11 +74,6 @@ def _loop_rows(K_e, B_e, mg: Margins, bw, poles, routh, dt=None) -> list[dict]:
 def _round_row(row: dict, digits: int = 9) -> dict:
     """Round the floats of a JSON row to ``digits`` significant digits (small summary.json)."""
     return {k: (float(f"{v:.{digits}g}") if isinstance(v, float) else v) for k, v in row.items()}
-
-
-def _num(x) -> float | None:
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def _file_K_e(params: Params) -> np.ndarray:
@@ -275,7 +271,7 @@ def sampled_sweep(params: Params, ideal: IdealSweep, filter_method: str = "tusti
                       dt=loop.dt)
     for r, rc, dmi in zip(rows, ideal.rows, mg.delay_margin):
         r.pop("bandwidth_rad_s")
-        r["delay_margin_samples"] = _num(dmi / loop.dt)
+        r["delay_margin_samples"] = num(dmi / loop.dt)
         r["dt_s"] = loop.dt
         r["filter"] = filter_method
         r["loop"] = "ideal_sampled"
@@ -354,8 +350,8 @@ def _filter_comparison(params: Params, ideal: IdealSweep, sampled: SampledSweep,
             mg = margins(sampled_loop(params, K, B, filter_method=meth).L)
             pm, dm = mg.pm, mg.delay_margin
         ok = np.isfinite(pm)
-        out[meth] = {"min_phase_margin_deg": _num(np.min(pm[ok])) if ok.any() else None,
-                     "min_delay_margin_s": _num(np.min(dm)),
+        out[meth] = {"min_phase_margin_deg": num(np.min(pm[ok])) if ok.any() else None,
+                     "min_delay_margin_s": num(np.min(dm)),
                      "n_points": int(sel.size)}
         if meth != sampled.loop.filter_method:
             lp = sampled_loop(params, K, B, filter_method=meth).L
@@ -366,7 +362,7 @@ def _filter_comparison(params: Params, ideal: IdealSweep, sampled: SampledSweep,
                 _asymptotically_stable(np.linalg.eigvals(sampled.loop.L.closed_loop_A()[sel]),
                                        sampled.loop.dt)))
     cont = ideal.margins.pm[sel]
-    out["continuous"] = {"min_phase_margin_deg": _num(np.min(cont[np.isfinite(cont)])),
-                         "min_delay_margin_s": _num(np.min(ideal.margins.delay_margin[sel])),
+    out["continuous"] = {"min_phase_margin_deg": num(np.min(cont[np.isfinite(cont)])),
+                         "min_delay_margin_s": num(np.min(ideal.margins.delay_margin[sel])),
                          "n_points": int(sel.size)}
     return out

@@ -11,7 +11,7 @@ from ..params import Params
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 
-__all__ = ["_REGISTRY", "_check", "_consequence", "_fmt", "_res", "_sup_d1", "_tex", "_values",
+__all__ = ["_REGISTRY", "_check", "_consequence", "_res", "_sup_d1", "_tex", "_values",
            "_volumes_at", "_zero"]
 
 _Registry = list[tuple[str, tuple[int, ...], str, str, Callable]]
@@ -79,10 +79,6 @@ def _sup_d1(params: Params) -> float:
     T = max(params.run.t_final, 50.0 / d.c if d.c > 0 else params.run.t_final)
     tt = np.linspace(0.0, T, 400_001)
     return float(np.max(np.abs((d.a + d.b * np.exp(-d.c * (tt - d.t0))) * np.sin(d.omega * tt))))
-
-
-def _fmt(x: float) -> str:
-    return f"{x:.4g}"
 
 
 def _consequence(ok: bool, if_ok: str, if_not: str) -> str:

@@ -6,12 +6,12 @@ import numpy as np
 import sympy as sp
 
 from .. import symbolic as sy
+from ..checks import fmt
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 from ._common import (
     _check,
     _consequence,
-    _fmt,
     _res,
     _tex,
     _values,
@@ -37,7 +37,7 @@ def _eq18(params):
                 printed=_tex(sp.Eq(S.x_r, pe.eq28_x_r)) + r",\ " + _tex(sp.Eq(S.K_es, pe.eq29_K_es)),
                 derived=r"F_s = " + _tex(Fs) + r",\ x_r = " + _tex(x_r_d),
                 evidence=f"residuals (18): {r18}, (28): {r28}, (29): {r29}; at the file's values "
-                         f"K_es = {_fmt(params.K_es)} N/m",
+                         f"K_es = {fmt(params.K_es, '.4g', nonfinite=None)} N/m",
                 consequence=_consequence(
                     ok, "The reference is right when K_es is known; with estimates it uses "
                         "K_es_hat, so its accuracy rests on Proposition 2.",
@@ -139,8 +139,8 @@ def _prop2(params):
                 evidence=(f"V' = -2 (phi^T theta_tilde)^2 is only semidefinite (eq24-Vdot): "
                           f"convergence needs PE of the regressor phi, not of the scalar F_e. "
                           f"Along the quasi-static response to the file's reference the Gramian of "
-                          f"phi has eigenvalues (min, max) ({_fmt(ramp[0])}, {_fmt(ramp[1])}) over "
-                          f"the ramp and ({_fmt(hold[0])}, {_fmt(hold[1])}) over the hold"
+                          f"phi has eigenvalues (min, max) ({fmt(ramp[0], '.4g', nonfinite=None)}, {fmt(ramp[1], '.4g', nonfinite=None)}) over "
+                          f"the ramp and ({fmt(hold[0], '.4g', nonfinite=None)}, {fmt(hold[1], '.4g', nonfinite=None)}) over the hold"
                           + (": after the ramp B_e is not excited" if hold[0] <= 1e-12 * hold[1]
                              else "")),
                 consequence="Estimates converge only while phi is PE (during the ramp); with a "

@@ -8,12 +8,12 @@ import numpy as np
 import sympy as sp
 
 from .. import symbolic as sy
+from ..checks import fmt
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 from ._common import (
     _check,
     _consequence,
-    _fmt,
     _res,
     _sup_d1,
     _tex,
@@ -214,8 +214,8 @@ def _eq16_lambda(params):
     verdict = "confirmed" if (same and step_ok) else "erratum"
     return dict(verdict=verdict, printed=r"\lambda = " + _tex(pe.eq17_lambda),
                 derived=r"\lambda = " + _tex(lam_d_expr),
-                evidence=f"at the file's gains printed lambda = {_fmt(lam_p)}, derived "
-                         f"{_fmt(lam_d)} 1/s; k_i - lambda (printed) = {coeffs_p}, with the "
+                evidence=f"at the file's gains printed lambda = {fmt(lam_p, '.4g', nonfinite=None)}, derived "
+                         f"{fmt(lam_d, '.4g', nonfinite=None)} 1/s; k_i - lambda (printed) = {coeffs_p}, with the "
                          f"derived rates {coeffs_d}",
                 consequence=(
                     "The printed lambda is the derived rate; the bound holds." if verdict ==
@@ -272,11 +272,11 @@ def _prop1(params):
            f"consistently {np.round(out['minimal'][1], 3).tolist()}, with cancellation terms "
            f"{np.round(out['corrected'][1], 3).tolist()}. ")
     if stable["minimal"]:
-        ev += (f"With sup|d1| = {_fmt(h)} N/s, |z1| <= {_fmt(z1_bound)} m ultimately (L1 norm "
+        ev += (f"With sup|d1| = {fmt(h, '.4g', nonfinite=None)} N/s, |z1| <= {fmt(z1_bound, '.4g', nonfinite=None)} m ultimately (L1 norm "
                f"of the d1 -> z1 impulse response). ")
-    ev += (f"With the controller's beta_e = plant's / rho (rho = {_fmt(rho)} in the file), z3' = "
+    ev += (f"With the controller's beta_e = plant's / rho (rho = {fmt(rho, '.4g', nonfinite=None)} in the file), z3' = "
            f"-rho (k3 + k3s2) z3 + d1 + (rho - 1) xdot_5eq (residual {mm['residual']}): the "
-           f"mismatch adds {_fmt(rho - 1)} xdot_5eq to d1, which (39) does not bound")
+           f"mismatch adds {fmt(rho - 1, '.4g', nonfinite=None)} xdot_5eq to d1, which (39) does not bound")
     if stable["minimal"] and printed_closes:
         cons = ("The printed Lyapunov argument proves it, and at the file's gains the error "
                 "cascade is exponentially stable with z1 ultimately small.")
@@ -333,14 +333,14 @@ def _eq36(params):
                 evidence=(f"worst case of z3(-kappa z3 + d1) over z3, |d1| <= h is "
                           f"{arc['worst']}; the printed gain equals h^2/(4 eps3) only for h^2 = "
                           f"{sol}; the printed rule at the file's eps3 = {params.drc.eps3:g} gives "
-                          f"k3s2 = {_fmt(k_val)} 1/s"
+                          f"k3s2 = {fmt(k_val, '.4g', nonfinite=None)} 1/s"
                           + (" (negative: (ii) fails)" if not meets_ii else "")
-                          + f", required >= {_fmt(kappa_min)} 1/s for sup|d1| = {_fmt(h)} N/s"),
+                          + f", required >= {fmt(kappa_min, '.4g', nonfinite=None)} 1/s for sup|d1| = {fmt(h, '.4g', nonfinite=None)} N/s"),
                 consequence=(_consequence(meets_i and meets_ii,
                                           "The printed rule meets (14). ",
                                           "The printed rule does not meet (14). ")
-                             + f"With the file's gain k3s2 = {_fmt(k_file)} 1/s the z3 rate is "
-                             f"k3 + k3s2 = {_fmt(params.drc.k3 + k_file)} 1/s"
+                             + f"With the file's gain k3s2 = {fmt(k_file, '.4g', nonfinite=None)} 1/s the z3 rate is "
+                             f"k3 + k3s2 = {fmt(params.drc.k3 + k_file, '.4g', nonfinite=None)} 1/s"
                              + ((" > 0, so z3 stays bounded, "
                                  + ("and (14) holds." if file_ok else
                                     "but (14) and the bound eps3 of (16)-(17) are not achieved."))

@@ -8,12 +8,12 @@ import numpy as np
 import sympy as sp
 
 from .. import symbolic as sy
+from ..checks import fmt
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 from ._common import (
     _check,
     _consequence,
-    _fmt,
     _res,
     _tex,
     _values,
@@ -33,7 +33,7 @@ def _eq26(params):
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq26_x_p),
                 derived=r"\frac{X_p}{E} = \frac{1}{" + _tex(pe.eq26_Z_t) + "}",
                 evidence=f"coefficients at the file's values {vals}, poles {np.round(roots, 4).tolist()}, "
-                         f"damping ratio {_fmt(zeta)}",
+                         f"damping ratio {fmt(zeta, '.4g', nonfinite=None)}",
                 consequence=_consequence(
                     ok, "The outer loop filter is stable; (25) and (27) are definitions.",
                     "The target impedance has a non-positive coefficient at the file's values: "

@@ -8,12 +8,12 @@ import numpy as np
 import sympy as sp
 
 from .. import symbolic as sy
+from ..checks import fmt
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 from ._common import (
     _check,
     _consequence,
-    _fmt,
     _sup_d1,
     _tex,
     _values,
@@ -87,7 +87,7 @@ def _eq39(params):
     ok = err <= 1e-9 * max(1.0, h) and h <= env_bound + 1e-9
     return dict(verdict="confirmed" if ok else "untestable", printed=r"d_1 = " + _tex(pe.eq39_d1),
                 derived=r"d_1 = " + _tex(param_form),
-                evidence=f"max |printed - file| at 16 random t: {err:.3g} N/s; sup |d1| = {_fmt(h)} "
-                         f"N/s <= |a| + |b| e^(c t0) = {_fmt(env_bound)} N/s",
+                evidence=f"max |printed - file| at 16 random t: {err:.3g} N/s; sup |d1| = {fmt(h, '.4g', nonfinite=None)} "
+                         f"N/s <= |a| + |b| e^(c t0) = {fmt(env_bound, '.4g', nonfinite=None)} N/s",
                 consequence="Bounded, as the robust design needs; its bound sets k3s2 (eq36-k3s2)."
                 if ok else "The parameter file's disturbance is not the printed one.")

@@ -5,11 +5,11 @@ from __future__ import annotations
 import sympy as sp
 
 from .. import symbolic as sy
+from ..checks import fmt
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 from ._common import (
     _check,
-    _fmt,
     _res,
     _tex,
     _values,
@@ -58,7 +58,7 @@ def _eq2(params):
         derived=r"\gamma = " + _tex(g),
         evidence=(f"chamber continuity gives a remainder gamma that depends on {extra} "
                   f"(not only on x_cyl, xdot_cyl); it vanishes iff A1 = A2. At x_cyl = 0, "
-                  f"F_1 = 1 kN, P_2 = 1 MPa: gamma = {_fmt(gv)} N/s vs varphi F_1 = {_fmt(pv)} N/s"
+                  f"F_1 = 1 kN, P_2 = 1 MPa: gamma = {fmt(gv, '.4g', nonfinite=None)} N/s vs varphi F_1 = {fmt(pv, '.4g', nonfinite=None)} N/s"
                   if extra else "remainder depends only on the printed arguments"),
         consequence="Harmless for the design: Remark 1 lumps gamma into d1, which needs a "
                     "pressure-dependent (bounded) d1.")
@@ -71,8 +71,8 @@ def _coef_check(printed, derived, name, params, unit):
     pv = float(printed.subs({S.V1: V1, S.V2: V2}).subs(v))
     dv = float(derived.subs({S.V1: V1, S.V2: V2}).subs(v))
     verdict = "confirmed" if r == 0 else "erratum"
-    ev = (f"residual printed - derived = {r}; at x_cyl = 0 printed {name} = {_fmt(pv)}, "
-          f"derived {_fmt(dv)} ({unit})")
+    ev = (f"residual printed - derived = {r}; at x_cyl = 0 printed {name} = {fmt(pv, '.4g', nonfinite=None)}, "
+          f"derived {fmt(dv, '.4g', nonfinite=None)} ({unit})")
     return verdict, ev, pv, dv
 
 
@@ -119,7 +119,7 @@ def _eq6(params):
                 printed=_tex(sp.And(sp.Le(pe.eq6_x_cyl_range[0], S.x_cyl),
                                     sp.Le(S.x_cyl, pe.eq6_x_cyl_range[1]))),
                 derived=r"V_{A0} - A_1 x_{lim1} > 0,\ V_{B0} - A_2 x_{lim1} > 0",
-                evidence=f"V1(-x_lim1) = {_fmt(V1lo)} m^3, V2(x_lim1) = {_fmt(V2hi)} m^3"
+                evidence=f"V1(-x_lim1) = {fmt(V1lo, '.4g', nonfinite=None)} m^3, V2(x_lim1) = {fmt(V2hi, '.4g', nonfinite=None)} m^3"
                          + (f"; {', '.join(assumed)} assumed by the parameter file (not in the paper)"
                             if assumed else ""),
                 consequence="(3)-(5) stay finite over the stroke." if ok else

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import Check
+from ..checks import Check, num
 from ..params import Params
 from .certificates import DecayRate, max_decay_rate, rate_certified_by, spectral_abscissa
 from .claims import lmi_checks
@@ -163,8 +163,8 @@ class LMIAnalysis:
                 "sup_abs_d1_N_per_s": b.h, "k_s2_arc_per_s": b.k_s2_arc,
                 "z1_bound_printed_k3s2_m": b.cascade_printed,
                 "z1_bound_abs_k3s2_m": b.cascade_abs, "z1_bound_arc_m": b.cascade_arc,
-                "z1_bound_lmi_ellipsoid_printed_m": _num(b.lmi_printed),
-                "z1_bound_lmi_ellipsoid_arc_m": _num(b.lmi_arc),
+                "z1_bound_lmi_ellipsoid_printed_m": num(b.lmi_printed),
+                "z1_bound_lmi_ellipsoid_arc_m": num(b.lmi_arc),
                 "z1_bound_paper_route_mixed_units": b.paper_route_arc,
                 "printed_k3s2_satisfies_condition_ii": b.condition_ii_printed,
                 "method": "cascade: exact peak-to-peak gain h/(k1 k2 (k3 + k_s2)) of the "
@@ -225,12 +225,6 @@ def _full_summary(fa, fc):
             "reverified": bool(fa.certificate is not None and fa.certificate.reverified),
             "common_P_interval": list(fc.interval) if fc.interval else None,
             "pointwise_stable_on_tried": bool(fa.pointwise_stable)}
-
-
-def _num(v):
-    return None if v is None or not math.isfinite(v) else float(v)
-
-
 
 
 def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | None = None,

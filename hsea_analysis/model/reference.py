@@ -8,7 +8,7 @@ from numba import njit
 from ..params import Reference
 from .layout import F_MAX, T_RISE, T_START
 
-__all__ = ["force_reference", "reference"]
+__all__ = ["force_reference", "reference", "septic"]
 
 # Septic smoothstep s(tau) = 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7: s(0)=0, s(1)=1 and
 # the first three derivatives vanish at both ends, so F_r is C^3 as section 4.1.2 requires.
@@ -52,21 +52,19 @@ def force_reference(t, ref: Reference, order: int = 3) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def reference(t, P, r):
-    """Write ``F_r`` and its first three derivatives [N, N/s, N/s^2, N/s^3] at ``t`` into ``r``.
+def septic(tau, F0, dF, T, r):
+    """Write the septic step ``F0 + dF s(tau)`` and its first three time derivatives into ``r``.
 
-    The septic smoothstep of :func:`force_reference` (Fig. 3).
+    ``tau = (t - t0) / T`` is the normalised time of a rise of duration ``T`` [s] starting at
+    ``t0``; ``s`` is the smoothstep of :func:`force_reference` (0 before, 1 after, C^3).
     """
-    T = P[T_RISE]
-    tau = (t - P[T_START]) / T
-    F = P[F_MAX]
     if tau <= 0.0:
-        r[0] = 0.0
+        r[0] = F0
         r[1] = 0.0
         r[2] = 0.0
         r[3] = 0.0
     elif tau >= 1.0:
-        r[0] = F
+        r[0] = F0 + dF
         r[1] = 0.0
         r[2] = 0.0
         r[3] = 0.0
@@ -74,8 +72,18 @@ def reference(t, P, r):
         t2 = tau * tau
         t3 = t2 * tau
         t4 = t3 * tau
-        r[0] = F * t4 * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3)
-        r[1] = F / T * t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3)
-        r[2] = F / (T * T) * t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3)
-        r[3] = F / (T * T * T) * tau * (840.0 - 5040.0 * tau + 8400.0 * t2 - 4200.0 * t3)
+        r[0] = F0 + dF * t4 * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3)
+        r[1] = dF / T * t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3)
+        r[2] = dF / (T * T) * t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3)
+        r[3] = dF / (T * T * T) * tau * (840.0 - 5040.0 * tau + 8400.0 * t2 - 4200.0 * t3)
     return r
+
+
+@njit(cache=True, inline="always")
+def reference(t, P, r):
+    """Write ``F_r`` and its first three derivatives [N, N/s, N/s^2, N/s^3] at ``t`` into ``r``.
+
+    The paper's ramp from 0 to ``F_max`` (Fig. 3): the septic step of :func:`septic`.
+    """
+    T = P[T_RISE]
+    return septic((t - P[T_START]) / T, 0.0, P[F_MAX], T, r)

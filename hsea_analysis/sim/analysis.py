@@ -11,7 +11,18 @@ from ..controllers import CONTROLLERS
 from ..params import Params
 from .claims import simulation_checks
 from .run import simulate, simulate_batch
-from .study import MODES, WORKS_SS_FRACTION
+from .study import (
+    BETA_P_FACTORS,
+    D_P_GRID,
+    DT_FACTORS,
+    DT_MAX_ERROR_FRACTION,
+    DT_SWEEP_T_FINAL_MAX,
+    K2_FACTORS,
+    LINEAR_F_OP_FRACTION,
+    MODES,
+    REFERENCE_TRACE_POINTS,
+    WORKS_SS_FRACTION,
+)
 
 __all__ = ["SimulationAnalysis", "analyse"]
 
@@ -29,12 +40,6 @@ def _ranges(grid, ok):
     if start is not None:
         out.append([float(start), float(grid[-1])])
     return out
-
-
-def _fmt(v, unit=""):
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "n/a"
-    return f"{v:.3g}{(' ' + unit) if unit else ''}"
 
 
 @dataclass(frozen=True)
@@ -158,7 +163,7 @@ def analyse(params: Params, *, t_final: float | None = None) -> SimulationAnalys
                                                     continuous=(mode == "continuous"),
                                                     t_final=t_final)
     sweeps = {}
-    D_grid = np.logspace(-9, -4, 41)
+    D_grid = D_P_GRID
     oks = []
     sses = []
     for ctrl in ("C2", "C3", "C4"):
@@ -186,25 +191,25 @@ def analyse(params: Params, *, t_final: float | None = None) -> SimulationAnalys
                     params, ctrl, scen, on_failure="flag", D_p=D_alt, t_final=t_final,
                     continuous=(mode == "continuous"))
     # grids relative to the parameter file's values (each includes the file's value, factor 1)
-    k2_grid = params.drc.k2 * np.array([0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18,
-                                        0.2, 0.3, 0.4, 0.6, 1.0])
+    k2_grid = params.drc.k2 * K2_FACTORS
     sweeps["k2/C1/rigid"] = _sweep_status(params, "C1", "rigid", "k2", k2_grid, t_final=t_final)
-    bp_grid = params.controller.beta_e * np.logspace(-1.0, 0.75, 15)
+    bp_grid = params.controller.beta_e * BETA_P_FACTORS
     sweeps["beta_p/C1/rigid"] = _sweep_status(params, "C1", "rigid", "beta_p", bp_grid,
                                               t_final=t_final)
-    dts = [float(f * params.run.dt) for f in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0)]
+    dts = [float(f * params.run.dt) for f in DT_FACTORS]
     dt_ok = []
     for dt in dts:
         sub = max(1, int(round(params.run.substeps * dt / params.run.dt)))
         r = simulate(params, "C1", "rigid", dt=dt, substeps=sub, on_failure="flag",
-                     t_final=min(3.0, t_final or params.run.t_final))
-        dt_ok.append(not r.failed and r.metrics["max_force_error_N"] < 0.05 * params.reference.F_max)
+                     t_final=min(DT_SWEEP_T_FINAL_MAX, t_final or params.run.t_final))
+        dt_ok.append(not r.failed and r.metrics["max_force_error_N"]
+                     < DT_MAX_ERROR_FRACTION * params.reference.F_max)
     sweeps["dt/C1/rigid"] = {"grid": dts, "ok": dt_ok, "ok_ranges": _ranges(dts, dt_ok)}
     # the same question answered by the linearised sampled-data loop (linearize)
     from ..linear import sampled_loop_eigenvalues
 
     K_r = params.environment.K_e_rigid
-    F_lin = 0.5 * params.reference.F_max
+    F_lin = LINEAR_F_OP_FRACTION * params.reference.F_max
 
     def _rho(p, **kw):
         ev = sampled_loop_eigenvalues(p, "C1", K_e=K_r, F_op=F_lin, **kw)
@@ -247,7 +252,7 @@ def analyse(params: Params, *, t_final: float | None = None) -> SimulationAnalys
                                            D_p=D_alt)
     from ..model.reference import force_reference
 
-    t_ref = np.linspace(0.0, t_final or params.run.t_final, 2001)
+    t_ref = np.linspace(0.0, t_final or params.run.t_final, REFERENCE_TRACE_POINTS)
     ref = {"t": t_ref, "F_r": force_reference(t_ref, params.reference, order=3)}
     return SimulationAnalysis(params=params, runs=runs, sweeps=sweeps, sign_runs=sign_runs,
                               D_p_alt=D_alt, reference_traces=ref)

@@ -6,18 +6,12 @@ import math
 
 import numpy as np
 
-from ..checks import Check
+from ..checks import Check, fmt
 from .study import WORKS_SS_FRACTION
 
 __all__ = ["simulation_checks"]
 
 _TOL_EST = 0.05  # relative tolerance on converged estimates
-
-
-def _fmt(v, unit=""):
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "n/a"
-    return f"{v:.3g}{(' ' + unit) if unit else ''}"
 
 
 def _m(run, key):
@@ -83,7 +77,7 @@ def _compare(a, b) -> tuple:
         va, vb = _m(a, k), _m(b, k)
         state = ("clearly lower" if lower[k] else "clearly higher" if higher[k]
                  else f"a tie (within {100 * MARGIN:.0f} %)")
-        words.append(f"{lab} {_fmt(va)} vs {_fmt(vb)}: {state}")
+        words.append(f"{lab} {fmt(va)} vs {fmt(vb)}: {state}")
     return bool(better), f"{a.controller} vs {b.controller}: " + ", ".join(words)
 
 
@@ -149,9 +143,9 @@ def _c4_worst(an, mode):
                   if not _clearly_lower(_m(o, "rms_force_error_N"), _m(c4, "rms_force_error_N"))]
         worst = not larger
         why = (f"every other RMS error is at least {100 * MARGIN:.0f} % below C4's "
-               f"{_fmt(_m(c4, 'rms_force_error_N'), 'N')}" if worst else
+               f"{fmt(_m(c4, 'rms_force_error_N'), unit='N')}" if worst else
                f"{', '.join(larger)} have an RMS error not {100 * MARGIN:.0f} % below C4's "
-               f"{_fmt(_m(c4, 'rms_force_error_N'), 'N')}")
+               f"{fmt(_m(c4, 'rms_force_error_N'), unit='N')}")
     return Check(
         id=f"sim-c4-worst-{mode}", equations=(37,), section="simulation",
         claim="C4 (position PID without the impedance model) has the largest force error in the "
@@ -331,7 +325,7 @@ def _drc_gains(an):
     if not ok and r.failed:
         head = "the paper's DRC gains do not work at the paper's sample time; they need "
     elif not ok:
-        head = (f"the run completes but its steady-state error {_fmt(ss, 'N')} exceeds the "
+        head = (f"the run completes but its steady-state error {fmt(ss, unit='N')} exceeds the "
                 "criterion; it would need ")
     else:
         head = ""
@@ -364,9 +358,9 @@ def _pid_gains(an):
           f"{bad or 'none'}; working D_p ranges [m^3/rad] (run completes, mean |E| last second "
           f"< {100 * WORKS_SS_FRACTION:.0f} % F_max): {ranges}; "
           f"D_p where all of C2, C3, C4 work, rigid and adaptive: {common or 'none on the grid'}; "
-          f"best compromise D_p_alt = {_fmt(alt, 'm^3/rad')} = "
-          f"{_fmt(alt * 2 * math.pi * 1e6, 'cm^3/rev')} ({n_ok} of 6 PID runs work), needing "
-          f"|w_p| up to {_fmt(w_alt, 'rad/s')}")
+          f"best compromise D_p_alt = {fmt(alt, unit='m^3/rad')} = "
+          f"{fmt(alt * 2 * math.pi * 1e6, unit='cm^3/rev')} ({n_ok} of 6 PID runs work), needing "
+          f"|w_p| up to {fmt(w_alt, unit='rad/s')}")
     return Check(
         id="sim-pid-gains-displacement", equations=(37, 38), section="simulation",
         claim="the PID gains (37)-(38) give working controllers C2-C4 (Figs. 4-7)",

@@ -13,9 +13,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..sim import kernel as _k
+from ..model.hydraulics import series_stiffness
 from ..model.layout import K_S, KHAT, NC, X_E, XP
+from ..model.reference import septic
 from ..params import Params
+from ..sim import kernel as _k
 
 __all__ = ["REF_PAPER", "REF_SINE", "REF_STEP", "run_custom"]
 
@@ -40,26 +42,7 @@ def _ref(kind, t, rp, P, r):
         r[2] = -a * w * w * s
         r[3] = -a * w * w * w * c
     elif kind == 1:
-        F0, dF, t0, T = rp[0], rp[1], rp[2], rp[3]
-        tau = (t - t0) / T
-        if tau <= 0.0:
-            r[0] = F0
-            r[1] = 0.0
-            r[2] = 0.0
-            r[3] = 0.0
-        elif tau >= 1.0:
-            r[0] = F0 + dF
-            r[1] = 0.0
-            r[2] = 0.0
-            r[3] = 0.0
-        else:
-            t2 = tau * tau
-            t3 = t2 * tau
-            t4 = t3 * tau
-            r[0] = F0 + dF * t4 * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3)
-            r[1] = dF / T * t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3)
-            r[2] = dF / (T * T) * t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3)
-            r[3] = dF / (T * T * T) * tau * (840.0 - 5040.0 * tau + 8400.0 * t2 - 4200.0 * t3)
+        septic((t - rp[2]) / rp[3], rp[0], rp[1], rp[3], r)
     else:
         _k.reference(t, P, r)
 
@@ -82,7 +65,7 @@ def _aug(ctrl, t, X, kind, rp, P, out, r, fe, cdot, xd):
 
 @njit(cache=True)
 def _log(k, t, X, kind, rp, P, r, L):
-    Kes = X[5 + KHAT] * P[K_S] / (X[5 + KHAT] + P[K_S])
+    Kes = series_stiffness(X[5 + KHAT], P[K_S])
     _ref(kind, t, rp, P, r)
     L[k, 0] = P[K_S] * (X[1] - X[0])
     L[k, 1] = X[1]

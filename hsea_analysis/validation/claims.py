@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ..checks import Check
+from ..checks import Check, fmt
 from .study import ESS_REL_TOL, FREQ_TOL_DB, FREQ_TOL_DEG, PROP1_TOL, RESONANCE_RISE_DB, STEP_TOL
 
 __all__ = ["_CLAIMS", "_check_ess", "_check_ess_printed", "_check_freq", "_check_prop1",
@@ -37,10 +37,6 @@ _CLAIMS = {
 }
 
 
-def _fmt(v, spec=".3g"):
-    return "n/a" if v is None or not math.isfinite(v) else format(v, spec)
-
-
 def _check_ess(a) -> Check:
     sw = a.ess["C1 continuous"]
     w = sw.worst("wrong_estimate")
@@ -56,12 +52,12 @@ def _check_ess(a) -> Check:
             ww = sw.worst(lab)
             modes.append(f"{lab.replace('wrong_estimate_', '')}: {ww['n_ok']}/{ww['n']} runs "
                          f"complete" + (f", max relative difference "
-                                        f"{_fmt(ww['max_abs_rel_diff'])}" if ww["n_ok"] else ""))
+                                        f"{fmt(ww['max_abs_rel_diff'])}" if ww["n_ok"] else ""))
     for run, s2 in a.ess.items():
         if run != "C1 continuous":
             ww = s2.worst("wrong_estimate")
             modes.append(f"{run}: {ww['n_ok']}/{ww['n']} complete, max relative difference "
-                         f"{_fmt(ww['max_abs_rel_diff'])}")
+                         f"{fmt(ww['max_abs_rel_diff'])}")
     Kh = sw.cases["wrong_estimate"]["K_e_hat"][0]
     emax = float(np.max(np.abs(sw.cases["wrong_estimate"]["formula"])))
     return Check(
@@ -73,8 +69,8 @@ def _check_ess(a) -> Check:
         evidence=(f"Nonlinear simulator ({sw.controller}, {sw.mode}, {sw.t_final:g} s runs) over "
                   f"{w['n']} K_e in [{sw.K_e[0]:.3g}, {sw.K_e[-1]:.3g}] N/m with K_e_hat frozen "
                   f"at {Kh:g} N/m (|e_ss| up to {emax:.3g} N): max relative difference "
-                  f"{_fmt(w['max_abs_rel_diff'])} with d1 on, {_fmt(w0['max_abs_rel_diff'])} "
-                  f"with d1 off; exact estimate: max |E_ss| {_fmt(ex['max_abs_diff_N'])} N "
+                  f"{fmt(w['max_abs_rel_diff'])} with d1 on, {fmt(w0['max_abs_rel_diff'])} "
+                  f"with d1 off; exact estimate: max |E_ss| {fmt(ex['max_abs_diff_N'])} N "
                   f"(formula 0). Tolerance {ESS_REL_TOL:g} relative (x F_max absolute in the "
                   "exact case). " + "; ".join(modes)),
         consequence=("The corrected (34) predicts the simulator's steady state; the residual is "
@@ -111,15 +107,15 @@ def _check_ess_printed(a) -> Check:
         derived=r"e_{ss} = \frac{K_t}{K_t+K_{es}}\left(F_r - K_{es} x_r + K_{es} x_e\right)",
         evidence=(f"With the environment at x_e = {c['x_e']:g} m and K_e known, over "
                   f"{len(c['formula'])} K_e: the simulator's |E_ss| differs from the corrected "
-                  f"form by at most {_fmt(d_corr)} N and from the printed one by up to "
-                  f"{_fmt(d_pr)} N (tolerance {tol:g} N)."),
+                  f"form by at most {fmt(d_corr)} N and from the printed one by up to "
+                  f"{fmt(d_pr)} N (tolerance {tol:g} N)."),
         consequence={
             "erratum": "The simulator follows the corrected sign: the printed sign of the x_e "
                        "term (from the sign of X_e in (31)) is wrong; with x_e = 0, as in the "
                        "paper's simulations, the two forms coincide.",
             "confirmed": "The simulator follows the printed sign of the x_e term.",
             "not-reproduced": "The simulator's steady state follows neither form of (34).",
-            "untestable": (f"Not decided: the two forms differ by at most {_fmt(sep)} N on this "
+            "untestable": (f"Not decided: the two forms differ by at most {fmt(sep)} N on this "
                            f"grid (tolerance {tol:g} N)" if ok_run else
                            "Not decided: some of the x_e-offset runs did not complete") + ".",
         }[verdict],
@@ -141,24 +137,24 @@ def _check_prop1(a) -> Check:
         rmax = max(x["max_abs_x_cyl_minus_x_c_m"] / x["max_abs_x_c_m"] for x in sg)
         F_r = a.params.reference.F_max if a.ess_F_r is None else a.ess_F_r
         others.append(f"the {F_r:g} N ramp (C1 continuous, "
-                      f"{len(sg)} K_e): max |x_cyl - x_c| / max |x_c| = {_fmt(rmax)}")
+                      f"{len(sg)} K_e): max |x_cyl - x_c| / max |x_c| = {fmt(rmax)}")
     for lab, st in a.steps.items():
         if lab != "C1 continuous":
-            others.append(f"{lab}: step ratio {_fmt(st.metrics()['prop1_ratio'])}")
+            others.append(f"{lab}: step ratio {fmt(st.metrics()['prop1_ratio'])}")
     for lab, f in a.freq.items():
         if lab != "C1 continuous" and (f.status == 0).any():
             g = f.status == 0
             others.append(f"{lab}: |X_cyl/X_c| within "
-                          f"{_fmt(float(np.max(np.abs(20 * np.log10(np.abs(f.inner[g]))))))} dB, "
-                          f"{_fmt(float(np.max(np.abs(np.degrees(np.angle(f.inner[g]))))))} deg")
+                          f"{fmt(float(np.max(np.abs(20 * np.log10(np.abs(f.inner[g]))))))} dB, "
+                          f"{fmt(float(np.max(np.abs(np.degrees(np.angle(f.inner[g]))))))} deg")
     return Check(
         id="val-prop1-inner-loop", equations=(9, 13, 17),
         claim="Proposition 1: the DRC inner loop is 'almost perfect', x_cyl ~ x_c.",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=(f"C1 (continuous control), small step about F0 = {a.steps['C1 continuous'].F0:g}"
-                  f" N: max |x_cyl - x_c| / max |x_c excursion| = {_fmt(s['prop1_ratio'])}; "
+                  f" N: max |x_cyl - x_c| / max |x_c excursion| = {fmt(s['prop1_ratio'])}; "
                   f"sine drive {fr.omega[0]:g}-{fr.omega[-1]:g} rad/s: |X_cyl/X_c| within "
-                  f"{_fmt(inner_db)} dB and {_fmt(inner_deg)} deg. Tolerances {PROP1_TOL:g}, "
+                  f"{fmt(inner_db)} dB and {fmt(inner_deg)} deg. Tolerances {PROP1_TOL:g}, "
                   f"{FREQ_TOL_DB:g} dB, {FREQ_TOL_DEG:g} deg. At 1 kHz ZOH the C1 "
                   f"linearisation has spectral radius {a.c1_sampled_rho:.4g}. "
                   + "; ".join(others)),
@@ -177,8 +173,8 @@ def _check_prop1(a) -> Check:
 def _check_step(a) -> Check:
     m = a.steps["C1 continuous"].metrics()
     ok = m["max_diff_ideal_over_step"] <= STEP_TOL
-    more = "; ".join(f"{lab}: ideal {_fmt(s.metrics()['max_diff_ideal_over_step'])}, "
-                     f"full-order {_fmt(s.metrics()['max_diff_full_order_over_step'])}"
+    more = "; ".join(f"{lab}: ideal {fmt(s.metrics()['max_diff_ideal_over_step'])}, "
+                     f"full-order {fmt(s.metrics()['max_diff_full_order_over_step'])}"
                      for lab, s in a.steps.items() if lab != "C1 continuous")
     return Check(
         id="val-step-ideal-loop", equations=(26, 27, 31, 33),
@@ -186,8 +182,8 @@ def _check_step(a) -> Check:
         verdict="confirmed" if ok else "not-reproduced",
         evidence=(f"Step of {a.steps['C1 continuous'].dF:g} N about "
                   f"{a.steps['C1 continuous'].F0:g} N, C1 continuous: max |F_s,sim - F_s,lin| / "
-                  f"step = {_fmt(m['max_diff_ideal_over_step'])} (ideal loop), "
-                  f"{_fmt(m['max_diff_full_order_over_step'])} (full-order linearisation); "
+                  f"step = {fmt(m['max_diff_ideal_over_step'])} (ideal loop), "
+                  f"{fmt(m['max_diff_full_order_over_step'])} (full-order linearisation); "
                   f"tolerance {STEP_TOL:g}. " + more),
         consequence=("The ideal loop's transfer functions (31)-(33) are a faithful small-signal "
                      "model of C1 under continuous control." if ok else
@@ -202,8 +198,8 @@ def _amp_text(a) -> str:
     m = max(abs(x) for x in d["d_mag_db_large_vs_small"])
     ph = max(abs(x) for x in d["d_phase_deg_large_vs_small"])
     return (f"Driven at {d['amplitude_large_N']:g} N instead of {d['amplitude_small_N']:g} N the "
-            f"response changes by at most {_fmt(m)} dB and {_fmt(ph)} deg (fit residual up to "
-            f"{_fmt(max(d['fit_rms_rel_large']))} of the amplitude). ")
+            f"response changes by at most {fmt(m)} dB and {fmt(ph)} deg (fit residual up to "
+            f"{fmt(max(d['fit_rms_rel_large']))} of the amplitude). ")
 
 
 def _check_freq(a) -> Check:
@@ -223,10 +219,10 @@ def _check_freq(a) -> Check:
         if lab == "C1 continuous":
             continue
         ww = f.worst()
-        more.append(f"{lab}: vs ideal {_fmt(ww['max_abs_d_mag_db'])} dB / "
-                    f"{_fmt(ww['max_abs_d_phase_deg'])} deg, vs full-order ({f.mode}) "
-                    f"{_fmt(ww['max_abs_d_mag_db_full_order'])} dB / "
-                    f"{_fmt(ww['max_abs_d_phase_deg_full_order'])} deg")
+        more.append(f"{lab}: vs ideal {fmt(ww['max_abs_d_mag_db'])} dB / "
+                    f"{fmt(ww['max_abs_d_phase_deg'])} deg, vs full-order ({f.mode}) "
+                    f"{fmt(ww['max_abs_d_mag_db_full_order'])} dB / "
+                    f"{fmt(ww['max_abs_d_phase_deg_full_order'])} deg")
     return Check(
         id="val-frequency-response", equations=(31, 32, 33),
         claim="Section 5 leaves the frequency characteristics to future work; the linear "
@@ -234,19 +230,19 @@ def _check_freq(a) -> Check:
         verdict="confirmed" if ok else "not-reproduced",
         evidence=(f"Empirical F_s/F_r of the nonlinear simulator (C1 continuous, {w['n']} sines "
                   f"of {fr.amplitude:g} N about {fr.F0:g} N, {fr.omega[0]:g}-{fr.omega[-1]:g} "
-                  f"rad/s): max |difference| to the ideal loop {_fmt(w['max_abs_d_mag_db'])} dB, "
-                  f"{_fmt(w['max_abs_d_phase_deg'])} deg; to the full-order linearisation "
-                  f"{_fmt(w['max_abs_d_mag_db_full_order'])} dB, "
-                  f"{_fmt(w['max_abs_d_phase_deg_full_order'])} deg. Resonance peak "
-                  f"{_fmt(pk['mag_db_sim'] if pk else None)} dB near "
-                  f"{_fmt(pk['omega_rad_s'] if pk else None)} rad/s. Tolerances "
+                  f"rad/s): max |difference| to the ideal loop {fmt(w['max_abs_d_mag_db'])} dB, "
+                  f"{fmt(w['max_abs_d_phase_deg'])} deg; to the full-order linearisation "
+                  f"{fmt(w['max_abs_d_mag_db_full_order'])} dB, "
+                  f"{fmt(w['max_abs_d_phase_deg_full_order'])} deg. Resonance peak "
+                  f"{fmt(pk['mag_db_sim'] if pk else None)} dB near "
+                  f"{fmt(pk['omega_rad_s'] if pk else None)} rad/s. Tolerances "
                   f"{FREQ_TOL_DB:g} dB, {FREQ_TOL_DEG:g} deg. " + _amp_text(a) + "; ".join(more)),
         consequence=(("The linear Bode plot of the ideal loop is the measured frequency response "
                       "of C1 (continuous control) to within the tolerances; "
-                      + (f"it has a resonance peak of F_s over F_r ({_fmt(rise)} dB above the "
-                         f"lowest frequency, near {_fmt(pk['omega_rad_s'])} rad/s) that the "
+                      + (f"it has a resonance peak of F_s over F_r ({fmt(rise)} dB above the "
+                         f"lowest frequency, near {fmt(pk['omega_rad_s'])} rad/s) that the "
                          "paper's time responses do not show." if resonant else
-                         f"|F_s/F_r| has no resonance peak (at most {_fmt(rise)} dB above its "
+                         f"|F_s/F_r| has no resonance peak (at most {fmt(rise)} dB above its "
                          "lowest-frequency value)."))
                      if ok else "The linear Bode plot does not match the simulator."),
         section="validation")

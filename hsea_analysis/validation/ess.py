@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..model.hydraulics import series_stiffness
 from ..model.layout import idx
 from ..params import Params
 from ._timeloop import REF_PAPER, run_custom
@@ -28,10 +29,6 @@ from .study import (
 )
 
 __all__ = ["EssSweep", "ess_formula", "ess_formula_printed", "ess_sweep"]
-
-
-def _series(K_e, K_s):
-    return K_e * K_s / (K_e + K_s)
 
 
 def ess_formula(params: Params, K_e, K_e_hat=None, F_r=None, x_e=None):
@@ -57,8 +54,8 @@ def ess_formula(params: Params, K_e, K_e_hat=None, F_r=None, x_e=None):
     F_r = params.reference.F_max if F_r is None else float(F_r)
     x_e = params.environment.x_e if x_e is None else float(x_e)
     Ks, Kt = params.plant.K_s, params.impedance.K_t
-    Kes = _series(K_e, Ks)
-    x_r = x_e + F_r / _series(K_e_hat, Ks)
+    Kes = series_stiffness(K_e, Ks)
+    x_r = x_e + F_r / series_stiffness(K_e_hat, Ks)
     return Kt / (Kt + Kes) * (F_r - Kes * x_r + Kes * x_e)
 
 
@@ -69,8 +66,8 @@ def ess_formula_printed(params: Params, K_e, K_e_hat=None, F_r=None, x_e=None):
     F_r = params.reference.F_max if F_r is None else float(F_r)
     x_e = params.environment.x_e if x_e is None else float(x_e)
     Ks, Kt = params.plant.K_s, params.impedance.K_t
-    Kes = _series(K_e, Ks)
-    x_r = x_e + F_r / _series(K_e_hat, Ks)
+    Kes = series_stiffness(K_e, Ks)
+    x_r = x_e + F_r / series_stiffness(K_e_hat, Ks)
     return Kt / (Kt + Kes) * (F_r - Kes * x_r - Kes * x_e)
 
 
@@ -140,7 +137,7 @@ def _grid_in_stroke(params: Params, K_e_hat, x_e, n, lo=ESS_K_E_MIN, hi=None,
     cand = np.geomspace(lo, hi, ESS_K_E_CANDIDATES)
     Kh = cand if K_e_hat is None else np.full_like(cand, K_e_hat)
     e = ess_formula(params, cand, Kh, x_e=x_e)
-    xc = x_e + params.reference.F_max / _series(Kh, params.plant.K_s) + e / params.impedance.K_t
+    xc = x_e + params.reference.F_max / series_stiffness(Kh, params.plant.K_s) + e / params.impedance.K_t
     ok = np.abs(xc) < frac * params.plant.x_lim1
     if not ok.any():
         raise ValueError("no K_e keeps the steady piston position inside half the stroke")
