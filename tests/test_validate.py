@@ -9,6 +9,7 @@ import pytest
 
 from hsea_analysis import linear as lin
 from hsea_analysis import validation as v
+from hsea_analysis.model.reference import REF_PAPER
 from hsea_analysis.params import paper_params
 from hsea_analysis.sim import scenario_setup, simulate, simulate_batch
 from hsea_analysis.validation import analysis as va
@@ -52,8 +53,8 @@ def test_ess_formula_matches_symbolic_derivation(p):
     """Corrected (34) against sympy's E(s -> 0) of the ideal loop, at random points."""
     import sympy as sp
 
-    from hsea_analysis.symbolic import symbols as S
     from hsea_analysis.symbolic import derive_impedance_loop
+    from hsea_analysis.symbolic import symbols as S
 
     e = derive_impedance_loop().e_ss
     f = sp.lambdify((S.F_r, S.X_r, S.X_e, S.K_e, S.K_s, S.K_t), e, "numpy")
@@ -136,13 +137,40 @@ def test_simulated_ess_agrees_with_formula(p):
 
 @pytest.mark.parametrize("ctrl,cont", [("C1", True), ("C2", False)])
 def test_custom_loop_reproduces_simulate(p, ctrl, cont):
+    """run_logged on the paper's ramp is simulate()'s run (the one compiled loop): bitwise."""
     P, X0 = scenario_setup(p, "adaptive")
-    _ts, logs, S = v.run_custom(p, ctrl, P, X0, kind=v.REF_PAPER, rp=np.zeros(4), t_final=1.0,
+    _ts, logs, S = v.run_logged(p, ctrl, P, X0, kind=REF_PAPER, rp=np.zeros(4), t_final=1.0,
                                 continuous=cont)
     r = simulate(p, ctrl, "adaptive", continuous=cont, t_final=1.0)
     assert S[0] == 0
-    assert np.max(np.abs(logs[0][:, 0] - r.F_s)) <= 1e-9
-    assert np.max(np.abs(logs[0][:, 1] - r.x[:, 1])) <= 1e-12
+    assert np.array_equal(logs[0][:, 0], r.F_s)
+    assert np.array_equal(logs[0][:, 1], r.x[:, 1])
+
+
+def test_kernel_references_match_closed_forms(p):
+    """The packed sine and septic-step references against numpy closed forms / polyval."""
+    from hsea_analysis.model.layout import pack
+    from hsea_analysis.model.reference import (
+        REF_SINE,
+        REF_STEP,
+        force_reference,
+        reference_samples,
+        set_reference,
+    )
+    from hsea_analysis.params import Reference
+
+    t = np.linspace(0.0, 3.0, 301)
+    F0, a, w = 20.0, 3.0, 7.0
+    got = reference_samples(t, set_reference(pack(p), REF_SINE, (F0, a, w)))
+    want = np.stack([F0 + a * np.sin(w * t), a * w * np.cos(w * t),
+                     -a * w ** 2 * np.sin(w * t), -a * w ** 3 * np.cos(w * t)], 1)
+    assert np.max(np.abs(got - want)) <= 1e-12 * a * w ** 3
+    dF, t0, T = 5.0, 0.4, 1.3
+    got = reference_samples(t, set_reference(pack(p), REF_STEP, (F0, dF, t0, T)))
+    want = force_reference(t, Reference(F_max=dF, t_start=t0, t_rise=T)).T
+    want[:, 0] += F0
+    for k in range(4):
+        assert np.max(np.abs(got[:, k] - want[:, k])) <= 1e-12 * (F0 + dF) / T ** k
 
 
 # ------------------------------------------------------------------ linearisation

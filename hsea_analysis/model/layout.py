@@ -26,8 +26,10 @@ P_NAMES = (
     # controller's beliefs and gains
     "beta_c", "M_t", "B_t", "K_t", "k1", "k2", "k3", "k3s2", "drc_variant", "drc_robust",
     "kp2", "ki2", "kd2", "sign2", "kp3", "ki3", "kd3", "sign3", "gain_K", "gain_B", "adapt",
-    # reference
-    "F_max", "t_start", "t_rise",
+    # reference: the paper's ramp (F_max, t_start, t_rise) or, by ref_kind
+    # (model.reference.REF_KINDS), a sine ref_F0 + ref_a sin(ref_w_or_t0 t) or a septic step of
+    # ref_a from ref_F0 starting at ref_w_or_t0 over ref_T
+    "F_max", "t_start", "t_rise", "ref_kind", "ref_F0", "ref_a", "ref_w_or_t0", "ref_T",
 )
 NP = len(P_NAMES)
 _IDX = {n: i for i, n in enumerate(P_NAMES)}
@@ -52,7 +54,7 @@ def idx(name: str) -> int:
  D1_B, D1_C, D1_T0, D1_OM, D1_ON, X_LIM1, X_LIM2, K_E_FINAL, T_SWITCH, F_DIV,
  BETA_C, M_T, B_T, K_T, K1, K2, K3, K3S2, DRC_VARIANT, DRC_ROBUST,
  KP2, KI2, KD2, SIGN2, KP3, KI3, KD3, SIGN3, GAIN_K, GAIN_B, ADAPT,
- F_MAX, T_START, T_RISE) = range(NP)
+ F_MAX, T_START, T_RISE, REF_KIND, REF_F0, REF_A, REF_W_OR_T0, REF_T) = range(NP)
 
 XP, VP, INTEG, KHAT, BHAT = range(NC)
 
@@ -116,6 +118,7 @@ def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
         kp2=pp.kp, ki2=pp.ki, kd2=pp.kd, sign2=pp.sign, kp3=pf.kp, ki3=pf.ki, kd3=pf.kd,
         sign3=pf.sign, gain_K=ad.gain_K, gain_B=ad.gain_B, adapt=1.0 if adapt else 0.0,
         F_max=ref.F_max, t_start=ref.t_start, t_rise=ref.t_rise,
+        ref_kind=2.0, ref_F0=0.0, ref_a=0.0, ref_w_or_t0=0.0, ref_T=0.0,  # the paper's ramp
     )
     for name in ("K_e", "K_e_final", "D_p", "beta_p", "beta_c"):
         if not vals[name] > 0:

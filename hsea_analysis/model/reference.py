@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from ..params import Reference
-from .layout import F_MAX, T_RISE, T_START
+from .layout import F_MAX, REF_A, REF_F0, REF_KIND, REF_T, REF_W_OR_T0, T_RISE, T_START
 
-__all__ = ["force_reference", "reference", "septic"]
+__all__ = ["REF_KINDS", "REF_PAPER", "REF_SINE", "REF_STEP", "force_reference", "reference",
+           "reference_samples", "septic", "set_reference", "sine"]
+
+#: Reference kinds of the packed slot ``ref_kind``: a sine ``F0 + a sin(w t)``, a septic step
+#: of ``a`` from ``F0`` at ``t0`` over ``T``, the paper's ramp (the default of ``pack``).
+REF_KINDS = ("sine", "step", "paper")
+REF_SINE, REF_STEP, REF_PAPER = range(3)
 
 # Septic smoothstep s(tau) = 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7: s(0)=0, s(1)=1 and
 # the first three derivatives vanish at both ends, so F_r is C^3 as section 4.1.2 requires.
@@ -80,10 +88,54 @@ def septic(tau, F0, dF, T, r):
 
 
 @njit(cache=True, inline="always")
+def sine(t, F0, a, w, r):
+    """Write ``F0 + a sin(w t)`` and its first three time derivatives into ``r``."""
+    s = math.sin(w * t)
+    c = math.cos(w * t)
+    r[0] = F0 + a * s
+    r[1] = a * w * c
+    r[2] = -a * w * w * s
+    r[3] = -a * w * w * w * c
+    return r
+
+
+@njit(cache=True, inline="always")
 def reference(t, P, r):
     """Write ``F_r`` and its first three derivatives [N, N/s, N/s^2, N/s^3] at ``t`` into ``r``.
 
-    The paper's ramp from 0 to ``F_max`` (Fig. 3): the septic step of :func:`septic`.
+    By ``P[ref_kind]`` (:data:`REF_KINDS`): the paper's ramp from 0 to ``F_max`` (Fig. 3, the
+    septic step of :func:`septic`), a sine or a septic step of the ``ref_*`` slots.
     """
-    T = P[T_RISE]
-    return septic((t - P[T_START]) / T, 0.0, P[F_MAX], T, r)
+    kind = P[REF_KIND]
+    if kind == 2.0:
+        T = P[T_RISE]
+        return septic((t - P[T_START]) / T, 0.0, P[F_MAX], T, r)
+    if kind == 1.0:
+        T = P[REF_T]
+        return septic((t - P[REF_W_OR_T0]) / T, P[REF_F0], P[REF_A], T, r)
+    return sine(t, P[REF_F0], P[REF_A], P[REF_W_OR_T0], r)
+
+
+@njit(cache=True)
+def reference_samples(t, P):
+    """``F_r`` and its first three derivatives (:func:`reference`) at the times ``t``, ``(n, 4)``."""
+    out = np.empty((t.shape[0], 4))
+    for i in range(t.shape[0]):
+        reference(t[i], P, out[i])
+    return out
+
+
+def set_reference(P, kind: int, rp) -> np.ndarray:
+    """Copy of the packed vector ``P`` with the reference ``kind`` and parameters ``rp``.
+
+    ``rp = (F0, a, w)`` for :data:`REF_SINE`, ``(F0, dF, t0, T)`` for :data:`REF_STEP`; ignored
+    for :data:`REF_PAPER`.
+    """
+    if kind not in (REF_SINE, REF_STEP, REF_PAPER):
+        raise ValueError(f"reference kind must be one of 0, 1, 2 {REF_KINDS}; got {kind!r}")
+    rp = np.asarray(rp, float).ravel()[:4]
+    P = np.array(P, float)
+    P[REF_KIND] = float(kind)
+    P[REF_F0:REF_T + 1] = 0.0
+    P[REF_F0:REF_F0 + rp.size] = rp
+    return P

@@ -12,11 +12,11 @@ result with ``failed=True`` and the same message): nothing is clipped silently.
 
 from .analysis import SimulationAnalysis, analyse
 from .results import AUG_STATE_NAMES, BatchResult, SimulationError, SimulationResult
-from .run import simulate, simulate_batch
+from .run import run_custom, simulate, simulate_batch
 from .scenarios import SCENARIOS, scenario_setup
 from .stability import rk4_stability, settling_time
 from .study import MODES, WORKS_SS_FRACTION
 
 __all__ = ["SCENARIOS", "AUG_STATE_NAMES", "SimulationError", "SimulationResult", "BatchResult",
-           "scenario_setup", "simulate", "simulate_batch", "settling_time", "MODES",
+           "run_custom", "scenario_setup", "simulate", "simulate_batch", "settling_time", "MODES",
            "SimulationAnalysis", "analyse", "rk4_stability", "WORKS_SS_FRACTION"]

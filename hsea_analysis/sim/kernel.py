@@ -28,7 +28,7 @@ from ..model.plant import (
 )
 from ..model.reference import reference
 
-__all__ = ["STATUS_MESSAGES", "METRIC_NAMES", "N_METRICS", "control", "run", "batch",
+__all__ = ["STATUS_MESSAGES", "METRIC_NAMES", "N_METRICS", "control", "run", "batch", "batch_log",
            # re-exported from the model, the names this kernel has always offered
            "stiffness", "d1", "d1_table", "plant_rhs", "plant_rhs_d", "measure", "reference"]
 
@@ -270,4 +270,16 @@ def batch(ctrl, Ps, X0s, dt, n, substeps, continuous, M, S, FAIL):
         XL = np.empty((0, 5 + NC))
         WL = np.empty(0)
         st, _ = run(ctrl, Ps[j], X0s[j], dt, n, substeps, continuous, T, XL, WL, M[j], FAIL[j])
+        S[j] = st
+
+
+@njit(cache=True, parallel=True)
+def batch_log(ctrl, Ps, X0s, dt, ns, substeps, continuous, T, XL, WL, M, S, FAIL):
+    """Run ``Ps.shape[0]`` parameter sets (each its own reference and disturbance, packed in
+    ``Ps[j]``) for ``ns[j]`` periods in parallel, logging run ``j`` into ``T[j, :ns[j] + 1]``,
+    ``XL[j, :ns[j] + 1]``, ``WL[j, :ns[j] + 1]``; metrics into ``M``, statuses into ``S``."""
+    for j in prange(Ps.shape[0]):
+        m = ns[j] + 1
+        st, _ = run(ctrl, Ps[j], X0s[j], dt, ns[j], substeps, continuous, T[j, :m], XL[j, :m],
+                    WL[j, :m], M[j], FAIL[j])
         S[j] = st

@@ -18,7 +18,7 @@ from .stability import (
     settling_time,
 )
 
-__all__ = ["simulate", "simulate_batch"]
+__all__ = ["run_custom", "simulate", "simulate_batch"]
 
 
 def _fail_message(status: int, fail: np.ndarray, controller: str, scenario: str, P) -> str:
@@ -196,7 +196,8 @@ def simulate_batch(params: Params, controller: str = "C1", scenario: str = "adap
     S = np.zeros(nrun, dtype=np.int64)
     FAIL = np.full((nrun, 1 + 5 + NC), np.nan)
     same = [idx(k) for k in ("d1_a", "d1_b", "d1_c", "d1_t0", "d1_omega", "d1_on", "F_max",
-                             "t_start", "t_rise", "form_p")]
+                             "t_start", "t_rise", "ref_kind", "ref_F0", "ref_a", "ref_w_or_t0",
+                             "ref_T", "form_p")]
     soa = (not continuous and P[idx("form_p")] == 0.0
            and bool(np.all(Ps[:, same] == Ps[0, same])))
     if soa:
@@ -209,3 +210,57 @@ def simulate_batch(params: Params, controller: str = "C1", scenario: str = "adap
     metrics = {name: M[:, i].copy() for i, name in enumerate(_k.METRIC_NAMES)}
     return BatchResult(controller=controller, scenario=scenario, values=arrays, metrics=metrics,
                        status=S, fail_time=FAIL[:, 0])
+
+
+def run_custom(params: Params, controller: str, Ps, X0s, *, t_final, continuous: bool,
+               dt: float | None = None, substeps: int | None = None):
+    """Runs from given packed parameters and initial states, each with its own length.
+
+    Each row of ``Ps`` carries its own reference (:func:`hsea_analysis.model.reference.
+    set_reference`: a sine, a septic step or the paper's ramp) and disturbance; the runs share
+    the compiled loop of :func:`simulate` (:func:`hsea_analysis.sim.kernel.batch_log`).
+
+    Parameters
+    ----------
+    params : Params
+        Supplies the default ``run.dt`` and ``run.substeps``.
+    controller : {"C1", "C2", "C3", "C4"}
+    Ps : array_like, shape (m, NP) or (NP,)
+        Packed parameters per run (:mod:`hsea_analysis.model.layout`).
+    X0s : array_like, shape (m, 5 + NC) or (5 + NC,)
+        Initial augmented states (broadcast over the runs).
+    t_final : float or array_like, shape (m,)
+        Run lengths [s].
+    continuous : bool
+        Continuous control instead of the zero-order hold at ``dt``.
+
+    Returns
+    -------
+    t : list of ndarray
+        Sample times per run [s].
+    X : list of ndarray, shape (n_j + 1, 5 + NC)
+        Augmented states at the samples (NaN after a failure).
+    status : ndarray of int
+        0 for success, else an index into :data:`hsea_analysis.sim.kernel.STATUS_MESSAGES`.
+    """
+    ctrl = _ctrl_id(controller)
+    dt = params.run.dt if dt is None else float(dt)
+    substeps = params.run.substeps if substeps is None else int(substeps)
+    Ps = np.atleast_2d(np.asarray(Ps, float))
+    m = Ps.shape[0]
+    X0s = np.ascontiguousarray(np.broadcast_to(np.asarray(X0s, float), (m, 5 + NC)))
+    tf = np.broadcast_to(np.asarray(t_final, float), (m,))
+    if not dt > 0 or substeps < 1 or np.any(~(tf > 0)):
+        raise ValueError(f"need dt > 0, substeps >= 1 and t_final > 0; got dt={dt}, "
+                         f"substeps={substeps}, t_final={tf}")
+    ns = np.round(tf / dt).astype(np.int64)
+    nmax = int(ns.max()) + 1
+    T = np.full((m, nmax), np.nan)
+    XL = np.full((m, nmax, 5 + NC), np.nan)
+    WL = np.full((m, nmax), np.nan)
+    M = np.empty((m, _k.N_METRICS))
+    S = np.zeros(m, np.int64)
+    FAIL = np.full((m, 1 + 5 + NC), np.nan)
+    _k.batch_log(ctrl, Ps, X0s, dt, ns, substeps, bool(continuous), T, XL, WL, M, S, FAIL)
+    ts = [np.arange(n + 1) * dt for n in ns]
+    return ts, [XL[j, :n + 1] for j, n in enumerate(ns)], S

@@ -17,11 +17,9 @@ linear model of it:
   the transient, against the linear ``F_s/F_r``.  The frequency characterisation the paper
   leaves as future work (section 5).
 
-The sinusoid and step runs need a reference the simulator's compiled loop does not offer (it
-tracks the paper's ramp only), so this package has its own compiled time loop
-(:mod:`._timeloop`, to be replaced by ``sim/``); it calls the simulator's compiled plant and
-control laws (:mod:`hsea_analysis._sim_kernel`) unchanged and is checked against
-:func:`hsea_analysis.simulate.simulate` on the paper's ramp.
+The sinusoid and step runs are the simulator's own compiled loop
+(:func:`hsea_analysis.sim.run_custom`) with a per-run reference (a sine or a septic step,
+:mod:`hsea_analysis.model.reference`); this package keeps no time loop of its own.
 
 The full-order linear model is :func:`hsea_analysis.linearize.full_order_loop` (analytic,
 sympy-generated Jacobians) for continuous control where it applies (C1, C2).  For the sampled
@@ -42,9 +40,9 @@ on the drive amplitude.
 
 from __future__ import annotations
 
+from ._common import run_logged
 from ._fd_model import FullOrderModel, full_order_model
 from ._operating_point import operating_point
-from ._timeloop import REF_PAPER, REF_SINE, REF_STEP, run_custom
 from .analysis import ValidationAnalysis, analyse, best_pid_displacement
 from .ess import EssSweep, ess_formula, ess_formula_printed, ess_sweep
 from .fit import fit_sine
@@ -57,9 +55,6 @@ __all__ = [
     "FREQ_TOL_DB",
     "FREQ_TOL_DEG",
     "PROP1_TOL",
-    "REF_PAPER",
-    "REF_SINE",
-    "REF_STEP",
     "STEP_TOL",
     "EssSweep",
     "FrequencyResponse",
@@ -75,6 +70,6 @@ __all__ = [
     "fit_sine",
     "full_order_model",
     "operating_point",
-    "run_custom",
+    "run_logged",
     "step_comparison",
 ]

@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sim import kernel as _k
 from ..model.layout import CTRL_STATE_NAMES, INTEG, NC, VP, XP, idx
 from ..params import Params
+from ..sim import kernel as _k
+from ..sim.scenarios import _ctrl_id as _check_ctrl
 from ._operating_point import operating_point
-from ._timeloop import _check_ctrl
 
 __all__ = ["FullOrderModel", "full_order_model"]
 

@@ -9,8 +9,9 @@ import numpy as np
 
 from ..model.hydraulics import series_stiffness
 from ..model.layout import idx
+from ..model.reference import REF_PAPER
 from ..params import Params
-from ._timeloop import REF_PAPER, run_custom
+from ._common import run_logged
 from .study import (
     DENSE_N_K_E,
     ESS_K_E_CANDIDATES,
@@ -245,7 +246,7 @@ def ess_sweep(params: Params, controller: str = "C1", *, continuous: bool = True
                                B_e_hat0=params.environment.B_e, **overrides)
         P[idx("gain_K")] = 0.0
         P[idx("gain_B")] = 0.0
-        ts, logs, S = run_custom(params, controller, P, X0, kind=REF_PAPER, rp=np.zeros(4),
+        ts, logs, S = run_logged(params, controller, P, X0, kind=REF_PAPER, rp=np.zeros(4),
                                  t_final=t_final, continuous=continuous, dt=dt,
                                  substeps=substeps)
         t, Fs = ts[0], logs[0][:, 0]

@@ -8,11 +8,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model.layout import idx
+from ..model.reference import REF_SINE
 from ..params import Params
-from ._common import _wrap_deg
+from ._common import _wrap_deg, run_logged
 from ._fd_model import _SRC_ANALYTIC, _SRC_FD, _analytic_loop, full_order_model
 from ._operating_point import operating_point
-from ._timeloop import REF_SINE, run_custom
 from .fit import fit_sine
 from .study import (
     DENSE_N_FREQUENCY,
@@ -178,7 +178,7 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
     nper = np.maximum(1, np.ceil(min_window / period))
     win = nper * period
     t_final = t_tr + win + 2 * dt
-    ts, logs, S = run_custom(params, controller, P, X0, kind=REF_SINE,
+    ts, logs, S = run_logged(params, controller, P, X0, kind=REF_SINE,
                              rp=np.stack([np.full(w.size, F0), np.full(w.size, a), w], 1),
                              t_final=t_final, continuous=continuous, dt=dt, substeps=substeps)
     H = np.full(w.size, np.nan + 0j)

@@ -6,13 +6,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..sim import kernel as _k
 from ..model.layout import idx
+from ..model.reference import REF_STEP, reference_samples, set_reference
 from ..params import Params
-from ._common import _clean
+from ..sim import kernel as _k
+from ._common import _clean, run_logged
 from ._fd_model import _SRC_ANALYTIC, _SRC_FD, _analytic_loop, full_order_model
 from ._operating_point import operating_point
-from ._timeloop import REF_STEP, _ref, run_custom
 from .study import DRIVE_OF_F_MAX, F0_OF_F_MAX, STEP_T0_S, STEP_T_FINAL_S, STEP_T_RISE_S
 
 __all__ = ["StepComparison", "step_comparison"]
@@ -87,19 +87,14 @@ def step_comparison(params: Params, controller: str = "C1", *, continuous: bool 
     dF = DRIVE_OF_F_MAX * F_max if dF is None else float(dF)
     P, X0 = operating_point(params, controller, F0, **overrides)
     dt = params.run.dt if dt is None else float(dt)
-    ts, logs, S = run_custom(params, controller, P, X0, kind=REF_STEP,
+    ts, logs, S = run_logged(params, controller, P, X0, kind=REF_STEP,
                              rp=[F0, dF, t0, t_rise], t_final=t_final, continuous=continuous,
                              dt=dt, substeps=substeps)
     if S[0] != 0:
         raise ValueError(f"{controller} step run failed: {_k.STATUS_MESSAGES[S[0]]}")
     t = ts[0]
     L = logs[0]
-    U = np.zeros((t.size, 4))
-    r = np.empty(4)
-    rp = np.array([0.0, dF, t0, t_rise])
-    for i, ti in enumerate(t):
-        _ref(REF_STEP, ti, rp, P, r)
-        U[i] = r
+    U = reference_samples(t, set_reference(P, REF_STEP, (0.0, dF, t0, t_rise)))
     K_e, B_e = P[idx("K_e")], P[idx("B_e")]
     il = ideal_loop(params, K_e, B_e)
     tf = il.Fs_Fr.to_control(0)
