@@ -20,7 +20,28 @@ HERE = Path(__file__).resolve().parent
 
 RTOL = 1e-12
 #: JSON-path globs of numbers that come from finite differences, with their tolerance
-FD_FIELDS: dict[str, float] = {}
+FD_FIELDS: dict[str, float] = {
+    # r2-timeloop ff61168 "one compiled time loop": validation's runs use the kernel's d1 table
+    # and fused _f5 (plan [A10]); measured max relative change on paper.toml (rounded up):
+    "/validation/e_ss_signs/*": 1e-13,  # 1.9e-14
+    "/validation/step/*": 1e-9,  # max_diff_full_order_over_step 3.1e-10
+    "/validation/amplitude_dependence/fit_rms_rel_large/*": 1e-8,  # 3.5e-9
+    # differences of two responses that agree to ~1e-13 dB: rounding noise, any value
+    "/validation/amplitude_dependence/d_mag_db_large_vs_small/*": 2.0,
+    "/validation/amplitude_dependence/d_phase_deg_large_vs_small/*": 2.0,
+    "/validation/empirical_frequency_response/*/d_phase_deg_full_order": 0.1,  # 0.053
+    "/validation/empirical_frequency_response/*/d_mag_db_full_order": 1e-3,  # 2.7e-4
+    "/validation/empirical_frequency_response/*/fit_rms_rel": 1e-4,  # 1.6e-5
+    "/validation/empirical_frequency_response/*/d_mag_db": 1e-4,  # 8.4e-6
+    "/validation/empirical_frequency_response/*": 1e-6,  # d_phase_deg 2.9e-7, mag/phase 2e-7
+    "/validation/empirical_frequency_response_summary/*": 1e-6,  # 2.4e-7
+}
+#: JSON-path globs whose strings may differ, with the reason
+TEXT_CHANGED: dict[str, str] = {
+    # r2-timeloop ff61168: the amplitude-dependence sentence of val-frequency-response prints
+    # the rounding-noise differences above (2.16e-13 dB -> 2.2e-13 dB)
+    "/checks/122/evidence": "val-frequency-response (index 122 in both sets), amplitude noise",
+}
 
 
 def _tol(path: str) -> float:
@@ -52,6 +73,9 @@ def differences(gold, new, path: str = "", out: list | None = None, limit: int =
         if not (gold == new or (math.isfinite(scale)
                                 and abs(gold - new) <= _tol(path) * scale)):
             out.append((path, gold, new))
+    elif isinstance(gold, str) and isinstance(new, str) and any(
+            fnmatch.fnmatchcase(path, g) for g in TEXT_CHANGED):
+        pass
     elif gold != new or type(gold) is not type(new):
         out.append((path, gold, new))
     return out
