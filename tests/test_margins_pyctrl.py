@@ -22,7 +22,7 @@ from numpy import inf, nan
 
 from hsea_analysis.frequency import margins as fr_margins
 from hsea_analysis.frequency.stability_margins import margins
-from hsea_analysis.frequency.systems import RationalBatch, StateSpaceBatch
+from hsea_analysis.linear.systems import RationalBatch, StateSpaceBatch
 
 s = ct.tf("s")
 ZM = {  # margin_test.py, fixture tsys_zmoresystems

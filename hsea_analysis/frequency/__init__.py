@@ -18,8 +18,8 @@ the exact function; poles are batched companion-matrix eigenvalues.  The
 margin definitions are python-control's (:func:`control.stability_margins`),
 so that the two can be compared point by point.
 
-Layout: :mod:`.systems` (batched rational and state-space systems), :mod:`.stability_margins`
-(python-control's margins, batched), :mod:`.polys` (polynomials, bandwidth, poles, Routh),
+Layout: :mod:`hsea_analysis.linear.systems` (batched rational and state-space systems),
+:mod:`.stability_margins` (python-control's margins, batched), :mod:`.polys` (polynomials, bandwidth, poles, Routh),
 :mod:`.study` (the grids, ranges and limits of the study), :mod:`.ideal` (the ideal loop),
 :mod:`.sweeps` (ideal and sampled sweeps, Bode data), :mod:`.passivity`, :mod:`.full_order`,
 :mod:`.robustness`, :mod:`.claims` (the verdicts) and :mod:`.analysis` (:func:`analyse`).
@@ -27,6 +27,7 @@ Layout: :mod:`.systems` (batched rational and state-space systems), :mod:`.stabi
 
 from __future__ import annotations
 
+from ..linear.systems import RationalBatch, StateSpaceBatch
 from .analysis import FrequencyAnalysis, analyse
 from .full_order import (
     FULL_STATE_NAMES,
@@ -56,7 +57,6 @@ from .sweeps import (
     sampled_loop,
     sampled_sweep,
 )
-from .systems import RationalBatch, StateSpaceBatch
 
 __all__ = [
     "FULL_STATE_NAMES",

@@ -13,6 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import Check
+from ..linear.sampled import sample_loop
+from ..linear.systems import RationalBatch, StateSpaceBatch
+from ..model.hydraulics import series_stiffness
 from ..params import Params
 from .claims import _check_c1_sampled, _check_c2_stability, _check_fo_passivity, _check_prop1
 from .ideal import ideal_loop
@@ -20,8 +23,7 @@ from .passivity import passivity_statespace
 from .polys import closed_loop_poles
 from .stability_margins import margins
 from .study import FULL_ORDER_K_E_GRID, FULL_ORDER_POINTS
-from .sweeps import _loop_rows, _num, _round_row, _zoh
-from .systems import RationalBatch, StateSpaceBatch
+from .sweeps import _loop_rows, _num, _round_row
 
 __all__ = [
     "FULL_STATE_NAMES",
@@ -240,7 +242,7 @@ def numeric_full_order(params: Params, controller: str, K_e: float, B_e: float,
     if abs(x_cyl) >= pl.x_lim1:
         raise ValueError(f"x_cyl must lie inside the stroke |x_cyl| < {pl.x_lim1:g} m; got {x_cyl}")
     Ks = pl.K_s
-    K_es = K_e * Ks / (K_e + Ks)
+    K_es = series_stiffness(K_e, Ks)
     x_e = x_cyl - F_op / K_es
     p = params.replace("environment", x_e=x_e) if abs(x_e) < pl.x_lim2 else None
     if p is None:
@@ -341,18 +343,7 @@ def sample_full_order(fo: FullOrderLoop, dt: float) -> tuple[StateSpaceBatch, np
     over the period (the plant is discretised exactly, ZOH), and the controller states
     (impedance filter, integrator) advance by one forward-Euler step.
     """
-    if not dt > 0:
-        raise ValueError(f"dt must be > 0 s; got {dt!r}")
-    A = fo.L_wp.A
-    B = fo.L_wp.B
-    _, k, _ = A.shape
-    Ad, Bd = _zoh(A[:, :5, :5], B[:, :5], dt)
-    Aod = np.zeros_like(A)
-    Aod[:, :5, :5] = Ad
-    Aod[:, 5:, :5] = dt * A[:, 5:, :5]
-    Aod[:, 5:, 5:] = np.eye(k - 5) + dt * A[:, 5:, 5:]
-    Bod = np.zeros_like(B)
-    Bod[:, :5] = Bd
+    Aod, Bod = sample_loop(fo.L_wp.A, fo.L_wp.B, dt)
     C = fo.L_wp.C
     L = StateSpaceBatch(Aod, Bod, C, fo.L_wp.D, dt)
     return L, L.closed_loop_A()

@@ -6,9 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..linear.systems import RationalBatch
+from ..model.hydraulics import series_stiffness
 from ..params import Params
 from .polys import _polyadd, _polymul
-from .systems import RationalBatch
 
 __all__ = [
     "IdealLoop",
@@ -99,7 +100,7 @@ def ideal_loop(params: Params, K_e, B_e, K_es_hat=None) -> IdealLoop:
     m, Ks = params.plant.m_load, params.plant.K_s
     imp = params.impedance
     n = K_e.size
-    K_es = K_e * Ks / (K_e + Ks)
+    K_es = series_stiffness(K_e, Ks)
     Kh = K_es if K_es_hat is None else np.broadcast_to(np.asarray(K_es_hat, float), (n,)).copy()
     Ze = np.stack([np.full(n, m), B_e, K_e], axis=1)
     ZeKs = Ze + np.array([0.0, 0.0, Ks])
@@ -156,7 +157,7 @@ def _static_force_error(params: Params, K_e: np.ndarray, F_r: float, x_e: float,
     Ks, Kt = params.plant.K_s, params.impedance.K_t
     K_e = np.asarray(K_e, float)
     n = K_e.size
-    K_es = K_e * Ks / (K_e + Ks) if K_es_hat is None else np.broadcast_to(
+    K_es = series_stiffness(K_e, Ks) if K_es_hat is None else np.broadcast_to(
         np.asarray(K_es_hat, float), (n,))
     x_r = x_e + F_r / K_es
     M = np.zeros((n, 4, 4))

@@ -6,11 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..linear.systems import RationalBatch, StateSpaceBatch, _roots, _trim
 from ..params import Params
 from .polys import _asymptotically_stable, _polyadd, _polymul
 from .stability_margins import _grid
 from .study import PASSIVITY_REL_TOL
-from .systems import RationalBatch, StateSpaceBatch, _roots, _trim
 
 __all__ = [
     "PassivityResult",

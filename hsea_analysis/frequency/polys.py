@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..linear.systems import RationalBatch, StateSpaceBatch, _roots, _trim
 from .stability_margins import _bisect, _dc_response, _grid
-from .systems import RationalBatch, StateSpaceBatch, _roots, _trim
 
 __all__ = [
     "bandwidth",

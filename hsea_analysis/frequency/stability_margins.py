@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .systems import RationalBatch, StateSpaceBatch, _highest, _horner, _lowest
+from ..linear.systems import RationalBatch, StateSpaceBatch, _highest, _horner, _lowest
 
 __all__ = [
     "Margins",

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..linear.sampled import zoh
+from ..linear.systems import StateSpaceBatch
 from ..params import Params
 from .ideal import IdealLoop, _load_spring_ss, ideal_loop
 from .polys import _asymptotically_stable, _dominant, bandwidth, closed_loop_poles, routh_stable
@@ -20,7 +22,6 @@ from .study import (
     default_B_e_values,
     default_K_e_grid,
 )
-from .systems import StateSpaceBatch
 
 __all__ = [
     "BodeData",
@@ -133,18 +134,6 @@ def ideal_sweep(params: Params, K_e=None, B_e_values=None) -> IdealSweep:
     return IdealSweep(loop, mg, bw, poles, routh, rows)
 
 
-def _zoh(A: np.ndarray, B: np.ndarray, dt: float):
-    """Batched zero-order-hold discretisation ``(Ad, Bd)`` via the block matrix exponential."""
-    from scipy.linalg import expm
-
-    n, k, m = B.shape
-    M = np.zeros((n, k + m, k + m))
-    M[:, :k, :k] = A * dt
-    M[:, :k, k:] = B * dt
-    E = expm(M)
-    return E[:, :k, :k], E[:, :k, k:]
-
-
 def _tustin_filter(params: Params, dt: float, method: str):
     """Discrete impedance filter ``X_p/E = 1/Z_t`` as ``(a, b, c, d)`` (controllable form)."""
     imp = params.impedance
@@ -152,7 +141,7 @@ def _tustin_filter(params: Params, dt: float, method: str):
     B = np.array([[0.0], [1.0 / imp.M_t]])
     C = np.array([[1.0, 0.0]])
     if method == "zoh":
-        a, b = _zoh(A[None], B[None], dt)
+        a, b = zoh(A[None], B[None], dt)
         return a[0], b[0], C, np.zeros((1, 1))
     if method == "euler":
         # forward Euler, as the simulator advances its impedance-filter states
@@ -231,7 +220,7 @@ def sampled_loop(params: Params, K_e, B_e, dt: float | None = None,
     if not T > 0:
         raise ValueError(f"dt must be > 0 s; got {T!r}")
     A, B, C, D = _load_spring_ss(params, K_e, B_e)
-    Ad, Bd = _zoh(A, B, T)
+    Ad, Bd = zoh(A, B, T)
     n = K_e.size
     # plant with the measurement at t_k^-: states (x_load, xdot_load, x_c[k-1])
     Ap = np.zeros((n, 3, 3))

@@ -22,6 +22,7 @@ from ..model.equilibrium import pump_speed, rest_positions, x_e_for
 from ..model.layout import idx, pack
 from ..params import Params
 from . import _generated as _g
+from .sampled import sample_loop
 
 __all__ = ["LinearLoop", "full_order_loop", "operating_point", "pid_integral_state",
            "sampled_loop_eigenvalues"]
@@ -251,25 +252,13 @@ def sampled_loop_eigenvalues(params: Params, controller: str = "C1", *, dt: floa
     ``w_k = L_x x_k + L_c c_k`` and ``(Phi, Gam)`` the exact ZOH discretisation of the plant.
     The loop is stable iff all moduli are < 1.  Keyword arguments as :func:`full_order_loop`.
     """
-    from scipy.linalg import expm
-
     dt = params.run.dt if dt is None else float(dt)
     loop = full_order_loop(params, controller, **kw)
     JX, Jw, LX = loop.loop_A, loop.loop_B[:, 0], -loop.loop_C[0]
-    n = JX.shape[0]
-    App = JX[:5, :5]
-    Bw = Jw[:5]
     # plant rows of JX do not depend on the controller states
     if np.abs(JX[:5, 5:]).max() > 0:
         raise RuntimeError("plant rows depend on controller states; cannot split the loop")
-    Mx = np.zeros((6, 6))
-    Mx[:5, :5] = App * dt
-    Mx[:5, 5] = Bw * dt
-    E = expm(Mx)
-    Phi, Gam = E[:5, :5], E[:5, 5]
-    Ad = np.zeros((n, n))
-    Ad[:5, :5] = Phi + np.outer(Gam, LX[:5])
-    Ad[:5, 5:] = np.outer(Gam, LX[5:])
-    Ad[5:, :5] = dt * JX[5:, :5]
-    Ad[5:, 5:] = np.eye(n - 5) + dt * JX[5:, 5:]
+    Aod, Bod = sample_loop(JX[None], Jw[None, :, None], dt)
+    Ad = Aod[0]
+    Ad[:5] += np.outer(Bod[0, :5, 0], LX)
     return np.linalg.eigvals(Ad)

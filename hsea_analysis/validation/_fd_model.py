@@ -12,9 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sim import kernel as _k
+from ..linear.sampled import sample_with_reference
 from ..model.layout import CTRL_STATE_NAMES, INTEG, NC, VP, XP, idx
 from ..params import Params
+from ..sim import kernel as _k
 from ._operating_point import operating_point
 from ._timeloop import _check_ctrl
 
@@ -60,23 +61,15 @@ class FullOrderModel:
         As the simulator: ``w_k = K_x X_k + K_r r_k`` held, plant discretised exactly, controller
         states ``c_{k+1} = c_k + dt (C_x X_k + C_r r_k)``.
         """
-        from scipy.linalg import expm
-
         n = self.A.shape[0]
-        aug = np.zeros((6, 6))
-        aug[:5, :5] = self.A_p
-        aug[:5, 5:] = self.B_p
-        E = expm(aug * dt)
-        Phi, Gam = E[:5, :5], E[:5, 5:]
-        M = np.zeros((n, n))
-        N = np.zeros((n, 4))
-        M[:5, :5] = Phi
-        M[:5] += Gam @ self.K_x
-        N[:5] = Gam @ self.K_r
-        M[5:] = dt * self.C_x
-        M[5:, 5:] += np.eye(n - 5)
-        N[5:] = dt * self.C_r
-        return M, N
+        J_X = np.zeros((n, n))
+        J_X[:5, :5] = self.A_p
+        J_X[5:] = self.C_x
+        J_w = np.zeros(n)
+        J_w[:5] = self.B_p[:, 0]
+        J_r = np.zeros((n, 4))
+        J_r[5:] = self.C_r
+        return sample_with_reference(J_X, J_w, J_r, self.K_x, self.K_r, dt)
 
     def discrete_response(self, w, dt: float) -> np.ndarray:
         """Sampled ``F_s/F_r`` at ``w`` [rad/s] (samples of a sampled sinusoid)."""
