@@ -1,8 +1,6 @@
 """Theorem 1 (eqs. (26)-(34)): the impedance loop and its certified K_e interval.
 
-The finite-difference :func:`full_order_matrix` (over the numpy DRC of
-:mod:`hsea_analysis.lmi.prop1`) is kept here until the generated linearisation replaces it
-(issue 11, round 2).
+:func:`full_order_matrix` is the generated linearisation of :mod:`hsea_analysis.linear`.
 """
 
 from __future__ import annotations
@@ -14,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..linear import full_order_loop
 from ..params import Params
-from ..model.plant_python import plant_model, rhs
 from .certificates import Certificate, affine_lyapunov_lmi, lyapunov_lmi, spectral_abscissa
-from .prop1 import drc_pump_speed
 
 __all__ = [
+    "FULL_ORDER_LAWS",
     "FULL_STATE_NAMES",
     "IDEAL_STATE_NAMES",
     "IDEAL_STATE_UNITS",
@@ -107,51 +105,42 @@ def ideal_loop_energy(params: Params, K_e: float) -> np.ndarray:
 FULL_STATE_NAMES = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1", "x_p", "xdot_p")
 
 
+#: lmi's DRC law names -> the generated loop's ``(variant, robust)``: lmi "corrected" is the
+#: consistent step-2 law with the printed sign of ``k3s2`` (robust term ``- k3s2 z3``)
+FULL_ORDER_LAWS = {"corrected": ("consistent", "printed"),
+                   "backstepping": ("backstepping", "printed")}
+
+
 def full_order_matrix(params: Params, K_e: float, B_e: float, law: str = "corrected", *,
-                      matched: bool = False, rel_step: float = 1e-6) -> np.ndarray:
-    """Jacobian of the full-order C1 impedance loop at rest (x = 0, F_r = 0, x_e = 0).
+                      matched: bool = False) -> np.ndarray:
+    """Jacobian of the full-order C1 impedance loop at rest (x = x_e, F_r = 0).
 
     States :data:`FULL_STATE_NAMES`: the plant (8) under DRC (13) tracking
     ``x_c = x_r + x_p`` (27) with the impedance filter (26) driven by
-    ``E = F_r - K_s (x_cyl - x_load)``; the DRC uses the exact derivatives
-    ``xdot_c = xdot_p``, ``xddot_c = (E - B_t xdot_p - K_t x_p)/M_t`` and
-    ``xdddot_c = (Edot - B_t xddot_c - K_t xdot_p)/M_t`` with ``Edot = -K_s (x4 - x3)``.
-    Central finite differences of :func:`hsea_analysis.plant.rhs` and
-    :func:`drc_pump_speed`, d1 off.  The matrix is affine in ``K_e`` and ``B_e``
-    (they enter only the load row of the plant).
+    ``E = F_r - K_s (x_cyl - x_load)``; the DRC uses the exact derivatives of ``x_c``.
+    This is ``A`` of :func:`hsea_analysis.linear.full_order_loop` (analytic, generated
+    Jacobians) at ``F_op = 0`` with the DRC variant of :data:`FULL_ORDER_LAWS`.  The matrix is
+    affine in ``K_e`` and ``B_e`` (they enter only the load row of the plant).
 
     Parameters
     ----------
+    law : {"corrected", "backstepping"}
+        lmi's name of the DRC step-2 law (see :data:`FULL_ORDER_LAWS`).
     matched : bool
         False (default): controller bulk modulus ``controller.beta_e``, plant
         ``plant.beta_e`` (section 4.1.2); True: both the plant's.
     """
-    imp, pl = params.impedance, params.plant
-    pm = plant_model(params, K_e=K_e, B_e=B_e, d1_on=False)
-    cm = (plant_model(params, K_e=K_e, B_e=B_e, d1_on=False) if matched
-          else plant_model(params, K_e=K_e, B_e=B_e, beta_e=params.controller.beta_e,
-                           d1_on=False))
-    x_r = params.environment.x_e
-
-    def f(y):
-        x, xp, vp = y[:5], y[5], y[6]
-        E = -pl.K_s * (x[1] - x[0])
-        Ed = -pl.K_s * (x[3] - x[2])
-        ap = (E - imp.B_t * vp - imp.K_t * xp) / imp.M_t
-        jp = (Ed - imp.B_t * ap - imp.K_t * vp) / imp.M_t
-        w = drc_pump_speed(0.0, x, (x_r + xp, vp, ap, jp), params, law, cm)
-        return np.concatenate([rhs(0.0, x, w, pm), [vp, ap]])
-
-    y0 = np.zeros(7)
-    y0[0] = y0[1] = params.environment.x_e
-    scale = np.array([1e-3, 1e-3, 1e-2, 1e-2, 1e2, 1e-3, 1e-2])
-    J = np.empty((7, 7))
-    for j in range(7):
-        h = rel_step * scale[j]
-        e = np.zeros(7)
-        e[j] = h
-        J[:, j] = (f(y0 + e) - f(y0 - e)) / (2 * h)
-    return J
+    if law not in FULL_ORDER_LAWS:
+        raise ValueError(f"law must be one of {sorted(FULL_ORDER_LAWS)} for the full-order loop; "
+                         f"got {law!r}")
+    variant, robust = FULL_ORDER_LAWS[law]
+    # K_e -> 0 (the affine split) overflows the feed-forward x_r = x_e + F_r/K_es of the F_r
+    # realisation; A does not contain it
+    with np.errstate(over="ignore", invalid="ignore"):
+        return full_order_loop(params, "C1", F_op=0.0, K_e=K_e, B_e=B_e,
+                               x_e=params.environment.x_e,
+                               variant=variant, robust=robust,
+                               beta_c=params.plant.beta_e if matched else None).A
 
 
 def _full_order_affine(params: Params, law: str, matched: bool):
