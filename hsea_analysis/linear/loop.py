@@ -22,7 +22,8 @@ from ..model.equilibrium import pump_speed, rest_positions, x_e_for
 from ..model.layout import idx, pack
 from ..params import Params
 from . import _generated as _g
-from .sampled import sample_loop
+from .sampled import sample_loop, sample_with_reference
+from .systems import StateSpaceBatch
 
 __all__ = ["LinearLoop", "full_order_loop", "operating_point", "pid_integral_state",
            "sampled_loop_eigenvalues"]
@@ -53,6 +54,13 @@ class LinearLoop:
         is driven by ``w_in``, the output is ``-w_c`` (the controller's command), and closing
         ``w_in = -y`` gives back the closed loop.  ``control.margin(ss(loop_A, ...))`` gives
         gain and phase margins directly.
+    J_X, J_w, J_r : ndarray, shapes (n, n), (n,), (n, 4)
+        Raw Jacobians of the closed-loop rate with respect to the state (``w_p`` held), the pump
+        speed ``w_p`` and ``r = (F_r, F_r', F_r'', F_r''')``.
+    L_X, L_r : ndarray, shapes (n,), (4,)
+        Gradient of the command ``w_c`` of the law with respect to the state and ``r``.
+    K_s, M_t, m_load : float
+        Spring stiffness [N/m], impedance mass [kg] and load mass [kg] used by the cuts.
     """
 
     controller: str
@@ -73,6 +81,14 @@ class LinearLoop:
     loop_B: np.ndarray
     loop_C: np.ndarray
     loop_D: np.ndarray
+    J_X: np.ndarray
+    J_w: np.ndarray
+    J_r: np.ndarray
+    L_X: np.ndarray
+    L_r: np.ndarray
+    K_s: float
+    M_t: float
+    m_load: float
     output_names: tuple = OUTPUT_NAMES
 
     def eigenvalues(self) -> np.ndarray:
@@ -89,6 +105,58 @@ class LinearLoop:
     def loop_frequency_response(self, omega) -> np.ndarray:
         """``L(j omega)`` at the pump input, shape ``(len(omega),)``."""
         return _fr(self.loop_A, self.loop_B, self.loop_C, self.loop_D, omega)[:, 0]
+
+    def loop_wp(self, dt: float | None = None) -> StateSpaceBatch:
+        """``L`` broken at the pump speed ``w_p`` (one row), continuous or sampled at ``dt`` [s].
+
+        The plant is driven by ``w_in``, the loop returns ``w_out = L_X X``; ``L = -w_out/w_in``.
+        Sampled: ZOH plant, forward-Euler controller states (:func:`.sampled.sample_loop`).
+        """
+        A, B = self.J_X[None], self.J_w[None, :, None]
+        C, D = -self.L_X[None, None, :], np.zeros((1, 1, 1))
+        if dt is None:
+            return StateSpaceBatch(A, B, C, D)
+        Ad, Bd = sample_loop(A, B, dt)
+        return StateSpaceBatch(Ad, Bd, C, D, float(dt))
+
+    def loop_E(self) -> StateSpaceBatch:
+        """``F_s/E_in`` with the impedance loop cut at the force error ``E`` (C2 only).
+
+        The inner loop is closed; the spring force is removed from the filter input and
+        ``E_in`` injected there instead: the full-order counterpart of the ideal ``G/Z_t``.
+        C1's law also uses ``E'``, so that cut is not a proper loop gain for it.
+        """
+        if self.controller != "C2":
+            raise ValueError(f"loop_E is defined for C2 only; got {self.controller!r}")
+        k = self.A.shape[0]
+        A_E = self.A.copy()
+        A_E[6, 0] = 0.0
+        A_E[6, 1] = 0.0
+        BE = np.zeros((k, 1))
+        BE[6, 0] = 1.0 / self.M_t
+        CF = np.zeros((1, k))
+        CF[0, 0], CF[0, 1] = -self.K_s, self.K_s
+        return StateSpaceBatch(A_E[None], BE[None], CF[None], np.zeros((1, 1, 1)))
+
+    def port_admittance(self) -> StateSpaceBatch:
+        """Driving-point admittance ``V_load/F_env`` with the environment removed (one row)."""
+        k = self.A.shape[0]
+        A0 = self.A.copy()
+        A0[2, 0] += self.K_e / self.m_load
+        A0[2, 2] += self.B_e / self.m_load
+        Bf = np.zeros((k, 1))
+        Bf[2, 0] = 1.0 / self.m_load
+        Cv = np.zeros((1, k))
+        Cv[0, 2] = 1.0
+        return StateSpaceBatch(A0[None], Bf[None], Cv[None], np.zeros((1, 1, 1)))
+
+    def sampled(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, N)`` of ``X_{k+1} = M X_k + N r_k`` with the law sampled at ``dt`` [s].
+
+        ZOH on ``w_p``, forward-Euler controller states (:func:`.sampled.sample_with_reference`);
+        states as :attr:`state_names` (deviations from :attr:`x_op`), ``r`` as :attr:`J_r`.
+        """
+        return sample_with_reference(self.J_X, self.J_w, self.J_r, self.L_X, self.L_r, dt)
 
 
 def _fr(A, B, C, D, omega):
@@ -239,7 +307,9 @@ def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | Non
         K_e=float(pack(params, K_e=K_e)[idx("K_e")]),
         B_e=float(pack(params, B_e=B_e)[idx("B_e")]), x_e=float(x_e),
         A=A, B=G0, C=C, D=Dp, B_derivs=Bd,
-        loop_A=JX, loop_B=Jw[:, None], loop_C=-LX[None, :], loop_D=np.zeros((1, 1)))
+        loop_A=JX, loop_B=Jw[:, None], loop_C=-LX[None, :], loop_D=np.zeros((1, 1)),
+        J_X=JX, J_w=Jw, J_r=Jr, L_X=LX, L_r=Lr, K_s=float(K_s), M_t=float(params.impedance.M_t),
+        m_load=float(params.plant.m_load))
 
 
 def sampled_loop_eigenvalues(params: Params, controller: str = "C1", *, dt: float | None = None,
@@ -253,12 +323,5 @@ def sampled_loop_eigenvalues(params: Params, controller: str = "C1", *, dt: floa
     The loop is stable iff all moduli are < 1.  Keyword arguments as :func:`full_order_loop`.
     """
     dt = params.run.dt if dt is None else float(dt)
-    loop = full_order_loop(params, controller, **kw)
-    JX, Jw, LX = loop.loop_A, loop.loop_B[:, 0], -loop.loop_C[0]
-    # plant rows of JX do not depend on the controller states
-    if np.abs(JX[:5, 5:]).max() > 0:
-        raise RuntimeError("plant rows depend on controller states; cannot split the loop")
-    Aod, Bod = sample_loop(JX[None], Jw[None, :, None], dt)
-    Ad = Aod[0]
-    Ad[:5] += np.outer(Bod[0, :5, 0], LX)
-    return np.linalg.eigvals(Ad)
+    M, _ = full_order_loop(params, controller, **kw).sampled(dt)
+    return np.linalg.eigvals(M)
