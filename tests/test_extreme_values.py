@@ -44,7 +44,7 @@ def test_zero_integral_gain_has_no_c2_equilibrium_with_leakage():
         pid_integral_state(1e-3, 0.0, -1.0)
     F = 0.5 * p.reference.F_max
     with pytest.raises(ValueError, match=r"pid_position.ki = 0"):
-        frequency.numeric_full_order(p, "C2", p.environment.K_e, p.environment.B_e, F, 0.0)
+        frequency.study_loop(p, "C2", p.environment.K_e, p.environment.B_e, F, 0.0)
     with pytest.raises(ValueError, match=r"pid_position.ki = 0"):
         validation.operating_point(p, "C2", F)
     with pytest.raises(ValueError, match=r"pid_position.ki = 0"):
@@ -69,8 +69,8 @@ def test_zero_integral_gain_full_order_study_skips_with_reason():
     # C1 does not use ki: the same points as with the paper's gains
     assert ([s for s in st.skipped if s["controller"] == "C1"]
             == [s for s in base if s["controller"] == "C1"])
-    fo = frequency.numeric_full_order(p, "C2", p.environment.K_e, p.environment.B_e, 0.0, 0.0)
-    lam = np.abs(np.linalg.eigvals(fo.A_cl[0]))
+    fo = frequency.study_loop(p, "C2", p.environment.K_e, p.environment.B_e, 0.0, 0.0)
+    lam = np.abs(np.linalg.eigvals(fo.A))
     assert lam.min() < 1e-9 * lam.max()
 
 

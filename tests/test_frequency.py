@@ -9,6 +9,7 @@ import warnings
 import control as ct
 import numpy as np
 import pytest
+from oracles.fd_linearize import numeric_full_order, pid_full_order, sample_full_order
 
 from hsea_analysis import frequency as fr
 from hsea_analysis import paper_params
@@ -310,8 +311,15 @@ def test_numba_and_numpy_engines_agree(sweep):
 def test_c2_analytic_jacobian_matches_compiled_law(params):
     """Hand Jacobian of plant (8) + C2 == central differences of plant.rhs and the compiled law."""
     for K_e, F, x in ((1e3, 0.0, 0.0), (1e4, 50.0, 0.01), (1e6, 100.0, -0.02)):
-        a = fr.pid_full_order(params, [K_e], [200.0], F_op=F, x_cyl=x)
-        b = fr.numeric_full_order(params, "C2", K_e, 200.0, F, x)
+        a = pid_full_order(params, [K_e], [200.0], F_op=F, x_cyl=x)
+        b = numeric_full_order(params, "C2", K_e, 200.0, F, x)
+        # the package's generated loop equals the hand-written analytic one to rounding
+        ll = fr.study_loop(params, "C2", K_e, 200.0, F, x)
+        np.testing.assert_allclose(ll.A, a.A_cl[0], rtol=0, atol=1e-14 * np.abs(a.A_cl[0]).max())
+        for got, want in ((ll.loop_E(), a.L_E), (ll.port_admittance(), a.Y_port)):
+            np.testing.assert_allclose(got.A, want.A, rtol=0, atol=1e-14 * np.abs(want.A).max())
+            np.testing.assert_array_equal(got.B, want.B)
+            np.testing.assert_array_equal(got.C, want.C)
         scale = np.abs(a.A_cl[0]).max(axis=0)  # column scale (the states differ by 1e5 in size)
         assert np.all(np.abs(a.A_cl[0] - b.A_cl[0]) <= 1e-7 * scale)
         np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(a.A_cl[0])),
@@ -328,7 +336,7 @@ def test_c1_linearisation_matches_lmi_python_drc(params):
 
     q = params.replace("drc", k3s2=abs(params.drc.k3s2))
     A_l = lmi.full_order_matrix(q, 1e4, 200.0, law="corrected", matched=False)
-    fo = fr.numeric_full_order(q, "C1", 1e4, 200.0, 0.0, 0.0)
+    fo = numeric_full_order(q, "C1", 1e4, 200.0, 0.0, 0.0)
     e1 = np.sort_complex(np.linalg.eigvals(A_l))
     e2 = np.sort_complex(np.linalg.eigvals(fo.A_cl[0]))
     np.testing.assert_allclose(e2, e1, rtol=1e-7)
@@ -337,13 +345,14 @@ def test_c1_linearisation_matches_lmi_python_drc(params):
 def test_full_order_loop_closes_to_A_cl(params):
     """The loop broken at w_p, closed with unity negative feedback, gives the closed-loop matrix;
     and its margins agree with python-control on the same state space."""
-    fo = fr.numeric_full_order(params, "C1", 1e5, 200.0, 50.0, 0.0)
-    np.testing.assert_allclose(fo.L_wp.closed_loop_A()[0], fo.A_cl[0], rtol=1e-12, atol=1e-9)
-    mg = fr.margins(fo.L_wp)
-    L = ct.ss(fo.L_wp.A[0], fo.L_wp.B[0], fo.L_wp.C[0], fo.L_wp.D[0])
+    fo = fr.study_loop(params, "C1", 1e5, 200.0, 50.0, 0.0)
+    L_wp = fo.loop_wp()
+    np.testing.assert_allclose(L_wp.closed_loop_A()[0], fo.A, rtol=1e-12, atol=1e-9)
+    mg = fr.margins(L_wp)
+    L = ct.ss(L_wp.A[0], L_wp.B[0], L_wp.C[0], L_wp.D[0])
     w = np.geomspace(1e-1, 1e5, 200)
     r = ct.frequency_response(L, w)
-    np.testing.assert_allclose(fo.L_wp.response(w, rows=np.zeros(w.size, int)),
+    np.testing.assert_allclose(L_wp.response(w, rows=np.zeros(w.size, int)),
                                r.magnitude * np.exp(1j * r.phase), rtol=1e-8)
     # python-control's margins of the same loop, checked at our crossovers with its evaluation
     h = L(1j * mg.wgc[0])
@@ -358,8 +367,7 @@ def test_sampled_c1_instability_matches_simulation(params):
     from hsea_analysis import sim
 
     K, B = params.environment.K_e, params.environment.B_e
-    fo = fr.numeric_full_order(params, "C1", K, B, 0.0, 0.0)
-    _, Ad = fr.sample_full_order(fo, params.run.dt)
+    Ad = fr.study_loop(params, "C1", K, B, 0.0, 0.0).loop_wp(params.run.dt).closed_loop_A()
     rate_lin = np.log(np.abs(np.linalg.eigvals(Ad[0]))).max()
     r = sim.simulate(params, "C1", "known", d1_on=False, t_final=1.0, on_failure="flag")
     F1 = np.abs(r.state("F_1"))
@@ -368,7 +376,7 @@ def test_sampled_c1_instability_matches_simulation(params):
     assert rate_lin > 0 and rate_sim == pytest.approx(rate_lin, rel=1e-3)
     # a soft plant (bulk modulus 1/4 of the controller's) lowers the DRC's loop gain: stable
     q = params.replace("plant", beta_e=0.25 * params.controller.beta_e)
-    _, Aq = fr.sample_full_order(fr.numeric_full_order(q, "C1", K, B, 0.0, 0.0), q.run.dt)
+    Aq = fr.study_loop(q, "C1", K, B, 0.0, 0.0).loop_wp(q.run.dt).closed_loop_A()
     assert np.abs(np.linalg.eigvals(Aq[0])).max() < 1
     rq = sim.simulate(q, "C1", "known", d1_on=False, t_final=2.0, on_failure="flag")
     assert not np.any(rq.failed)
@@ -381,8 +389,8 @@ def test_c2_growth_rate_matches_simulation(params):
     K, B = params.environment.K_e, params.environment.B_e
     F = params.reference.F_max
     Kes = K * params.plant.K_s / (K + params.plant.K_s)
-    fo = fr.numeric_full_order(params, "C2", K, B, F, params.environment.x_e + F / Kes)
-    _, Ad = fr.sample_full_order(fo, params.run.dt)
+    fo = fr.study_loop(params, "C2", K, B, F, params.environment.x_e + F / Kes)
+    Ad = fo.loop_wp(params.run.dt).closed_loop_A()
     rate_lin = np.log(np.abs(np.linalg.eigvals(Ad[0]))).max() / params.run.dt
     r = sim.simulate(params, "C2", "known", d1_on=False, t_final=40.0)
     amp = [np.ptp(r.E[(r.t >= a) & (r.t < a + 4)]) for a in (16.0, 32.0)]
@@ -392,14 +400,15 @@ def test_c2_growth_rate_matches_simulation(params):
 
 def test_full_order_passivity(params):
     pytest.importorskip("cvxopt")
-    fo1 = fr.numeric_full_order(params, "C1", params.environment.K_e, 200.0, 50.0, 0.0)
-    fo2 = fr.numeric_full_order(params, "C2", params.environment.K_e, 200.0, 50.0, 0.0)
-    p1 = fr.passivity_statespace(fo1.Y_port, "C1")
-    p2 = fr.passivity_statespace(fo2.Y_port, "C2")
+    fo1 = fr.study_loop(params, "C1", params.environment.K_e, 200.0, 50.0, 0.0)
+    fo2 = fr.study_loop(params, "C2", params.environment.K_e, 200.0, 50.0, 0.0)
+    p1 = fr.passivity_statespace(fo1.port_admittance(), "C1")
+    Y2 = fo2.port_admittance()
+    p2 = fr.passivity_statespace(Y2, "C2")
     assert p1.verdict == "passive" and p1.ispassive is True
     assert p2.verdict == "not passive" and p2.ispassive is False
     # frequency scan of Re Y agrees with python-control's evaluation
-    Y = ct.ss(fo2.Y_port.A[0], fo2.Y_port.B[0], fo2.Y_port.C[0], fo2.Y_port.D[0])
+    Y = ct.ss(Y2.A[0], Y2.B[0], Y2.C[0], Y2.D[0])
     w = p2.w[::50]
     np.testing.assert_allclose(p2.re_Y[::50], np.real(Y(1j * w)), rtol=1e-6,
                                atol=1e-12 * np.abs(p2.re_Y).max())
@@ -463,26 +472,35 @@ def test_bad_inputs(params):
     with pytest.raises(ValueError, match="K_e"):
         fr.ideal_loop(params, [-1.0], [0.0])
     with pytest.raises(ValueError, match="stroke"):
-        fr.numeric_full_order(params, "C2", 1e4, 200.0, 0.0, 1.0)
+        fr.study_loop(params, "C2", 1e4, 200.0, 0.0, 1.0)
     with pytest.raises(ValueError, match="controller"):
-        fr.numeric_full_order(params, "C5", 1e4, 200.0)
+        fr.study_loop(params, "C5", 1e4, 200.0)
     with pytest.raises(ValueError, match="dt"):
         fr.sampled_loop(params, [1e4], [200.0], dt=0.0)
 
 
 def test_agrees_with_linearize(params):
-    """The finite-difference loops equal hsea_analysis.linearize's analytic ones."""
+    """The finite-difference loops (oracle) equal hsea_analysis.linear's analytic ones, continuous
+    and sampled; the package's labelled re-check (linear.fd_check) reproduces the oracle."""
     from hsea_analysis import linear as linearize
+    from hsea_analysis.linear.fd_check import loop_wp_fd
 
     w = np.geomspace(0.1, 1e4, 60)
     for ctrl in ("C1", "C2"):
         for K, F, x in ((1e4, 50.0, 0.0), (1e6, 100.0, 0.02)):
             ll = linearize.full_order_loop(params, ctrl, F_op=F, K_e=K, B_e=200.0, x_cyl=x)
-            fo = fr.numeric_full_order(params, ctrl, K, 200.0, F, x)
+            fo = numeric_full_order(params, ctrl, K, 200.0, F, x)
             np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(fo.A_cl[0])),
                                        np.sort_complex(ll.eigenvalues()), rtol=1e-7)
-            np.testing.assert_allclose(fo.L_wp.response(w, rows=np.zeros(w.size, int)),
+            rows = np.zeros(w.size, int)
+            np.testing.assert_allclose(fo.L_wp.response(w, rows=rows),
                                        ll.loop_frequency_response(w), rtol=1e-7)
+            np.testing.assert_allclose(loop_wp_fd(ll, params).response(w, rows=rows),
+                                       fo.L_wp.response(w, rows=rows), rtol=1e-7)
+            _, Ad = sample_full_order(fo, params.run.dt)
+            Md = ll.loop_wp(params.run.dt)
+            np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(Md.closed_loop_A()[0])),
+                                       np.sort_complex(np.linalg.eigvals(Ad[0])), rtol=1e-7)
 
 
 def test_doctests():

@@ -20,7 +20,96 @@ HERE = Path(__file__).resolve().parent
 
 RTOL = 1e-12
 #: JSON-path globs of numbers that come from finite differences, with their tolerance
-FD_FIELDS: dict[str, float] = {}
+FD_FIELDS: dict[str, float] = {
+    # r2-linear, "frequency full-order loops -> linear.full_order_loop": the full-order study's
+    # loops were central differences (plant.rhs + compiled law), now the generated analytic
+    # Jacobians; max relative change measured on paper + my_actuator, rounded up
+    "/frequency/full_order/*/E_loop_crossover_rad_s": 1e-08,  # 1.2e-09
+    "/frequency/full_order/*/E_loop_disk_margin": 1e-08,  # 4.2e-09
+    "/frequency/full_order/*/E_loop_gain_margin": 1e-08,  # 3.8e-09
+    "/frequency/full_order/*/E_loop_phase_margin_deg": 1e-08,  # 7.3e-09
+    "/frequency/full_order/*/crossover_rad_s": 1e-08,  # 2.3e-09
+    "/frequency/full_order/*/delay_margin_s": 1e-08,  # 6.2e-09
+    "/frequency/full_order/*/disk_gain_margin_db": 1e-07,  # 3.9e-08
+    "/frequency/full_order/*/disk_margin": 1e-07,  # 2.8e-08
+    "/frequency/full_order/*/disk_margin_rad_s": 1e-08,  # 6.4e-09
+    "/frequency/full_order/*/disk_phase_margin_deg": 1e-07,  # 2.3e-08
+    "/frequency/full_order/*/dominant_damping": 1e-08,  # 9.9e-09
+    "/frequency/full_order/*/dominant_wn_rad_s": 1e-08,  # 6.8e-09
+    "/frequency/full_order/*/gain_margin": 1e-07,  # 5.4e-08
+    "/frequency/full_order/*/gain_margin_db": 1e-07,  # 4.1e-08
+    # a small difference of poles (6.7e-5): the old FD noise differed between operating points
+    "/frequency/full_order/*/ideal_pole_match_rel": 1e-04,  # 4.5e-05
+    # a re-check residual (FD noise, 1e-15...4e-8): a new FD (compiled plant) gives new noise
+    "/frequency/full_order/*/linearize_loop_max_rel_diff": 1e+00,  # 9.5e-01
+    "/frequency/full_order/*/max_real_pole": 1e-07,  # 1.1e-08
+    "/frequency/full_order/*/min_damping": 1e-07,  # 5.1e-08
+    "/frequency/full_order/*/phase_crossover_rad_s": 1e-08,  # 6.6e-09
+    "/frequency/full_order/*/phase_margin_deg": 1e-08,  # 6.4e-09
+    "/frequency/full_order/*/phase_margin_survival": 1e-08,  # 6.2e-09
+    "/frequency/full_order/*/sensitivity_peak": 1e-07,  # 1.9e-08
+    "/frequency/full_order/*/stability_margin": 1e-07,  # 5.2e-08
+    "/frequency/passivity/full_order/*/bands_rad_s/*/*": 1e-08,  # 6.9e-09
+    # C1: a rounding-level zero (1.2e-20 -> 2.3e-26, same sign); C2: 2e-9
+    "/frequency/passivity/full_order/*/min_normalised_re_Y": 1e+00,  # 1.0e+00
+    "/frequency/robustness/D_p/gain_margin_db/C1 w_p 1 kHz/*": 1e-08,  # 7.8e-09
+    "/frequency/robustness/D_p/gain_margin_db/C1 w_p/*": 1e-08,  # 6.1e-09
+    "/frequency/robustness/D_p/gain_margin_db/C2 E/*": 1e-08,  # 6.7e-09
+    "/frequency/robustness/D_p/gain_margin_db/C2 w_p 1 kHz/*": 1e-08,  # 4.3e-09
+    "/frequency/robustness/D_p/gain_margin_db/C2 w_p/*": 1e-08,  # 4.8e-09
+    "/frequency/robustness/D_p/phase_margin_deg/C1 w_p 1 kHz/*": 1e-07,  # 1.1e-08
+    "/frequency/robustness/D_p/phase_margin_deg/C1 w_p/*": 1e-09,  # 5.0e-10
+    "/frequency/robustness/D_p/phase_margin_deg/C2 E/*": 1e-09,  # 4.7e-10
+    "/frequency/robustness/D_p/phase_margin_deg/C2 w_p 1 kHz/*": 1e-08,  # 1.2e-09
+    "/frequency/robustness/D_p/phase_margin_deg/C2 w_p/*": 1e-09,  # 9.3e-10
+    "/frequency/robustness/beta_ratio/gain_margin_db/C1 w_p 1 kHz/*": 1e-08,  # 7.9e-09
+    "/frequency/robustness/beta_ratio/gain_margin_db/C1 w_p/*": 1e-08,  # 5.9e-09
+    "/frequency/robustness/beta_ratio/gain_margin_db/C2 E/*": 1e-08,  # 6.5e-09
+    "/frequency/robustness/beta_ratio/gain_margin_db/C2 w_p 1 kHz/*": 1e-08,  # 4.2e-09
+    "/frequency/robustness/beta_ratio/gain_margin_db/C2 w_p/*": 1e-08,  # 4.6e-09
+    "/frequency/robustness/beta_ratio/phase_margin_deg/C1 w_p 1 kHz/*": 1e-07,  # 1.8e-08
+    "/frequency/robustness/beta_ratio/phase_margin_deg/C1 w_p/*": 1e-08,  # 1.2e-09
+    "/frequency/robustness/beta_ratio/phase_margin_deg/C2 E/*": 1e-09,  # 5.6e-10
+    "/frequency/robustness/beta_ratio/phase_margin_deg/C2 w_p 1 kHz/*": 1e-08,  # 1.1e-09
+    "/frequency/robustness/beta_ratio/phase_margin_deg/C2 w_p/*": 1e-08,  # 1.1e-09
+    "/frequency/robustness/m_load/gain_margin_db/C1 w_p 1 kHz/*": 1e-08,  # 7.7e-09
+    "/frequency/robustness/m_load/gain_margin_db/C1 w_p/*": 1e-08,  # 5.8e-09
+    "/frequency/robustness/m_load/gain_margin_db/C2 E/*": 1e-07,  # 7.8e-08
+    "/frequency/robustness/m_load/gain_margin_db/C2 w_p 1 kHz/*": 1e-07,  # 2.7e-08
+    "/frequency/robustness/m_load/gain_margin_db/C2 w_p/*": 1e-07,  # 8.2e-08
+    "/frequency/robustness/m_load/phase_margin_deg/C1 w_p 1 kHz/*": 1e-07,  # 1.1e-08
+    "/frequency/robustness/m_load/phase_margin_deg/C1 w_p/*": 1e-09,  # 3.2e-10
+    "/frequency/robustness/m_load/phase_margin_deg/C2 E/*": 1e-07,  # 7.7e-08
+    "/frequency/robustness/m_load/phase_margin_deg/C2 w_p 1 kHz/*": 1e-07,  # 2.6e-08
+    "/frequency/robustness/m_load/phase_margin_deg/C2 w_p/*": 1e-07,  # 8.3e-08
+    "/frequency/sampled/*/crossover_rad_s": 1e-07,  # 3.7e-08
+    "/frequency/sampled/*/delay_margin_s": 1e-07,  # 1.9e-08
+    "/frequency/sampled/*/delay_margin_samples": 1e-07,  # 1.9e-08
+    "/frequency/sampled/*/disk_gain_margin_db": 1e-07,  # 3.1e-08
+    "/frequency/sampled/*/disk_margin": 1e-07,  # 3.0e-08
+    "/frequency/sampled/*/disk_margin_rad_s": 1e-08,  # 6.9e-09
+    "/frequency/sampled/*/disk_phase_margin_deg": 1e-07,  # 2.6e-08
+    "/frequency/sampled/*/dominant_damping": 1e-08,  # 6.5e-09
+    "/frequency/sampled/*/dominant_wn_rad_s": 1e-08,  # 7.6e-09
+    "/frequency/sampled/*/gain_margin": 1e-07,  # 2.9e-08
+    "/frequency/sampled/*/gain_margin_db": 1e-07,  # 3.6e-08
+    "/frequency/sampled/*/max_abs_z_pole": 1e-08,  # 3.0e-09
+    "/frequency/sampled/*/max_real_pole": 1e-08,  # 6.8e-09
+    "/frequency/sampled/*/min_damping": 1e-08,  # 6.5e-09
+    "/frequency/sampled/*/phase_crossover_rad_s": 1e-08,  # 6.8e-09
+    "/frequency/sampled/*/phase_margin_deg": 1e-07,  # 1.3e-08
+    "/frequency/sampled/*/sensitivity_peak": 1e-07,  # 3.4e-08
+    "/frequency/sampled/*/stability_margin": 1e-07,  # 5.7e-08
+}
+#: JSON-path globs of strings that may differ from the golden, with the reason
+TEXT_CHANGED: dict[str, str] = {
+    # r2-linear, same commit as above
+    "/frequency/notes/*": "the full-order note names the analytic linearisation, not finite "
+                          "differences",
+    "/checks/9[45]/evidence": "freq-port-passivity-c1/-c2 print min Re Y/max|Y| (C1: a "
+                              "rounding-level zero, 1.2e-20 -> 2.3e-26) and the Re Y < 0 band "
+                              "edges (move ~7e-9 rel)",
+}
 
 
 def _tol(path: str) -> float:
@@ -52,6 +141,9 @@ def differences(gold, new, path: str = "", out: list | None = None, limit: int =
         if not (gold == new or (math.isfinite(scale)
                                 and abs(gold - new) <= _tol(path) * scale)):
             out.append((path, gold, new))
+    elif (isinstance(gold, str) and isinstance(new, str)
+          and any(fnmatch.fnmatchcase(path, g) for g in TEXT_CHANGED)):
+        pass
     elif gold != new or type(gold) is not type(new):
         out.append((path, gold, new))
     return out

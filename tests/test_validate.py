@@ -151,7 +151,7 @@ def test_custom_loop_reproduces_simulate(p, ctrl, cont):
 @pytest.mark.parametrize("ctrl", ["C1", "C2"])
 def test_full_order_matches_frequency_module(p, ctrl):
     """Two independent finite-difference linearisations of the same closed loop agree."""
-    from hsea_analysis.frequency import numeric_full_order
+    from oracles.fd_linearize import numeric_full_order
 
     fo = v.full_order_model(p, ctrl, 50.0)
     nf = numeric_full_order(p, ctrl, p.environment.K_e, p.environment.B_e, F_op=50.0,

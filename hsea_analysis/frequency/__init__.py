@@ -30,12 +30,8 @@ from __future__ import annotations
 from ..linear.systems import RationalBatch, StateSpaceBatch
 from .analysis import FrequencyAnalysis, analyse
 from .full_order import (
-    FULL_STATE_NAMES,
-    FullOrderLoop,
     FullOrderStudy,
-    numeric_full_order,
-    pid_full_order,
-    sample_full_order,
+    study_loop,
 )
 from .ideal import IdealLoop, ideal_loop
 from .passivity import (
@@ -59,12 +55,10 @@ from .sweeps import (
 )
 
 __all__ = [
-    "FULL_STATE_NAMES",
     "GM_LIMIT_DB",
     "PM_LIMIT_DEG",
     "BodeData",
     "FrequencyAnalysis",
-    "FullOrderLoop",
     "FullOrderStudy",
     "IdealLoop",
     "IdealSweep",
@@ -84,14 +78,12 @@ __all__ = [
     "ideal_loop",
     "ideal_sweep",
     "margins",
-    "numeric_full_order",
     "passivity_ideal",
     "passivity_statespace",
-    "pid_full_order",
     "routh_first_column",
     "routh_stable",
-    "sample_full_order",
     "sampled_loop",
     "sampled_sweep",
+    "study_loop",
 ]
 

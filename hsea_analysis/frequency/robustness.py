@@ -10,7 +10,7 @@ import numpy as np
 from ..checks import Check
 from ..params import Params
 from .claims import _check_beta, _check_pump_displacement
-from .full_order import numeric_full_order, sample_full_order
+from .full_order import study_loop
 from .ideal import ideal_loop
 from .polys import _asymptotically_stable, closed_loop_poles
 from .stability_margins import margins
@@ -108,7 +108,7 @@ def _robustness(params: Params, ideal: IdealSweep = None, n: int = ROBUSTNESS_PO
             put("ideal", mi.pm[0], mi.gm[0], bool(_asymptotically_stable(closed_loop_poles(il.char))[0]))
             for ctrl in ("C1", "C2"):
                 try:
-                    fo = numeric_full_order(p, ctrl, K, B, F, x)
+                    fo = study_loop(p, ctrl, K, B, F, x)
                 except ValueError:
                     # no equilibrium there: recorded as not computed (None), not as unstable
                     put(f"{ctrl} w_p", np.nan, np.nan, None)
@@ -116,14 +116,15 @@ def _robustness(params: Params, ideal: IdealSweep = None, n: int = ROBUSTNESS_PO
                         put(f"{ctrl} E", np.nan, np.nan, None)
                     put(f"{ctrl} w_p 1 kHz", np.nan, np.nan, None)
                     continue
-                m = margins(fo.L_wp)
+                m = margins(fo.loop_wp())
                 put(f"{ctrl} w_p", m.pm[0], m.gm[0],
-                    bool(_asymptotically_stable(np.linalg.eigvals(fo.A_cl[0])[None])[0]))
-                if fo.L_E is not None:
-                    mE = margins(fo.L_E)
+                    bool(_asymptotically_stable(np.linalg.eigvals(fo.A)[None])[0]))
+                if ctrl == "C2":
+                    mE = margins(fo.loop_E())
                     put(f"{ctrl} E", mE.pm[0], mE.gm[0],
-                        bool(_asymptotically_stable(np.linalg.eigvals(fo.A_cl[0])[None])[0]))
-                Ld, Ad = sample_full_order(fo, dt)
+                        bool(_asymptotically_stable(np.linalg.eigvals(fo.A)[None])[0]))
+                Ld = fo.loop_wp(dt)
+                Ad = Ld.closed_loop_A()
                 md = margins(Ld)
                 put(f"{ctrl} w_p 1 kHz", md.pm[0], md.gm[0],
                     bool(_asymptotically_stable(np.linalg.eigvals(Ad[0])[None], dt)[0]))
