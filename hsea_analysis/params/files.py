@@ -11,6 +11,7 @@ the keys it changes; without ``base`` every key is required.  Mistakes raise
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import tomllib
@@ -21,8 +22,18 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .model import SECTIONS, Entry, Origin, Params, check_field, check_params, suggest
-from .quantity import ParameterError, describe_unit, to_si
+from .envelope import ENVELOPE_FIELDS, check_envelopes, parse_envelope
+from .model import (
+    ALL_SECTIONS,
+    READING_SECTION,
+    Entry,
+    Origin,
+    Params,
+    check_params,
+    read_value,
+    suggest,
+)
+from .quantity import ParameterError, describe_unit
 
 __all__ = [
     "MAX_BASE_DEPTH",
@@ -40,8 +51,9 @@ PAPER_BASE = "paper"
 """``base = "paper"`` names the paper's set shipped with the package."""
 MAX_BASE_DEPTH = 16
 """Longest chain of ``base`` files followed."""
-_TOP_KEYS = {"title", "base"} | set(SECTIONS)
-_ENTRY_FIELDS = ("value", "source", "assumed")
+_TOP_KEYS = {"title", "base"} | set(ALL_SECTIONS)
+_ENTRY_FIELDS = ("value", "source", "assumed", *ENVELOPE_FIELDS)
+_DEFAULT_READING = "not in the file: the reading the analyses implement"
 
 
 @dataclass(frozen=True)
@@ -53,6 +65,7 @@ class _Item:
     assumed: str | None
     path: str
     set_by: Origin
+    envelope: dict | None = None
 
 
 @dataclass
@@ -87,10 +100,11 @@ def _loads(text: str, path: str) -> dict:
         raise ParameterError(f"{path}: cannot read the file's numbers: {exc}") from None
 
 
-def _entry_parts(raw: Any, where: str, path: str) -> tuple[Any, str | None, str | None]:
-    """(value, source, assumed) of a key written as a value or an inline table."""
+def _entry_parts(raw: Any, where: str, path: str
+                 ) -> tuple[Any, str | None, str | None, dict | None]:
+    """(value, source, assumed, envelope fields) of a key written as a value or a table."""
     if not isinstance(raw, dict):
-        return raw, None, None
+        return raw, None, None, None
     extra = set(raw) - set(_ENTRY_FIELDS)
     if extra:
         bad = min(extra)
@@ -101,7 +115,8 @@ def _entry_parts(raw: Any, where: str, path: str) -> tuple[Any, str | None, str 
     for label, text in (("source", source), ("assumed", assumed)):
         if text is not None and not isinstance(text, str):
             raise ParameterError(f"{path}: '{where}.{label}' must be text; got {text!r}")
-    return raw["value"], source, assumed
+    envelope = {k: raw[k] for k in ENVELOPE_FIELDS if k in raw}
+    return raw["value"], source, assumed, envelope or None
 
 
 def _layer(text: str, path: str, chain: tuple[str, ...]) -> _Layer:
@@ -116,12 +131,13 @@ def _layer(text: str, path: str, chain: tuple[str, ...]) -> _Layer:
     if "base" in data:
         base = _layer_of_base(data["base"], path, chain)
         for item_key, it in base.items.items():
-            base.items[item_key] = _Item(it.raw, it.source, it.assumed, it.path, Origin.INHERITED)
+            base.items[item_key] = _Item(it.raw, it.source, it.assumed, it.path, Origin.INHERITED,
+                                         it.envelope)
         layer = _Layer(title if title is not None else base.title, base.items,
                        base.texts + [text], base.sections)
     else:
         layer = _Layer(title, {}, [text], set())
-    for section, cls in SECTIONS.items():
+    for section, cls in ALL_SECTIONS.items():
         if section not in data:
             continue
         table = data[section]
@@ -131,8 +147,9 @@ def _layer(text: str, path: str, chain: tuple[str, ...]) -> _Layer:
         for key, raw in table.items():
             if key not in known:
                 raise ParameterError(f"{path}: unknown key '{section}.{key}'{suggest(key, known)}")
-            value, source, assumed = _entry_parts(raw, f"{section}.{key}", path)
-            layer.items[(section, key)] = _Item(value, source, assumed, path, Origin.FILE)
+            value, source, assumed, envelope = _entry_parts(raw, f"{section}.{key}", path)
+            layer.items[(section, key)] = _Item(value, source, assumed, path, Origin.FILE,
+                                                envelope)
         layer.sections.add(section)
     return layer
 
@@ -169,30 +186,53 @@ def _layer_of_base(base: Any, path: str, chain: tuple[str, ...]) -> _Layer:
 def _build(layer: _Layer, path: str, digest: str) -> Params:
     """Convert and check every item of a merged layer; ``path`` labels what is missing."""
     built: dict[str, Any] = {}
-    entries: list[Entry] = []
-    for section, cls in SECTIONS.items():
-        if section not in layer.sections:
+    entries: dict[str, list[Entry]] = {"params": [], "reading": []}
+    envelopes, declared_in, own = [], {}, set()
+    for section, cls in ALL_SECTIONS.items():
+        optional = section == READING_SECTION
+        if section not in layer.sections and not optional:
             raise ParameterError(f"{path}: missing section [{section}]")
-        values: dict[str, float] = {}
+        values: dict[str, Any] = {}
         for f in fields(cls):
             where = f"{section}.{f.name}"
             it = layer.items.get((section, f.name))
+            if it is None and optional:
+                values[f.name] = f.default
+                entries["reading"].append(Entry(section, f.name, f.default, f.metadata["unit"],
+                                                _DEFAULT_READING, None, f.metadata["doc"],
+                                                origin="(default)", set_by=Origin.INHERITED))
+                continue
             if it is None:
                 raise ParameterError(
                     f"{path}: missing key '{where}' ({f.metadata['doc']}, expects "
                     f"{describe_unit(f.metadata['unit'])}); give it, or start the file with "
                     f"base = \"{PAPER_BASE}\" to inherit the rest")
-            value = to_si(it.raw, f.metadata["unit"], f"{it.path}: {where}")
-            value = check_field(value, f, where, it.path)
+            value = read_value(it.raw, f, where, it.path)
             values[f.name] = value
-            entries.append(Entry(section, f.name, value, f.metadata["unit"], it.source,
-                                 it.assumed, f.metadata["doc"], origin=it.path,
-                                 set_by=it.set_by))
+            entries["reading" if optional else "params"].append(
+                Entry(section, f.name, value, f.metadata["unit"], it.source, it.assumed,
+                      f.metadata["doc"], origin=it.path, set_by=it.set_by))
+            if it.envelope is not None:
+                envelopes.append((it, f, where, value))
         built[section] = cls(**values)
-    params = Params(title=layer.title or "", entries=tuple(entries), source_path=path,
-                    source_sha256=digest, **built)
+    params = Params(title=layer.title or "", entries=tuple(entries["params"]),
+                    source_path=path, source_sha256=digest,
+                    reading_entries=tuple(entries["reading"]), **built)
     check_params(params, path)
-    return params
+    # the envelopes after the file's own checks, so that a bad value is reported as such
+    declared = []
+    for it, f, where, value in envelopes:
+        declared.append(parse_envelope(it.envelope, f, where, it.path, value,
+                                       it.assumed or it.source))
+        declared_in[where] = it.path
+        if it.set_by is not Origin.INHERITED:
+            own.add(where)
+    stale = check_envelopes(params, tuple(declared), declared_in, own)
+    stale_msgs = tuple(
+        f"{path}: the envelope of '{k}' inherited from {declared_in[k]} does not fit this "
+        f"file ({msg}); declare a range for '{k}' in this file (range = [lo, hi], "
+        "range_reason = \"...\") or set its value here" for k, msg in stale.items())
+    return dataclasses.replace(params, envelopes=tuple(declared), envelope_problems=stale_msgs)
 
 
 def parse_set(text: str) -> tuple[str, Any]:
@@ -229,10 +269,11 @@ def _apply_overrides(layer: _Layer, overrides: Mapping[str, Any]) -> None:
             layer.title = raw
             continue
         section, _, name = str(key).partition(".")
-        if section not in SECTIONS or not name:
-            raise ParameterError(f"--set: {key!r} must be written section.key, e.g. plant.K_s"
-                                 f"{suggest(section, SECTIONS) if section not in SECTIONS else ''}")
-        known = {f.name for f in fields(SECTIONS[section])}
+        if section not in ALL_SECTIONS or not name:
+            raise ParameterError(
+                f"--set: {key!r} must be written section.key, e.g. plant.K_s"
+                f"{suggest(section, ALL_SECTIONS) if section not in ALL_SECTIONS else ''}")
+        known = {f.name for f in fields(ALL_SECTIONS[section])}
         if name not in known:
             raise ParameterError(f"--set: unknown key '{section}.{name}'{suggest(name, known)}")
         layer.items[(section, name)] = _Item(raw, None, None, "--set", Origin.SET)

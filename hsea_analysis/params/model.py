@@ -18,7 +18,9 @@ from typing import Any
 from .quantity import ParameterError, to_si
 
 __all__ = [
+    "ALL_SECTIONS",
     "MAX_PLANT_STEPS",
+    "READING_SECTION",
     "SECTIONS",
     "Adaptation",
     "Controller",
@@ -32,10 +34,12 @@ __all__ = [
     "Params",
     "Plant",
     "PositionPID",
+    "Reading",
     "Reference",
     "Run",
     "check_field",
     "check_params",
+    "read_value",
     "suggest",
 ]
 
@@ -44,10 +48,17 @@ MAX_PLANT_STEPS = 5_000_000
 
 
 def _p(unit: str, doc: str, lo: float, hi: float, *, positive: bool = True,
-       nonneg: bool = False, kind: str = "float", why: str = ""):
+       nonneg: bool = False, kind: str = "float", why: str = "", default: Any = None):
     """Field metadata: SI unit, description, sign rule and plausible range [lo, hi] (SI)."""
-    return field(metadata={"unit": unit, "doc": doc, "positive": positive, "nonneg": nonneg,
-                           "kind": kind, "lo": lo, "hi": hi, "why": why})
+    md = {"unit": unit, "doc": doc, "positive": positive, "nonneg": nonneg,
+          "kind": kind, "lo": lo, "hi": hi, "why": why}
+    return field(metadata=md) if default is None else field(default=default, metadata=md)
+
+
+def _choice(doc: str, choices: tuple[str, ...], default: str, why: str = ""):
+    """Field metadata of a string-choice field: one of ``choices`` (no unit, no range)."""
+    return field(default=default, metadata={"unit": "", "doc": doc, "kind": "choice",
+                                            "choices": choices, "why": why})
 
 
 class Origin(str, enum.Enum):
@@ -210,6 +221,30 @@ class Run:
                          kind="int")
 
 
+@dataclass(frozen=True)
+class Reading:
+    """Readings of ambiguous text that are not physical parameters (issue 12).
+
+    Not part of :data:`SECTIONS` nor of :meth:`Params.as_dict`: the analyses and the
+    report's parameter table do not read it yet; a file may leave ``[reading]`` out (the
+    defaults are the readings the analyses implement).
+    """
+
+    force_error: str = _choice(
+        "force error the figures and metrics show: 'F_s' for E = F_r - F_s (25), 'F_e' for "
+        "F_r - F_e", ("F_s", "F_e"), "F_s")
+    stiffness_change: str = _choice(
+        "'changes from 1.0e4 to 1.2e4 in 5 s': 'step' (to K_e_final at t_switch) or 'ramp' "
+        "(linear from K_e at t_switch to K_e_final at t_switch + stiffness_change_duration)",
+        ("step", "ramp"), "step")
+    stiffness_change_duration: float = _p(
+        "s", "duration of the stiffness ramp (read only when stiffness_change = 'ramp')",
+        1e-3, 600.0, default=5.0)
+
+
+READING_SECTION = "reading"
+"""The section of :class:`Reading` in a parameter file and in ``Params.replace`` keys."""
+
 SECTIONS: dict[str, type] = {
     "plant": Plant,
     "controller": Controller,
@@ -223,6 +258,10 @@ SECTIONS: dict[str, type] = {
     "reference": Reference,
     "run": Run,
 }
+"""The physical sections: those of :meth:`Params.as_dict` and the report's parameter table."""
+
+ALL_SECTIONS: dict[str, type] = {**SECTIONS, READING_SECTION: Reading}
+"""Every section a file, an override or :meth:`Params.replace` may name."""
 
 
 @dataclass(frozen=True)
@@ -241,9 +280,13 @@ class Params:
     disturbance: Disturbance
     reference: Reference
     run: Run
+    reading: Reading = Reading()
     entries: tuple[Entry, ...] = field(default=(), compare=False, repr=False)
     source_path: str = field(default="", compare=False, repr=False)
     source_sha256: str = field(default="", compare=False, repr=False)
+    reading_entries: tuple[Entry, ...] = field(default=(), compare=False, repr=False)
+    envelopes: tuple = field(default=(), compare=False, repr=False)
+    envelope_problems: tuple[str, ...] = field(default=(), compare=False, repr=False)
 
     def replace(self, section: str | None = None, /, **changes: Any) -> Params:
         """Return a copy with some values changed, run through the checks of a file.
@@ -279,29 +322,53 @@ class Params:
         20000.0
         """
         path = "<replace>"
-        if section is not None and section not in SECTIONS:
+        if section is not None and section not in ALL_SECTIONS:
             raise ParameterError(f"{path}: unknown section {section!r}"
-                                 f"{suggest(str(section), SECTIONS)}")
-        new: dict[str, dict[str, float]] = {}
+                                 f"{suggest(str(section), ALL_SECTIONS)}")
+        new: dict[str, dict[str, Any]] = {}
         for key, raw in changes.items():
             sec, _, name = key.rpartition(".") if section is None else (section, ".", key)
-            if sec not in SECTIONS:
+            if sec not in ALL_SECTIONS:
                 raise ParameterError(f"{path}: {key!r} must be written section.key, e.g. "
                                      "'plant.K_s', or pass the section first")
-            known = {f.name: f for f in fields(SECTIONS[sec])}
+            known = {f.name: f for f in fields(ALL_SECTIONS[sec])}
             if name not in known:
                 raise ParameterError(f"{path}: unknown key '{sec}.{name}'{suggest(name, known)}")
-            where = f"{sec}.{name}"
-            value = to_si(raw, known[name].metadata["unit"], f"{path}: {where}")
-            new.setdefault(sec, {})[name] = check_field(value, known[name], where, path)
+            new.setdefault(sec, {})[name] = read_value(raw, known[name], f"{sec}.{name}", path)
         secs = {s: dataclasses.replace(getattr(self, s), **kv) for s, kv in new.items()}
-        entries = tuple(
-            dataclasses.replace(e, value=new[e.section][e.name], source=None, assumed=None,
-                                origin="replace", set_by=Origin.REPLACE)
-            if e.name in new.get(e.section, ()) else e for e in self.entries)
-        out = dataclasses.replace(self, entries=entries, **secs)
+
+        def updated(rows: tuple[Entry, ...]) -> tuple[Entry, ...]:
+            return tuple(
+                dataclasses.replace(e, value=new[e.section][e.name], source=None, assumed=None,
+                                    origin="replace", set_by=Origin.REPLACE)
+                if e.name in new.get(e.section, ()) else e for e in rows)
+
+        out = dataclasses.replace(self, entries=updated(self.entries),
+                                  reading_entries=updated(self.reading_entries), **secs)
         check_params(out, path)
         return out
+
+    def assumptions(self) -> tuple:
+        """Every declared assumption envelope of the loaded file (and its bases).
+
+        Returns
+        -------
+        tuple of :class:`~hsea_analysis.params.envelope.Assumption`
+            In file order.  They describe the file as loaded: :meth:`replace` changes
+            values, not the declarations (an evaluator sweeps ``replace`` over
+            :func:`~hsea_analysis.params.envelope.envelope_points`).  A key that a file or an
+            override sets again loses the envelope its base declared.
+
+        Raises
+        ------
+        ParameterError
+            When an envelope inherited from a base has an end that is infeasible for this
+            file (e.g. the paper's F_max range beyond a shorter stroke), naming the file,
+            the key and the base; the file itself loads, its envelopes cannot be evaluated.
+        """
+        if self.envelope_problems:
+            raise ParameterError("; ".join(self.envelope_problems))
+        return self.envelopes
 
     def as_dict(self) -> dict[str, dict[str, float]]:
         """Resolved SI values by section and name (JSON-ready)."""
@@ -325,6 +392,23 @@ def _range_text(md: dict) -> str:
     unit = f" {md['unit']}" if md["unit"] else ""
     why = f"; {md['why']}" if md.get("why") else ""
     return f"plausible range [{md['lo']:g}, {md['hi']:g}]{unit}{why}"
+
+
+def read_value(raw: Any, f: dataclasses.Field, where: str, path: str) -> Any:
+    """One raw value (number, unit string, or a choice) converted and checked for field ``f``.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``path`` and ``where``, what was expected and what was found.
+    """
+    md = f.metadata
+    if md.get("kind") == "choice":
+        if not isinstance(raw, str) or raw not in md["choices"]:
+            raise ParameterError(f"{path}: {where} must be one of "
+                                 f"{', '.join(repr(c) for c in md['choices'])}; got {raw!r}")
+        return raw
+    return check_field(to_si(raw, md["unit"], f"{path}: {where}"), f, where, path)
 
 
 def check_field(value: float, f: dataclasses.Field, where: str, path: str) -> float:
