@@ -10,14 +10,21 @@ keys it changes.  Every value is converted to SI and checked against the dimensi
 :class:`ParameterError`, whose message names the file, the key, what was expected
 and what was found.
 
+An ``assumed`` entry may declare its defensible ``range`` (or ``readings``) with a
+``range_reason``; :meth:`Params.assumptions` lists them and :func:`envelope_points` gives
+the points to evaluate.  ``[reading]`` holds readings of the text that are not physical
+parameters (``force_error``, ``stiffness_change``), outside :meth:`Params.as_dict`.
+
 Modules: :mod:`.model` (sections, fields, checks), :mod:`.quantity` (the unit
-parser), :mod:`.files` (files, ``base``, overrides).
+parser), :mod:`.files` (files, ``base``, overrides), :mod:`.envelope` (assumption
+envelopes).
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
 
+from .envelope import STROKE_FRACTION, Assumption, envelope_points, stroke_force_bound
 from .files import (
     MAX_BASE_DEPTH,
     PAPER_BASE,
@@ -28,7 +35,9 @@ from .files import (
     parse_set,
 )
 from .model import (
+    ALL_SECTIONS,
     MAX_PLANT_STEPS,
+    READING_SECTION,
     SECTIONS,
     Adaptation,
     Controller,
@@ -42,6 +51,7 @@ from .model import (
     Params,
     Plant,
     PositionPID,
+    Reading,
     Reference,
     Run,
     check_field,
@@ -50,12 +60,16 @@ from .model import (
 from .quantity import ParameterError, angle_registry, describe_unit, parse_unit, to_si
 
 __all__ = [
+    "ALL_SECTIONS",
     "MAX_BASE_DEPTH",
     "MAX_PLANT_STEPS",
     "PAPER_BASE",
     "PAPER_PARAMS_PATH",
+    "READING_SECTION",
     "SECTIONS",
+    "STROKE_FRACTION",
     "Adaptation",
+    "Assumption",
     "Controller",
     "DRCGains",
     "Disturbance",
@@ -68,17 +82,20 @@ __all__ = [
     "Params",
     "Plant",
     "PositionPID",
+    "Reading",
     "Reference",
     "Run",
     "angle_registry",
     "check_field",
     "check_params",
     "describe_unit",
+    "envelope_points",
     "load_params",
     "paper_params",
     "parse_params",
     "parse_set",
     "parse_unit",
+    "stroke_force_bound",
     "to_si",
 ]
 
