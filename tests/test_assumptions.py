@@ -19,7 +19,6 @@ from hsea_analysis.params import (
     envelope_points,
     load_params,
     paper_params,
-    parse_params,
     stroke_force_bound,
 )
 
@@ -107,7 +106,7 @@ def test_F_max_range_is_under_the_stroke_bound():
     # by hand: K_es = 1e4*1e4/2e4 = 5e3 N/m; 0.9 * 0.05 m * 5e3 N/m = 225 N
     assert stroke_force_bound(p) == pytest.approx(225.0, rel=1e-12)
     lo, hi = next(a for a in p.assumptions() if a.key == "reference.F_max").range
-    assert hi <= 225.0
+    assert (lo, hi) == (10.0, 200.0) and hi <= 225.0
 
 
 def test_readings_section_does_not_change_the_analyses_inputs():
@@ -188,15 +187,15 @@ MALFORMED = [
      r"reading\.force_error\.readings\[1\] must be one of 'F_s', 'F_e'; got 'F_r'"),
     ("infeasible-F_max", PAPER_TOML.replace('range = ["10 N", "200 N"]',
                                             'range = ["10 N", "300 N"]', 1),
-     r"'reference\.F_max' range end 300\.0 N is infeasible for this file: reference\.F_max = "
-     r"300 N exceeds the stroke bound 225 N"),
+     (r"'reference\.F_max' range end 300\.0 N is infeasible for this file: reference\.F_max = "
+     r"300 N exceeds the stroke bound 225 N")),
     ("infeasible-x_lim1", PAPER_TOML.replace('range = ["25 mm", "80.95 mm"]',
                                              'range = ["25 mm", "90 mm"]', 1),
      r"'plant\.x_lim1' range end 0\.09 m is infeasible for this file: chamber volume V1"),
     ("group-mismatch", PAPER_TOML.replace('"0.015151515151515152 s/m^2"], group',
                                           '"0.015151515151515152 s/m^2", "1 s/m^2"], group', 1),
-     r"group 'gamma': 'adaptation\.gain_B\.readings' has 3 values, "
-     r"'adaptation\.gain_K\.readings' 2"),
+     (r"group 'gamma': 'adaptation\.gain_B\.readings' has 3 values, "
+     r"'adaptation\.gain_K\.readings' 2")),
 ]
 
 

@@ -6,6 +6,7 @@ import math
 import re
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -196,6 +197,20 @@ def test_readme_lists_every_assumed_value():
     for e in paper_params().entries:
         if e.assumed:
             assert f"`{e.section}.{e.name}`" in readme, f"README does not list {e.section}.{e.name}"
+    # and its table shows each declared envelope as paper.toml writes it
+    raw = tomllib.loads(PAPER_TOML)
+    rows = {line.split("|")[1].strip(): line for line in readme.splitlines()
+            if line.startswith("| `")}
+    declared = paper_params().assumptions()
+    assert len(declared) >= 20
+    for a in declared:
+        section, name = a.key.split(".")
+        e = raw[section][name]
+        want = (f"[{e['range'][0]}, {e['range'][1]}] ({a.scale})" if "range" in e
+                else "{" + ", ".join(str(v) for v in e["readings"]) + "}")
+        row = rows.get(f"`{a.key}`")
+        assert row is not None, f"README's table has no row for {a.key}"
+        assert row.split("|")[3].strip() == want, f"README's range for {a.key}: want {want}"
 
 
 # ------------------------------------------------------------------ replace runs the file's checks
