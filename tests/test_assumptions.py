@@ -253,6 +253,9 @@ def test_envelope_points_on_a_log_range_closed_form():
     assert envelope_points(a, 3) == pytest.approx((lo, 2e-6 / rev, hi), rel=1e-12)
     b = Assumption("x.y", 5.0, "", (1.0, 9.0), None, "linear", "", "")
     assert envelope_points(b, 5) == pytest.approx((1.0, 11 / 3, 5.0, 19 / 3, 9.0))
+    # K_e_rigid: 1e5 * 1e3**(1/3) rounds to 999999.99...: that interior point is the chosen 1e6
+    r = next(a for a in paper_params().assumptions() if a.key == "environment.K_e_rigid")
+    assert envelope_points(r, 5) == pytest.approx((1e5, 1e6, 1e7, 1e8), rel=1e-12)
     k = next(a for a in paper_params().assumptions() if a.key == "plant.K_s")
     assert envelope_points(k, 7) == k.readings
     with pytest.raises(ValueError, match="n >= 3"):

@@ -14,6 +14,7 @@ declaration (see :func:`envelope_points`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -293,8 +294,9 @@ def envelope_points(assumption: Assumption, n: int = 5) -> tuple:
 
     For a range: ``lo``, ``hi``, the chosen value and ``n - 3`` interior points equally
     spaced on the declared scale (``lo * (hi/lo)**(k/(n-2))`` for log,
-    ``lo + (hi-lo) k/(n-2)``, k = 1 .. n-3), sorted, a point equal to another kept once
-    (so at most ``n`` points).  For readings: the readings in their declared order (``n``
+    ``lo + (hi-lo) k/(n-2)``, k = 1 .. n-3), sorted, a point equal to another kept once and
+    an interior point within 1e-9 of the span of the chosen value dropped (so ``n - 1`` or
+    ``n`` points).  For readings: the readings in their declared order (``n``
     is not used).
 
     The ``[uncertainty]`` section of issue 15 reuses the same declaration: its default
@@ -330,5 +332,14 @@ def envelope_points(assumption: Assumption, n: int = 5) -> tuple:
         inner = [lo * (hi / lo) ** (k / m) for k in range(1, m)]
     else:
         inner = [lo + (hi - lo) * k / m for k in range(1, m)]
-    inner = [min(max(x, lo), hi) for x in inner]
-    return tuple(sorted({lo, hi, assumption.value, *inner}))
+    v = assumption.value
+    # an interior point within rounding (1e-9 of the span, on the scale) of the chosen value
+    # is the chosen value
+    if assumption.scale == "log":
+        def near(x: float) -> bool:
+            return abs(math.log(x / v)) <= 1e-9 * math.log(hi / lo)
+    else:
+        def near(x: float) -> bool:
+            return abs(x - v) <= 1e-9 * (hi - lo)
+    inner = [min(max(x, lo), hi) for x in inner if not near(x)]
+    return tuple(sorted({lo, hi, v, *inner}))
