@@ -1,4 +1,4 @@
-"""The ``hsea-report`` command line: report (default), ``check`` and ``params``."""
+"""The ``hsea-report`` command line: report (default), ``check``, ``params`` and ``compare``."""
 
 from __future__ import annotations
 
@@ -42,7 +42,8 @@ def _parser_report() -> argparse.ArgumentParser:
         prog="hsea-report",
         description="Build the full analysis (HTML, PDF and summary.json) of the HSEA controller. "
                     "Subcommands: 'hsea-report check' runs the derivation checks, "
-                    "'hsea-report params' prints the parameter table.",
+                    "'hsea-report params' prints the parameter table, "
+                    "'hsea-report compare A.toml B.toml --out DIR' compares two parameter sets.",
     )
     _params_arg(p)
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
@@ -74,6 +75,23 @@ def _parser_params() -> argparse.ArgumentParser:
         prog="hsea-report params",
         description="Print the resolved parameter table: name, SI value, unit, source or assumption.")
     _params_arg(p)
+    return p
+
+
+def _parser_compare() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="hsea-report compare",
+        description="Build the reports of two parameter sets (into DIR/A and DIR/B) and write "
+                    "DIR/compare.html, compare.pdf and compare.json: the claims whose verdict "
+                    "differs, the parameters that cause it, the numbers that moved.")
+    p.add_argument("a", metavar="A.toml", help="first parameter file ('paper' for the paper's set)")
+    p.add_argument("b", metavar="B.toml", help="second parameter file")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--no-cache", action="store_true", help="recompute every stage")
+    p.add_argument("--cache-dir", metavar="DIR", default=None, help="cache folder")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="processes for the uncached analyses (default: number of CPUs)")
     return p
 
 
@@ -148,6 +166,46 @@ def _cmd_report(argv: list[str]) -> int:
     return 0
 
 
+def _cmd_compare(argv: list[str]) -> int:
+    import json
+
+    args = _parser_compare().parse_args(argv)
+    if args.jobs is not None and args.jobs < 1:
+        raise UserError(f"--jobs must be a whole number >= 1; got {args.jobs}")
+    # both files are checked before anything is built: a mistake in B costs no time
+    sets = [load_params(None if f == "paper" and not Path(f).exists() else f)
+            for f in (args.a, args.b)]
+    from .report import OutputError, ReportError, build_report
+    from .report.compare import compare_summaries
+    from .report.compare_render import write_compare
+
+    out = Path(args.out)
+    extra = {"cache_dir": Path(args.cache_dir)} if args.cache_dir else {}
+    summaries = []
+    try:
+        for name, params in zip("AB", sets):
+            build_report(params, out / name, quiet=args.quiet, use_cache=not args.no_cache,
+                         jobs=args.jobs, **extra)
+            summaries.append(json.loads((out / name / "summary.json").read_text("utf-8")))
+        cmp = compare_summaries(*summaries, label_a=f"{args.a} ({sets[0].title})",
+                                label_b=f"{args.b} ({sets[1].title})")
+        write_compare(cmp, out)
+    except OutputError as exc:
+        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        return 2
+    except ReportError as exc:
+        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        return 1
+    n = len(cmp.claims)
+    print(f"wrote {out}/compare.html, compare.pdf, compare.json (reports in {out}/A, {out}/B)\n"
+          f"{n} of {cmp.n_claims} claims change verdict"
+          + (": " + ", ".join(f"{c.id} ({c.verdict_a} -> {c.verdict_b})" for c in cmp.claims)
+             if n else "")
+          + f"; {len(cmp.parameters)} parameters differ"
+          + (": " + ", ".join(p.key for p in cmp.parameters) if cmp.parameters else ""))
+    return 0
+
+
 def _size(n: int) -> str:
     for unit in ("B", "kB", "MB", "GB"):
         if n < 1000 or unit == "GB":
@@ -183,7 +241,7 @@ def finished_message(out: Path) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hsea-report``; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    commands = {"check": _cmd_check, "params": _cmd_params}
+    commands = {"check": _cmd_check, "params": _cmd_params, "compare": _cmd_compare}
     try:
         if argv and argv[0] in commands:
             return commands[argv[0]](argv[1:])

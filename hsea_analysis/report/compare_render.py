@@ -8,7 +8,6 @@ parameters that cause it and the deciding checks' numbers in A and B.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import shutil
 import tempfile
@@ -211,9 +210,9 @@ def write_compare(cmp: Comparison, out_dir, *, title: str = "", cache=None) -> s
     (each rename is atomic); the three carry one id (the sha256 of compare.json's content),
     so a set mixed by a crash between the renames shows.
     """
+    from .html import render_html
     from .jsonout import dumps_summary
     from .typst import compile_pdf, render_typst
-    from .html import render_html
 
     out = Path(out_dir)
     data = cmp.to_json()
