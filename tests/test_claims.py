@@ -126,8 +126,8 @@ def test_the_reports_counts_are_the_claims_by_verdict(report, summary):
     lead = _text(re.search(r'<p class="lead">(.*?)</p>', sect).group(1))
     n_nre = counts["erratum"] + counts["gap"] + counts["not-reproduced"]
     assert lead.startswith(f"Of {len(summary['claims'])} claims of the paper: "
-                           f"{counts['confirmed']} replicated [Re], {counts['conditional']} "
-                           f"conditional, {n_nre} not replicated"), lead
+                           f"{counts['confirmed']} confirmed [Re], {counts['conditional']} "
+                           f"conditional, {n_nre} not confirmed"), lead
     tested = len(summary["claims"]) - counts["untestable"]
     assert f"Coverage: {len(summary['claims'])} claims, of which {tested} tested." in _text(sect)
     # one mark per claim row, plus the legend rows of the counts table (1 [Re], 3 [¬Re])

@@ -307,7 +307,7 @@ def _check_ess(a) -> Check:
               "x_r = x_e + F_r/K_es (28) and the true K_es (29), has no static error "
               "(the printed (34) is checked by the ledger's eq34-ess).",
         verdict="confirmed" if ok else "not-reproduced",
-        derived=r"rac{E}{F_r}(0) = rac{Z_t(0)\,(K_{es}K_s + K_e(K_{es} - K_s))}"
+        derived=r"\frac{E}{F_r}(0) = \frac{Z_t(0)\,(K_{es}K_s + K_e(K_{es} - K_s))}"
                 r"{K_{es}\,\chi(0)} = 0",
         evidence=(f"max |E/F_r(0)| of the derived transfer function over {n} points (x_e = 0) = "
                   f"{float(e0.max()):.3g}; static equations of the derived loop solved with "

@@ -26,10 +26,31 @@ def _mark_failure(ax, run, y):
 
 
 def _mode_text(result, mode):
-    dp = result.D_p_alt if mode.endswith("Dp_alt") else result.params.plant.D_p
+    """How a figure's runs were computed; says which values differ from the parameter file
+    and why."""
+    p = result.params
+    file_dp = p.plant.D_p
+    dp = result.D_p_alt if mode.endswith("Dp_alt") else file_dp
+    rate = f"{1 / p.run.dt:.0f} Hz"
     how = "continuous control" if mode.startswith("continuous") else (
-        f"sampled at {1 / result.params.run.dt:.0f} Hz (ZOH)")
-    return f"{how}, D_p = {dp:.3g} m^3/rad"
+        f"sampled at {rate} (ZOH)")
+    text = f"{how}, D_p = {dp:.3g} m³/rad"
+    differs = []
+    failed = [c for c in ("C1", "C2", "C3", "C4")
+              if (r := result.runs.get(("sampled", "rigid", c))) is not None and r.failed]
+    fails = (f" (with the file's values {', '.join(failed)} fail in the rigid run)"
+             if failed else "")
+    if dp != file_dp:
+        differs.append(f"D_p = {dp:.3g} m³/rad instead of the parameter file's {file_dp:.3g} "
+                       "m³/rad: the displacement of the D_p sweep at which most PID runs "
+                       "(C2–C4) work")
+    if mode.startswith("continuous"):
+        differs.append(f"continuous control instead of the file's sampling at {rate}")
+    if differs:
+        text += (". Not the parameter file's values: " + "; ".join(differs) + fails +
+                 ". The runs with the file's values are in the figure 'Force tracking, rigid "
+                 "environment, the paper's gains and the assumed D_p'")
+    return text
 
 
 def _fig_reference(result):

@@ -10,15 +10,15 @@ from .document import Cell, Heading, Para, Table
 __all__ = ["CLAIM_MARKS", "claim_counts", "claims_blocks"]
 
 CLAIM_MARKS = {
-    "confirmed": ("[Re]", "re", "replicated: the claim holds on the model it is judged on"),
+    "confirmed": ("[Re]", "re", "confirmed: the claim holds on the model it is judged on"),
     "conditional": ("[Re|c]", "unknown",
                     "holds only under a stated condition on an assumption the paper leaves open"),
     "erratum": ("[¬Re]", "nre",
-                "not replicated as printed: the printed form is wrong; the fix is given"),
+                "not confirmed as printed: the printed form is wrong; the fix is given"),
     "gap": ("[¬Re]", "nre",
-            "not replicated: the printed argument does not establish the conclusion"),
+            "not confirmed: the printed argument does not establish the conclusion"),
     "not-reproduced": ("[¬Re]", "nre",
-                       "not replicated: the toolkit's results do not support the claim"),
+                       "not confirmed: the toolkit's results do not support the claim"),
     "untestable": ("[?]", "unknown",
                    "not tested: no way from the paper (reason given), or no check yet"),
 }
@@ -64,8 +64,8 @@ def claims_blocks(verdicts: list[ClaimVerdict], tools: list[ToolkitResult],
     covered = covered_claims(ledger_checks)
     partial = sum(bool(c["not_run"]) for c in covered)
     blocks: list = [
-        Para(f"Of {n} claims of the paper: {counts['confirmed']} replicated [Re], "
-             f"{counts['conditional']} conditional, {n_nre} not replicated [¬Re] "
+        Para(f"Of {n} claims of the paper: {counts['confirmed']} confirmed [Re], "
+             f"{counts['conditional']} conditional, {n_nre} not confirmed [¬Re] "
              f"({counts['erratum']} errata, {counts['gap']} gaps in the argument, "
              f"{counts['not-reproduced']} not reproduced), {counts['untestable']} untestable.",
              style="lead"),
@@ -93,7 +93,7 @@ def claims_blocks(verdicts: list[ClaimVerdict], tools: list[ToolkitResult],
         mark, style = CLAIM_MARKS[v.verdict][:2]
         deciding = Cell(v.reason if v.verdict == "untestable" else "",
                         links=_links(v.decided_by, by_id))
-        rows.append((Cell(v.claim.id, style="mono", anchor=f"claim-{v.claim.id}"),
+        rows.append((Cell(style="mono", links=((v.claim.id, f"claim-{v.claim.id}"),)),
                      Cell(v.claim.where), Cell(v.claim.kind), Cell(mark, style=style),
                      Cell(v.verdict), deciding,
                      Cell(links=_links([k for k in v.claim.checks if k not in v.decided_by],

@@ -14,6 +14,7 @@ __all__ = [
     "Cell",
     "CheckBlock",
     "Figure",
+    "Findings",
     "Heading",
     "Math",
     "Notice",
@@ -28,7 +29,7 @@ __all__ = [
 class Cell:
     """One table cell: plain ``text``, or LaTeX ``latex`` (typeset), with an optional style.
 
-    ``style`` is one of ``""``, ``"re"`` (replicated), ``"nre"`` (not replicated),
+    ``style`` is one of ``""``, ``"re"`` (confirmed), ``"nre"`` (not confirmed),
     ``"unknown"``, ``"assumed"``, ``"mono"``.  ``anchor`` makes the cell a link target;
     ``links`` (``(text, target)`` pairs, shown comma-separated after ``text``) link to other
     targets: a check block's is ``check-<id>``.  A target absent from the document is shown
@@ -48,6 +49,7 @@ class Heading:
 
     text: str
     level: int = 2
+    anchor: str = ""   # a link target (e.g. ``claim-<id>``)
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,14 @@ class Para:
 
     text: str
     style: str = ""
+
+
+@dataclass(frozen=True)
+class Findings:
+    """A numbered list of findings: ``items`` are ``(text, targets)``, each target a link
+    (e.g. ``claim-<id>``) shown after the text."""
+
+    items: tuple[tuple[str, tuple[str, ...]], ...]
 
 
 @dataclass(frozen=True)
@@ -109,7 +119,7 @@ class CheckBlock:
     error: str = ""
 
 
-Block = Heading | Para | Notice | Math | Table | Figure | CheckBlock
+Block = Heading | Para | Notice | Math | Table | Figure | CheckBlock | Findings
 
 
 @dataclass(frozen=True)
@@ -119,7 +129,8 @@ class Section:
     ``status`` is ``"available"`` or ``"not-available"`` (its analysis module is not part
     of this version).  ``json_key`` / ``json_value`` give its part of ``summary.json``
     (``json_key`` empty: the section adds nothing there); ``json_more`` holds further
-    ``(key, value)`` pairs it adds.
+    ``(key, value)`` pairs it adds.  ``appendix``: the section is data behind the body (HTML:
+    collapsed; PDF: after the body, under "Appendix").
     """
 
     id: str
@@ -130,6 +141,7 @@ class Section:
     json_value: object = None
     checks: tuple = field(default=(), repr=False)
     json_more: tuple = field(default=(), repr=False)
+    appendix: bool = False
 
 
 def anchors(sections) -> set[str]:
@@ -140,7 +152,7 @@ def anchors(sections) -> set[str]:
         for b in s.blocks:
             names = [f"check-{b.id}"] if isinstance(b, CheckBlock) else \
                 [c.anchor for row in b.rows for c in row if c.anchor] if isinstance(b, Table) \
-                else []
+                else [b.anchor] if isinstance(b, Heading) and b.anchor else []
             for n in names:
                 seen[n] = seen.get(n, 0) + 1
     return {n for n, k in seen.items() if k == 1}

@@ -12,9 +12,10 @@ import hashlib
 import html as _html
 import re
 
-from .document import (Cell, CheckBlock, Figure, Heading, Math, Notice, Para, Section, Table,
-                       anchors)
+from .document import (Cell, CheckBlock, Figure, Findings, Heading, Math, Notice, Para, Section,
+                       Table, anchors)
 from .figures import prefix_svg_ids, strip_svg_prolog
+from .texmath import prose
 
 __all__ = ["render_html", "latex_to_mathml"]
 
@@ -24,7 +25,8 @@ body{font-family:Georgia,'Times New Roman',serif;max-width:64rem;margin:2rem aut
 h1{font-size:1.7rem;margin-bottom:.2rem}h2{border-bottom:1px solid #999;margin-top:2.2rem}
 h3{margin-top:1.4rem}h4{margin:1rem 0 .3rem}
 table{border-collapse:collapse;margin:.6rem 0;font-size:.86rem;width:100%}
-th,td{border:1px solid #bbb;padding:.2rem .4rem;vertical-align:top;text-align:left}
+th,td{border:1px solid #bbb;padding:.2rem .4rem;vertical-align:top;text-align:left;
+ overflow-wrap:anywhere}caption{overflow-wrap:anywhere}p,li,h3,h4,h5{overflow-wrap:anywhere}
 th{background:#eee}tr.assumed td{background:#fff3c4}
 .re{color:#0a6b1f;font-weight:bold}.nre{color:#a1120f;font-weight:bold}
 .unknown{color:#6b5a00;font-weight:bold}.mono{font-family:'DejaVu Sans Mono',monospace;
@@ -35,14 +37,21 @@ th{background:#eee}tr.assumed td{background:#fff3c4}
 figure{margin:1rem 0}figure svg{max-width:100%;height:auto}
 figcaption{font-size:.9rem;color:#333}
 .check{border:1px solid #ccc;border-radius:4px;padding:.4rem .8rem;margin:.8rem 0}
-.check h4{margin:.2rem 0}.check .pd{display:grid;grid-template-columns:1fr 1fr;gap:.6rem}
-.check .pd div{overflow-x:auto}.small{font-size:.85rem;color:#444}
+.check h4{margin:.2rem 0}.check .pd{display:grid;
+ grid-template-columns:repeat(auto-fit,minmax(22rem,1fr));gap:.6rem}
+.check .pd div{min-width:0}.mathsvg svg{max-width:100%;height:auto}
+math{max-width:100%}.small{font-size:.85rem;color:#444}
+details{margin:.6rem 0}summary{cursor:pointer;font-weight:bold}
+ol.findings li{margin:.4rem 0}
 code.latex{font-size:.8rem}.lead{font-size:1.1rem;font-weight:bold}nav ol{columns:2}footer{margin-top:3rem;font-size:.85rem;color:#444}
 """
 
 
 def _e(text: str) -> str:
     return _html.escape(str(text), quote=True)
+
+
+_LONG = 70  # characters of LaTeX beyond which a displayed formula is broken into lines
 
 
 def latex_to_mathml(latex: str, display: str = "block") -> str:
@@ -55,10 +64,14 @@ def latex_to_mathml(latex: str, display: str = "block") -> str:
     from latex2mathml.converter import convert
 
     from .figures import latex_to_svg
-    from .texmath import latex_to_typst
+    from .texmath import latex_to_typst, split_latex
 
     if not latex.strip():
         return '<span class="small">—</span>'
+    if display == "block" and len(latex) > _LONG:
+        pieces = split_latex(latex, _LONG)
+        if len(pieces) > 1:
+            return "".join(latex_to_mathml(x, display) for x in pieces)
     try:
         latex_to_typst(latex)
         return convert(latex, display=display)
@@ -109,27 +122,39 @@ def _check(c: CheckBlock) -> str:
     parts = [f'<div class="check" id="check-{_e(c.id)}">',
              f'<h4><span class="{style}">{_e(c.mark)}</span> <span class="mono">{_e(c.id)}'
              f"</span>{' — eqs. ' + _e(eqs) if eqs else ''} — {_e(c.verdict)}</h4>",
-             f"<p><b>Claim.</b> {_e(c.claim)}</p>"]
+             f"<p><b>Claim.</b> {_e(prose(c.claim))}</p>"]
     if c.printed or c.derived:
         parts.append('<div class="pd"><div><b>Printed</b>' + latex_to_mathml(c.printed) +
                      '</div><div><b>Derived</b>' + latex_to_mathml(c.derived) + "</div></div>")
     if c.evidence:
-        parts.append(f"<p><b>Evidence.</b> {_e(c.evidence)}</p>")
+        parts.append(f"<p><b>Evidence.</b> {_e(prose(c.evidence))}</p>")
     if c.consequence:
-        parts.append(f"<p><b>Consequence.</b> {_e(c.consequence)}</p>")
+        parts.append(f"<p><b>Consequence.</b> {_e(prose(c.consequence))}</p>")
     if c.error:
-        parts.append(f'<p class="nre"><b>Could not be computed:</b> {_e(c.error)}</p>')
+        parts.append(f'<p class="nre"><b>Could not be computed:</b> {_e(prose(c.error))}</p>')
     parts.append("</div>")
     return "\n".join(parts)
+
+
+def _findings(f: Findings, known: frozenset) -> str:
+    items = []
+    for text, targets in f.items:
+        links = ", ".join(f'<a href="#{_e(t)}">{_e(t.removeprefix("claim-"))}</a>'
+                          if t in known else _e(t.removeprefix("claim-")) for t in targets)
+        items.append(f"<li>{_e(prose(text))} [{links}]</li>")
+    return '<ol class="findings">' + "".join(items) + "</ol>"
 
 
 def _block(b, counter: list[int], known: frozenset = frozenset()) -> str:
     if isinstance(b, Heading):
         lvl = min(max(b.level + 1, 3), 5)
-        return f"<h{lvl}>{_e(b.text)}</h{lvl}>"
+        ident = f' id="{_e(b.anchor)}"' if b.anchor else ""
+        return f"<h{lvl}{ident}>{_e(b.text)}</h{lvl}>"
+    if isinstance(b, Findings):
+        return _findings(b, known)
     if isinstance(b, Para):
         cls = f' class="{_e(b.style)}"' if b.style else ""
-        return f"<p{cls}>{_e(b.text)}</p>"
+        return f"<p{cls}>{_e(prose(b.text))}</p>"
     if isinstance(b, Notice):
         return f'<div class="notice {_e(b.kind)}">{_e(b.text)}</div>'
     if isinstance(b, Math):
@@ -163,8 +188,14 @@ def render_html(title: str, subtitle: str, sections: list[Section], footer: str)
     for i, s in enumerate(sections, 1):
         nav.append(f'<li><a href="#{_e(s.id)}">{_e(s.title)}</a>'
                    f"{' (not yet available)' if s.status != 'available' else ''}</li>")
+        if s.appendix and not any(x.appendix for x in sections[:i - 1]):
+            body.append('<h2 class="appendix">Appendix: the data behind the claims</h2>')
         body.append(f'<section id="{_e(s.id)}">\n<h2>{i}. {_e(s.title)}</h2>')
-        body.extend(_block(b, counter, known) for b in s.blocks)
+        inner = [_block(b, counter, known) for b in s.blocks]
+        if s.appendix:
+            inner = [f"<details><summary>Show {_e(s.title.lower())}</summary>", *inner,
+                     "</details>"]
+        body.extend(inner)
         body.append("</section>")
     css = re.sub(r"\s*\n\s*", "", _CSS)
     return "\n".join([

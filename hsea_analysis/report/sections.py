@@ -22,6 +22,7 @@ from ..ledger.verdicts import judge
 from ..params import Origin
 from .claims import claims_blocks
 from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, Table
+from .findings import claim_body_blocks, findings_blocks
 from .figures import figure_to_svg, reference_figure
 from .stages import Context
 
@@ -39,12 +40,12 @@ DEPENDENCIES = ("numpy", "scipy", "sympy", "control", "cvxpy", "clarabel", "scs"
                 "pint", "rich", "typst", "latex2mathml", "numba", "jsonschema", "pypdf")
 
 _MARKS = {
-    "confirmed": ("[Re]", "re", "replicated: the printed statement is what the model gives"),
-    "erratum": ("[¬Re]", "nre", "not replicated as printed: the printed form is wrong; "
+    "confirmed": ("[Re]", "re", "confirmed: the printed statement is what the model gives"),
+    "erratum": ("[¬Re]", "nre", "not confirmed as printed: the printed form is wrong; "
                                 "the corrected form is given"),
-    "gap": ("[¬Re]", "nre", "not replicated: the conclusion may hold but the printed "
+    "gap": ("[¬Re]", "nre", "not confirmed: the conclusion may hold but the printed "
                             "argument does not establish it"),
-    "not-reproduced": ("[¬Re]", "nre", "not replicated: the toolkit's results do not "
+    "not-reproduced": ("[¬Re]", "nre", "not confirmed: the toolkit's results do not "
                                        "support the claim"),
     "untestable": ("[?]", "unknown", "cannot be tested from what the paper gives"),
 }
@@ -247,15 +248,49 @@ def _route(area: str, slug: str) -> str:
 
 
 def _figs_for(ctx: Context, area: str, section: str) -> list:
+    """Figures of ``area`` routed to ``section``, less those shown with a claim."""
     o = ctx.analysis(area)
-    return [f for f in o.figures if _route(area, f[0]) == section] if o.available else []
+    used = _claim_body(ctx)[2]
+    return [f for f in o.figures if _route(area, f[0]) == section and f[0] not in used] \
+        if o.available else []
 
 
 def _section_checks(ctx: Context, area: str, heading: str = "Verdicts of this analysis"):
+    """The check blocks of ``area`` not already shown with their claim in the body."""
     checks = ctx.checks_of(area)
-    if not checks:
-        return [], ()
-    return [Heading(heading, level=2)] + [_check_block(c) for c in checks], tuple(checks)
+    shown = _claim_body(ctx)[1]
+    rest = [c for c in checks if c.id not in shown]
+    if not rest:
+        return [], tuple(checks)
+    return [Heading(heading + " (not shown with a claim)", level=2)] + \
+        [_check_block(c) for c in rest], tuple(checks)
+
+
+_FIG_NO = re.compile(r"figs?\. (\d+)(?:, (\d+))?", re.I)
+
+
+def _claim_body(ctx: Context):
+    """The body's claim blocks and the checks and figures they show (computed once)."""
+    if getattr(ctx, "_claim_body_cache", None) is None:
+        checks = ctx.all_checks()
+        verdicts, _ = judge(checks)
+        sim = ctx.analysis("simulation")
+        figs = {f[0]: f for f in sim.figures} if sim.available else {}
+        used: set[str] = set()
+
+        def figures_for(v):
+            out = []
+            for m in _FIG_NO.finditer(v.claim.where):
+                for n in filter(None, m.groups()):
+                    for slug, f in figs.items():
+                        if f"-fig{n}-" in slug and slug not in used and n != "3":
+                            used.add(slug)
+                            out.append(Figure(*f))
+            return out
+
+        blocks, shown = claim_body_blocks(verdicts, _check_block, checks, figures_for)
+        ctx._claim_body_cache = (blocks, shown, used)
+    return ctx._claim_body_cache
 
 
 # ----------------------------------------------------------------------------- sections
@@ -266,10 +301,11 @@ def section_summary(ctx: Context) -> Section:
     of ReScience; every check of the report goes to summary.json ``checks``."""
     checks = ctx.all_checks()
     verdicts, tools = judge(checks)
+    head = findings_blocks(verdicts, checks, ctx.params)
     blocks: list = claims_blocks(verdicts, tools, checks, ctx.checks_of("ledger"))
     blocks.insert(4, Para(
-        "Each claim of the paper gets one verdict from its checks. [Re]: replicated. [¬Re]: "
-        "not replicated (erratum: the printed form is wrong and the corrected form is given; "
+        "Each claim of the paper gets one verdict from its checks. [Re]: confirmed. [¬Re]: "
+        "not confirmed (erratum: the printed form is wrong and the corrected form is given; "
         "gap: the printed argument does not establish the conclusion; not-reproduced: the "
         "toolkit's results do not support it). [?]: untestable from what the paper gives, or "
         "not yet checked. A check that could not be computed is marked [error] in its own "
@@ -283,6 +319,7 @@ def section_summary(ctx: Context) -> Section:
             ", ".join(f"'{n}'" for n, _ in missing) +
             " are not yet available in this version (their modules are absent); the claims "
             "they decide are untestable here.", kind="unavailable"))
+    blocks = blocks[:1] + head + blocks[1:]
     return Section("summary", "Summary", tuple(blocks), json_key="checks",
                    json_value=[c.to_json() for c in checks], checks=tuple(checks),
                    json_more=(("claims", [v.to_json() for v in verdicts]),
@@ -323,19 +360,33 @@ def section_parameters(ctx: Context) -> Section:
                    json_key="parameters", json_value=p.as_dict())
 
 
+def section_claims(ctx: Context) -> Section:
+    """The body: one block per claim of the paper, in the paper's order, with its checks
+    (printed and derived forms side by side, evidence) and its figure."""
+    blocks = [Para("Each claim: the paper's words, the verdict with the model it is judged "
+                   "on, then each check that bears on it (printed and derived formula side "
+                   "by side, evidence, consequence) and its figure. Sweep tables and the "
+                   "remaining data are in the appendix.")] + list(_claim_body(ctx)[0])
+    return Section("claims", "Claims of the paper, in the paper's order", tuple(blocks))
+
+
 def section_ledger(ctx: Context) -> Section:
     """The verification ledger: printed against derived, typeset, with the verdict."""
     o = ctx.analysis("ledger")
     if not o.available:
         return Section("ledger", "Verification ledger",
                        (_unavailable("the symbolic verification ledger", o.reason),),
-                       status="not-available")
+                       status="not-available", appendix=True)
     checks = ctx.checks_of("ledger")
     blocks: list = [Para(
         "For each claim: what the paper prints and what the toolkit derives from the model, "
         "side by side, with the residual or failing dimension that decided the verdict.")]
-    blocks += [_check_block(c) for c in checks]
-    return Section("ledger", "Verification ledger", tuple(blocks), checks=tuple(checks))
+    shown = _claim_body(ctx)[1]
+    blocks[0] = Para("The symbolic and unit checks not shown with a claim in the body: what "
+                     "the paper prints and what the toolkit derives from the model, side by "
+                     "side, with the residual or failing dimension that decided the verdict.")
+    blocks += [_check_block(c) for c in checks if c.id not in shown]
+    return Section("ledger", "Verification ledger", tuple(blocks), checks=tuple(checks), appendix=True)
 
 
 def section_frequency(ctx: Context) -> Section:
@@ -346,7 +397,7 @@ def section_frequency(ctx: Context) -> Section:
         return Section("frequency", title,
                        (_unavailable("the frequency analysis (Bode plots across K_e, margins "
                                      "against K_e, pole map, passivity)", o.reason),),
-                       status="not-available")
+                       status="not-available", appendix=True)
     summary = ctx.summary_of("frequency")
     blocks: list = []
     figs = _figs_for(ctx, "frequency", "frequency")
@@ -358,7 +409,7 @@ def section_frequency(ctx: Context) -> Section:
     cb, checks = _section_checks(ctx, "frequency")
     blocks += cb
     return Section("frequency", title, tuple(blocks), json_key="frequency",
-                   json_value=summary, checks=checks)
+                   json_value=summary, checks=checks, appendix=True)
 
 
 def section_lmi(ctx: Context) -> Section:
@@ -370,7 +421,7 @@ def section_lmi(ctx: Context) -> Section:
                        (_unavailable("the Lyapunov certificates (decay rate of the backstepping "
                                      "loop, robust stability over K_e, excitation of the "
                                      "adaptation)", o.reason),),
-                       status="not-available")
+                       status="not-available", appendix=True)
     summary = ctx.summary_of("lmi")
     blocks: list = []
     if o.figures_note:
@@ -380,7 +431,7 @@ def section_lmi(ctx: Context) -> Section:
     cb, checks = _section_checks(ctx, "lmi")
     blocks += cb
     return Section("lmi", title, tuple(blocks), json_key="lmi", json_value=summary,
-                   checks=checks)
+                   checks=checks, appendix=True)
 
 
 def _reference_block(ctx: Context) -> Figure:
@@ -420,7 +471,7 @@ def section_simulation(ctx: Context) -> Section:
         blocks.append(_unavailable("the nonlinear closed-loop simulations of Figs. 4–10 "
                                    "(controllers C1–C4, rigid, adaptive and variable "
                                    "environment)", o.reason))
-        return Section("simulation", title, tuple(blocks), status="not-available")
+        return Section("simulation", title, tuple(blocks), status="not-available", appendix=True)
     summary = ctx.summary_of("simulation")
     if o.figures_note:
         blocks.append(Notice(o.figures_note, kind="warning"))
@@ -430,7 +481,7 @@ def section_simulation(ctx: Context) -> Section:
     cb, checks = _section_checks(ctx, "simulation")
     blocks += cb
     return Section("simulation", title, tuple(blocks), json_key="simulation",
-                   json_value=summary, checks=checks)
+                   json_value=summary, checks=checks, appendix=True)
 
 
 def section_validation(ctx: Context) -> Section:
@@ -450,7 +501,7 @@ def section_validation(ctx: Context) -> Section:
                                    "analysis (steady-state error over K_e, small-signal steps, "
                                    "empirical frequency response)", o.reason))
         blocks += _figure_blocks(sim_figs)
-        return Section("validation", title, tuple(blocks), status="not-available")
+        return Section("validation", title, tuple(blocks), status="not-available", appendix=True)
     summary = ctx.summary_of("validation")
     if o.figures_note:
         blocks.append(Notice(o.figures_note, kind="warning"))
@@ -460,7 +511,7 @@ def section_validation(ctx: Context) -> Section:
     cb, checks = _section_checks(ctx, "validation")
     blocks += cb
     return Section("validation", title, tuple(blocks), json_key="validation",
-                   json_value=summary, checks=checks)
+                   json_value=summary, checks=checks, appendix=True)
 
 
 def section_robustness(ctx: Context) -> Section:
@@ -489,7 +540,7 @@ def section_robustness(ctx: Context) -> Section:
         if summary.get(field) is not None:
             blocks += json_blocks(summary[field], level=3)
     return Section("robustness", title, tuple(blocks),
-                   status="available" if parts else "not-available")
+                   status="available" if parts else "not-available", appendix=True)
 
 
 def _git_info() -> dict:
@@ -567,12 +618,13 @@ def section_reproducibility(ctx: Context) -> Section:
     table = Table(("item", "value"), tuple((Cell(a), Cell(b, style="mono")) for a, b in rows),
                   widths=(1.5, 4))
     return Section("reproducibility", "Reproducibility", (table,),
-                   json_key="reproducibility", json_value=info)
+                   json_key="reproducibility", json_value=info, appendix=True)
 
 
 SECTION_ORDER = (
     ("summary", section_summary),
     ("parameters", section_parameters),
+    ("claims", section_claims),
     ("ledger", section_ledger),
     ("frequency", section_frequency),
     ("lmi", section_lmi),

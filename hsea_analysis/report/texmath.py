@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["UnsupportedLatex", "latex_to_typst"]
+__all__ = ["UnsupportedLatex", "latex_to_typst", "prose", "split_latex"]
 
 
 class UnsupportedLatex(ValueError):
@@ -289,3 +289,65 @@ def latex_to_typst(latex: str) -> str:
     if p.peek() is not None:
         raise UnsupportedLatex(f"unexpected {p.peek()!r}")
     return out
+
+
+_SUP = str.maketrans("0123456789-+()n", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻⁺⁽⁾ⁿ")
+_POWER = re.compile(r"\*\*\(?(-?[0-9n]+)\)?")
+
+
+def prose(text: str) -> str:
+    """Plain text with Python's operators written as a reader expects: ``A_1**2*V_2`` ->
+    ``A_1²·V_2``, ``x**(a+b)`` -> ``x^(a+b)``, ``N*s/m`` -> ``N·s/m``.
+
+    Examples
+    --------
+    >>> prose("A_1**2*V_2 and m**3/rad, x**(a+b), 2 * 3")
+    'A_1²·V_2 and m³/rad, x^(a+b), 2 · 3'
+    """
+    text = _POWER.sub(lambda m: m.group(1).translate(_SUP), str(text))
+    return text.replace("**", "^").replace("*", "·")
+
+
+def _prev(toks: list[str], i: int) -> str:
+    while i > 0:
+        i -= 1
+        if toks[i].strip():
+            return toks[i]
+    return ""
+
+
+def split_latex(latex: str, width: int) -> list[str]:
+    """``latex`` cut into pieces of about ``width`` characters at top-level relations
+    (``=``, ``<``, ``\\leq``...) and, failing those, at top-level ``+`` and ``-``; each piece
+    is a formula on its own (braces and ``\\left``/``\\right`` pairs are never split).
+
+    A formula with an environment (``\\begin``) or without such break points is returned
+    whole.
+    """
+    if "\\begin" in latex:
+        return [latex]
+    toks = _TOKEN.findall(latex)
+    cuts: list[tuple[int, int]] = []  # (token index, priority: 0 relation, 1 + or -)
+    depth = 0
+    for i, t in enumerate(toks):
+        if t == "{" or t == "\\left":
+            depth += 1
+        elif t == "}" or t == "\\right":
+            depth -= 1
+        elif depth == 0 and i > 0:
+            if t in ("=", "<", ">") or t in ("\\leq", "\\geq", "\\approx", "\\neq"):
+                cuts.append((i, 0))
+            elif t in ("+", "-") and _prev(toks, i) not in ("", "=", "(", "^", "_", "{"):
+                cuts.append((i, 1))
+    if depth != 0 or not cuts:
+        return [latex]
+    pieces, start = [], 0
+    pos = [0]
+    for t in toks:
+        pos.append(pos[-1] + len(t))
+    for i, _ in cuts:
+        if pos[i] - pos[start] >= width:
+            pieces.append("".join(toks[start:i]))
+            start = i
+    pieces.append("".join(toks[start:]))
+    return [p for p in (x.strip() for x in pieces) if p]

@@ -14,9 +14,10 @@ import hashlib
 import re
 from pathlib import Path
 
-from .document import (Cell, CheckBlock, Figure, Heading, Math, Notice, Para, Section, Table,
-                       anchors)
+from .document import (Cell, CheckBlock, Figure, Findings, Heading, Math, Notice, Para, Section,
+                       Table, anchors)
 from .figures import latex_to_svg
+from .texmath import prose
 
 __all__ = ["typst_string", "render_typst", "compile_pdf", "MathImages"]
 
@@ -32,9 +33,21 @@ def typst_string(text: str) -> str:
     return f'"{s}"'
 
 
+_BREAK = re.compile(r"(?<=[_.])(?=[^\s_.])")
+
+
 def _breakable(text: str) -> str:
-    """Allow line breaks after ``_`` and ``.`` in identifiers (zero-width space)."""
-    return str(text).replace("_", "_\u200b").replace(".", ".\u200b")
+    """Markup of ``text`` in which identifiers may break after ``_`` and ``.``: each such
+    word is a row of boxes (a line may break between boxes), so the PDF's text holds no
+    invisible characters."""
+    out: list[str] = []
+    for tok in re.split(r"(\s+)", str(text)):
+        parts = _BREAK.split(tok) if tok and not tok.isspace() else [tok]
+        if len(parts) > 1:
+            out.append("".join(f"#box({typst_string(x)})" for x in parts))
+        elif tok:
+            out.append(f"#{typst_string(tok)}")
+    return "".join(out) or '#""'
 
 
 def _t(text: str) -> str:
@@ -132,11 +145,10 @@ def _cell_body(c: Cell, images: MathImages, width_pt: float) -> str:
     if c.latex:
         return f"[{_math(c.latex, images, width_pt, display=False)}]"
     if c.style == "mono":
-        return (f"[#text(font: \"DejaVu Sans Mono\", size: 6.5pt, "
-                f"{typst_string(_breakable(c.text))})]")
+        return f"[#text(font: \"DejaVu Sans Mono\", size: 6.5pt)[{_breakable(c.text)}]]"
     if c.style in _STYLE_TEXT:
         return f"[#text(fill: {_STYLE_TEXT[c.style]}, weight: \"bold\", {typst_string(c.text)})]"
-    return _t(c.text.replace("_", "_\u200b"))  # long identifiers may break after "_"
+    return f"[{_breakable(prose(c.text))}]"  # long identifiers may break after "_" and "."
 
 
 def _table(t: Table, images: MathImages, known: frozenset = frozenset()) -> str:
@@ -146,7 +158,7 @@ def _table(t: Table, images: MathImages, known: frozenset = frozenset()) -> str:
     cols = "(" + ", ".join(f"{w / total * 100:.2f}%" for w in widths) + ",)"
     parts = [f"#block(width: 100%, breakable: true)[#text(size: 7.5pt)[#table(columns: {cols}, "
              "inset: 3pt, stroke: 0.4pt + luma(170), "
-             "table.header(" + ", ".join(f"[*#{typst_string(_breakable(h))}*]"
+             "table.header(" + ", ".join(f"[*{_breakable(h)}*]"
                                          for h in t.header) + "),"]
     for i, row in enumerate(t.rows):
         style = t.row_styles[i] if i < len(t.row_styles) else ""
@@ -170,31 +182,44 @@ def _check(c: CheckBlock, images: MathImages, known: frozenset = frozenset()) ->
            f"breakable: true)[",
            f"#text(fill: {color}, weight: \"bold\", {typst_string(c.mark)}) "
            f"#text(weight: \"bold\", {typst_string(head)})\\",
-           f"#text(size: 9pt)[*Claim.* #{typst_string(c.claim)}]"]
+           f"#text(size: 9pt)[*Claim.* {_breakable(prose(c.claim))}]"]
     if c.printed or c.derived:
         out.append("#grid(columns: (1fr, 1fr), gutter: 8pt, "
                    f"[#text(size: 8pt)[*Printed*] \\ {_math(c.printed, images, 220)}], "
                    f"[#text(size: 8pt)[*Derived*] \\ {_math(c.derived, images, 220)}])")
     if c.evidence:
-        out.append(f"#text(size: 8.5pt)[*Evidence.* #{typst_string(c.evidence)}]")
+        out.append(f"#text(size: 8.5pt)[*Evidence.* {_breakable(prose(c.evidence))}]")
     if c.consequence:
-        out.append(f"#text(size: 8.5pt)[*Consequence.* #{typst_string(c.consequence)}]")
+        out.append(f"#text(size: 8.5pt)[*Consequence.* {_breakable(prose(c.consequence))}]")
     if c.error:
         out.append(f"#text(size: 8.5pt, fill: {_STYLE_TEXT['nre']})[*Could not be computed:* "
-                   f"#{typst_string(c.error)}]")
+                   f"{_breakable(prose(c.error))}]")
     out.append(f"] <check-{c.id}>" if f"check-{c.id}" in known else "]")
     return "\n\n".join(out[:2]) + "\n\n" + "\n\n".join(out[2:-1]) + "\n" + out[-1]
+
+
+def _findings(f: Findings, known: frozenset) -> str:
+    items = []
+    for text, targets in f.items:
+        links = ", ".join(f"#link(<{t}>)[#{typst_string(t.removeprefix('claim-'))}]"
+                          if t in known else f"#{typst_string(t.removeprefix('claim-'))}"
+                          for t in targets)
+        items.append(f"[{_breakable(prose(text))} \\[{links}\\]]")
+    return "#enum(" + ", ".join(items) + ")"
 
 
 def _block(b, images: MathImages, figdir: Path, counter: list[int],
            known: frozenset = frozenset()) -> str:
     if isinstance(b, Heading):
-        return f"#heading(level: {min(max(b.level, 2), 4)}, {_t(b.text)})"
+        label = f" <{b.anchor}>" if b.anchor and b.anchor in known else ""
+        return f"#heading(level: {min(max(b.level, 2), 4)}, [{_breakable(b.text)}]){label}"
+    if isinstance(b, Findings):
+        return _findings(b, known)
     if isinstance(b, Para):
+        text = _breakable(prose(b.text))
         if b.style == "lead":
-            return f"#text(weight: \"bold\", size: 11pt, {typst_string(b.text)})"
-        size = ", size: 8.5pt" if b.style == "small" else ""
-        return f"#text({typst_string(b.text)}{size})" if size else f"#{typst_string(b.text)}"
+            return f"#text(weight: \"bold\", size: 11pt)[{text}]"
+        return f"#text(size: 8.5pt)[{text}]" if b.style == "small" else f"#[{text}]"
     if isinstance(b, Notice):
         fill = {"unavailable": 'rgb("#fdf6e3")', "warning": 'rgb("#fbeaea")'}.get(
             b.kind, "luma(243)")
@@ -239,7 +264,15 @@ def render_typst(title: str, subtitle: str, sections: list[Section], root: Path,
         f"#align(center)[#text(size: 9pt, {typst_string(subtitle)})]",
         "#outline(depth: 1)",
     ]
+    appendix = False
     for s in sections:
+        if s.appendix and not appendix:
+            appendix = True
+            out.append("#pagebreak()")
+            out.append('#heading(level: 1, numbering: none, outlined: true)[Appendix: the data '
+                       'behind the claims]')
+            out.append('#set heading(numbering: "A.1")')
+            out.append("#counter(heading).update(0)")
         out.append(f"#heading(level: 1, {_t(s.title)}) <{s.id}>")
         out.extend(_block(b, images, root, counter, known) for b in s.blocks)
     return "\n\n".join(out) + "\n"

@@ -1,0 +1,183 @@
+"""Findings first, then one block per claim in the paper's order: both generated from the claims.
+
+The findings are chosen by :data:`FINDINGS_RULE` from the computed claim verdicts and their
+deciding checks; nothing here is typed in, so a changed verdict changes the findings.
+"""
+
+from __future__ import annotations
+
+import re
+
+from ..checks import Check
+from ..ledger.verdicts import ClaimVerdict
+from .document import Findings, Heading, Math, Para
+
+__all__ = ["FINDINGS_RULE", "MAX_FINDINGS", "PARTS", "claim_part", "findings", "findings_blocks",
+           "claim_body_blocks"]
+
+_KIND_RANK = ("stability", "performance", "comparison")
+_VERDICT_RANK = ("not-reproduced", "gap", "erratum", "conditional", "confirmed")
+MAX_FINDINGS = 8
+
+FINDINGS_RULE = (
+    "Findings are generated from the claims: every claim of kind stability, performance or "
+    "comparison that is not confirmed (and not untestable), ranked by kind (stability, "
+    "performance, comparison), then by verdict (not-reproduced, gap, erratum, conditional); "
+    "claims decided by the same checks form one finding; then the confirmed claims of those "
+    "kinds; at most 7 such findings; last, one finding on the printed derivations (errata). "
+    "Each sentence gives the claim's words, its verdict and condition, and the first sentence "
+    "of the deciding check's evidence.")
+"""How :func:`findings` chooses and words the findings, as the report prints it."""
+
+
+def _first_sentence(text: str) -> str:
+    m = re.search(r"(?<=[a-z0-9)\]%])\.\s+(?=[A-Z(])", text)
+    return (text[:m.start() + 1] if m else text).strip()
+
+
+def _condition(v: ClaimVerdict) -> str:
+    if v.condition:
+        return v.condition
+    judged = v.claim.judged_on.split(";")[0].strip()
+    return f"judged on the {judged}" if not judged.startswith(("the ", "symbolic")) \
+        else f"judged on {judged}"
+
+
+def findings(verdicts: list[ClaimVerdict], checks: list[Check]) -> list[tuple[str, tuple]]:
+    """The main findings: ``[(sentence, (claim ids, ...))]`` by :data:`FINDINGS_RULE`."""
+    by_id: dict[str, Check] = {}
+    for c in checks:
+        by_id.setdefault(c.id, c)
+    pool = [v for v in verdicts if v.claim.kind in _KIND_RANK and v.verdict != "untestable"]
+    pool.sort(key=lambda v: (v.verdict == "confirmed", _KIND_RANK.index(v.claim.kind),
+                             _VERDICT_RANK.index(v.verdict)))
+    groups: dict[tuple, list[ClaimVerdict]] = {}
+    for v in pool:
+        groups.setdefault((v.verdict, v.decided_by or (v.claim.id,)), []).append(v)
+    out: list[tuple[str, tuple]] = []
+    for (verdict, deciding), vs in list(groups.items())[:MAX_FINDINGS - 1]:
+        lead = vs[0]
+        others = f" (and {len(vs) - 1} claim{'s' if len(vs) > 2 else ''} decided by the same " \
+                 "check)" if len(vs) > 1 else ""
+        ev = " ".join(_first_sentence(by_id[k].evidence) for k in deciding
+                      if k in by_id and by_id[k].evidence)
+        text = (f"{lead.claim.where}: \u201c{lead.claim.quote}\u201d{others} is {verdict}, "
+                f"{_condition(lead)}. Decided by {', '.join(deciding)}: {ev}")
+        out.append((text.strip(), tuple(v.claim.id for v in vs)))
+    errata = [v for v in verdicts if v.claim.kind == "derivation" and v.verdict == "erratum"]
+    if errata:
+        n_der = sum(v.claim.kind == "derivation" for v in verdicts)
+        out.append((f"{len(errata)} of {len(verdicts) if not n_der else n_der} printed "
+                    "derivations are errata (the printed form differs from the one derived "
+                    "from the model; each block gives the corrected form): "
+                    + ", ".join(v.claim.where for v in errata) + ".",
+                    tuple(v.claim.id for v in errata)))
+    return out
+
+
+def findings_blocks(verdicts: list[ClaimVerdict], checks: list[Check], params) -> list:
+    """The first screen: parameter set, the findings, and how they were chosen."""
+    items = findings(verdicts, checks)
+    return [Para(f"Parameter set: {params.title or '(untitled)'} (file {params.source_path})."),
+            Heading("Main findings", level=2),
+            Findings(tuple((text, tuple(f"claim-{i}" for i in ids)) for text, ids in items)),
+            Para(FINDINGS_RULE, style="small")]
+
+
+# ----------------------------------------------------------------------------- the body
+
+PARTS = (
+    ("intro", "Introduction and conclusions (sections 1 and 5)"),
+    ("model", "Model of the HSEA (Figs. 1, 2, eqs. (1)\u2013(8))"),
+    ("drc", "Force control by backstepping, DRC (eqs. (9)\u2013(17), Proposition 1, "
+            "Remarks 1, 2)"),
+    ("adaptation", "Adaptation of the environment estimates (eqs. (18)\u2013(24), "
+                   "Proposition 2)"),
+    ("impedance", "Impedance loop (eqs. (25)\u2013(34), Theorem 1, Remark 3)"),
+    ("simulation", "Simulations (section 4, eqs. (35)\u2013(39), Figs. 3\u201310)"),
+)
+"""The parts of the body, in the paper's order."""
+
+
+def claim_part(where: str) -> str:
+    """The part of :data:`PARTS` a claim belongs to, from its ``where``."""
+    w = where.lower()
+    if w.startswith("section 4"):
+        return "simulation"
+    if w.startswith(("section 1", "section 5")):
+        return "intro"
+    m = re.search(r"eqs?\. \((\d+)\)", w)
+    if m:
+        n = int(m.group(1))
+        return "model" if n <= 8 else "drc" if n <= 17 else "adaptation" if n <= 24 else \
+            "impedance" if n <= 34 else "simulation"
+    m = re.search(r"figs?\. (\d+)", w)
+    if m:
+        return "model" if int(m.group(1)) <= 2 else "simulation"
+    if "proposition 1" in w or "remark 1" in w or "remark 2" in w:
+        return "drc"
+    if "proposition 2" in w:
+        return "adaptation"
+    return "impedance"
+
+
+def _is_latex(quote: str) -> bool:
+    return "\\" in quote or "_{" in quote or "^{" in quote
+
+
+def claim_body_blocks(verdicts: list[ClaimVerdict], check_block, checks: list[Check],
+                      figures_for) -> tuple[list, set[str]]:
+    """One block per claim, grouped by :data:`PARTS`; each check is shown once, in full,
+    at the first claim that lists it, and linked from the others.
+
+    Parameters
+    ----------
+    check_block : callable
+        Check -> CheckBlock.
+    figures_for : callable
+        ClaimVerdict -> list of Figure blocks shown with it (each figure once).
+
+    Returns
+    -------
+    blocks, shown : the body's blocks and the ids of the checks shown in full.
+    """
+    from .claims import CLAIM_MARKS
+
+    by_id: dict[str, list[Check]] = {}
+    for c in checks:
+        by_id.setdefault(c.id, []).append(c)
+    shown: set[str] = set()
+    blocks: list = []
+    for part, title in PARTS:
+        vs = [v for v in verdicts if claim_part(v.claim.where) == part]
+        if not vs:
+            continue
+        blocks.append(Heading(title, level=2))
+        for v in vs:
+            c = v.claim
+            mark = CLAIM_MARKS[v.verdict][0]
+            blocks.append(Heading(f"{mark} {c.id} \u2014 {c.where} \u2014 {v.verdict}",
+                                  level=3, anchor=f"claim-{c.id}"))
+            if _is_latex(c.quote):
+                blocks.append(Para("The paper prints:"))
+                blocks.append(Math(c.quote))
+            else:
+                blocks.append(Para(f"The paper: \u201c{c.quote}\u201d"))
+            cond = v.condition or c.judged_on
+            blocks.append(Para(f"Verdict: {v.verdict} ({CLAIM_MARKS[v.verdict][2]}). "
+                               f"Judged on: {cond}. {v.reason}", style="small"))
+            order = list(v.decided_by) + [k for k in c.checks if k not in v.decided_by] + \
+                list(c.supporting)
+            elsewhere = []
+            for k in order:
+                if k in shown or k not in by_id:
+                    elsewhere.append(k)
+                    continue
+                shown.add(k)
+                blocks.extend(check_block(x) for x in by_id[k])
+            if elsewhere:
+                blocks.append(Para("Also bearing on it (shown with an earlier claim or not "
+                                   "run): " + ", ".join(elsewhere) + ".", style="small"))
+            blocks.extend(figures_for(v))
+    return blocks, shown
+

@@ -1,0 +1,86 @@
+"""The findings of the first page are generated from the claims: a changed verdict changes them."""
+
+from __future__ import annotations
+
+import html as _html
+import json
+import re
+from dataclasses import replace
+
+import pytest
+
+from hsea_analysis.checks import Check
+from hsea_analysis.ledger.verdicts import judge
+from hsea_analysis.report.findings import MAX_FINDINGS, claim_part, findings
+
+
+@pytest.fixture(scope="module")
+def summary(report) -> dict:
+    return json.loads((report / "summary.json").read_text(encoding="utf-8"))
+
+
+def _checks(summary) -> list[Check]:
+    return [Check(**{**c, "equations": tuple(c["equations"])}) for c in summary["checks"]]
+
+
+def test_findings_follow_the_rule(summary):
+    checks = _checks(summary)
+    verdicts, _ = judge(checks)
+    items = findings(verdicts, checks)
+    assert 5 <= len(items) <= MAX_FINDINGS + 1
+    by_id = {v.claim.id: v for v in verdicts}
+    for text, ids in items[:-1]:
+        lead = by_id[ids[0]]
+        assert lead.claim.kind in ("stability", "performance", "comparison")
+        assert lead.verdict != "untestable" and f"is {lead.verdict}," in text
+        assert lead.claim.quote in text
+        # the deciding check's evidence (its numbers) is in the sentence
+        for k in lead.decided_by:
+            ev = next(c.evidence for c in checks if c.id == k)
+            assert ev[:40] in text, (k, text)
+    n_err = sum(v.claim.kind == "derivation" and v.verdict == "erratum" for v in verdicts)
+    assert items[-1][0].startswith(f"{n_err} of ")
+
+
+def test_a_changed_verdict_changes_the_findings(summary):
+    checks = _checks(summary)
+    verdicts, _ = judge(checks)
+    before = findings(verdicts, checks)
+    text, ids = before[0]
+    lead = next(v for v in verdicts if v.claim.id == ids[0])
+    assert lead.verdict != "confirmed" and lead.decided_by
+    # the deciding checks now confirm: the claim becomes confirmed and its finding moves
+    flipped = [replace(c, verdict="confirmed") if c.id in lead.decided_by else c
+               for c in checks]
+    v2, _ = judge(flipped)
+    after = findings(v2, flipped)
+    assert after != before
+    assert (text, ids) not in after
+    new = [t for t, i in after if ids[0] in i]
+    assert all("is confirmed," in t for t in new), new
+
+
+def test_first_screen_shows_the_findings(report, summary):
+    html = (report / "report.html").read_text(encoding="utf-8")
+    sect = html[html.index('<section id="summary">'):html.index('<section id="parameters">')]
+    ol = re.search(r'<ol class="findings">(.*?)</ol>', sect, re.S)
+    assert ol, "no findings in the summary"
+    checks = _checks(summary)
+    verdicts, _ = judge(checks)
+    items = findings(verdicts, checks)
+    lis = re.findall(r"<li>(.*?)</li>", ol.group(1), re.S)
+    assert len(lis) == len(items)
+    for li, (_, ids) in zip(lis, items):
+        assert re.findall(r'href="#claim-([^"]+)"', li) == list(ids)
+    first = _html.unescape(re.sub(r"<[^>]+>", "", sect[:sect.index('<ol class="findings">')]))
+    assert "Parameter set:" in first
+
+
+@pytest.mark.parametrize("where, part", [
+    ("eq. (5)", "model"), ("Fig. 2", "model"), ("eq. (14)", "drc"), ("Proposition 1", "drc"),
+    ("Remark 2", "drc"), ("eqs. (19), (20), (21)", "adaptation"), ("Proposition 2", "adaptation"),
+    ("eq. (33)", "impedance"), ("Theorem 1", "impedance"), ("Remark 3", "impedance"),
+    ("eq. (37)", "simulation"), ("Fig. 9", "simulation"), ("section 4.3, eq. (22)", "simulation"),
+    ("section 1", "intro"), ("section 5", "intro")])
+def test_claim_parts_follow_the_paper(where, part):
+    assert claim_part(where) == part
