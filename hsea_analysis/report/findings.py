@@ -127,8 +127,9 @@ def _is_latex(quote: str) -> bool:
 
 def claim_body_blocks(verdicts: list[ClaimVerdict], check_block, checks: list[Check],
                       figures_for) -> tuple[list, set[str]]:
-    """One block per claim, grouped by :data:`PARTS`; each check is shown once, in full,
-    at the first claim that lists it, and linked from the others.
+    """One block per claim, grouped by :data:`PARTS`; each deciding check is shown once, in
+    full, at the first claim it decides; the other evidence is named (its blocks stay in
+    the appendix).
 
     Parameters
     ----------
@@ -158,7 +159,10 @@ def claim_body_blocks(verdicts: list[ClaimVerdict], check_block, checks: list[Ch
             mark = CLAIM_MARKS[v.verdict][0]
             blocks.append(Heading(f"{mark} {c.id} \u2014 {c.where} \u2014 {v.verdict}",
                                   level=3, anchor=f"claim-{c.id}"))
-            if _is_latex(c.quote):
+            printed = any(x.printed for k in v.decided_by for x in by_id.get(k, []))
+            if _is_latex(c.quote) and printed:
+                pass  # compact: the deciding check's block shows the printed form
+            elif _is_latex(c.quote):
                 blocks.append(Para("The paper prints:"))
                 blocks.append(Math(c.quote))
             else:
@@ -166,18 +170,15 @@ def claim_body_blocks(verdicts: list[ClaimVerdict], check_block, checks: list[Ch
             cond = v.condition or c.judged_on
             blocks.append(Para(f"Verdict: {v.verdict} ({CLAIM_MARKS[v.verdict][2]}). "
                                f"Judged on: {cond}. {v.reason}", style="small"))
-            order = list(v.decided_by) + [k for k in c.checks if k not in v.decided_by] + \
-                list(c.supporting)
-            elsewhere = []
-            for k in order:
-                if k in shown or k not in by_id:
-                    elsewhere.append(k)
-                    continue
-                shown.add(k)
-                blocks.extend(check_block(x) for x in by_id[k])
-            if elsewhere:
-                blocks.append(Para("Also bearing on it (shown with an earlier claim or not "
-                                   "run): " + ", ".join(elsewhere) + ".", style="small"))
+            for k in v.decided_by:  # the deciding checks in full, each once
+                if k in by_id and k not in shown:
+                    shown.add(k)
+                    blocks.extend(check_block(x) for x in by_id[k])
+            others = [k for k in (*c.checks, *c.supporting) if k not in v.decided_by]
+            if others:
+                blocks.append(Para("Other evidence (each check's block is in the appendix or "
+                                   "with an earlier claim): " + ", ".join(others) + ".",
+                                   style="small"))
             blocks.extend(figures_for(v))
     return blocks, shown
 

@@ -38,7 +38,7 @@ figure{margin:1rem 0}figure svg{max-width:100%;height:auto}
 figcaption{font-size:.9rem;color:#333}
 .check{border:1px solid #ccc;border-radius:4px;padding:.4rem .8rem;margin:.8rem 0}
 .check h4{margin:.2rem 0}.check .pd{display:grid;
- grid-template-columns:repeat(auto-fit,minmax(22rem,1fr));gap:.6rem}
+ grid-template-columns:1fr;gap:.3rem}
 .check .pd div{min-width:0}.mathsvg svg{max-width:100%;height:auto}
 math{max-width:100%}.small{font-size:.85rem;color:#444}
 details{margin:.6rem 0}summary{cursor:pointer;font-weight:bold}
@@ -51,7 +51,7 @@ def _e(text: str) -> str:
     return _html.escape(str(text), quote=True)
 
 
-_LONG = 70  # characters of LaTeX beyond which a displayed formula is broken into lines
+_LONG = 48  # characters of LaTeX beyond which a displayed formula is broken into lines
 
 
 def latex_to_mathml(latex: str, display: str = "block") -> str:

@@ -357,7 +357,7 @@ def section_parameters(ctx: Context) -> Section:
                                              f"{len(rows) - n_own} inherited from a base file.",
                         row_styles=tuple(styles), widths=(1.5, 0.9, 0.9, 1.6, 3.4, 1.2)))
     return Section("parameters", "Parameters and assumptions", tuple(blocks),
-                   json_key="parameters", json_value=p.as_dict())
+                   json_key="parameters", json_value=p.as_dict(), appendix=True)
 
 
 def section_claims(ctx: Context) -> Section:
@@ -623,8 +623,8 @@ def section_reproducibility(ctx: Context) -> Section:
 
 SECTION_ORDER = (
     ("summary", section_summary),
-    ("parameters", section_parameters),
     ("claims", section_claims),
+    ("parameters", section_parameters),
     ("ledger", section_ledger),
     ("frequency", section_frequency),
     ("lmi", section_lmi),
