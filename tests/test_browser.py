@@ -79,7 +79,7 @@ def probe(browser: str, html_path: Path, tmp: Path) -> dict:
     page.write_text(raw.replace("</body>", _PROBE + "</body>"), encoding="utf-8")
     res = _run(browser, tmp, f"--window-size={WIDTH},900", "--virtual-time-budget=10000",
                "--dump-dom", page.as_uri())
-    m = re.search(r'<pre id="hsea-probe">(.*?)</pre>', res.stdout, re.S)
+    m = re.search(r'<pre id="hsea-probe">(.*?)</pre>', res.stdout, re.DOTALL)
     assert m, f"no probe result from chromium: {res.stderr[-2000:]}"
     return json.loads(_html.unescape(m.group(1)))
 

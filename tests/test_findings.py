@@ -63,12 +63,12 @@ def test_a_changed_verdict_changes_the_findings(summary):
 def test_first_screen_shows_the_findings(report, summary):
     html = (report / "report.html").read_text(encoding="utf-8")
     sect = html[html.index('<section id="summary">'):html.index('<section id="parameters">')]
-    ol = re.search(r'<ol class="findings">(.*?)</ol>', sect, re.S)
+    ol = re.search(r'<ol class="findings">(.*?)</ol>', sect, re.DOTALL)
     assert ol, "no findings in the summary"
     checks = _checks(summary)
     verdicts, _ = judge(checks)
     items = findings(verdicts, checks)
-    lis = re.findall(r"<li>(.*?)</li>", ol.group(1), re.S)
+    lis = re.findall(r"<li>(.*?)</li>", ol.group(1), re.DOTALL)
     assert len(lis) == len(items)
     for li, (_, ids) in zip(lis, items):
         assert re.findall(r'href="#claim-([^"]+)"', li) == list(ids)

@@ -12,8 +12,15 @@ from ..checks import Check
 from ..ledger.verdicts import ClaimVerdict
 from .document import Findings, Heading, Math, Para
 
-__all__ = ["FINDINGS_RULE", "MAX_FINDINGS", "PARTS", "claim_part", "findings", "findings_blocks",
-           "claim_body_blocks"]
+__all__ = [
+    "FINDINGS_RULE",
+    "MAX_FINDINGS",
+    "PARTS",
+    "claim_body_blocks",
+    "claim_part",
+    "findings",
+    "findings_blocks",
+]
 
 _KIND_RANK = ("stability", "performance", "comparison")
 _VERDICT_RANK = ("not-reproduced", "gap", "erratum", "conditional", "confirmed")
