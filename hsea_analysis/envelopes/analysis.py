@@ -1,0 +1,153 @@
+"""Evaluation of each envelope criterion across the declared assumptions it reads."""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass
+
+from ..params import ParameterError, Params, envelope_points
+from .bisect import bisect_batched, sig3
+from .criteria import CRITERIA, Criterion, Point
+
+__all__ = ["EnvelopeAnalysis", "analyse", "assumption_point", "evaluate_criterion"]
+
+#: points of a range (ends, the chosen value and interior points; envelope_points)
+N_POINTS = 5
+
+
+def assumption_point(params: Params, a, value, group: tuple = ()) -> Point:
+    """``params`` with assumption ``a`` at ``value`` (its group's members at the same reading).
+
+    ``drc.k3s2`` readings are read literally (``robust = "printed"``, see :class:`Point`).
+    """
+    changes = {a.key: value}
+    if a.readings is not None and a.group:
+        k = a.readings.index(value)
+        for b in group:
+            if b.group == a.group:
+                changes[b.key] = b.readings[k]
+    robust = "printed" if a.key == "drc.k3s2" else "corrected"
+    return Point(params.replace(**changes), robust)
+
+
+def _intervals(pts, bounds, lo, hi):
+    """``holds_for`` intervals of a range from sorted ``(value, holds)`` and the boundaries
+    between neighbours that differ (``bounds[i]`` between ``pts[i]`` and ``pts[i + 1]``)."""
+    out, start = [], (lo if pts[0][1] else None)
+    for i in range(len(pts) - 1):
+        if pts[i][1] != pts[i + 1][1]:
+            b = bounds[i]
+            if pts[i][1]:
+                out.append([start, b])
+                start = None
+            else:
+                start = b
+    if start is not None:
+        out.append([start, hi])
+    return out
+
+
+def evaluate_criterion(params: Params, crit: Criterion, n: int = N_POINTS) -> dict:
+    """The envelope of one criterion: every declared assumption it reads, one at a time,
+    plus the corners of its first two ranges; boundaries by batched bisection.
+
+    Returns
+    -------
+    dict
+        ``criterion, check, claims, text, decides, holds_chosen, envelope, corners,
+        infeasible, all_hold, none_hold, seconds``; ``envelope`` is a list of
+        ``{assumption, unit, range | readings, points: [[value, holds]], holds_for,
+        boundary}``.
+    """
+    t0 = time.perf_counter()
+    declared = {a.key: a for a in params.assumptions()}
+    group = tuple(declared.values())
+    used = [declared[k] for k in crit.reads if k in declared]
+    jobs, where, infeasible = [Point(params)], [("chosen", None, None)], []
+    for a in used:
+        for v in envelope_points(a, n):
+            try:
+                jobs.append(assumption_point(params, a, v, group))
+            except ParameterError as exc:
+                infeasible.append({"assumption": a.key, "value": v, "reason": str(exc)})
+                continue
+            where.append(("one", a.key, v))
+    ranges = [a for a in used if a.range is not None][:2]
+    if len(ranges) == 2:
+        (a, b) = ranges
+        for va, vb in itertools.product(a.range, b.range):
+            try:
+                jobs.append(Point(params.replace(**{a.key: va, b.key: vb})))
+            except ParameterError as exc:
+                infeasible.append({"assumption": f"{a.key}, {b.key}", "value": [va, vb],
+                                   "reason": str(exc)})
+                continue
+            where.append(("corner", (a.key, b.key), (va, vb)))
+    res = [bool(r) for r in crit.evaluate(jobs)]
+    holds_chosen = res[0]
+    env, brackets, owners = [], [], []
+    for a in used:
+        pts = sorted(((w[2], r) for w, r in zip(where, res) if w[0] == "one" and w[1] == a.key),
+                     key=(lambda q: q[0]) if a.range is not None else (lambda q: 0))
+        e = {"assumption": a.key, "unit": a.unit, "points": [[v, r] for v, r in pts]}
+        if a.range is not None:
+            e["range"] = list(a.range)
+            e["scale"] = a.scale
+            for i in range(len(pts) - 1):
+                if pts[i][1] != pts[i + 1][1]:
+                    brackets.append((pts[i][0], pts[i + 1][0], pts[i][1], a.scale == "log",
+                                     a.range[1] - a.range[0]))
+                    owners.append((len(env), i, a))
+        else:
+            e["readings"] = list(a.readings)
+            e["holds_for"] = [v for v, r in pts if r]
+            e["boundary"] = []
+        env.append(e)
+
+    def run(batch):
+        return crit.evaluate([assumption_point(params, owners[i][2], v, group)
+                              for i, v in batch])
+
+    found = bisect_batched(brackets, run) if brackets else []
+    for e_i, e in enumerate(env):
+        if "range" not in e:
+            continue
+        mine = {i: b for (k, i, _), b in zip(owners, found) if k == e_i}
+        pts = e["points"]
+        bounds = {i: sig3(b) for i, b in mine.items()}
+        e["boundary"] = [bounds[i] for i in sorted(bounds)]
+        e["holds_for"] = ([] if not pts else
+                          _intervals(pts, bounds, e["range"][0], e["range"][1]))
+    corners = [{"assumptions": list(w[1]), "values": list(w[2]), "holds": r}
+               for w, r in zip(where, res) if w[0] == "corner"]
+    return {"criterion": crit.name, "check": crit.check, "claims": list(crit.claims),
+            "text": crit.text, "decides": crit.decides, "holds_chosen": holds_chosen,
+            "envelope": env, "corners": corners, "infeasible": infeasible,
+            "all_hold": all(res), "none_hold": not any(res),
+            "evaluated": len(jobs),
+            "seconds": round(time.perf_counter() - t0, 3)}
+
+
+@dataclass
+class EnvelopeAnalysis:
+    """The envelopes of every criterion of :data:`~.criteria.CRITERIA`."""
+
+    params: Params
+    results: list
+    seconds: float
+
+    def summary(self) -> dict:
+        """summary.json ``envelopes``: one entry per criterion, and the stage's time."""
+        return {"criteria": self.results, "seconds": round(self.seconds, 3)}
+
+    def checks(self) -> list:
+        """No check of its own: the envelopes change claim verdicts (ledger.verdicts)."""
+        return []
+
+
+def analyse(params: Params) -> EnvelopeAnalysis:
+    """Evaluate every criterion across its envelopes (the report's ``envelopes`` stage)."""
+    t0 = time.perf_counter()
+    res = [evaluate_criterion(params, c) for c in CRITERIA]
+    return EnvelopeAnalysis(params, res, time.perf_counter() - t0)

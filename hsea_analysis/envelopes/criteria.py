@@ -1,0 +1,230 @@
+"""Each envelope claim's own criterion, ``holds(params) -> bool``, on the model it is judged on.
+
+A criterion is the computation of the claim's deciding check, run at other values of the
+assumptions the paper leaves open:
+
+* ``c1-sampled`` (claims about C1 at the paper's 1 kHz): the full-order C1 loop sampled at
+  ``run.dt`` (:meth:`hsea_analysis.linear.LinearLoop.sampled`) has spectral radius < 1 at every
+  operating point of the frequency analysis's full-order study (the points of
+  ``freq-c1-sampled-1khz``);
+* ``pid-works`` (the PID gains (37)-(38)): the six sampled runs C2, C3, C4 x rigid, adaptive
+  complete with mean ``|E|`` over the last second below ``WORKS_SS_FRACTION`` F_max (the
+  criterion of ``sim-pid-gains-displacement``), one batch-kernel call per run length;
+* ``estimates-converge`` (Fig. 8, section 4.3): the sampled C1 adaptive run ends with
+  ``K_e_hat`` and ``B_e_hat`` within ``_TOL_EST`` of the actual values (the criterion of
+  ``sim-estimates-converge-sampled``);
+* ``K_e_hat-converges-continuous``: ``K_e_hat`` alone within ``_TOL_EST`` at the end of the
+  continuous-control run (supporting: shown, it does not decide the claim).
+
+Every criterion takes a list of parameter sets and returns one bool per set, so that the
+simulated ones run all their points in one batch (:func:`batch_metrics`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..frequency.full_order import _full_order_points, study_loop
+from ..model.layout import NC
+from ..params import Params
+from ..sim import kernel as _k
+from ..sim.claims import _TOL_EST
+from ..sim.scenarios import _ctrl_id, scenario_setup
+from ..sim.stability import rk4_stability
+from ..sim.study import WORKS_SS_FRACTION
+
+__all__ = ["CRITERIA", "Criterion", "Point", "batch_metrics", "c1_sampled_radius"]
+
+
+def c1_sampled_radius(params: Params, robust: str = "corrected", stop_above: float = math.inf
+                      ) -> float:
+    """Largest spectral radius of the sampled full-order C1 loop over the study's points.
+
+    The points are those of the frequency analysis (``K_e`` grid x ``(F_op, x_cyl)``);
+    a point without an equilibrium is skipped, as there.  ``inf`` when no point is left.
+    With ``stop_above``, returns the first radius above it (the criterion needs no more).
+    """
+    ops, Ks = _full_order_points(params)
+    B = params.environment.B_e
+    rho = []
+    for K in Ks:
+        for F, x in ops:
+            try:
+                fo = (study_loop(params, "C1", K, B, F, x) if robust == "corrected" else
+                      _loop_printed(params, K, B, F, x))
+            except ValueError:
+                continue
+            M, _ = fo.sampled(params.run.dt)
+            rho.append(float(np.max(np.abs(np.linalg.eigvals(M)))))
+            if rho[-1] > stop_above:
+                return rho[-1]
+    return max(rho) if rho else math.inf
+
+
+def _loop_printed(params, K, B, F, x):
+    from ..linear import full_order_loop
+    from ..model.equilibrium import x_e_for
+
+    x_e = x_e_for(x, F, K, params.plant.K_s)
+    try:
+        return full_order_loop(params, "C1", F_op=F, K_e=K, B_e=B, x_e=x_e, robust="printed")
+    except RuntimeError as exc:
+        raise ValueError(str(exc)) from exc
+
+
+@dataclass(frozen=True)
+class Point:
+    """A parameter set and the law's reading of ``drc.k3s2``.
+
+    ``robust = "corrected"`` is the analyses' law ``w_s2 = -|k3s2| z3``; ``"printed"`` reads
+    the value literally, ``w_s2 = -k3s2 z3`` (the ``drc.k3s2`` readings are evaluated so:
+    +250 is then the analyses' law, -250 the printed one).
+    """
+
+    params: Params
+    robust: str = "corrected"
+
+
+def batch_metrics(points, controller: str, scenario: str, continuous: bool = False
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Metrics and statuses of one run per point (sampled, or ``continuous`` control), through the batch kernel.
+
+    Each point packs its own parameters (reference, disturbance, plant, estimates); the runs
+    of equal ``(dt, n, substeps)`` go to one :func:`hsea_analysis.sim.kernel.batch` call. A run
+    whose RK4 step is outside the stability region is failed (status -1), as in
+    :func:`hsea_analysis.sim.simulate`.
+
+    Returns
+    -------
+    M : ndarray, shape (len(points), N_METRICS)
+    S : ndarray of int, shape (len(points),)
+    """
+    ctrl = _ctrl_id(controller)
+    groups: dict = {}
+    Ps, X0s = [], []
+    for j, pt in enumerate(points):
+        p = pt.params
+        P, X0 = scenario_setup(p, scenario, drc_robust=pt.robust)
+        Ps.append(P)
+        X0s.append(X0)
+        key = (p.run.dt, round(p.run.t_final / p.run.dt), p.run.substeps)
+        groups.setdefault(key, []).append(j)
+    m = len(points)
+    M = np.full((m, _k.N_METRICS), np.nan)
+    S = np.zeros(m, dtype=np.int64)
+    for (dt, n, sub), js in groups.items():
+        Pg = np.array([Ps[j] for j in js])
+        Xg = np.array([X0s[j] for j in js])
+        Mg = np.empty((len(js), _k.N_METRICS))
+        Sg = np.zeros(len(js), dtype=np.int64)
+        Fg = np.full((len(js), 1 + 5 + NC), np.nan)
+        _k.batch(ctrl, Pg, Xg, dt, n, sub, bool(continuous), Mg, Sg, Fg)
+        for i, j in enumerate(js):
+            ok = rk4_stability(Pg[i], Xg[i], dt, sub, n * dt)["ok"]
+            M[j], S[j] = Mg[i], (Sg[i] if ok else -1)
+    return M, S
+
+
+def _c1_sampled(points) -> list[bool]:
+    return [c1_sampled_radius(pt.params, pt.robust, stop_above=1.0) < 1.0 for pt in points]
+
+
+_PID = tuple((c, s) for c in ("C2", "C3", "C4") for s in ("rigid", "adaptive"))
+
+
+def _pid_works(points) -> list[bool]:
+    ok = np.ones(len(points), dtype=bool)
+    F_max = np.array([pt.params.reference.F_max for pt in points])
+    for c, s in _PID:
+        M, S = batch_metrics(points, c, s)
+        ok &= (S == 0) & (M[:, _k.METRIC_NAMES.index("mean_abs_E_last_s")]
+                          < WORKS_SS_FRACTION * F_max)
+    return ok.tolist()
+
+
+def _estimates_converge(points, continuous: bool = False, with_B: bool = True) -> list[bool]:
+    M, S = batch_metrics(points, "C1", "adaptive", continuous)
+    out = []
+    for pt, m, s in zip(points, M, S):
+        env, ad = pt.params.environment, pt.params.adaptation
+        Kf, Bf = m[_k.METRIC_NAMES.index("K_e_hat_final")], m[_k.METRIC_NAMES.index(
+            "B_e_hat_final")]
+        B_ref = abs(env.B_e) if env.B_e != 0.0 else abs(ad.B_e_hat0)
+        dK = abs(Kf - env.K_e) / env.K_e
+        dB = abs(Bf - env.B_e) / B_ref if B_ref > 0 else (0.0 if Bf == env.B_e else math.inf)
+        out.append(bool(s == 0 and dK < _TOL_EST and (dB < _TOL_EST or not with_B)))
+    return out
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """A claim's own criterion.
+
+    Attributes
+    ----------
+    name : str
+    claims : tuple of str
+        The register's claims it decides (their deciding check is ``check``).
+    check : str
+        The check whose computation this is.
+    text : str
+        What holding means, for the report.
+    reads : tuple of str
+        The declared assumptions the computation reads.
+    simulated : bool
+        True for a batch simulation (bisection rounds are batched across assumptions).
+    evaluate : callable
+        ``evaluate(list of Point) -> list of bool``.
+    decides : bool
+        False for a criterion on a simplification (its envelope is shown with the claims,
+        their verdict is not changed by it).
+    """
+
+    name: str
+    claims: tuple
+    check: str
+    text: str
+    reads: tuple
+    simulated: bool
+    evaluate: Callable
+    decides: bool = True
+
+    def holds(self, params: Params, robust: str = "corrected") -> bool:
+        """The criterion at one parameter set."""
+        return bool(self.evaluate([Point(params, robust)])[0])
+
+
+CRITERIA = (
+    Criterion("c1-sampled", ("s41-sample-time", "s412-beta-mismatch", "intro-robust"),
+              "freq-c1-sampled-1khz",
+              "the full-order C1 loop sampled at run.dt is stable (spectral radius < 1) at "
+              "every operating point of the full-order study",
+              ("plant.beta_e", "drc.k3s2", "reference.F_max", "plant.D_p", "plant.x_lim1"),
+              False, _c1_sampled),
+    Criterion("pid-works", ("eq37-pid-gains", "eq38-pid-gains"), "sim-pid-gains-displacement",
+              "the six sampled PID runs (C2, C3, C4; rigid, adaptive) complete with mean |E| "
+              f"over the last second < {100 * WORKS_SS_FRACTION:.0f} % F_max",
+              ("plant.D_p", "plant.beta_e", "pid_position.sign", "pid_force.sign",
+               "reference.F_max"), True, _pid_works),
+    Criterion("estimates-converge", ("s43-estimates-follow",), "sim-estimates-converge-sampled",
+              f"the sampled C1 adaptive run ends with K_e_hat and B_e_hat within "
+              f"{100 * _TOL_EST:.0f} % of the actual values",
+              ("reference.F_max", "adaptation.K_e_hat0", "adaptation.B_e_hat0",
+               "adaptation.gain_K", "plant.beta_e", "plant.D_p", "environment.x_e",
+               "reference.t_start", "reference.t_rise", "run.t_final"), True,
+              _estimates_converge),
+    Criterion("K_e_hat-converges-continuous", ("s43-estimates-follow",),
+              "sim-estimates-converge-continuous",
+              f"K_e_hat ends within {100 * _TOL_EST:.0f} % of K_e in the C1 adaptive run with "
+              "continuous control (a simplification, supporting evidence: it does not change "
+              "the claim's verdict)",
+              ("reference.F_max", "adaptation.K_e_hat0", "adaptation.B_e_hat0",
+               "adaptation.gain_K", "plant.beta_e", "plant.D_p", "environment.x_e",
+               "reference.t_start", "reference.t_rise", "run.t_final"), True,
+              lambda pts: _estimates_converge(pts, True, False), decides=False),
+)
+"""The criteria evaluated across the envelopes, with the claims each decides."""
