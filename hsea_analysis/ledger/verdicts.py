@@ -19,9 +19,9 @@ The rule (:data:`RULE`), applied to the primary checks only:
    -> ``untestable``, naming those checks.
 
 A check that could not be computed (``error`` set) or is absent from the run counts as not
-computed, whatever its verdict field says.  ``conditional`` is a claim verdict reserved for the
-evaluation across assumption envelopes (issue 12 part 3); until that exists every claim's
-``condition`` is ``None`` and its ``envelope`` empty.  Checks that test the toolkit itself
+computed, whatever its verdict field says.  ``conditional`` comes from the evaluation across
+assumption envelopes (issue 12 part 3, :func:`apply_envelopes` over the ``envelopes`` stage):
+a claim whose own criterion flips inside a declared range gets it, with ``condition``.  Checks that test the toolkit itself
 (``toolkit_validation``) are judged apart (:func:`toolkit_results`): pass when computed and
 ``confirmed``; they are never evidence about the paper.
 """
@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 from ..checks import Check
 from .register import Claim, Register, load_register
 
-__all__ = ["CLAIM_VERDICTS", "RULE", "ClaimVerdict", "ToolkitResult", "claim_verdict",
-           "judge", "toolkit_results"]
+__all__ = ["CLAIM_VERDICTS", "RULE", "ClaimVerdict", "ToolkitResult", "apply_envelopes",
+           "claim_verdict", "condition_text", "judge", "toolkit_results"]
 
 CLAIM_VERDICTS = ("confirmed", "conditional", "erratum", "gap", "not-reproduced", "untestable")
 """The verdicts a claim can take (a check takes one of :data:`hsea_analysis.checks.VERDICTS`)."""
@@ -47,7 +47,9 @@ RULE = ("Each claim's verdict is decided by its primary checks only (those on th
         "primary checks computed and confirmed -> confirmed; else (a primary check untestable, "
         "not computed or not run) -> untestable. A claim the register marks untestable, or "
         "that has only a todo (\"not yet checked: ...\"), is untestable with that reason. "
-        "conditional is reserved for the evaluation across assumption envelopes.")
+        "A claim whose own criterion (the computation of its deciding check) holds at some "
+        "and fails at other evaluated points of the assumption envelopes it reads is "
+        "conditional, with the condition stated numerically.")
 """The rule of this module in one paragraph, as the report prints it."""
 
 
@@ -193,3 +195,73 @@ def judge(checks, register: Register | None = None
     have = _by_id(checks)
     return ([claim_verdict(c, have) for c in register.claims],
             toolkit_results(register, checks))
+
+
+def _fmt_interval(iv, unit: str) -> str:
+    lo, hi = iv
+    return f"[{lo:.3g}, {hi:.3g}] {unit}".rstrip()
+
+
+def condition_text(envelope: list) -> str:
+    """The numeric condition of a claim from its envelope entries where the criterion flips.
+
+    ``"holds only for plant.D_p in [7.96e-08, 2.4e-07] m^3/rad"`` per range entry, the readings
+    that hold per reading entry; entries joined by ``"; "``.
+    """
+    parts = []
+    for e in envelope:
+        pts = e.get("points", [])
+        if all(r for _, r in pts) or not any(r for _, r in pts):
+            continue
+        if e.get("boundary") and isinstance(e["range"], list) and "scale" in e:
+            ivs = " or ".join(_fmt_interval(iv, e.get("unit", "")) for iv in e["holds_for"])
+            parts.append(f"holds only for {e['assumption']} in {ivs}")
+        else:
+            parts.append(f"holds only for {e['assumption']} = "
+                         + " or ".join(str(v) for v in e["holds_for"]))
+    return "; ".join(parts)
+
+
+def apply_envelopes(verdicts: list, envelopes: dict | None) -> list:
+    """Claim verdicts with the envelope evaluation (the report's ``envelopes`` stage) applied.
+
+    For each criterion of ``envelopes["criteria"]`` and each claim it names, the claim's
+    ``envelope`` gains the criterion's entries ``{assumption, range, holds_for, boundary,
+    criterion, decides}``.  A deciding criterion (``decides``) that holds at some evaluated
+    points and fails at others makes the claim ``conditional`` with :func:`condition_text`;
+    one that holds everywhere or nowhere leaves the rule's verdict.  A supporting criterion
+    only adds its entries.  A claim marked untestable in the register is left alone.
+    """
+    if not envelopes:
+        return list(verdicts)
+    out = []
+    for v in verdicts:
+        env, cond, flips = list(v.envelope), [], False
+        for c in envelopes.get("criteria", []):
+            if v.claim.id not in c["claims"]:
+                continue
+            for e in c["envelope"]:
+                env.append({"assumption": e["assumption"],
+                            "range": e.get("range", e.get("readings")),
+                            "holds_for": e["holds_for"], "boundary": e["boundary"],
+                            "criterion": c["criterion"], "decides": c["decides"],
+                            "unit": e.get("unit", ""), "points": e["points"],
+                            **({"scale": e["scale"]} if "scale" in e else {})})
+            if c["decides"] and not (c["all_hold"] or c["none_hold"]):
+                flips = True
+                cond.append(condition_text(env[len(env) - len(c["envelope"]):]) or
+                            f"holds only at the corners {c['corners']}")
+        if env == v.envelope:
+            out.append(v)
+            continue
+        if flips and not v.claim.untestable:
+            cond_s = "; ".join(cond)
+            out.append(ClaimVerdict(v.claim, "conditional", decided_by=v.decided_by,
+                                    reason=f"conditional ({v.verdict} at the chosen values): "
+                                           f"{cond_s}", not_run=v.not_run, condition=cond_s,
+                                    envelope=env))
+        else:
+            out.append(ClaimVerdict(v.claim, v.verdict, decided_by=v.decided_by,
+                                    reason=v.reason, not_run=v.not_run, condition=v.condition,
+                                    envelope=env))
+    return out

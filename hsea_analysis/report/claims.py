@@ -95,7 +95,7 @@ def claims_blocks(verdicts: list[ClaimVerdict], tools: list[ToolkitResult],
                         links=_links(v.decided_by, by_id))
         rows.append((Cell(v.claim.id, style="mono", anchor=f"claim-{v.claim.id}"),
                      Cell(v.claim.where), Cell(v.claim.kind), Cell(mark, style=style),
-                     Cell(v.verdict), deciding,
+                     Cell(v.verdict + (f": {v.condition}" if v.condition else "")), deciding,
                      Cell(links=_links([k for k in v.claim.checks if k not in v.decided_by],
                                        by_id)),
                      Cell(links=_links(v.claim.supporting, by_id))))

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..checks import Check
-from ..ledger.verdicts import judge
+from ..ledger.verdicts import apply_envelopes, judge
 from ..params import Origin
 from .claims import claims_blocks
 from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, Table
@@ -266,6 +266,7 @@ def section_summary(ctx: Context) -> Section:
     of ReScience; every check of the report goes to summary.json ``checks``."""
     checks = ctx.all_checks()
     verdicts, tools = judge(checks)
+    verdicts = apply_envelopes(verdicts, envs := ctx.summary_of("envelopes"))
     blocks: list = claims_blocks(verdicts, tools, checks, ctx.checks_of("ledger"))
     blocks.insert(4, Para(
         "Each claim of the paper gets one verdict from its checks. [Re]: replicated. [¬Re]: "
@@ -286,7 +287,8 @@ def section_summary(ctx: Context) -> Section:
     return Section("summary", "Summary", tuple(blocks), json_key="checks",
                    json_value=[c.to_json() for c in checks], checks=tuple(checks),
                    json_more=(("claims", [v.to_json() for v in verdicts]),
-                              ("toolkit_validation", [t.to_json() for t in tools])))
+                              ("toolkit_validation", [t.to_json() for t in tools]))
+                   + ((("envelopes", envs),) if envs is not None else ()))
 
 
 def section_parameters(ctx: Context) -> Section:

@@ -59,6 +59,7 @@ ANALYSES = {
                             "hsea_analysis.plots.validation"),
     "lmi": _Analysis("lmi", "hsea_analysis.lmi", "analyse", "hsea_analysis.plots.lmi",
                      depends=("simulation",)),
+    "envelopes": _Analysis("envelopes", "hsea_analysis.envelopes", "analyse", ""),
 }
 
 
@@ -336,7 +337,7 @@ class Context:
 # ----------------------------------------------------------------------------- parallel
 
 
-_COST_ORDER = ("validation", "simulation", "lmi", "frequency", "ledger")
+_COST_ORDER = ("validation", "simulation", "lmi", "frequency", "envelopes", "ledger")
 
 
 def _chains(names: list[str]) -> list[list[str]]:
