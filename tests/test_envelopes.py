@@ -110,7 +110,7 @@ def test_each_boundary_confirmed_on_both_sides_by_criterion_and_simulation(summa
                 below, above = crit.evaluate(pts)
                 assert below != above, (c["criterion"], e["assumption"], b)
                 if not crit.simulated:  # a linear criterion: the nonlinear run must agree
-                    M, S = batch_metrics(pts, "C1", "rigid")
+                    _, S = batch_metrics(pts, "C1", "rigid")
                     assert [s == 0 for s in S] == [below, above]
                 seen += 1
     assert seen >= 1
