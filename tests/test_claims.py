@@ -51,7 +51,10 @@ def test_every_claim_of_the_register_appears_once_with_one_verdict(register, sum
     assert len(set(ids)) == len(ids) == len(register.claims) == 80
     for c in summary["claims"]:
         assert isinstance(c["verdict"], str) and c["verdict"] in CLAIM_VERDICTS, c
-        assert c["condition"] is None and c["envelope"] == []  # part 3 not yet built
+        # the envelope (issue 12 part 3): a condition exactly when the verdict is conditional
+        assert (c["condition"] is not None) == (c["verdict"] == "conditional"), c["id"]
+        for e in c["envelope"]:
+            assert {"assumption", "range", "holds_for", "boundary"} <= set(e), (c["id"], e)
         reg = register.claim(c["id"])
         assert (c["quote"], c["where"], c["kind"]) == (reg.quote, reg.where, reg.kind)
         assert (c["checks"], c["supporting"]) == (list(reg.checks), list(reg.supporting))
