@@ -52,10 +52,17 @@ def _fig_force(result, mode, scen, ctrls, what="force"):
     for c in ctrls:
         r = result.runs[(mode, scen, c)]
         y = {"force": r.F_s, "error": r.E, "x_p": r.x_p * 1e3}[what]
-        ax.plot(r.t, y, color=_COLORS[c], label=_label(r))
+        ax.plot(r.t, y, color=_COLORS[c],
+                label=_label(r) + (": E = F_r - F_s" if what == "error" else ""))
         _mark_failure(ax, r, y)
+        if what == "error":  # both force errors (issue 12): the contact-force error dashed
+            ax.plot(r.t, r.E_contact, color=_COLORS[c], ls="--", lw=0.9,
+                    label=f"{r.controller}: F_r - F_e")
+            _mark_failure(ax, r, r.E_contact)
     ax.set_xlabel("t [s]")
-    ax.set_ylabel({"force": "F_s [N]", "error": "E = F_r - F_s [N]", "x_p": "x_p [mm]"}[what])
+    ax.set_ylabel({"force": "spring force F_s [N]",
+                   "error": "force error [N]: E = F_r - F_s (solid), F_r - F_e (dashed)",
+                   "x_p": "x_p [mm]"}[what])
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig
@@ -121,6 +128,7 @@ def figures(result) -> list:
     mt = _mode_text(result, m)
     all4 = ("C1", "C2", "C3", "C4")
     env = result.params.environment
+    fe = result.params.reading.force_error
     rate = f"{1 / result.params.run.dt:.0f} Hz"
     ke_ad = f"K_e = {env.K_e:.4g} N/m, B_e = {env.B_e:.4g} N s/m"
     ke_var = (f"K_e {env.K_e:.4g} -> {env.K_e_final:.4g} N/m at {env.t_switch:.3g} s")
@@ -130,22 +138,27 @@ def figures(result) -> list:
     out = [
         ("sim-fig3-reference", "F_r and its first three derivatives (Fig. 3 equivalent; septic "
          "smoothstep of paper.toml).", _fig_reference(result)),
-        ("sim-fig4-rigid-force", f"Force tracking, rigid environment (K_e = {env.K_e_rigid:.3g} "
-         f"N/m), C1-C4 (Fig. 4); {mt}.",
+        ("sim-fig4-rigid-force", f"Force tracking (spring force F_s against F_r), rigid "
+         f"environment (K_e = {env.K_e_rigid:.3g} N/m), C1-C4 (Fig. 4); {mt}.",
          _fig_force(result, m, "rigid", all4)),
-        ("sim-fig5-rigid-error", f"Force error E, rigid environment (Fig. 5); {mt}.",
+        ("sim-fig5-rigid-error", ("Force errors, rigid environment (Fig. 5): E = F_r - F_s "
+         "(solid) and the contact-force error F_r - F_e (dashed); the checks are judged on "
+         f"{'E = F_r - F_s' if fe == 'F_s' else 'F_r - F_e'} (reading.force_error = {fe}); "
+         f"{mt}."),
          _fig_force(result, m, "rigid", all4, "error")),
         ("sim-fig6-rigid-xp", f"Impedance perturbation x_p, rigid environment, C1 and C2 "
          f"(Fig. 6); {mt}.", _fig_force(result, m, "rigid", ("C1", "C2"), "x_p")),
-        ("sim-fig7-adaptive-force", f"Force tracking with estimation, {ke_ad} (Fig. 7); "
+        ("sim-fig7-adaptive-force", f"Force tracking (F_s against F_r) with estimation, "
+         f"{ke_ad} (Fig. 7); "
          f"{mt}.", _fig_force(result, m, "adaptive", ("C1", "C2"))),
         ("sim-fig8-adaptive-estimates", f"Estimates K_e_hat, B_e_hat (Fig. 8); {mt}.",
          _fig_estimates(result, m, "adaptive", ("C1", "C2"))),
-        ("sim-fig9-variable-force", f"Force tracking, {ke_var} (Fig. 9); "
+        ("sim-fig9-variable-force", f"Force tracking (F_s against F_r), {ke_var} (Fig. 9); "
          f"{mt}.", _fig_force(result, m, "variable", ("C1", "C2"))),
         ("sim-fig10-variable-estimates", f"Estimates for the variable stiffness (Fig. 10); {mt}.",
          _fig_estimates(result, m, "variable", ("C1", "C2"))),
-        ("sim-rigid-force-sampled-paper", "Force tracking, rigid environment, the paper's gains "
+        ("sim-rigid-force-sampled-paper", "Force tracking (F_s against F_r), rigid environment, "
+         "the paper's gains "
          f"and the assumed D_p; {_mode_text(result, 'sampled')}: {failed_text}.",
          _fig_force(result, "sampled", "rigid", all4)),
         ("sim-stability-sweeps", "Which unstated parameters make the paper's gains work: "

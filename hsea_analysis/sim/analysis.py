@@ -9,7 +9,7 @@ import numpy as np
 
 from ..controllers import CONTROLLERS
 from ..params import Params
-from .claims import simulation_checks
+from .claims import FORCE_ERRORS, simulation_checks
 from .run import simulate, simulate_batch
 from .study import (
     BETA_P_FACTORS,
@@ -76,7 +76,9 @@ class SimulationAnalysis:
         """
         rows = []
         partial_keys = ("rms_force_error_N", "max_force_error_N", "x_p_min_m", "x_p_max_m",
-                        "max_abs_w_p_rad_s", "K_e_hat_final", "B_e_hat_final")
+                        "max_abs_w_p_rad_s", "K_e_hat_final", "B_e_hat_final",
+                        "rms_contact_force_error_N", "max_contact_force_error_N")
+        fe = FORCE_ERRORS["F_e"]
         for (mode, scen, ctrl), r in self.runs.items():
             m = r.metrics
             adaptive = scen in ("adaptive", "variable")
@@ -92,6 +94,8 @@ class SimulationAnalysis:
                 "max_abs_w_p_rad_s": m["max_abs_w_p_rad_s"],
                 "K_e_hat_final": m["K_e_hat_final"] if (adaptive and ok) else None,
                 "B_e_hat_final": m["B_e_hat_final"] if (adaptive and ok) else None,
+                # the contact-force error F_r - F_e (issue 12), same definitions as E's
+                **{fe[k]: (m[fe[k]] if ok else None) for k in ("rms", "max", "ss", "settle")},
                 "failed": r.failed, "t_failed_s": None if ok else r.t_failed_s,
                 "message": r.message,
             }
@@ -116,11 +120,22 @@ class SimulationAnalysis:
             "scenarios": self.scenario_rows(),
             "sweeps": self.sweeps,
             "D_p_alt_m3_per_rad": self.D_p_alt,
+            "force_error_reading": self.params.reading.force_error,
             "definitions": {
                 "steady_state_error_N": "mean |E| = |F_r - F_s| over the last second of the run",
                 "rms_force_error_N": "RMS of E over the samples of the whole run",
                 "settling_time_s": "time after the end of the ramp (t_start + t_rise) from which "
                                    "|E| stays within 1 % of F_max; null if it never settles",
+                "rms_contact_force_error_N": "RMS of the contact-force error F_r - F_e, "
+                                             "F_e = K_e(t) (x_load - x_e) + B_e xdot_load, over "
+                                             "the samples of the whole run",
+                "max_contact_force_error_N": "max |F_r - F_e| over the samples of the whole run",
+                "steady_state_contact_force_error_N": "mean |F_r - F_e| over the last second of "
+                                                      "the run",
+                "settling_time_contact_s": "as settling_time_s, for |F_r - F_e|",
+                "force_error_reading": "reading.force_error: the definition (F_s: E = F_r - F_s, "
+                                       "F_e: F_r - F_e) the simulation checks are judged on; "
+                                       "each check's evidence also gives the other's verdict",
                 "sampled": f"control law sampled every run.dt = {self.params.run.dt} s with a "
                            "zero-order hold, plant RK4 with run.substeps steps per period",
                 "continuous": "control law evaluated at every RK4 stage",
@@ -144,6 +159,8 @@ def _sweep_status(params, controller, scenario, name, grid, **kw):
           & (b.metrics["mean_abs_E_last_s"] < WORKS_SS_FRACTION * params.reference.F_max))
     return {"grid": [float(g) for g in grid], "status": [int(s) for s in b.status],
             "steady_state_error_N": [float(v) for v in b.metrics["mean_abs_E_last_s"]],
+            "steady_state_contact_force_error_N": [
+                float(v) for v in b.metrics["mean_abs_E_contact_last_s"]],
             "ok": [bool(o) for o in ok], "ok_ranges": _ranges(grid, ok)}
 
 

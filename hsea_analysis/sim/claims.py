@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,24 +10,64 @@ import numpy as np
 from ..checks import Check, fmt
 from .study import WORKS_SS_FRACTION
 
-__all__ = ["simulation_checks"]
+__all__ = ["FORCE_ERRORS", "simulation_checks"]
 
 _TOL_EST = 0.05  # relative tolerance on converged estimates
+
+#: The two force errors a reader can take (issue 12; ``reading.force_error`` picks the one that
+#: decides a check): the label and the metric keys of :func:`hsea_analysis.sim.simulate`.
+FORCE_ERRORS = {
+    "F_s": {"label": "E = F_r - F_s", "trace": "E", "rms": "rms_force_error_N",
+            "max": "max_force_error_N", "ss": "steady_state_error_N", "settle": "settling_time_s"},
+    "F_e": {"label": "F_r - F_e", "trace": "E_contact", "rms": "rms_contact_force_error_N",
+            "max": "max_contact_force_error_N", "ss": "steady_state_contact_force_error_N",
+            "settle": "settling_time_contact_s"},
+}
 
 
 def _m(run, key):
     return run.metrics[key]
 
 
-def _row(run) -> str:
+def _other(d: str) -> str:
+    return "F_e" if d == "F_s" else "F_s"
+
+
+def _metrics_text(run, d: str) -> str:
+    """RMS, max, steady-state error and settling time of one definition ``d``."""
+    k, m = FORCE_ERRORS[d], run.metrics
+    st = m[k["settle"]]
+    return (f"rms {m[k['rms']]:.3g} N, max {m[k['max']]:.3g} N, ss {m[k['ss']]:.3g} N, "
+            + (f"settle {st:.3g} s" if math.isfinite(st) else "never settles to 1 % F_max"))
+
+
+def _row(run, d: str = "F_s") -> str:
+    """One run's metrics, of the deciding definition ``d`` first, then of the other."""
     if run.failed:
         return f"{run.controller}: FAILED ({run.message.split(': ', 1)[1].split('; state')[0]})"
-    m = run.metrics
-    return (f"{run.controller}: rms {m['rms_force_error_N']:.3g} N, max {m['max_force_error_N']:.3g} N, "
-            f"ss {m['steady_state_error_N']:.3g} N, settle "
-            f"{m['settling_time_s']:.3g} s" if math.isfinite(m["settling_time_s"]) else
-            f"{run.controller}: rms {m['rms_force_error_N']:.3g} N, max {m['max_force_error_N']:.3g} N, "
-            f"ss {m['steady_state_error_N']:.3g} N, never settles to 1 % F_max")
+    o = _other(d)
+    return (f"{run.controller}: {_metrics_text(run, d)} [{FORCE_ERRORS[o]['label']}: "
+            f"{_metrics_text(run, o)}]")
+
+
+def _judged(fn, an, *args):
+    """The check ``fn(an, *args, d=...)`` judged on the definition ``reading.force_error``.
+
+    The other definition is evaluated as well: the evidence opens with which one decided and
+    the verdict the other gives (also in ``extra["force_error"]``).
+    """
+    d = an.params.reading.force_error
+    o = _other(d)
+    mine, theirs = fn(an, *args, d=d), fn(an, *args, d=o)
+    out = []
+    for c, co in zip(*((x,) if isinstance(x, Check) else x for x in (mine, theirs))):
+        note = (f"[judged on {FORCE_ERRORS[d]['label']} (reading.force_error = {d}); judged on "
+                f"{FORCE_ERRORS[o]['label']} the verdict would be {co.verdict}] ")
+        out.append(dataclasses.replace(
+            c, evidence=note + c.evidence,
+            extra={**c.extra, "force_error": {"judged_on": d, "other": o,
+                                              "verdict_other": co.verdict}}))
+    return out[0] if isinstance(mine, Check) else out
 
 
 #: "C1 beats C2" needs C1's RMS error or settling time at least this fraction below C2's
@@ -46,7 +87,7 @@ def _clearly_lower(a: float, b: float) -> bool:
     return math.isinf(b) or a <= (1.0 - MARGIN) * b
 
 
-def _compare(a, b) -> tuple:
+def _compare(a, b, d: str = "F_s") -> tuple:
     """Does the working run ``a`` track clearly better than the working run ``b``?
 
     Both runs must have completed: a claim that compares two working controllers says nothing
@@ -59,6 +100,8 @@ def _compare(a, b) -> tuple:
     the same loop differ by up to ~1 %, and the paper's figures cannot be read to better than
     ~10 % either, so a smaller difference is a tie, not an advantage.
 
+    ``d`` is the force error the metrics are of (:data:`FORCE_ERRORS`).
+
     Returns
     -------
     (bool or None, str)
@@ -68,17 +111,19 @@ def _compare(a, b) -> tuple:
     if failed:
         why = "; ".join(f"{r.controller} failed ({_fail_reason(r)})" for r in failed)
         return None, f"{why}: no comparison of two working controllers"
-    names = ("rms_force_error_N", "steady_state_error_N", "settling_time_s")
+    fk = FORCE_ERRORS[d]
+    names = (fk["rms"], fk["ss"], fk["settle"])
     lower = {k: _clearly_lower(_m(a, k), _m(b, k)) for k in names}
     higher = {k: _clearly_lower(_m(b, k), _m(a, k)) for k in names}
-    better = (lower["rms_force_error_N"] or lower["settling_time_s"]) and not any(higher.values())
+    better = (lower[fk["rms"]] or lower[fk["settle"]]) and not any(higher.values())
     words = []
     for k, lab in zip(names, ("RMS error", "steady-state error", "settling time")):
         va, vb = _m(a, k), _m(b, k)
         state = ("clearly lower" if lower[k] else "clearly higher" if higher[k]
                  else f"a tie (within {100 * MARGIN:.0f} %)")
         words.append(f"{lab} {fmt(va)} vs {fmt(vb)}: {state}")
-    return bool(better), f"{a.controller} vs {b.controller}: " + ", ".join(words)
+    return bool(better), (f"{a.controller} vs {b.controller} on {fk['label']}: "
+                          + ", ".join(words))
 
 
 def _modes(an):
@@ -98,14 +143,14 @@ def _mode_label(mode, an):
             "work)")
 
 
-def _c1_beats_c2(an, mode):
+def _c1_beats_c2(an, mode, d="F_s"):
     R = an.runs
     verdicts, ev, why = [], [], []
     for scen in ("rigid", "adaptive"):
         a, b = R[(mode, scen, "C1")], R[(mode, scen, "C2")]
-        v, text = _compare(a, b)
+        v, text = _compare(a, b, d)
         verdicts.append(v)
-        ev.append(f"{scen}: {_row(a)}; {_row(b)}" + (f"; {text}" if v is not None else ""))
+        ev.append(f"{scen}: {_row(a, d)}; {_row(b, d)}" + (f"; {text}" if v is not None else ""))
         if v is not True:
             why.append(f"{scen}: " + (text if v is None else
                                        f"C1 is not {100 * MARGIN:.0f} % better ({text})"))
@@ -125,7 +170,7 @@ def _c1_beats_c2(an, mode):
                "per_scenario": dict(zip(("rigid", "adaptive"), verdicts))})
 
 
-def _c4_worst(an, mode):
+def _c4_worst(an, mode, d="F_s"):
     runs = [an.runs[(mode, "rigid", c)] for c in ("C1", "C2", "C3", "C4")]
     c4 = runs[3]
     others = runs[:3]
@@ -139,19 +184,20 @@ def _c4_worst(an, mode):
         worst = True
         why = f"C4 fails ({_fail_reason(c4)}) while C1-C3 complete"
     else:
-        larger = [o.controller for o in others
-                  if not _clearly_lower(_m(o, "rms_force_error_N"), _m(c4, "rms_force_error_N"))]
+        rk, lab = FORCE_ERRORS[d]["rms"], FORCE_ERRORS[d]["label"]
+        larger = [o.controller for o in others if not _clearly_lower(_m(o, rk), _m(c4, rk))]
         worst = not larger
-        why = (f"every other RMS error is at least {100 * MARGIN:.0f} % below C4's "
-               f"{fmt(_m(c4, 'rms_force_error_N'), unit='N')}" if worst else
-               f"{', '.join(larger)} have an RMS error not {100 * MARGIN:.0f} % below C4's "
-               f"{fmt(_m(c4, 'rms_force_error_N'), unit='N')}")
+        why = (f"every other RMS error ({lab}) is at least {100 * MARGIN:.0f} % below C4's "
+               f"{fmt(_m(c4, rk), unit='N')}" if worst else
+               f"{', '.join(larger)} have an RMS error ({lab}) not {100 * MARGIN:.0f} % below "
+               f"C4's {fmt(_m(c4, rk), unit='N')}")
     return Check(
         id=f"sim-c4-worst-{mode}", equations=(37,), section="simulation",
         claim="C4 (position PID without the impedance model) has the largest force error in the "
               "rigid environment (Fig. 5)",
         verdict="confirmed" if worst else "not-reproduced",
-        evidence=f"[{_mode_label(mode, an)}] " + " | ".join(_row(r) for r in runs) + f" | {why}",
+        evidence=(f"[{_mode_label(mode, an)}] " + " | ".join(_row(r, d) for r in runs)
+                  + f" | {why}"),
         consequence=why,
         extra={"mode": mode, "failed_others": failed_others, "margin": MARGIN})
 
@@ -214,23 +260,30 @@ def _estimates(an, mode):
                "rate_B": rate_B})
 
 
-def _variable(an, mode):
+def _variable(an, mode, d="F_s"):
     env, ref = an.params.environment, an.params.reference
     r = an.runs[(mode, "variable", "C1")]
     Kf = _m(r, "K_e_hat_final")
     dK = abs(Kf - env.K_e_final) / env.K_e_final
-    ss = _m(r, "steady_state_error_N")
+    fk, fo = FORCE_ERRORS[d], FORCE_ERRORS[_other(d)]
+    ss = _m(r, fk["ss"])
     ok = (not r.failed) and dK < _TOL_EST and ss < 0.01 * ref.F_max
     if r.failed:
         ev = f"[{_mode_label(mode, an)}] C1 variable run failed: {r.message}"
     else:
         after = r.t >= env.t_switch
-        peak = float(np.max(np.abs(r.E[after]))) if after.any() else math.nan
+
+        def peak(tr):
+            return float(np.max(np.abs(getattr(r, tr)[after]))) if after.any() else math.nan
+
         ev = (f"[{_mode_label(mode, an)}] K_e: {env.K_e:.3g} -> {env.K_e_final:.3g} N/m at "
               f"{env.t_switch:.3g} s; K_e_hat_final = {Kf:.5g} N/m ({100 * dK:.3g} % off), "
-              f"peak |E| after the step {peak:.3g} N, mean |E| last second {ss:.3g} N "
-              f"(criterion < 1 % F_max = {0.01 * ref.F_max:.3g} N, estimate within 5 %); "
-              + "; ".join(_row(an.runs[(mode, 'variable', c)]) for c in ("C2", "C3", "C4")))
+              f"peak |{fk['label']}| after the step {peak(fk['trace']):.3g} N, mean "
+              f"|{fk['label']}| last second {ss:.3g} N "
+              f"(criterion < 1 % F_max = {0.01 * ref.F_max:.3g} N, estimate within 5 %) "
+              f"[{fo['label']}: peak after the step {peak(fo['trace']):.3g} N, mean last second "
+              f"{_m(r, fo['ss']):.3g} N]; "
+              + "; ".join(_row(an.runs[(mode, 'variable', c)], d) for c in ("C2", "C3", "C4")))
     return Check(
         id=f"sim-variable-stiffness-{mode}", equations=(22, 27, 28), section="simulation",
         claim=f"with K_e stepping {env.K_e:.4g} -> {env.K_e_final:.4g} N/m at {env.t_switch:.3g} s "
@@ -242,8 +295,9 @@ def _variable(an, mode):
             "; ".join(w for w in (
                 (f"K_e_hat ends {100 * dK:.3g} % off the new stiffness (criterion "
                  f"{100 * _TOL_EST:.0f} %)") if dK >= _TOL_EST else "",
-                (f"the mean |E| over the last second, {ss:.3g} N, is not below 1 % F_max "
-                 "(x_r = F_r / K_es_hat stays biased)") if ss >= 0.01 * ref.F_max else "")
+                (f"the mean |{fk['label']}| over the last second, {ss:.3g} N, is not below "
+                 "1 % F_max (x_r = F_r / K_es_hat stays biased)")
+                if not ss < 0.01 * ref.F_max else "")
                 if w)),
         extra={"mode": mode})
 
@@ -258,7 +312,7 @@ def _max_working_dt(grid, ok):
     return best
 
 
-def _drc_gains(an):
+def _drc_gains(an, d="F_s"):
 
     r = an.runs[("sampled", "rigid", "C1")]
     rc = an.runs[("continuous", "rigid", "C1")]
@@ -267,16 +321,18 @@ def _drc_gains(an):
                           an.sweeps["dt/C1/rigid"])
     pl, drc, F_max = an.params.plant, an.params.drc, an.params.reference.F_max
     dt = an.params.run.dt
-    ss = _m(r, "steady_state_error_N")
+    lab = FORCE_ERRORS[d]["label"]
+    ss = _m(r, FORCE_ERRORS[d]["ss"])
     ok = (not r.failed) and ss < WORKS_SS_FRACTION * F_max
     ev = (f"sampled at {1 / dt:.0f} Hz: "
-          + (r.message if r.failed else _row(r))
-          + f" (criterion: completes and mean |E| over the last second < "
+          + (r.message if r.failed else _row(r, d))
+          + f" (criterion: completes and mean |{lab}| over the last second < "
             f"{100 * WORKS_SS_FRACTION:.0f} % F_max = {WORKS_SS_FRACTION * F_max:.3g} N)"
-          + f" | continuous control: {_row(rc)}"
+          + f" | continuous control: {_row(rc, d)}"
           + f" | k2/m_cyl = {drc.k2 / pl.m_cyl:.4g} 1/s against the sampling rate "
             f"{1 / dt:.0f} 1/s"
-          + f" | stable k2 ranges at {1 / dt:.0f} Hz [N s/m]: {sw_k2['ok_ranges']}"
+          + f" | stable k2 ranges at {1 / dt:.0f} Hz [N s/m] (sweep criterion on "
+            f"E = F_r - F_s): {sw_k2['ok_ranges']}"
           + f" | stable plant beta_e ranges at k2 = {drc.k2:.3g} [Pa]: {sw_b['ok_ranges']}"
             f" (controller beta_e = {an.params.controller.beta_e:.3g} Pa)"
           + f" | stable control periods dt at k2 = {drc.k2:.3g} [s]: {sw_dt['ok_ranges']}")
@@ -340,12 +396,12 @@ def _drc_gains(an):
                "dt_ranges": sw_dt["ok_ranges"], "max_working_dt_s": dt_max})
 
 
-def _pid_gains(an):
+def _pid_gains(an, d="F_s"):
 
     pl, F_max = an.params.plant, an.params.reference.F_max
     bad = [(s, c) for (m, s, c), r in an.runs.items()
            if m == "sampled" and c in ("C2", "C3", "C4") and s in ("rigid", "adaptive")
-           and (r.failed or not r.metrics["steady_state_error_N"] < WORKS_SS_FRACTION * F_max)]
+           and (r.failed or not r.metrics[FORCE_ERRORS[d]["ss"]] < WORKS_SS_FRACTION * F_max)]
     ranges = {k.split("/", 1)[1]: v["ok_ranges"] for k, v in an.sweeps.items()
               if k.startswith("D_p/")}
     ok = not bad
@@ -355,7 +411,9 @@ def _pid_gains(an):
     n_ok = an.sweeps["D_p/all_pid"].get("n_ok_at_alt")
     common = an.sweeps["D_p/all_pid"]["ok_ranges"]
     ev = (f"assumed D_p = {pl.D_p:.3g} m^3/rad: PID runs that fail or miss the criterion "
-          f"{bad or 'none'}; working D_p ranges [m^3/rad] (run completes, mean |E| last second "
+          f"{bad or 'none'} (criterion: completes and mean |{FORCE_ERRORS[d]['label']}| last "
+          f"second < {100 * WORKS_SS_FRACTION:.0f} % F_max); working D_p ranges [m^3/rad] "
+          f"(sweep: run completes, mean |E = F_r - F_s| last second "
           f"< {100 * WORKS_SS_FRACTION:.0f} % F_max): {ranges}; "
           f"D_p where all of C2, C3, C4 work, rigid and adaptive: {common or 'none on the grid'}; "
           f"best compromise D_p_alt = {fmt(alt, unit='m^3/rad')} = "
@@ -374,7 +432,7 @@ def _pid_gains(an):
         extra={"ranges": ranges, "D_p_alt": alt})
 
 
-def _sign(an):
+def _sign(an, d="F_s"):
     """Simulated evidence on the PID error signs of (37)-(38).
 
     The symbolic ledger owns the claim that the printed sign stabilises the plant
@@ -393,7 +451,8 @@ def _sign(an):
         pr, co = an.sign_runs[(ctrl, 1.0)], an.sign_runs[(ctrl, -1.0)]
 
         def works(r):
-            return (not r.failed) and r.metrics["steady_state_error_N"] < WORKS_SS_FRACTION * F_max
+            return ((not r.failed)
+                    and r.metrics[FORCE_ERRORS[d]["ss"]] < WORKS_SS_FRACTION * F_max)
 
         verdict = ("confirmed" if works(pr) else
                    "erratum" if works(co) else "not-reproduced")
@@ -410,8 +469,9 @@ def _sign(an):
                   f"eq{eq}-pid-sign)",
             verdict=verdict, printed=f"e = {tex}",
             evidence=(f"printed sign (+1), {ctrl}, known environment: "
-                      f"{pr.message if pr.failed else _row(pr)} | corrected sign (-1): {_row(co)}"
-                      f" (works: completes and mean |E| last second < "
+                      f"{pr.message if pr.failed else _row(pr, d)} | corrected sign (-1): "
+                      f"{_row(co, d)} (works: completes and mean |{FORCE_ERRORS[d]['label']}| "
+                      "last second < "
                       f"{100 * WORKS_SS_FRACTION:.0f} % F_max)"),
             consequence=cons,
             extra={"controller": ctrl}))
@@ -422,11 +482,11 @@ def simulation_checks(an) -> list:
     """All simulation verdicts of a :class:`hsea_analysis.sim.SimulationAnalysis`."""
     out = []
     for mode in _modes(an):
-        out.append(_c1_beats_c2(an, mode))
-        out.append(_c4_worst(an, mode))
+        out.append(_judged(_c1_beats_c2, an, mode))
+        out.append(_judged(_c4_worst, an, mode))
         out.append(_estimates(an, mode))
-        out.append(_variable(an, mode))
-    out.append(_drc_gains(an))
-    out.append(_pid_gains(an))
-    out.extend(_sign(an))
+        out.append(_judged(_variable, an, mode))
+    out.append(_judged(_drc_gains, an))
+    out.append(_judged(_pid_gains, an))
+    out.extend(_judged(_sign, an))
     return out

@@ -37,7 +37,12 @@ STATUS_MESSAGES = ("ok", "piston end-stop |x_cyl| >= x_lim1 (6)-(7)",
                    "divergence |F_1| > F_div")
 
 METRIC_NAMES = ("rms_E", "max_E", "mean_abs_E_last_s", "K_e_hat_final", "B_e_hat_final",
-                "xp_min", "xp_max", "max_abs_w")
+                "xp_min", "xp_max", "max_abs_w", "rms_E_contact", "max_E_contact",
+                "mean_abs_E_contact_last_s")
+"""Metrics of a run: ``E = F_r - F_s`` (25) in the first three, the contact-force error
+``E_contact = F_r - F_e`` (``F_e = K_e(t) (x_load - x_e) + B_e xdot_load``, the force measured by
+:func:`measure`) in the last three; same sample set (every control instant up to the end or the
+failure; the last second for the mean)."""
 N_METRICS = len(METRIC_NAMES)
 
 
@@ -152,6 +157,9 @@ def _run_loop(ctrl, P, X, dt, n, substeps, continuous, T, XL, WL, M, fail, k1, k
     xp_min = np.inf
     xp_max = -np.inf
     max_w = 0.0
+    sum_c2 = 0.0
+    max_c = 0.0
+    sum_last_c = 0.0
     status = 0
     k_end = n
     for k in range(n + 1):
@@ -159,14 +167,20 @@ def _run_loop(ctrl, P, X, dt, n, substeps, continuous, T, XL, WL, M, fail, k1, k
         # sample: law, logging, metrics
         reference(t, P, r)
         measure(t, X[:5], P, fe)
+        Ec = r[0] - fe[0]  # contact-force error, before the law reads fe
         w = control(ctrl, t, X[:5], X[5:], r, fe, P, cdot)
         E = r[0] - P[K_S] * (X[1] - X[0])
         ae = abs(E)
         sum_e2 += E * E
         if ae > max_e:
             max_e = ae
+        ac = abs(Ec)
+        sum_c2 += Ec * Ec
+        if ac > max_c:
+            max_c = ac
         if t >= t_last - 1e-12:
             sum_last += ae
+            sum_last_c += ac
             n_last += 1
         if X[5 + XP] < xp_min:
             xp_min = X[5 + XP]
@@ -258,6 +272,9 @@ def _run_loop(ctrl, P, X, dt, n, substeps, continuous, T, XL, WL, M, fail, k1, k
     M[5] = xp_min
     M[6] = xp_max
     M[7] = max_w
+    M[8] = math.sqrt(sum_c2 / cnt)
+    M[9] = max_c
+    M[10] = sum_last_c / n_last if n_last > 0 else np.nan
     return status, k_end
 
 

@@ -154,6 +154,7 @@ def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
     xp_min = np.full(m, np.inf)
     xp_max = np.full(m, -np.inf)
     max_w = np.zeros(m)
+    acc_c = np.zeros((3, m))  # contact-force error: sum of squares, max |.|, sum |.| last second
     kend = np.full(m, n)
     r = np.empty(4)
     fe = np.empty(2)
@@ -169,12 +170,12 @@ def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
         lim[4, j] = Ps[j, X_LIM2]
         lim[5, j] = Ps[j, F_DIV]
     _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, active, sum_e2,
-              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj, lim)
+              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj, lim, acc_c)
 
 
 @njit(cache=True, _nrt=False)
 def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, active, sum_e2,
-              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj, lim):
+              max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj, lim, acc_c):
     """The time loop of :func:`_soa_block` on its preallocated work arrays, compiled without
     reference counting like :func:`_run_loop` (the per-run rows ``Ps[j]``, ``C[j]`` are views;
     with counting, two threads updating the counter of the shared ``Ps`` serialise)."""
@@ -196,6 +197,7 @@ def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, acti
             for i in range(5):
                 xj[i] = xs[i, j]
             measure(t, xj, P, fe)
+            Ec = r[0] - fe[0]  # contact-force error, before the law reads fe
             cj = C[j]
             wj = control(ctrl, t, xj, cj, r, fe, P, cdot)
             E = r[0] - P[K_S] * (xj[1] - xj[0])
@@ -205,6 +207,12 @@ def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, acti
                 max_e[j] = ae
             if last:
                 sum_last[j] += ae
+            ac = abs(Ec)
+            acc_c[0, j] += Ec * Ec
+            if ac > acc_c[1, j]:
+                acc_c[1, j] = ac
+            if last:
+                acc_c[2, j] += ac
             if cj[XP] < xp_min[j]:
                 xp_min[j] = cj[XP]
             if cj[XP] > xp_max[j]:
@@ -271,6 +279,9 @@ def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, acti
         M[j, 5] = xp_min[j]
         M[j, 6] = xp_max[j]
         M[j, 7] = max_w[j]
+        M[j, 8] = math.sqrt(acc_c[0, j] / cnt)
+        M[j, 9] = acc_c[1, j]
+        M[j, 10] = acc_c[2, j] / n_last if (S[j] == 0 and n_last > 0) else np.nan
 
 
 @njit(cache=True, parallel=True)

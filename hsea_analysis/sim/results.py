@@ -42,6 +42,9 @@ class SimulationResult:
         Pump speed command [rad/s] (held over the following period).
     F_r, F_s, F_e, E : ndarray
         Reference, spring and contact force and ``E = F_r - F_s`` [N].
+    E_contact : ndarray
+        Contact-force error ``F_r - F_e`` [N] (jumps with ``K_e`` at a stiffness step, where
+        ``E`` is continuous).
     K_e : ndarray
         True environment stiffness [N/m] (steps in the variable case).
     failed : bool
@@ -51,7 +54,10 @@ class SimulationResult:
     metrics : dict
         ``rms_force_error_N``, ``max_force_error_N``, ``steady_state_error_N`` (mean ``|E|`` over
         the last second), ``settling_time_s``, ``x_p_min_m``, ``x_p_max_m``, ``max_abs_w_p_rad_s``,
-        ``K_e_hat_final``, ``B_e_hat_final``.
+        ``K_e_hat_final``, ``B_e_hat_final``, all of ``E = F_r - F_s``; the same for the
+        contact-force error ``F_r - F_e``: ``rms_contact_force_error_N``,
+        ``max_contact_force_error_N``, ``steady_state_contact_force_error_N``,
+        ``settling_time_contact_s`` (same samples, same band).
     """
 
     controller: str
@@ -64,6 +70,7 @@ class SimulationResult:
     F_s: np.ndarray
     F_e: np.ndarray
     E: np.ndarray
+    E_contact: np.ndarray
     K_e: np.ndarray
     failed: bool
     message: str

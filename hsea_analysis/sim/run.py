@@ -100,6 +100,7 @@ def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
     F_s = K_s * (x[:, 1] - x[:, 0])
     F_e = K_e_t * (x[:, 0] - P[idx("x_e")]) + P[idx("B_e")] * x[:, 2]
     E = F_r - F_s
+    E_contact = F_r - F_e
     failed = status != 0
     message = _fail_message(status, fail, controller, scenario, P) if failed else "ok"
     t_failed = float(fail[0]) if failed else math.nan
@@ -123,10 +124,17 @@ def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
         "max_abs_w_p_rad_s": float(M[7]),
         "K_e_hat_final": float(M[3]),
         "B_e_hat_final": float(M[4]),
+        # the contact-force error F_r - F_e, same definitions (issue 12)
+        "rms_contact_force_error_N": float(M[8]),
+        "max_contact_force_error_N": float(M[9]),
+        "steady_state_contact_force_error_N": float(M[10]) if not failed else math.nan,
+        "settling_time_contact_s": (settling_time(T, E_contact, band, t_ramp_end)
+                                    if not failed else math.nan),
     }
     res = SimulationResult(
         controller=controller, scenario=scenario, t=T, x=x, c=c, w_p=WL, F_r=F_r, F_s=F_s,
-        F_e=F_e, E=E, K_e=K_e_t, failed=failed, message=message, metrics=metrics,
+        F_e=F_e, E=E, E_contact=E_contact, K_e=K_e_t, failed=failed, message=message,
+        metrics=metrics,
         options=dict(continuous=bool(continuous), dt=dt, t_final=t_final, substeps=substeps,
                      P=dict(zip(P_NAMES, P.tolist())), rk4=rk, kernel_status=int(status)),
         t_failed_s=t_failed)
