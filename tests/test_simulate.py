@@ -204,7 +204,10 @@ def _fake_run(ctrl, rms=1.0, ss=0.1, settle=1.0, failed=False):
            if failed else "ok")
     return SimpleNamespace(controller=ctrl, failed=failed, message=msg, metrics={
         "rms_force_error_N": rms, "max_force_error_N": 3 * rms, "steady_state_error_N": ss,
-        "settling_time_s": settle, "K_e_hat_final": 1e4, "B_e_hat_final": 200.0})
+        "settling_time_s": settle, "K_e_hat_final": 1e4, "B_e_hat_final": 200.0,
+        # the contact-force error's metrics (shown beside, not deciding under reading F_s)
+        "rms_contact_force_error_N": rms, "max_contact_force_error_N": 3 * rms,
+        "steady_state_contact_force_error_N": ss, "settling_time_contact_s": settle})
 
 
 def _fake_analysis(runs_by_ctrl, mode="continuous", scenarios=("rigid", "adaptive")):
