@@ -285,3 +285,15 @@ def test_full_cache_disk_leaves_no_temp_file(private_dirs, monkeypatch):
     dead.write_bytes(b"x")
     alive.write_bytes(b"x")
     assert c.clean_temp() == 1 and not dead.exists() and alive.exists()
+
+
+def test_fingerprint_covers_the_readings():
+    """A run judged on F_r - F_e must not reuse the stages of a run judged on F_r - F_s."""
+    from hsea_analysis.params import paper_params
+    from hsea_analysis.report.cache import params_fingerprint
+
+    p = paper_params()
+    q = p.replace("reading", force_error="F_e")
+    assert p.as_dict() == q.as_dict()  # the SI values are the same ...
+    assert params_fingerprint(p) != params_fingerprint(q)  # ... the stage keys are not
+    assert params_fingerprint(p) == params_fingerprint(paper_params().replace("plant"))

@@ -180,8 +180,16 @@ def pid_alive(pid: int) -> bool:
 
 
 def params_fingerprint(params) -> str:
-    """sha256 of the resolved SI values of ``params`` (title, sources and comments excluded)."""
-    text = json.dumps(params.as_dict(), sort_keys=True, default=repr)
+    """sha256 of the resolved SI values of ``params`` and of its readings (``[reading]``:
+    which force error decides, how the stiffness changes); title, sources and comments
+    excluded."""
+    import dataclasses
+
+    data = params.as_dict()
+    reading = getattr(params, "reading", None)
+    if reading is not None:
+        data = {**data, "reading": dataclasses.asdict(reading)}
+    text = json.dumps(data, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
