@@ -21,16 +21,33 @@ HERE = Path(__file__).resolve().parent
 RTOL = 1e-12
 #: JSON-path globs of numbers that come from finite differences, with their tolerance
 FD_FIELDS: dict[str, float] = {
+    # r2-rest "validation full-order model -> linear.full_order_loop" (first match wins, so these
+    # come before the broader validation globs below): validation's central differences (also in
+    # the reference derivatives) became the generated Jacobians; max relative change measured on
+    # paper + my_actuator (rounded up).  The sim - linear differences are small differences of
+    # two near-equal responses, where the old finite-difference error dominated (C1 sampled
+    # dt=2e-4: full-order step difference 1.2e-5 -> 2.5e-6, |d_mag_db| 1.7e-4 -> 3.9e-6 dB)
+    "/validation/empirical_frequency_response/*/phase_deg_full_order": 1e-2,  # 9.4e-4
+    "/validation/empirical_frequency_response/*/mag_db_full_order": 1e-3,  # 2.7e-4
+    "/validation/empirical_frequency_response_summary/*/max_abs_d_*_full_order": 1.0,  # 0.98
+    # now the re-check of linear.fd_check (loop gain at w_p), before FD vs analytic F_s/F_r
+    "/validation/empirical_frequency_response_summary/*/finite_difference_vs_analytic_rel": 1.0,
+    "/validation/empirical_frequency_response_summary/*/t_transient_s": 1e-8,  # 2.7e-9
+    "/validation/step/*/max_diff_full_order_over_step": 1.0,  # 0.79
+    "/validation/c2_paper_D_p_decay_rate_1_s": 1e-7,  # 1.1e-8
+    "/validation/c1_sampled_spectral_radius": 1e-8,  # 6.0e-10
+    "/validation/e_ss_setup/*/t_final_s": 1e-8,  # 1.7e-9
     # r2-timeloop ff61168 "one compiled time loop": validation's runs use the kernel's d1 table
     # and fused _f5 (plan [A10]); measured max relative change on paper.toml (rounded up):
-    "/validation/e_ss_signs/*": 1e-13,  # 1.9e-14
+    "/validation/e_ss_signs/*": 1e-11,  # 1.9e-14 (my_actuator 9.2e-12, measured by r2-rest)
     "/validation/step/*": 1e-9,  # max_diff_full_order_over_step 3.1e-10
     "/validation/amplitude_dependence/fit_rms_rel_large/*": 1e-8,  # 3.5e-9
     # differences of two responses that agree to ~1e-13 dB: rounding noise, any value
     "/validation/amplitude_dependence/d_mag_db_large_vs_small/*": 2.0,
     "/validation/amplitude_dependence/d_phase_deg_large_vs_small/*": 2.0,
-    "/validation/empirical_frequency_response/*/d_phase_deg_full_order": 0.1,  # 0.053
-    "/validation/empirical_frequency_response/*/d_mag_db_full_order": 1e-2,  # 2.7e-4 (my_actuator 4.0e-3)
+    # 0.1 and 1e-2 before r2-rest; with the generated Jacobians 1.48 and 1.58 (sign changes)
+    "/validation/empirical_frequency_response/*/d_phase_deg_full_order": 2.0,  # 0.053
+    "/validation/empirical_frequency_response/*/d_mag_db_full_order": 2.0,  # 2.7e-4 (my_actuator 4.0e-3)
     "/validation/empirical_frequency_response/*/fit_rms_rel": 1e-4,  # 1.6e-5
     "/validation/empirical_frequency_response/*/d_mag_db": 1e-4,  # 8.4e-6
     "/validation/empirical_frequency_response/*": 1e-6,  # d_phase_deg 2.9e-7, mag/phase 2e-7
@@ -117,6 +134,12 @@ FD_FIELDS: dict[str, float] = {
 }
 #: JSON-path globs of strings that may differ from the golden, with the reason
 TEXT_CHANGED: dict[str, str] = {
+    # r2-rest, validation full-order model -> linear.full_order_loop: the source names the
+    # analytic linearisation; val-step-ideal-loop prints the sampled full-order differences
+    "/validation/step/*/full_order_source": "linear.full_order_loop, not validate.full_order_model",
+    "/validation/empirical_frequency_response_summary/*/full_order_source": "as above",
+    "/checks/121/evidence": "val-step-ideal-loop (index 121 in both sets): C1 sampled full-order "
+                            "difference 1.22e-05 -> 2.54e-06",
     # r2-timeloop ff61168: the amplitude-dependence sentence of val-frequency-response prints
     # the rounding-noise differences above (2.16e-13 dB -> 2.2e-13 dB)
     "/checks/122/evidence": "val-frequency-response (index 122 in both sets), amplitude noise",

@@ -178,23 +178,24 @@ def test_kernel_references_match_closed_forms(p):
 
 @pytest.mark.parametrize("ctrl", ["C1", "C2"])
 def test_full_order_matches_frequency_module(p, ctrl):
-    """Two independent finite-difference linearisations of the same closed loop agree."""
+    """validation's loop (generated Jacobians) against the frequency study's former central
+    differences of the same closed loop (tests/oracles/fd_linearize.py)."""
     from oracles.fd_linearize import numeric_full_order
 
-    fo = v.full_order_model(p, ctrl, 50.0)
+    L = v.linear_loop(p, ctrl, 50.0)
     nf = numeric_full_order(p, ctrl, p.environment.K_e, p.environment.B_e, F_op=50.0,
-                            x_cyl=fo.op["x_cyl_m"])
+                            x_cyl=L.x_op[1])
     A = nf.A_cl[0]
-    assert np.max(np.abs(A - fo.A)) <= 1e-7 * np.max(np.abs(A))
+    assert np.max(np.abs(A - L.A)) <= 1e-7 * np.max(np.abs(A))
 
 
 def test_full_order_c1_matches_ideal_loop_at_low_frequency(p):
     from hsea_analysis.frequency import ideal_loop
 
     w = np.array([0.01, 0.3, 3.0])
-    fo = v.full_order_model(p, "C1", 50.0)
+    H = v.linear_loop(p, "C1", 50.0).frequency_response(w)[:, 0]
     Hi = ideal_loop(p, p.environment.K_e, p.environment.B_e).Fs_Fr.response(w[None, :])[0]
-    assert np.max(np.abs(fo.response(w) - Hi)) <= 1e-4
+    assert np.max(np.abs(H - Hi)) <= 1e-4
 
 
 def test_operating_point_rejects_out_of_stroke(p):
@@ -263,14 +264,32 @@ def test_printed_eq34_verdict_follows_the_computation(small_ess, p):
 
 
 def test_finite_difference_model_matches_analytic_linearisation(p):
-    """validation.full_order_model (central differences) vs linearize (sympy Jacobians)."""
+    """validation's former finite-difference model (tests/oracles) vs the generated Jacobians,
+    continuous and sampled as the simulator (ZOH on w_p, Euler controller)."""
+    from oracles.validation_fd_model import full_order_model
+
+    from hsea_analysis.validation._common import sampled_response
+
     w = np.geomspace(0.1, 30.0, 6)
-    for ctrl in ("C1", "C2"):
-        L = lin.full_order_loop(p, ctrl, F_op=50.0)
-        fo = v.full_order_model(p, ctrl, 50.0)
+    for ctrl, dt, ov in (("C1", 2e-4, {}), ("C2", 1e-3, {"D_p": 0.076 * p.plant.D_p})):
+        L = v.linear_loop(p, ctrl, 50.0, **ov)
+        assert np.array_equal(L.A, lin.full_order_loop(p, ctrl, F_op=50.0, **ov).A)
+        fo = full_order_model(p, ctrl, 50.0, **ov)
         assert np.max(np.abs(L.A - fo.A)) <= 1e-8 * np.max(np.abs(L.A))
         H = L.frequency_response(w)[:, 0]
         assert np.max(np.abs(fo.response(w) - H) / np.abs(H)) <= 1e-5
+        M, _ = L.sampled(dt)
+        M_fd, _ = fo.discrete(dt)
+        assert np.max(np.abs(M - M_fd)) <= 1e-7 * np.max(np.abs(M))
+        Hd = sampled_response(L, w, dt)
+        assert np.max(np.abs(fo.discrete_response(w, dt) - Hd) / np.abs(Hd)) <= 1e-5
+
+
+def test_linear_loop_rejects_what_it_does_not_linearise(p):
+    with pytest.raises(ValueError, match="C1 and C2"):
+        v.linear_loop(p, "C4", 50.0)
+    with pytest.raises(ValueError, match="F_div"):
+        v.linear_loop(p, "C1", 50.0, F_div=1e5)
 
 
 def test_c1_continuous_loop_is_amplitude_independent(p):

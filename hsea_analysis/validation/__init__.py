@@ -21,14 +21,13 @@ The sinusoid and step runs are the simulator's own compiled loop
 (:func:`hsea_analysis.sim.run_custom`) with a per-run reference (a sine or a septic step,
 :mod:`hsea_analysis.model.reference`); this package keeps no time loop of its own.
 
-The full-order linear model is :func:`hsea_analysis.linearize.full_order_loop` (analytic,
-sympy-generated Jacobians) for continuous control where it applies (C1, C2).  For the sampled
-loop this package linearises the same compiled plant and laws numerically
-(:func:`full_order_model` in :mod:`._fd_model`, to be replaced by ``linear/``: central
-differences with respect to the state **and** to the reference ``(F_r, F_r', F_r'', F_r''')``,
-which the DRC uses through ``x_c'''``), and discretises it as the simulator runs it (ZOH on
-``w_p``, forward-Euler controller states); the two linearisations are cross-checked in the
-tests.  The study design (grids, drive levels, run lengths, tolerances) is :mod:`.study`.
+The full-order linear model is :func:`hsea_analysis.linear.full_order_loop` (analytic,
+sympy-generated Jacobians with respect to the state **and** to the reference ``(F_r, F_r',
+F_r'', F_r''')``, which the DRC uses through ``x_c'''``) for C1 and C2, continuous or sampled as
+the simulator runs it (:meth:`hsea_analysis.linear.LinearLoop.sampled`: ZOH on ``w_p``,
+forward-Euler controller states).  The continuous frequency responses carry a labelled re-check
+against central differences of the compiled plant and law (:mod:`hsea_analysis.linear.fd_check`);
+the tests compare it with validation's former finite-difference model (``tests/oracles``).  The study design (grids, drive levels, run lengths, tolerances) is :mod:`.study`.
 
 Finding recorded by the amplitude check: under continuous control the C1 loop is *exactly*
 linear from ``F_r`` to ``F_s``: ``alpha``, ``beta`` and ``phi`` all scale with ``beta_e`` and
@@ -40,8 +39,7 @@ on the drive amplitude.
 
 from __future__ import annotations
 
-from ._common import run_logged
-from ._fd_model import FullOrderModel, full_order_model
+from ._common import linear_loop, run_logged
 from ._operating_point import operating_point
 from .analysis import ValidationAnalysis, analyse, best_pid_displacement
 from .ess import EssSweep, ess_formula, ess_formula_printed, ess_sweep
@@ -58,7 +56,6 @@ __all__ = [
     "STEP_TOL",
     "EssSweep",
     "FrequencyResponse",
-    "FullOrderModel",
     "StepComparison",
     "ValidationAnalysis",
     "analyse",
@@ -68,7 +65,7 @@ __all__ = [
     "ess_formula_printed",
     "ess_sweep",
     "fit_sine",
-    "full_order_model",
+    "linear_loop",
     "operating_point",
     "run_logged",
     "step_comparison",

@@ -1,4 +1,4 @@
-"""Small helpers shared by the validation modules: logged runs, phase wrapping, JSON-clean values."""
+"""Helpers shared by the validation modules: logged runs, the linear loop, phase wrapping, JSON values."""
 
 from __future__ import annotations
 
@@ -6,13 +6,71 @@ import math
 
 import numpy as np
 
+from ..linear import LinearLoop, full_order_loop
 from ..model.hydraulics import series_stiffness
 from ..model.layout import K_S, KHAT, X_E, XP
 from ..model.reference import reference_samples, set_reference
 from ..params import Params
 from ..sim import run_custom
 
-__all__ = ["_clean", "_wrap_deg", "run_logged"]
+__all__ = ["SOURCE_CONTINUOUS", "SOURCE_SAMPLED", "_clean", "_wrap_deg", "linear_loop",
+           "run_logged", "sampled_response"]
+
+#: ``full_order_source`` of the continuous and the sampled full-order comparisons
+SOURCE_CONTINUOUS = "linear.full_order_loop (analytic Jacobians, continuous control)"
+SOURCE_SAMPLED = "linear.full_order_loop (analytic Jacobians), sampled (ZOH on w_p, Euler controller)"
+#: overrides of the simulated loop that the linearisation takes as they are
+_LOOP_OVERRIDES = ("K_e", "B_e", "beta_p", "beta_c", "D_p")
+
+
+def linear_loop(params: Params, controller: str, F0: float, **overrides) -> LinearLoop:
+    """Full-order linearisation of the simulated loop at contact force ``F0`` [N].
+
+    :func:`hsea_analysis.linear.full_order_loop` (analytic Jacobians of the plant and the law,
+    estimate frozen at the true environment, d1 off) with the validation overrides mapped:
+    ``K_e``, ``B_e``, ``beta_p``, ``beta_c``, ``D_p`` as they are, ``drc_variant`` and
+    ``drc_robust`` to ``variant`` and ``robust``; ``d1_on`` is dropped (the disturbance is not
+    part of the linearisation).
+
+    Raises
+    ------
+    ValueError
+        For a controller other than C1 and C2, an override the linearisation does not take, or
+        an operating point that is not an equilibrium of the law.
+    """
+    if controller not in ("C1", "C2"):
+        raise ValueError(f"the full-order linearisation covers C1 and C2; got {controller!r}")
+    ov = dict(overrides)
+    ov.pop("d1_on", None)
+    kw = {"variant": ov.pop("drc_variant", "consistent"),
+          "robust": ov.pop("drc_robust", "corrected")}
+    other = sorted(set(ov) - set(_LOOP_OVERRIDES))
+    if other:
+        raise ValueError(f"override(s) {other} have no full-order linearisation (it takes "
+                         f"{list(_LOOP_OVERRIDES)}, drc_variant, drc_robust, d1_on)")
+    try:
+        return full_order_loop(params, controller, F_op=F0, **kw, **ov)
+    except RuntimeError as exc:     # the operating point is not an equilibrium of the law
+        raise ValueError(f"{controller} at F0 = {F0} N: {exc}") from exc
+
+
+def sampled_response(loop: LinearLoop, w, dt: float) -> np.ndarray:
+    """Sampled ``F_s/F_r`` of ``loop`` at ``w`` [rad/s] with the law sampled at ``dt`` [s].
+
+    The samples of the response to a sampled sinusoid ``r_k = F_r (1, s, s^2, s^3) e^{s k dt}``,
+    ``s = j w``, through :meth:`~hsea_analysis.linear.LinearLoop.sampled`.
+    """
+    M, N = loop.sampled(dt)
+    C = loop.C[:1]
+    w = np.atleast_1d(np.asarray(w, float))
+    n = M.shape[0]
+    out = np.empty(w.size, complex)
+    for i, wi in enumerate(w):
+        s = 1j * wi
+        v = np.array([1.0, s, s * s, s ** 3])
+        z = np.exp(s * dt)
+        out[i] = (C @ np.linalg.solve(z * np.eye(n) - M, N @ v))[0]
+    return out
 
 
 def run_logged(params: Params, controller: str, P, X0, *, kind: int, rp, t_final,

@@ -9,8 +9,7 @@ import numpy as np
 
 from ..checks import Check
 from ..params import Params
-from ._common import _clean, _wrap_deg
-from ._fd_model import full_order_model
+from ._common import _clean, _wrap_deg, linear_loop
 from .claims import _CLAIMS, _check_ess, _check_ess_printed, _check_freq, _check_prop1, _check_step
 from .ess import _grid_in_stroke, ess_sweep
 from .frequency_response import empirical_frequency_response
@@ -49,7 +48,7 @@ def best_pid_displacement(params: Params, controller: str = "C2", F0: float | No
     """Pump displacement [m^3/rad] at which the sampled PID loop decays fastest, and that rate.
 
     Scans ``factors * plant.D_p`` (default 25 log-spaced in 1e-3..1) with the sampled
-    full-order linearisation (:meth:`FullOrderModel.discrete`) and returns the displacement
+    full-order linearisation (:meth:`~hsea_analysis.linear.LinearLoop.sampled`) and returns the displacement
     with the largest slowest-decay rate ``sigma`` [1/s] (negative: unstable everywhere).
     """
     F0 = F0_OF_F_MAX * params.reference.F_max if F0 is None else float(F0)
@@ -58,7 +57,7 @@ def best_pid_displacement(params: Params, controller: str = "C2", F0: float | No
     best = (math.nan, -math.inf)
     for f in fac:
         D = params.plant.D_p * f
-        M, _ = full_order_model(params, controller, F0, D_p=D).discrete(params.run.dt)
+        M, _ = linear_loop(params, controller, F0, D_p=D).sampled(params.run.dt)
         lam = np.log(np.linalg.eigvals(M).astype(complex)) / params.run.dt
         s = float(np.min(-lam.real))
         if s > best[1]:
@@ -171,7 +170,7 @@ class ValidationAnalysis:
 
 
 def _sampled_rho(params: Params, controller: str, F0: float, dt: float, **overrides) -> float:
-    M, _ = full_order_model(params, controller, F0, **overrides).discrete(dt)
+    M, _ = linear_loop(params, controller, F0, **overrides).sampled(dt)
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
@@ -302,7 +301,7 @@ def analyse(params: Params, *, n_K_e: int = ESS_N_K_E,
         freq[f"C1 continuous K_e={K:.3g}"] = empirical_frequency_response(
             params, "C1", continuous=True, omega=omega, K_e=float(K), amplitude=dF, **op)
     try:
-        M2, _ = full_order_model(params, "C2", F0).discrete(dt)
+        M2, _ = linear_loop(params, "C2", F0).sampled(dt)
         sig2 = float(np.min(-(np.log(np.linalg.eigvals(M2).astype(complex)) / dt).real))
     except ValueError as exc:  # no C2 equilibrium (pid_position.ki = 0 with leakage)
         notes.append(f"C2 not compared: {exc}.")
@@ -334,7 +333,7 @@ def analyse(params: Params, *, n_K_e: int = ESS_N_K_E,
                                  C2_ESS_N_SLOW_K_E, frac=STUDY_ESS_STROKE_FRACTION)
             s_min = s
             for K in Kg:
-                M, _ = full_order_model(params, "C2", F0, K_e=float(K), **ov).discrete(dt)
+                M, _ = linear_loop(params, "C2", F0, K_e=float(K), **ov).sampled(dt)
                 s_min = min(s_min, float(np.min(-(np.log(np.linalg.eigvals(M).astype(complex))
                                                   / dt).real)))
             if s_min > 0:

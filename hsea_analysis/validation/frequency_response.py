@@ -7,11 +7,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..linear.fd_check import loop_max_rel_diff
 from ..model.layout import idx
 from ..model.reference import REF_SINE
 from ..params import Params
-from ._common import _wrap_deg, run_logged
-from ._fd_model import _SRC_ANALYTIC, _SRC_FD, _analytic_loop, full_order_model
+from ._common import (
+    SOURCE_CONTINUOUS,
+    SOURCE_SAMPLED,
+    _wrap_deg,
+    linear_loop,
+    run_logged,
+    sampled_response,
+)
 from ._operating_point import operating_point
 from .fit import fit_sine
 from .study import (
@@ -50,9 +57,11 @@ class FrequencyResponse:
     omega_dense, H_ideal_dense, H_full_dense : ndarray
         The linear responses on a fine grid over the same band (for Bode plots).
     full_order_source : str
-        Which linearisation ``H_full`` is (analytic :mod:`hsea_analysis.linearize` when it
-        applies, else :func:`full_order_model`); ``fd_vs_analytic_rel`` the largest relative
-        difference between the two on ``omega`` (NaN when only one applies).
+        Which linearisation ``H_full`` is (:func:`._common.linear_loop`, continuous or
+        sampled); ``fd_vs_analytic_rel`` the labelled re-check of a continuous one: the largest
+        relative difference on ``omega`` between its loop gain at the pump input and central
+        differences of the compiled plant and law (:func:`hsea_analysis.linear.fd_check.
+        loop_max_rel_diff`; NaN for a sampled run).
     """
 
     controller: str
@@ -152,24 +161,22 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
     if not continuous and np.any(w >= math.pi / dt):
         raise ValueError(f"omega must stay below the Nyquist frequency {math.pi / dt:.4g} rad/s")
     P, X0 = operating_point(params, controller, F0, **overrides)
-    fo = full_order_model(params, controller, F0, **overrides)
-    lin = _analytic_loop(params, controller, F0, overrides) if continuous else None
+    lin = linear_loop(params, controller, F0, **overrides)
     fd_vs_analytic = math.nan
-    source = _SRC_FD + ("" if continuous else ", sampled (ZOH on w_p, Euler controller)")
     if continuous:
-        lam = np.linalg.eigvals(fo.A)
+        lam = np.linalg.eigvals(lin.A)
         sigma = float(np.min(-lam.real))
-        H_full = fo.response(w)
-        if lin is not None:
-            H_an = lin.frequency_response(w)[:, 0]
-            fd_vs_analytic = float(np.max(np.abs(H_full - H_an) / np.abs(H_an)))
-            H_full = H_an
-            source = _SRC_ANALYTIC
+        H_full = lin.frequency_response(w)[:, 0]
+        ov = {k: v for k, v in overrides.items() if k in ("beta_p", "beta_c", "D_p")}
+        fd_vs_analytic = loop_max_rel_diff(lin, params, w=w,
+                                           robust=overrides.get("drc_robust", "corrected"), **ov)
+        source = SOURCE_CONTINUOUS
     else:
-        M, _ = fo.discrete(dt)
+        M, _ = lin.sampled(dt)
         lam = np.log(np.linalg.eigvals(M).astype(complex)) / dt
         sigma = float(np.min(-lam.real))
-        H_full = fo.discrete_response(w, dt)
+        H_full = sampled_response(lin, w, dt)
+        source = SOURCE_SAMPLED
     if not sigma > 0:
         raise ValueError(f"{controller}: the linearised loop is not stable (slowest decay rate "
                          f"{sigma:.3g} 1/s); no steady sinusoidal response to measure")
@@ -199,10 +206,8 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
     H_ideal = il.Fs_Fr.response(w[None, :])[0]
     wd = np.geomspace(w.min(), w.max(), DENSE_N_FREQUENCY)
     Hd_ideal = il.Fs_Fr.response(wd[None, :])[0]
-    if lin is not None:
-        Hd_full = lin.frequency_response(wd)[:, 0]
-    else:
-        Hd_full = fo.response(wd) if continuous else fo.discrete_response(wd, dt)
+    Hd_full = (lin.frequency_response(wd)[:, 0] if continuous
+               else sampled_response(lin, wd, dt))
     mode = "continuous" if continuous else f"sampled dt={dt:g} s"
     return FrequencyResponse(controller, mode, F0, a, w, H, H_ideal, H_full, inner, rms, t_tr,
                              win, S, {k: float(v) for k, v in overrides.items()}, wd, Hd_ideal,

@@ -10,8 +10,7 @@ from ..model.layout import idx
 from ..model.reference import REF_STEP, reference_samples, set_reference
 from ..params import Params
 from ..sim import kernel as _k
-from ._common import _clean, run_logged
-from ._fd_model import _SRC_ANALYTIC, _SRC_FD, _analytic_loop, full_order_model
+from ._common import SOURCE_CONTINUOUS, SOURCE_SAMPLED, _clean, linear_loop, run_logged
 from ._operating_point import operating_point
 from .study import DRIVE_OF_F_MAX, F0_OF_F_MAX, STEP_T0_S, STEP_T_FINAL_S, STEP_T_RISE_S
 
@@ -75,8 +74,8 @@ def step_comparison(params: Params, controller: str = "C1", *, continuous: bool 
 
     Defaults: ``F0 = F_max/2``, ``dF = F_max/100``.  Linear models: the ideal loop
     (:func:`hsea_analysis.frequency.ideal_loop`, ``F_s/F_r``) and the full-order linearisation
-    (:func:`full_order_model`, driven by ``F_r`` and its three derivatives), continuous or
-    sampled as the simulator.
+    (:func:`._common.linear_loop`, driven by ``F_r`` and its three derivatives), continuous or
+    sampled as the simulator (:meth:`~hsea_analysis.linear.LinearLoop.sampled`).
     """
     import control as ct
 
@@ -99,19 +98,15 @@ def step_comparison(params: Params, controller: str = "C1", *, continuous: bool 
     il = ideal_loop(params, K_e, B_e)
     tf = il.Fs_Fr.to_control(0)
     y_ideal = ct.forced_response(tf, t, U[:, 0]).outputs
-    fo = full_order_model(params, controller, F0, **overrides)
-    lin = _analytic_loop(params, controller, F0, overrides) if continuous else None
-    source = _SRC_FD + ("" if continuous else ", sampled (ZOH on w_p, Euler controller)")
-    if lin is not None:
+    lin = linear_loop(params, controller, F0, **overrides)
+    if continuous:
         sys = ct.ss(lin.A, lin.B, lin.C[:1], lin.D[:1])
         y_fo = ct.forced_response(sys, t, U[:, 0]).outputs
-        source = _SRC_ANALYTIC
-    elif continuous:
-        sys = ct.ss(fo.A, fo.B, fo.C, np.zeros((1, 4)))
-        y_fo = ct.forced_response(sys, t, U.T).outputs
+        source = SOURCE_CONTINUOUS
     else:
-        M, N = fo.discrete(dt)
-        y_fo = _lsim_discrete(M, N, fo.C, U)
+        M, N = lin.sampled(dt)
+        y_fo = _lsim_discrete(M, N, lin.C[:1], U)
+        source = SOURCE_SAMPLED
     mode = "continuous" if continuous else f"sampled dt={dt:g} s"
     return StepComparison(controller, mode, F0, dF, t_rise, t, U[:, 0],
                           {"simulator": L[:, 0] - F0, "ideal": np.asarray(y_ideal).ravel(),

@@ -1,9 +1,10 @@
-"""Validation's own finite-difference full-order linearisation of the simulated closed loop.
+"""Oracle: validation's former finite-difference full-order linearisation of the loop.
 
-To be replaced (issue 11, round 2) by ``linear.full_order_loop`` and ``linear.sampled``: this
-duplicates :func:`hsea_analysis.linearize.full_order_loop` (analytic Jacobians) by central
-differences, and the ZOH discretisation of :func:`hsea_analysis.frequency._zoh` /
-:func:`hsea_analysis.linearize.sampled_loop_eigenvalues`.
+Moved from ``hsea_analysis/validation/_fd_model.py`` (issue 11, round 2): the package now
+uses :func:`hsea_analysis.linear.full_order_loop` (analytic Jacobians) and
+:meth:`hsea_analysis.linear.LinearLoop.sampled`.  Central differences of the compiled plant
+and law, with respect to the state and to ``r = (F_r, F_r', F_r'', F_r''')``: an
+independent check of the generated Jacobians (tests/test_validate.py).
 """
 
 from __future__ import annotations
@@ -12,12 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..linear.sampled import sample_with_reference
-from ..model.layout import CTRL_STATE_NAMES, INTEG, NC, VP, XP, idx
-from ..params import Params
-from ..sim import kernel as _k
-from ..sim.scenarios import _ctrl_id as _check_ctrl
-from ._operating_point import operating_point
+from hsea_analysis.linear.sampled import sample_with_reference
+from hsea_analysis.model.layout import CTRL_STATE_NAMES, INTEG, NC, VP, XP, idx
+from hsea_analysis.params import Params
+from hsea_analysis.sim import kernel as _k
+from hsea_analysis.sim.scenarios import _ctrl_id as _check_ctrl
+from hsea_analysis.validation import operating_point
 
 __all__ = ["FullOrderModel", "full_order_model"]
 
@@ -180,26 +181,3 @@ def full_order_model(params: Params, controller: str, F0: float, *, K_e=None, B_
           "P": P, "X0": X0}
     return FullOrderModel(controller, tuple(names[a] for a in active), A, B, C, A_p, B_p, K_x,
                           K_r, C_x, C_r, op)
-
-
-def _analytic_loop(params: Params, controller: str, F0: float, overrides: dict):
-    """:func:`hsea_analysis.linearize.full_order_loop` for this case, or None when unavailable.
-
-    ``linearize`` (analytic, sympy-generated Jacobians, continuous control) covers C1 and C2
-    with the overrides ``beta_p``, ``beta_c``, ``D_p``; other cases use :func:`full_order_model`.
-    """
-    if controller not in ("C1", "C2") or set(overrides) - {"beta_p", "beta_c", "D_p", "d1_on",
-                                                           "K_e", "B_e"}:
-        return None
-    if overrides.get("d1_on"):
-        return None
-    try:
-        from .. import linear as linearize
-    except ImportError:
-        return None
-    ov = {k: v for k, v in overrides.items() if k != "d1_on"}
-    return linearize.full_order_loop(params, controller, F_op=F0, **ov)
-
-
-_SRC_ANALYTIC = "linearize.full_order_loop (analytic Jacobians, continuous control)"
-_SRC_FD = "validate.full_order_model (central differences of the compiled plant and law)"
