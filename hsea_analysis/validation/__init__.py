@@ -39,8 +39,7 @@ on the drive amplitude.
 
 from __future__ import annotations
 
-from ._common import linear_loop, run_logged
-from ._operating_point import operating_point
+from ._common import linear_loop, operating_point, run_logged
 from .analysis import ValidationAnalysis, analyse, best_pid_displacement
 from .ess import EssSweep, ess_formula, ess_formula_printed, ess_sweep
 from .fit import fit_sine

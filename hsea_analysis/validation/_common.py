@@ -1,4 +1,4 @@
-"""Helpers shared by the validation modules: logged runs, the linear loop, phase wrapping, JSON values."""
+"""Helpers shared by the validation modules: operating point, logged runs, linear loop, JSON values."""
 
 from __future__ import annotations
 
@@ -6,15 +6,17 @@ import math
 
 import numpy as np
 
-from ..linear import LinearLoop, full_order_loop
+from ..linear import LinearLoop, full_order_loop, pid_integral_state
+from ..model.equilibrium import pump_speed, rest_positions
 from ..model.hydraulics import series_stiffness
-from ..model.layout import K_S, KHAT, X_E, XP
+from ..model.layout import INTEG, K_S, KHAT, KI2, SIGN2, X_E, X_LIM1, XP
 from ..model.reference import reference_samples, set_reference
 from ..params import Params
-from ..sim import run_custom
+from ..sim import run_custom, scenario_setup
+from .study import OPERATING_POINT_STROKE_FRACTION
 
 __all__ = ["SOURCE_CONTINUOUS", "SOURCE_SAMPLED", "_clean", "_wrap_deg", "linear_loop",
-           "run_logged", "sampled_response"]
+           "operating_point", "run_logged", "sampled_response"]
 
 #: ``full_order_source`` of the continuous and the sampled full-order comparisons
 SOURCE_CONTINUOUS = "linear.full_order_loop (analytic Jacobians, continuous control)"
@@ -71,6 +73,45 @@ def sampled_response(loop: LinearLoop, w, dt: float) -> np.ndarray:
         z = np.exp(s * dt)
         out[i] = (C @ np.linalg.solve(z * np.eye(n) - M, N @ v))[0]
     return out
+
+
+def operating_point(params: Params, controller: str, F0: float, *, K_e: float | None = None,
+                    B_e: float | None = None, **overrides):
+    """Packed parameters and the equilibrium augmented state at contact force ``F0`` [N].
+
+    :func:`hsea_analysis.sim.scenario_setup` (scenario ``known``: the estimate frozen at the
+    true ``K_e``, ``B_e``; d1 off unless ``d1_on=True`` is passed) with the rest point of
+    :mod:`hsea_analysis.model.equilibrium`: velocities zero, ``F_1 = F_s = F_e = F0``,
+    ``x_p = v_p = 0``, the pump making up the leakage (through the PID integrator for C2/C4).
+
+    Returns
+    -------
+    P : ndarray
+    X0 : ndarray, shape (10,)
+
+    Raises
+    ------
+    ValueError
+        When the piston would sit beyond :data:`.study.OPERATING_POINT_STROKE_FRACTION` of
+        the stroke, or for C3 (no position inner loop).
+    """
+    overrides.setdefault("d1_on", False)
+    env = params.environment
+    K_e = env.K_e if K_e is None else float(K_e)
+    B_e = env.B_e if B_e is None else float(B_e)
+    P, X0 = scenario_setup(params, "known", K_e=K_e, B_e=B_e, **overrides)
+    x1, x2 = rest_positions(P[X_E], F0, K_e, P[K_S])
+    frac = OPERATING_POINT_STROKE_FRACTION
+    if abs(x2) >= frac * P[X_LIM1]:
+        raise ValueError(f"operating point F0 = {F0} N puts x_cyl = {x2:.4g} m beyond "
+                         f"{100 * frac:g} % of the stroke x_lim1 = {P[X_LIM1]:.4g} m; lower F0")
+    if controller == "C3":
+        raise ValueError("C3 (force PID) has no position inner loop to validate here")
+    X0[:5] = (x1, x2, 0.0, 0.0, F0)
+    if controller in ("C2", "C4"):
+        w_op = pump_speed(x2, F0, P)
+        X0[5 + INTEG] = pid_integral_state(w_op, P[KI2], P[SIGN2])
+    return P, X0
 
 
 def run_logged(params: Params, controller: str, P, X0, *, kind: int, rp, t_final,

@@ -16,10 +16,10 @@ from ._common import (
     SOURCE_SAMPLED,
     _wrap_deg,
     linear_loop,
+    operating_point,
     run_logged,
     sampled_response,
 )
-from ._operating_point import operating_point
 from .fit import fit_sine
 from .study import (
     DENSE_N_FREQUENCY,

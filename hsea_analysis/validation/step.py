@@ -10,8 +10,14 @@ from ..model.layout import idx
 from ..model.reference import REF_STEP, reference_samples, set_reference
 from ..params import Params
 from ..sim import kernel as _k
-from ._common import SOURCE_CONTINUOUS, SOURCE_SAMPLED, _clean, linear_loop, run_logged
-from ._operating_point import operating_point
+from ._common import (
+    SOURCE_CONTINUOUS,
+    SOURCE_SAMPLED,
+    _clean,
+    linear_loop,
+    operating_point,
+    run_logged,
+)
 from .study import DRIVE_OF_F_MAX, F0_OF_F_MAX, STEP_T0_S, STEP_T_FINAL_S, STEP_T_RISE_S
 
 __all__ = ["StepComparison", "step_comparison"]

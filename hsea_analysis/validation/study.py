@@ -15,7 +15,7 @@ __all__ = [
     "ESS_REL_FLOOR_OF_F_MAX", "ESS_REL_TOL", "ESS_SIGN_POINTS", "ESS_STROKE_FRACTION",
     "ESS_T_FINAL_S", "F0_OF_F_MAX", "FIT_MIN_WINDOW_S", "FREQ_MAX_TRANSIENT_S", "FREQ_TOL_DB",
     "FREQ_TOL_DEG", "GRID_STROKE_FRACTION", "N_AMPLITUDE_FREQUENCIES", "OMEGA_MAX", "OMEGA_MIN",
-    "OMEGA_N", "OPERATING_STROKE_FRACTION", "PID_D_P_FACTOR_MAX", "PID_D_P_FACTOR_MIN",
+    "OMEGA_N", "OPERATING_POINT_STROKE_FRACTION", "OPERATING_STROKE_FRACTION", "PID_D_P_FACTOR_MAX", "PID_D_P_FACTOR_MIN",
     "PID_D_P_N", "PROP1_TOL", "RESONANCE_RISE_DB", "SETTLE_TIME_CONSTANTS",
     "STEP_T0_S", "STEP_TOL", "STEP_T_FINAL_S", "STEP_T_RISE_S", "STUDY_ESS_STROKE_FRACTION",
     "STUDY_ESS_T_FINAL_S", "X_E_OFFSET_OF_X_LIM1",
@@ -40,6 +40,9 @@ RESONANCE_RISE_DB = 1.0
 F0_OF_F_MAX = 0.5
 #: the operating point's steady piston position stays within this fraction of x_lim1
 OPERATING_STROKE_FRACTION = 0.5
+#: an operating point (:func:`~hsea_analysis.validation.operating_point`) is refused when its
+#: piston position reaches this fraction of x_lim1
+OPERATING_POINT_STROKE_FRACTION = 0.9
 #: default step size / sine amplitude of the stand-alone functions, x reference.F_max
 DRIVE_OF_F_MAX = 0.01
 #: step size and sine amplitude of the analysis, x F0 (= F_max/100 at F0 = F_max/2)
