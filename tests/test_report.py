@@ -26,7 +26,7 @@ from hsea_analysis.report import OUTPUT_FILES, ReportError, build_report
 from hsea_analysis.report.cache import Cache, module_closure, params_fingerprint
 from hsea_analysis.report.jsonout import load_schema, validate_summary
 from hsea_analysis.report.progress import Progress
-from hsea_analysis.report.sections import SECTION_ORDER, build_sections
+from hsea_analysis.report.sections import SECTION_ORDER
 from hsea_analysis.report.typst import typst_string
 
 PAPER_TOML = (Path(__file__).parents[1] / "hsea_analysis" / "paper.toml").read_text()

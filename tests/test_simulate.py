@@ -155,7 +155,7 @@ def test_analysis_summary_and_verdicts_follow_from_the_traces():
                                                                  rel=1e-9)
     checks = {c.id: c for c in an.checks()}
     for mode in ("sampled", "continuous"):
-        c1, c2 = an.runs[(mode, "rigid", "C1")], an.runs[(mode, "rigid", "C2")]
+        c1 = an.runs[(mode, "rigid", "C1")]
         if c1.failed:
             assert checks[f"sim-c1-beats-c2-{mode}"].verdict == "not-reproduced"
     est = checks["sim-estimates-converge-continuous"]

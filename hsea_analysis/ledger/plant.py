@@ -53,7 +53,7 @@ def _eq2(params):
     gv = float(g.subs({S.F_1: 1e3, S.P2: 1e6, S.V1: V1, S.V2: V2}).subs(v))
     pv = float((H.varphi_equal_area * S.F_1).subs({S.F_1: 1e3, S.V1: V1, S.V2: V2}).subs(v))
     verdict = "erratum" if extra else "confirmed"
-    return dict(erratum_only=True, 
+    return dict(erratum_only=True,
         verdict=verdict, printed=_tex(pe.eq2_rate.rhs) + r",\ \gamma(x_{cyl},\dot{x}_{cyl})",
         derived=r"\gamma = " + _tex(g),
         evidence=(f"chamber continuity gives a remainder gamma that depends on {extra} "

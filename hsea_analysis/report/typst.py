@@ -178,8 +178,8 @@ def _check(c: CheckBlock, images: MathImages, known: frozenset = frozenset()) ->
     color = _STYLE_TEXT[{"[Re]": "re", "[¬Re]": "nre"}.get(c.mark, "unknown")]
     eqs = ", ".join(f"({e})" for e in c.equations)
     head = f"{c.id}{' — eqs. ' + eqs if eqs else ''} — {c.verdict}"
-    out = [f"#block(width: 100%, stroke: 0.4pt + luma(190), inset: 5pt, radius: 2pt, "
-           f"breakable: true)[",
+    out = ["#block(width: 100%, stroke: 0.4pt + luma(190), inset: 5pt, radius: 2pt, "
+           "breakable: true)[",
            f"#text(fill: {color}, weight: \"bold\", {typst_string(c.mark)}) "
            f"#text(weight: \"bold\", {typst_string(head)})\\",
            f"#text(size: 9pt)[*Claim.* {_breakable(prose(c.claim))}]"]

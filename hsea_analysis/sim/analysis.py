@@ -29,7 +29,7 @@ __all__ = ["SimulationAnalysis", "analyse"]
 
 def _ranges(grid, ok):
     """Maximal intervals ``[lo, hi]`` of ``grid`` where ``ok`` holds (grid values)."""
-    out, start = [], None
+    out, start, prev = [], None, None
     for g, o in zip(grid, ok):
         if o and start is None:
             start = g

@@ -145,8 +145,6 @@ def _run_loop(ctrl, P, X, dt, n, substeps, continuous, T, XL, WL, M, fail, k1, k
     nx = 5 + NC
     log = T.shape[0] == n + 1
     h = dt / substeps
-    Xv = X[:5]
-    Cv = X[5:]
     Xsv = Xs[:5]
     Csv = Xs[5:]
     t_last = n * dt - 1.0
