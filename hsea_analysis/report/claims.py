@@ -7,7 +7,7 @@ from ..ledger import covered_claims
 from ..ledger.verdicts import CLAIM_VERDICTS, RULE, ClaimVerdict, ToolkitResult
 from .document import Cell, Heading, Para, Table
 
-__all__ = ["CLAIM_MARKS", "claim_counts", "claims_blocks"]
+__all__ = ["CLAIM_MARKS", "claim_counts", "claims_blocks", "claims_table_blocks"]
 
 CLAIM_MARKS = {
     "confirmed": ("[Re]", "re", "confirmed: the claim holds on the model it is judged on"),
@@ -44,8 +44,8 @@ def _links(ids, by_id: dict[str, list[Check]]) -> tuple[tuple[str, str], ...]:
 
 def claims_blocks(verdicts: list[ClaimVerdict], tools: list[ToolkitResult],
                   checks: list[Check], ledger_checks: list[Check]) -> list:
-    """The summary's blocks on the claims: lead counts, coverage, the claims table and the
-    toolkit-validation table.
+    """The summary's blocks on the claims: lead counts, coverage and the counts by verdict
+    (the table of every claim is :func:`claims_table_blocks`, in the appendix).
 
     Parameters
     ----------
@@ -84,6 +84,24 @@ def claims_blocks(verdicts: list[ClaimVerdict], tools: list[ToolkitResult],
     blocks.append(Table(("verdict", "mark", "claims", "meaning"), tuple(rows),
                         caption=f"{n} claims of the paper by verdict.",
                         widths=(1.2, 0.7, 0.6, 4)))
+    blocks.append(Para("The table of every claim with the checks that decide it, and the "
+                       "toolkit validations, are in the appendix ('Claims and their checks')."))
+    return blocks
+
+
+def claims_table_blocks(verdicts: list[ClaimVerdict], tools: list[ToolkitResult],
+                        checks: list[Check]) -> list:
+    """The table of every claim (id, where, kind, mark, verdict, deciding, other primary and
+    supporting checks, linked) and the toolkit-validation table.
+
+    Parameters
+    ----------
+    verdicts, tools : from :func:`hsea_analysis.ledger.verdicts.judge` over ``checks``
+    checks : list of Check
+        Every check of the report.
+    """
+    blocks: list = []
+    passed = sum(t.passed for t in tools)
     by_id: dict[str, list[Check]] = {}
     for c in checks:
         by_id.setdefault(c.id, []).append(c)

@@ -52,6 +52,9 @@ def _e(text: str) -> str:
 
 
 _LONG = 48  # characters of LaTeX beyond which a displayed formula is broken into lines
+# widths (em) a formula may take: a displayed one in the 1000 px column of a check block,
+# an inline one in a table cell (wider formulas are broken into rows, see .mathlayout)
+FIT_EM = {"block": 44.0, "inline": 18.0}
 
 
 def latex_to_mathml(latex: str, display: str = "block") -> str:
@@ -64,6 +67,7 @@ def latex_to_mathml(latex: str, display: str = "block") -> str:
     from latex2mathml.converter import convert
 
     from .figures import latex_to_svg
+    from .mathlayout import fit_mathml
     from .texmath import latex_to_typst, split_latex
 
     if not latex.strip():
@@ -74,9 +78,11 @@ def latex_to_mathml(latex: str, display: str = "block") -> str:
             return "".join(latex_to_mathml(x, display) for x in pieces)
     try:
         latex_to_typst(latex)
-        return convert(latex, display=display)
+        mathml = convert(latex, display=display)
     except Exception:  # UnsupportedLatex, or latex2mathml's assorted parse errors
-        pass
+        mathml = None
+    if mathml is not None:
+        return fit_mathml(mathml, FIT_EM[display])
     svg = latex_to_svg(latex)
     if svg is not None:
         digest = hashlib.sha256(latex.encode()).hexdigest()[:10]

@@ -1,7 +1,8 @@
 """The report's sections, one function each: Context -> Section (format-neutral blocks).
 
-Order of the report: summary, parameters, ledger, frequency, Lyapunov certificates,
-nonlinear simulations, linear against nonlinear validation, robustness, reproducibility.
+Order of the report: summary, claims, then the appendix: claims table, parameters, ledger,
+frequency, Lyapunov certificates, nonlinear simulations, linear against nonlinear validation,
+robustness, reproducibility.
 A section whose analysis module is absent from this version says so in a labelled block;
 no section invents a number.
 """
@@ -20,7 +21,7 @@ import numpy as np
 from ..checks import Check
 from ..ledger.verdicts import judge
 from ..params import Origin
-from .claims import claims_blocks
+from .claims import claims_blocks, claims_table_blocks
 from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, Table
 from .findings import claim_body_blocks, findings_blocks
 from .figures import figure_to_svg, reference_figure
@@ -326,6 +327,15 @@ def section_summary(ctx: Context) -> Section:
                               ("toolkit_validation", [t.to_json() for t in tools])))
 
 
+def section_claims_table(ctx: Context) -> Section:
+    """Appendix: the table of every claim with its deciding checks, and the toolkit
+    validations (the summary keeps the counts)."""
+    checks = ctx.all_checks()
+    verdicts, tools = judge(checks)
+    return Section("claims-table", "Claims and their checks",
+                   tuple(claims_table_blocks(verdicts, tools, checks)), appendix=True)
+
+
 def section_parameters(ctx: Context) -> Section:
     """Parameters and assumptions, with their sources; assumed values highlighted."""
     p = ctx.params
@@ -624,6 +634,7 @@ def section_reproducibility(ctx: Context) -> Section:
 SECTION_ORDER = (
     ("summary", section_summary),
     ("claims", section_claims),
+    ("claims-table", section_claims_table),
     ("parameters", section_parameters),
     ("ledger", section_ledger),
     ("frequency", section_frequency),
