@@ -111,7 +111,15 @@ def test_pdf_opens_with_pages_and_headings(report, summary):
     outline = [(o.title, reader.get_destination_page_number(o)) for o in reader.outline
                if not isinstance(o, list)]
     titles = [s["title"] for s in _section_list(summary)]
-    assert [t for t, _ in outline] == [f"{i} {t}" for i, t in enumerate(titles, 1)]
+    # the body sections are numbered, the appendix ones (those after the HTML's appendix
+    # heading) lettered under an "Appendix" entry
+    html = (report / "report.html").read_text(encoding="utf-8")
+    cut = html.index('<h2 class="appendix">')
+    n_body = sum(html.index(f'<section id="{s["id"]}">') < cut for s in _section_list(summary))
+    expected = [f"{i} {t}" for i, t in enumerate(titles[:n_body], 1)]
+    expected += ["Appendix: the data behind the claims"]
+    expected += [f"{chr(ord('A') + i)} {t}" for i, t in enumerate(titles[n_body:])]
+    assert [t for t, _ in outline] == expected
     pages = [p for _, p in outline]
     assert pages == sorted(pages) and pages[-1] < len(reader.pages)
     # and the heading text is on the page the outline points to
