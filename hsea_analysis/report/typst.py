@@ -233,7 +233,7 @@ def _block(b, images: MathImages, figdir: Path, counter: list[int],
         counter[0] += 1
         name = f"fig-{counter[0]:03d}.svg"
         (figdir / name).write_text(b.svg, encoding="utf-8")
-        return (f'#figure(image("{name}", width: 100%), caption: {_t(b.caption)})')
+        return (f'#figure(image("{name}", width: 78%), caption: {_t(b.caption)})')
     if isinstance(b, CheckBlock):
         return _check(b, images, known)
     raise TypeError(f"unknown block {type(b).__name__}")
