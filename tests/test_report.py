@@ -250,7 +250,8 @@ def test_hostile_title_escaped(tmp_path, cache_dir):
         assert piece in first, piece
     assert float(reader.pages[0].mediabox.width) > 500  # A4, not 1 cm wide
     # the parameter table (its length depends on the path of the file, shown in its "from" column)
-    params_pages = " ".join(reader.pages[i].extract_text() for i in range(min(8, len(reader.pages))))
+    # (in the appendix: every page is searched)
+    params_pages = " ".join(page.extract_text() for page in reader.pages)
     assert "#pagebreak() $" in re.sub(r"\s+", " ", params_pages)
     assert json.loads((out / "summary.json").read_text())["report"]["title"] == HOSTILE
 
