@@ -110,16 +110,16 @@ def test_pdf_opens_with_pages_and_headings(report, summary):
     # typst turns every level-1 heading into a PDF outline entry, in order, with its page
     outline = [(o.title, reader.get_destination_page_number(o)) for o in reader.outline
                if not isinstance(o, list)]
-    # the body's sections are numbered, then one "Appendix" heading, then the appendix's
-    # sections lettered A, B, ... (issue 13: data in an appendix)
     titles = [s["title"] for s in _section_list(summary)]
-    heads = [t for t, _ in outline]
-    split = next(i for i, t in enumerate(heads) if t.startswith("Appendix"))
-    body, appendix = heads[:split], heads[split + 1:]
-    assert body == [f"{i} {t}" for i, t in enumerate(titles[:len(body)], 1)]
-    assert appendix == [f"{chr(ord('A') + i)} {t}"
-                        for i, t in enumerate(titles[len(body):])]
-    outline = [(t, p) for t, p in outline if not t.startswith("Appendix")]
+    # the body sections are numbered, the appendix ones (those after the HTML's appendix
+    # heading) lettered under an "Appendix" entry
+    html = (report / "report.html").read_text(encoding="utf-8")
+    cut = html.index('<h2 class="appendix">')
+    n_body = sum(html.index(f'<section id="{s["id"]}">') < cut for s in _section_list(summary))
+    expected = [f"{i} {t}" for i, t in enumerate(titles[:n_body], 1)]
+    expected += ["Appendix: the data behind the claims"]
+    expected += [f"{chr(ord('A') + i)} {t}" for i, t in enumerate(titles[n_body:])]
+    assert [t for t, _ in outline] == expected
     pages = [p for _, p in outline]
     assert pages == sorted(pages) and pages[-1] < len(reader.pages)
     # and the heading text is on the page the outline points to
@@ -432,15 +432,13 @@ def test_cache_key_depends_on_values_not_title():
 
 def test_module_closure_follows_imports():
     # model.reference imports params and model.layout; importing it runs hsea_analysis/__init__
-    # (which imports params, a package whose __init__ imports its three modules) and
+    # (which imports params, a package whose __init__ imports its four modules) and
     # model/__init__ (which imports nothing)
-    closure = set(module_closure("hsea_analysis.model.reference"))
-    assert {"hsea_analysis", "hsea_analysis.model", "hsea_analysis.model.layout",
-            "hsea_analysis.model.reference", "hsea_analysis.params",
-            "hsea_analysis.params.model", "hsea_analysis.params.quantity"} <= closure
-    # and nothing it does not import: no analysis, no report module
-    assert not {m for m in closure if m.split(".")[1:2] and m.split(".")[1] in
-                ("sim", "linear", "frequency", "lmi", "validation", "ledger", "report")}
+    assert module_closure("hsea_analysis.model.reference") == (
+        "hsea_analysis", "hsea_analysis.model", "hsea_analysis.model.layout",
+        "hsea_analysis.model.reference", "hsea_analysis.params", "hsea_analysis.params.envelope",
+        "hsea_analysis.params.files", "hsea_analysis.params.model",
+        "hsea_analysis.params.quantity")
     closure = module_closure("hsea_analysis.report.stages")
     for name in ("hsea_analysis.checks", "hsea_analysis.report.cache",
                  "hsea_analysis.report.figures", "hsea_analysis.report",
