@@ -56,11 +56,10 @@ def evaluate_criterion(params: Params, crit: Criterion, n: int = N_POINTS) -> di
     -------
     dict
         ``criterion, check, claims, text, decides, holds_chosen, envelope, corners,
-        infeasible, all_hold, none_hold, seconds``; ``envelope`` is a list of
+        infeasible, all_hold, none_hold, evaluated``; ``envelope`` is a list of
         ``{assumption, unit, range | readings, points: [[value, holds]], holds_for,
         boundary}``.
     """
-    t0 = time.perf_counter()
     declared = {a.key: a for a in params.assumptions()}
     group = tuple(declared.values())
     used = [declared[k] for k in crit.reads if k in declared]
@@ -125,8 +124,7 @@ def evaluate_criterion(params: Params, crit: Criterion, n: int = N_POINTS) -> di
             "text": crit.text, "decides": crit.decides, "holds_chosen": holds_chosen,
             "envelope": env, "corners": corners, "infeasible": infeasible,
             "all_hold": all(res), "none_hold": not any(res),
-            "evaluated": len(jobs),
-            "seconds": round(time.perf_counter() - t0, 3)}
+            "evaluated": len(jobs)}
 
 
 @dataclass
@@ -138,8 +136,11 @@ class EnvelopeAnalysis:
     seconds: float
 
     def summary(self) -> dict:
-        """summary.json ``envelopes``: one entry per criterion, and the stage's time."""
-        return {"criteria": self.results, "seconds": round(self.seconds, 3)}
+        """summary.json ``envelopes``: one entry per criterion.
+
+        The stage's wall time (``seconds``) stays out of it: summary.json is byte-identical
+        from build to build."""
+        return {"criteria": self.results}
 
     def checks(self) -> list:
         """No check of its own: the envelopes change claim verdicts (ledger.verdicts)."""
