@@ -12,7 +12,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-_PROBE = ("import json; from hsea_analysis.report.sections import _git_info; "
+_PROBE = ("import json; from hsea_analysis.report.provenance import _git_info; "
           "print(json.dumps(_git_info()))")
 
 

@@ -10,11 +10,7 @@ no section invents a number.
 from __future__ import annotations
 
 import math
-import platform
 import re
-import subprocess
-from importlib.metadata import PackageNotFoundError, version
-from pathlib import Path
 
 import numpy as np
 
@@ -25,10 +21,11 @@ from .claims import claims_blocks, claims_table_blocks
 from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, Table
 from .findings import claim_body_blocks, findings_blocks
 from .figures import figure_to_svg, reference_figure
+from .provenance import DEPENDENCIES, reproducibility_info, section_reproducibility
 from .stages import Context
 
-__all__ = ["SECTION_ORDER", "build_sections", "verdict_mark", "MAX_TABLE_ROWS",
-           "DEPENDENCIES"]
+__all__ = ["DEPENDENCIES", "MAX_TABLE_ROWS", "SECTION_ORDER", "build_sections",
+           "reproducibility_info", "verdict_mark"]
 
 MAX_TABLE_ROWS = 24   # rows shown of a long (sweep) table, evenly spaced
 MAX_FULL_ROWS = 60    # tables up to this length are shown whole
@@ -37,8 +34,6 @@ _PREFERRED_COLS = ("name", "mode", "controller", "label", "failed", "K_e", "B_e"
                    "phase_margin_deg", "crossover_rad_s", "max_real_pole", "stable",
                    "rms_force_error_N", "max_force_error_N", "steady_state_error_N",
                    "settling_time_s", "K_e_hat_final", "B_e_hat_final")
-DEPENDENCIES = ("numpy", "scipy", "sympy", "control", "cvxpy", "clarabel", "scs", "matplotlib",
-                "pint", "rich", "typst", "latex2mathml", "numba", "jsonschema", "pypdf")
 
 _MARKS = {
     "confirmed": ("[Re]", "re", "confirmed: the printed statement is what the model gives"),
@@ -553,84 +548,6 @@ def section_robustness(ctx: Context) -> Section:
             blocks += json_blocks(summary[field], level=3)
     return Section("robustness", title, tuple(blocks),
                    status="available" if parts else "not-available", appendix=True)
-
-
-def _git_info() -> dict:
-    """Commit of the project's own checkout: the git work tree whose top level holds this
-    very ``hsea_analysis`` folder and a tracked pyproject.toml naming the project.
-
-    An installed copy inside some other repository (site-packages in a project's .venv)
-    gives ``None``, not that repository's HEAD.
-    """
-    pkg = Path(__file__).resolve().parents[1]
-    none = {"commit": None, "dirty": None}
-
-    def git(*args):
-        return subprocess.run(["git", "-C", str(pkg), *args], capture_output=True, text=True,
-                              timeout=10, check=False)
-
-    try:
-        top = git("rev-parse", "--show-toplevel")
-        if top.returncode != 0 or not top.stdout.strip():
-            return none
-        root = Path(top.stdout.strip()).resolve()
-        if (root / "hsea_analysis").resolve() != pkg:
-            return none
-        try:
-            pyproject = (root / "pyproject.toml").read_text(encoding="utf-8")
-        except OSError:
-            return none
-        if not re.search(r'(?m)^name\s*=\s*"hsea_analysis"', pyproject):
-            return none
-        tracked = git("ls-files", "--error-unmatch", "--", str(root / "pyproject.toml"),
-                      str(pkg / "__init__.py"))
-        commit = git("rev-parse", "HEAD")
-        if tracked.returncode != 0 or commit.returncode != 0:
-            return none
-        status = git("status", "--porcelain", "--untracked-files=no")
-        return {"commit": commit.stdout.strip(),
-                "dirty": bool(status.stdout.strip()) if status.returncode == 0 else None}
-    except (OSError, subprocess.SubprocessError):
-        return none
-
-
-def reproducibility_info(ctx: Context) -> dict:
-    """Package version, git commit, parameter-file hash and dependency versions."""
-    from .. import __version__
-
-    deps = {}
-    for name in DEPENDENCIES:
-        try:
-            deps[name] = version(name)
-        except PackageNotFoundError:
-            deps[name] = None
-    git = _git_info()
-    return {
-        "package_version": __version__,
-        "git_commit": git["commit"],
-        "git_dirty": git["dirty"],
-        "parameter_file": ctx.params.source_path,
-        "parameter_file_sha256": ctx.params.source_sha256,
-        "python": platform.python_version(),
-        "dependencies": deps,
-    }
-
-
-def section_reproducibility(ctx: Context) -> Section:
-    """Reproducibility footer: what produced this report."""
-    info = reproducibility_info(ctx)
-    commit = info["git_commit"] or "none (not a git checkout)"
-    if info["git_dirty"]:
-        commit += " (working tree has uncommitted changes)"
-    rows = [("hsea_analysis version", info["package_version"]), ("git commit", commit),
-            ("parameter file", info["parameter_file"]),
-            ("parameter file sha256", info["parameter_file_sha256"]),
-            ("Python", info["python"])]
-    rows += [(name, v or "not installed") for name, v in info["dependencies"].items()]
-    table = Table(("item", "value"), tuple((Cell(a), Cell(b, style="mono")) for a, b in rows),
-                  widths=(1.5, 4))
-    return Section("reproducibility", "Reproducibility", (table,),
-                   json_key="reproducibility", json_value=info, appendix=True)
 
 
 SECTION_ORDER = (
