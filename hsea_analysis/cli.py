@@ -1,4 +1,4 @@
-"""The ``hsea-report`` command line: report (default), ``check``, ``params`` and ``compare``."""
+"""The ``hsea-report`` command line: report (default), ``check``, ``params``, ``compare``, ``repair``."""
 
 from __future__ import annotations
 
@@ -206,6 +206,19 @@ def _cmd_compare(argv: list[str]) -> int:
     return 0
 
 
+def _cmd_repair(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="hsea-report repair",
+        description="For each failing claim, the nearest change of the designer's choices "
+                    "that makes it hold, verified; writes DIR/repairs.json and one TOML per repair.")
+    _params_arg(p)
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    args = p.parse_args(argv)
+    from .repair.run import main as repair_main
+
+    return repair_main(args.params, dict(parse_set(t) for t in args.overrides), Path(args.out))
+
+
 def _size(n: int) -> str:
     for unit in ("B", "kB", "MB", "GB"):
         if n < 1000 or unit == "GB":
@@ -241,7 +254,8 @@ def finished_message(out: Path) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hsea-report``; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    commands = {"check": _cmd_check, "params": _cmd_params, "compare": _cmd_compare}
+    commands = {"check": _cmd_check, "params": _cmd_params, "compare": _cmd_compare,
+                "repair": _cmd_repair}
     try:
         if argv and argv[0] in commands:
             return commands[argv[0]](argv[1:])

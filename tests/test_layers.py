@@ -27,6 +27,7 @@ RANKS = {
     "sim": 4,
     "frequency": 5, "lmi": 5, "ledger": 5,
     "validation": 6, "envelopes": 6,
+    "repair": 7,
     "plots": 7,
     "report": 8,
     "cli": 9,

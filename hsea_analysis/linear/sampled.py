@@ -13,6 +13,9 @@ import numpy as np
 
 __all__ = ["sample_loop", "sample_with_reference", "zoh"]
 
+_ZOH_CACHE: dict = {}
+_ZOH_CACHE_MAX = 4096
+
 
 def zoh(A: np.ndarray, B: np.ndarray, dt: float):
     """Batched zero-order-hold discretisation ``(Ad, Bd)`` via the block matrix exponential.
@@ -31,6 +34,12 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float):
     Ad : ndarray, shape (n, k, k)
     Bd : ndarray, shape (n, k, m)
         ``expm([[A, B], [0, 0]] dt)`` split into its blocks.
+
+    Notes
+    -----
+    The exponential is memoised on the bytes of the block matrix (the same plant at the same
+    operating point is discretised once when only the controller's gains change, as in a
+    gain search); the result is the same array of numbers either way.
     """
     from scipy.linalg import expm
 
@@ -38,8 +47,14 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float):
     M = np.zeros((n, k + m, k + m))
     M[:, :k, :k] = A * dt
     M[:, :k, k:] = B * dt
-    E = expm(M)
-    return E[:, :k, :k], E[:, :k, k:]
+    key = (M.shape, M.tobytes())
+    E = _ZOH_CACHE.get(key)
+    if E is None:
+        E = expm(M)
+        if len(_ZOH_CACHE) >= _ZOH_CACHE_MAX:
+            _ZOH_CACHE.pop(next(iter(_ZOH_CACHE)))
+        _ZOH_CACHE[key] = E
+    return E[:, :k, :k].copy(), E[:, :k, k:].copy()
 
 
 def _check_dt(dt) -> float:
