@@ -139,9 +139,9 @@ class RepairAnalysis:
     params: Params
     repairs: list
 
-    def summary(self) -> list:
-        """summary.json ``repairs``."""
-        return [r.summary() for r in self.repairs]
+    def summary(self) -> dict:
+        """``{"repairs": [...]}``; the list is summary.json ``repairs``."""
+        return {"repairs": [r.summary() for r in self.repairs]}
 
     def checks(self) -> list:
         """No check of its own: a repair changes no verdict."""

@@ -60,6 +60,7 @@ ANALYSES = {
     "lmi": _Analysis("lmi", "hsea_analysis.lmi", "analyse", "hsea_analysis.plots.lmi",
                      depends=("simulation",)),
     "envelopes": _Analysis("envelopes", "hsea_analysis.envelopes", "analyse", ""),
+    "repairs": _Analysis("repairs", "hsea_analysis.repair", "analyse", ""),
 }
 
 
@@ -337,7 +338,7 @@ class Context:
 # ----------------------------------------------------------------------------- parallel
 
 
-_COST_ORDER = ("validation", "simulation", "lmi", "frequency", "envelopes", "ledger")
+_COST_ORDER = ("validation", "simulation", "lmi", "frequency", "envelopes", "repairs", "ledger")
 
 
 def _chains(names: list[str]) -> list[list[str]]:
