@@ -14,7 +14,8 @@ import numpy as np
 __all__ = ["sample_loop", "sample_with_reference", "zoh"]
 
 _ZOH_CACHE: dict = {}
-_ZOH_CACHE_MAX = 4096
+_ZOH_CACHE_BYTES = 64 * 2**20  # bound on the memoised exponentials, in bytes
+_zoh_cached_bytes = 0
 
 
 def zoh(A: np.ndarray, B: np.ndarray, dt: float):
@@ -41,6 +42,7 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float):
     operating point is discretised once when only the controller's gains change, as in a
     gain search); the result is the same array of numbers either way.
     """
+    global _zoh_cached_bytes
     from scipy.linalg import expm
 
     n, k, m = B.shape
@@ -51,9 +53,11 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float):
     E = _ZOH_CACHE.get(key)
     if E is None:
         E = expm(M)
-        if len(_ZOH_CACHE) >= _ZOH_CACHE_MAX:
-            _ZOH_CACHE.pop(next(iter(_ZOH_CACHE)))
-        _ZOH_CACHE[key] = E
+        if 2 * E.nbytes <= _ZOH_CACHE_BYTES:
+            while _ZOH_CACHE and _zoh_cached_bytes + 2 * E.nbytes > _ZOH_CACHE_BYTES:
+                _zoh_cached_bytes -= 2 * _ZOH_CACHE.pop(next(iter(_ZOH_CACHE))).nbytes
+            _ZOH_CACHE[key] = E
+            _zoh_cached_bytes += 2 * E.nbytes  # the key holds M's bytes, as large as E
     return E[:, :k, :k].copy(), E[:, :k, k:].copy()
 
 
