@@ -532,25 +532,28 @@ def test_check_blocks_render_in_both_formats(tmp_path):
 
 def test_json_blocks_tables_follow_the_data():
     """Row lists, columnar sweeps (with their axis) and decimation, against hand counts."""
+    from hsea_analysis.report.datatables import MAX_FULL_ROWS, MAX_TABLE_ROWS, json_blocks
     from hsea_analysis.report.document import Heading, Para, Table
-    from hsea_analysis.report.sections import MAX_FULL_ROWS, MAX_TABLE_ROWS, json_blocks
 
     rows = [{"K_e": float(i), "stable": i % 2 == 0, "poles": {"a": 1}} for i in range(100)]
     sweep = {"values": [1.0, 2.0, 3.0], "unit": "kg",
              "phase_margin_deg": {"ideal": [10.0, 20.0, 30.0], "C1": [1.0, 2.0, 3.0]}}
-    blocks = json_blocks({"rows": rows, "few": rows[:MAX_FULL_ROWS], "sweep": sweep})
+    blocks = json_blocks({"rows": rows, "few": rows[:MAX_FULL_ROWS], "m_load": sweep},
+                         path="x")
     tables = [b for b in blocks if isinstance(b, Table)]
-    assert len(tables[0].rows) == MAX_TABLE_ROWS and tables[0].header == ("K_e", "stable")
+    assert len(tables[0].rows) == MAX_TABLE_ROWS and tables[0].header == ("K_e (N/m)", "stable")
     assert tables[0].rows[0][0].text == "0" and tables[0].rows[-1][0].text == "99"
+    assert f"({MAX_TABLE_ROWS} of 100 rows shown, evenly spaced" in tables[0].caption
+    assert tables[0].caption.startswith("summary.json: x.rows")
     assert len(tables[1].rows) == MAX_FULL_ROWS
     notes = " ".join(b.text for b in blocks if isinstance(b, Para))
-    assert f"Showing {MAX_TABLE_ROWS} of 100 rows" in notes and "poles" in notes
+    assert "poles" in notes
     pm = tables[-1]
-    assert pm.header == ("values", "ideal", "C1")
+    assert pm.header == ("m_load (kg)", "Ideal inner loop", "C1")
     assert [[c.text for c in r] for r in pm.rows] == [["1", "10", "1"], ["2", "20", "2"],
                                                         ["3", "30", "3"]]
-    assert [b.text for b in blocks if isinstance(b, Heading)] == ["rows", "few", "sweep",
-                                                                   "phase_margin_deg"]
+    assert [b.text for b in blocks if isinstance(b, Heading)] == [
+        "rows", "few", "Sweep of m_load (kg)", "phase margin (deg)"]
 
 
 def test_non_json_summary_value_is_named():

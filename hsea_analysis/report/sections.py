@@ -9,7 +9,6 @@ no section invents a number.
 
 from __future__ import annotations
 
-import math
 import re
 
 import numpy as np
@@ -18,6 +17,7 @@ from ..checks import Check
 from ..ledger.verdicts import apply_envelopes, judge
 from ..params import Origin
 from .claims import claims_blocks, claims_table_blocks
+from .datatables import MAX_TABLE_ROWS, json_blocks
 from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, Table
 from .findings import claim_body_blocks, findings_blocks
 from .figures import figure_to_svg, reference_figure
@@ -26,14 +26,6 @@ from .stages import Context
 
 __all__ = ["DEPENDENCIES", "MAX_TABLE_ROWS", "SECTION_ORDER", "build_sections",
            "reproducibility_info", "verdict_mark"]
-
-MAX_TABLE_ROWS = 24   # rows shown of a long (sweep) table, evenly spaced
-MAX_FULL_ROWS = 60    # tables up to this length are shown whole
-MAX_TABLE_COLS = 9
-_PREFERRED_COLS = ("name", "mode", "controller", "label", "failed", "K_e", "B_e", "gain_margin",
-                   "phase_margin_deg", "crossover_rad_s", "max_real_pole", "stable",
-                   "rms_force_error_N", "max_force_error_N", "steady_state_error_N",
-                   "settling_time_s", "K_e_hat_final", "B_e_hat_final")
 
 _MARKS = {
     "confirmed": ("[Re]", "re", "confirmed: the printed statement is what the model gives"),
@@ -56,160 +48,6 @@ def verdict_mark(check: Check) -> tuple[str, str]:
         return "[error]", "unknown"
     mark, style, _ = _MARKS[check.verdict]
     return mark, style
-
-
-# ----------------------------------------------------------------------------- formatting
-
-
-def _fmt(v) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, (bool, np.bool_)):
-        return "yes" if v else "no"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        v = float(v)
-        if math.isnan(v):
-            return "NaN"
-        if math.isinf(v):
-            return "∞" if v > 0 else "−∞"
-        return f"{v:.6g}"
-    if isinstance(v, (list, tuple)):
-        if all(isinstance(x, (int, float, np.number)) and not isinstance(x, bool) for x in v) \
-                and len(v) <= 6:
-            return "[" + ", ".join(_fmt(x) for x in v) + "]"
-        text = ", ".join(_fmt(x) for x in v[:6])
-        return f"[{text}{', …' if len(v) > 6 else ''}] ({len(v)} items)" if len(v) > 6 \
-            else f"[{text}]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{k}: {_fmt(x)}" for k, x in list(v.items())[:6]) + \
-            (", …}" if len(v) > 6 else "}")
-    return str(v)
-
-
-def _is_scalar(v) -> bool:
-    return v is None or isinstance(v, (str, bool, int, float, np.number, np.bool_))
-
-
-def _label(key: str) -> str:
-    return str(key).replace("_", " ")
-
-
-def _rows_table(rows: list, caption: str) -> list:
-    """A list of dicts as a table (evenly decimated to MAX_TABLE_ROWS rows, said so)."""
-    cols: list[str] = []
-    nested: set[str] = set()
-    for r in rows:
-        for k, v in r.items():
-            flat = _is_scalar(v) or (isinstance(v, (list, tuple)) and
-                                     all(_is_scalar(x) for x in v))
-            if flat and k not in cols and k not in nested:
-                cols.append(k)
-            elif not flat:
-                nested.add(k)
-    cols = [c for c in cols if c not in nested]
-    dropped: list[str] = []
-    if len(cols) > MAX_TABLE_COLS:
-        keep = [c for c in _PREFERRED_COLS if c in cols]
-        keep += [c for c in cols if c not in keep][: max(0, MAX_TABLE_COLS - len(keep))]
-        dropped = [c for c in cols if c not in keep]
-        cols = [c for c in cols if c in keep]
-    n = len(rows)
-    idx = list(range(n)) if n <= MAX_FULL_ROWS else \
-        sorted(set(np.linspace(0, n - 1, MAX_TABLE_ROWS).round().astype(int).tolist()))
-    body = tuple(tuple(Cell(_fmt(rows[i].get(c))) for c in cols) for i in idx)
-    blocks: list = [Table(tuple(cols), body, caption=caption)]
-    notes = []
-    if len(idx) < n:
-        notes.append(f"Showing {len(idx)} of {n} rows, evenly spaced; summary.json holds all.")
-    if dropped:
-        notes.append(f"Columns not shown here ({', '.join(dropped)}) are in summary.json.")
-    if nested:
-        notes.append(f"Nested fields ({', '.join(sorted(nested))}) are in summary.json.")
-    if notes:
-        blocks.append(Para(" ".join(notes), style="small"))
-    return blocks
-
-
-_INDEX_KEYS = ("values", "grid", "K_e", "K_e_values", "omega_rad_s", "frequency_rad_s")
-
-
-def _index_of(obj: dict):
-    """A sweep axis of ``obj`` (e.g. ``values``), to label the sweep tables beneath it."""
-    for k in _INDEX_KEYS:
-        v = obj.get(k)
-        if isinstance(v, (list, tuple)) and len(v) >= 2 and \
-                all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
-            return k, list(v)
-    return None
-
-
-def _columnar(obj: dict, index=None) -> list[str]:
-    """Keys of ``obj`` holding lists of scalars of one common length (at least two keys).
-
-    The length must exceed 6, or equal the length of the sweep axis ``index`` above.
-    """
-    lens: dict[int, list[str]] = {}
-    for k, v in obj.items():
-        if isinstance(v, (list, tuple)) and all(_is_scalar(x) for x in v) and (
-                len(v) > 6 or (index is not None and len(v) == len(index[1]) > 1)):
-            lens.setdefault(len(v), []).append(k)
-    best = max(lens.values(), key=len, default=[])
-    return best if len(best) >= 2 or (best and index is not None) else []
-
-
-def json_blocks(obj, title: str = "", level: int = 2, index=None) -> list:
-    """Format-neutral blocks showing a JSON-ready summary: scalars, row lists, sub-dicts.
-
-    Keys are shown as they are spelled in summary.json, so a reader can find them there.
-    ``index`` is a sweep axis ``(name, values)`` of an enclosing dict: equal-length lists
-    below it become a table with that axis as first column.
-    """
-    blocks: list = []
-    sub = level + 1 if title else level
-    if title:
-        blocks.append(Heading(title, level=min(level, 4)))
-    if isinstance(obj, dict):
-        own_index = _index_of(obj)
-        columns = _columnar(obj, index)
-        if columns:  # equal-length lists of numbers: one table, one column each
-            n = len(obj[columns[0]])
-            lead = [index] if index is not None and index[0] not in columns and \
-                len(index[1]) == n else []
-            blocks.extend(_rows_table(
-                [{**{name: vals[i] for name, vals in lead}, **{c: obj[c][i] for c in columns}}
-                 for i in range(n)], caption=""))
-            obj = {k: v for k, v in obj.items() if k not in columns}
-        index = own_index or index
-        scalars = [(k, v) for k, v in obj.items()
-                   if _is_scalar(v) or (isinstance(v, (list, tuple)) and
-                                        all(_is_scalar(x) for x in v) and
-                                        not any(isinstance(x, str) and len(x) > 40
-                                                for x in v))]
-        if scalars:
-            blocks.append(Table(("field", "value"),
-                                tuple((Cell(str(k), style="mono"), Cell(_fmt(v)))
-                                      for k, v in scalars), widths=(2, 3)))
-        scalar_keys = {k for k, _ in scalars}
-        for k, v in obj.items():
-            if k in scalar_keys:
-                continue
-            if isinstance(v, (list, tuple)) and v and all(isinstance(r, dict) for r in v):
-                blocks.append(Heading(str(k), level=min(sub, 4)))
-                blocks.extend(_rows_table(list(v), caption=""))
-            elif isinstance(v, dict) and sub <= 4:
-                blocks.extend(json_blocks(v, str(k), sub, index))
-            elif isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v):
-                blocks.append(Heading(str(k), level=min(sub, 4)))
-                blocks.extend(Para(f"• {x}") for x in v)
-            else:
-                blocks.append(Para(f"{k}: {_fmt(v)}"))
-    elif isinstance(obj, (list, tuple)) and obj and all(isinstance(r, dict) for r in obj):
-        blocks.extend(_rows_table(list(obj), caption=""))
-    else:
-        blocks.append(Para(_fmt(obj)))
-    return blocks
 
 
 def _check_block(c: Check) -> CheckBlock:
@@ -412,7 +250,7 @@ def section_frequency(ctx: Context) -> Section:
         blocks.append(Notice(o.figures_note, kind="warning"))
     blocks += _figure_blocks(figs)
     shown = {k: v for k, v in summary.items() if k != "robustness"}
-    blocks += json_blocks(shown)
+    blocks += json_blocks(shown, path="frequency")
     cb, checks = _section_checks(ctx, "frequency")
     blocks += cb
     return Section("frequency", title, tuple(blocks), json_key="frequency",
@@ -434,7 +272,7 @@ def section_lmi(ctx: Context) -> Section:
     if o.figures_note:
         blocks.append(Notice(o.figures_note, kind="warning"))
     blocks += _figure_blocks(_figs_for(ctx, "lmi", "lmi"))
-    blocks += json_blocks(summary)
+    blocks += json_blocks(summary, path="lmi")
     cb, checks = _section_checks(ctx, "lmi")
     blocks += cb
     return Section("lmi", title, tuple(blocks), json_key="lmi", json_value=summary,
@@ -484,7 +322,7 @@ def section_simulation(ctx: Context) -> Section:
         blocks.append(Notice(o.figures_note, kind="warning"))
     blocks += _figure_blocks(figs)
     shown = {k: v for k, v in summary.items() if k not in ("validation", "sweeps")}
-    blocks += json_blocks(shown)
+    blocks += json_blocks(shown, path="simulation")
     cb, checks = _section_checks(ctx, "simulation")
     blocks += cb
     return Section("simulation", title, tuple(blocks), json_key="simulation",
@@ -514,7 +352,7 @@ def section_validation(ctx: Context) -> Section:
         blocks.append(Notice(o.figures_note, kind="warning"))
     blocks += _figure_blocks(_figs_for(ctx, "validation", "validation")) + \
         _figure_blocks(sim_figs)
-    blocks += json_blocks(summary)
+    blocks += json_blocks(summary, path="validation")
     cb, checks = _section_checks(ctx, "validation")
     blocks += cb
     return Section("validation", title, tuple(blocks), json_key="validation",
@@ -545,7 +383,7 @@ def section_robustness(ctx: Context) -> Section:
         blocks.append(Heading(f"{what[0].upper()}{what[1:]} ({area})", level=2))
         blocks += _figure_blocks(figs)
         if summary.get(field) is not None:
-            blocks += json_blocks(summary[field], level=3)
+            blocks += json_blocks(summary[field], level=3, path=f"{area}.{field}")
     return Section("robustness", title, tuple(blocks),
                    status="available" if parts else "not-available", appendix=True)
 
