@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from ..checks import Check, fmt
+from .derived import char_poly_latex, dc_error_latex, loop_gain_latex, port_impedance_latex
 from .ideal import _static_force_error
 from .passivity import _colgate_hogan_text
 from .study import (
@@ -238,7 +239,7 @@ def _check_stability(a) -> Check:
         claim="Theorem 1: with x_c = x_r + x_p and the impedance filter (26), the force error "
               "converges for any environment (implicitly: the ideal loop is stable for every K_e).",
         verdict="confirmed" if ok else "gap",
-        derived=r"Z_t Z_e + K_s (Z_t + Z_e) \text{ Hurwitz}",
+        derived=char_poly_latex(),
         evidence=(f"{ex['n_points']} points, K_e in [{min(r['K_e'] for r in rows):.3g}, "
                   f"{max(r['K_e'] for r in rows):.3g}] N/m, B_e in "
                   f"{sorted({r['B_e'] for r in rows})} N s/m: all stable = {ex['all_stable']}; "
@@ -268,7 +269,7 @@ def _check_margins(a) -> Check:
         claim="Introduction and Remark 3: the method is robust with respect to uncertainty in "
               "the environment stiffness.",
         verdict="gap" if (low_pm or low_gm) else "confirmed",
-        derived=r"L(s) = \frac{K_s Z_e}{Z_t (Z_e + K_s)}",
+        derived=loop_gain_latex(),
         evidence=(f"smallest phase margin {fmt(pm and pm['value'], '.4g', 'deg', nonfinite=None)} at K_e = "
                   f"{fmt(pm and pm['K_e'], '.4g', nonfinite=None)} N/m, B_e = {fmt(pm and pm['B_e'], '.4g', nonfinite=None)} N s/m; "
                   f"{n_low} of {len(a.ideal.rows)} points below {PM_LIMIT_DEG:g} deg; gain "
@@ -303,8 +304,7 @@ def _check_ess(a) -> Check:
               "x_r = x_e + F_r/K_es (28) and the true K_es (29), has no static error "
               "(the printed (34) is checked by the ledger's eq34-ess).",
         verdict="confirmed" if ok else "not-reproduced",
-        derived=r"\frac{E}{F_r}(0) = \frac{Z_t(0)\,(K_{es}K_s + K_e(K_{es} - K_s))}"
-                r"{K_{es}\,\chi(0)} = 0",
+        derived=dc_error_latex(),
         evidence=(f"max |E/F_r(0)| of the derived transfer function over {n} points (x_e = 0) = "
                   f"{float(e0.max()):.3g}; static equations of the derived loop solved with "
                   f"x_e = {x_e:g} m, F_r = {F_r:g} N at {Ku.size} stiffnesses: max |e_ss|/F_r = "
@@ -360,9 +360,7 @@ def _check_passivity(a) -> Check:
         claim="The controller interacts safely with an unknown environment (title, Remark 3), "
               "read for the ideal inner loop (x_cyl = x_c) of Theorem 1.",
         verdict="confirmed" if p.verdict == "passive" else "gap",
-        derived=r"Z(s) = m_{load}s + \frac{K_s Z_t}{s\,(Z_t + K_s)},\quad "
-                r"\mathrm{Re}\,Z(j\omega) = "
-                r"\frac{B_t K_s^2/\omega^2}{|K_s/j\omega + Z_t/j\omega|^2}",
+        derived=port_impedance_latex(),
         evidence=(f"port admittance Y = 1/Z: stable = {p.stable}; min Re Y/max|Y| = "
                   f"{p.min_re:.3g}; bands with Re Y < 0: {p.bands or 'none'}; "
                   f"control.ispassive: {p.ispassive}."),
