@@ -121,3 +121,18 @@ def test_report_appendix_reads_as_tables(report):
                                  "min_normalised_re_Y", "sampled_filter_comparison"])
 def test_issue_keys_are_worded(key):
     assert not snake_case(label(key))
+
+
+def test_html_and_pdf_number_the_sections_alike(report):
+    """HTML section headings carry the numbers (body) and letters (appendix) of the PDF's
+    outline, read from the PDF with pypdf."""
+    from pypdf import PdfReader
+
+    reader = PdfReader(str(report / "report.pdf"))
+    pdf = [o.title for o in reader.outline if not isinstance(o, list)
+           and not o.title.startswith("Appendix")]
+    page = (report / "report.html").read_text(encoding="utf-8")
+    html = [_text(h).replace(". ", " ", 1)
+            for h in re.findall(r'<section id="[^"]+">\s*<h2>(.*?)</h2>', page, re.S)]
+    assert html == pdf
+    assert any(t.startswith("A ") for t in html) and html[0].startswith("1 ")

@@ -11,7 +11,8 @@ import pytest
 
 from hsea_analysis.checks import Check
 from hsea_analysis.ledger.verdicts import judge
-from hsea_analysis.report.findings import MAX_FINDINGS, claim_part, findings
+from hsea_analysis.report.findings import (MAX_FINDINGS, claim_part, findings, plain_quote,
+                                           readable)
 
 
 @pytest.fixture(scope="module")
@@ -33,11 +34,11 @@ def test_findings_follow_the_rule(summary):
         lead = by_id[ids[0]]
         assert lead.claim.kind in ("stability", "performance", "comparison")
         assert lead.verdict != "untestable" and f"is {lead.verdict}," in text
-        assert lead.claim.quote in text
+        assert plain_quote(lead.claim.quote) in text
         # the deciding check's evidence (its numbers) is in the sentence
         for k in lead.decided_by:
             ev = next(c.evidence for c in checks if c.id == k)
-            assert ev[:40] in text, (k, text)
+            assert readable(ev)[:40] in text, (k, text)
     n_err = sum(v.claim.kind == "derivation" and v.verdict == "erratum" for v in verdicts)
     assert items[-1][0].startswith(f"{n_err} of ")
 
@@ -84,3 +85,30 @@ def test_first_screen_shows_the_findings(report, summary):
     ("section 1", "intro"), ("section 5", "intro")])
 def test_claim_parts_follow_the_paper(where, part):
     assert claim_part(where) == part
+
+
+_RAW = ("[", "{", "array(", "np.float", "True", "False", "state:")
+
+
+def test_findings_are_sentences_not_reprs(summary):
+    """No Python repr reaches a finding (lists, dicts, numpy scalars, booleans, a state dump)."""
+    verdicts, _ = judge(_checks(summary))
+    texts = [t for t, _ in findings(verdicts, _checks(summary))]
+    bad = [(raw, t) for t in texts for raw in _RAW if raw in t]
+    assert not bad, bad
+    assert all(not re.search(r"\d\.\d{5,}", t) for t in texts)  # numbers rounded
+
+
+def test_readable_turns_reprs_into_words():
+    ev = ("[sampled at 1000 Hz, D_p = 3.18e-07 m^3/rad] C1 run failed at t = 0.019 s; "
+          "state: x_load=5.73e-08, x_cyl=-0.0075, F_1=1.2e+06. Second sentence.")
+    assert readable(ev) == ("C1 run failed at t = 0.019 s (sampled at 1000 Hz, "
+                            "D_p = 3.18e-07 m^3/rad).")
+    assert readable("bands: [(6.069390621816553, 150.93958643272524)]; stable = False") == \
+        "bands: 6.069 to 150.9; stable = no"
+    assert readable("gains {'k1': 100.0, 'k2': 2500.123456}") == "gains k1 = 100, k2 = 2500"
+
+
+def test_plain_quote():
+    assert plain_quote(r"achieved, i.e., $x_{cyl} \approx x_c$") == "achieved, i.e., x_cyl \u2248 x_c"
+    assert plain_quote(r"as $t \rightarrow +\infty$") == "as t \u2192 +\u221e"

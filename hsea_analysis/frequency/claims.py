@@ -103,8 +103,9 @@ def _check_fo_passivity(s, ctrl: str) -> Check:
         ev = (f"port admittance Y = V_load/F_env of the linearised continuous loop (environment "
               f"removed; K_e = {s.passivity_point.get('K_e', float('nan')):g} N/m sets the "
               f"operating point, F_op = {s.passivity_point.get('F_op', float('nan')):g} N): "
-              f"stable = {p.stable}; min Re Y/max|Y| = {p.min_re:.3g}; bands with Re Y < 0: "
-              f"{p.bands or 'none'}; control.ispassive: {p.ispassive}.")
+              f"stable: {'yes' if p.stable else 'no'}; min Re Y/max|Y| = {p.min_re:.3g}; "
+              f"bands with Re Y < 0: {_bands(p.bands)}; passive by control.ispassive: "
+              f"{'yes' if p.ispassive else 'no'}.")
         cons = (f"With {name} the full-order actuator port is " +
                 ("positive real: coupled stability with every passive environment holds beyond "
                  "the ideal loop." if p.verdict == "passive" else
@@ -353,6 +354,11 @@ def _check_sampled(a) -> Check:
         section="frequency")
 
 
+def _bands(bands) -> str:
+    """Frequency bands ``[(lo, hi), ...]`` as text with their unit."""
+    return "; ".join(f"{lo:.4g} to {hi:.4g} rad/s" for lo, hi in bands) if bands else "none"
+
+
 def _check_passivity(a) -> Check:
     p = a.passivity
     return Check(
@@ -362,7 +368,7 @@ def _check_passivity(a) -> Check:
         verdict="confirmed" if p.verdict == "passive" else "gap",
         derived=port_impedance_latex(),
         evidence=(f"port admittance Y = 1/Z: stable = {p.stable}; min Re Y/max|Y| = "
-                  f"{p.min_re:.3g}; bands with Re Y < 0: {p.bands or 'none'}; "
+                  f"{p.min_re:.3g}; bands with Re Y < 0: {_bands(p.bands)}; "
                   f"control.ispassive: {p.ispassive}."),
         consequence=_colgate_hogan_text(p),
         section="frequency")

@@ -6,6 +6,7 @@ deciding checks; nothing here is typed in, so a changed verdict changes the find
 
 from __future__ import annotations
 
+import ast
 import re
 
 from ..checks import Check
@@ -20,6 +21,8 @@ __all__ = [
     "claim_part",
     "findings",
     "findings_blocks",
+    "plain_quote",
+    "readable",
 ]
 
 _KIND_RANK = ("stability", "performance", "comparison")
@@ -33,13 +36,75 @@ FINDINGS_RULE = (
     "claims decided by the same checks form one finding; then the confirmed claims of those "
     "kinds; at most 7 such findings; last, one finding on the printed derivations (errata). "
     "Each sentence gives the claim's words, its verdict and condition, and the first sentence "
-    "of the deciding check's evidence.")
+    "of the deciding check's evidence in words (a failed run's state is left to its block).")
 """How :func:`findings` chooses and words the findings, as the report prints it."""
 
 
 def _first_sentence(text: str) -> str:
     m = re.search(r"(?<=[a-z0-9)\]%])\.\s+(?=[A-Z(])", text)
     return (text[:m.start() + 1] if m else text).strip()
+
+
+_NUMBER = re.compile(r"(?<![\w.])-?\d+\.\d{5,}(?:e[-+]?\d+)?")
+_LITERAL = re.compile(r"[\[{(][-+0-9.e, ()\[\]'\":a-zA-Z_]*[\]})]")
+
+
+def _literal_text(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        if v and all(isinstance(x, (list, tuple)) and len(x) == 2 for x in v):
+            return "; ".join(f"{_literal_text(a)} to {_literal_text(b)}" for a, b in v)
+        return ", ".join(_literal_text(x) for x in v) or "none"
+    if isinstance(v, dict):
+        return ", ".join(f"{k} = {_literal_text(x)}" for k, x in v.items())
+    return str(v)
+
+
+def _literal(m: re.Match) -> str:
+    text = m.group(0)
+    try:  # a Python literal printed into the evidence: a list, tuple or dict of numbers
+        v = ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+    if isinstance(v, (list, tuple, dict)):
+        return _literal_text(v)
+    return text
+
+
+def readable(evidence: str) -> str:
+    """The first sentence of a check's evidence as a sentence for the findings: a leading
+    condition in brackets becomes a clause, a state dump after "state:" is dropped (it stays
+    in the check's block), Python literals (lists, tuples, dicts, True/False) become words
+    and numbers of more than four digits are rounded to four."""
+    text = re.sub(r";?\s*state:[^.;]*(?:\.\d[^.;]*)*", "", _first_sentence(evidence))
+    m = re.match(r"\[([^\]]*)\]\s*", text)
+    if m:
+        text = text[m.end():].rstrip(".") + f" ({m.group(1)})."
+    for _ in range(3):
+        text = _LITERAL.sub(_literal, text)
+    text = re.sub(r"(=|:)\s*True\b", r"\1 yes", text)
+    text = re.sub(r"(=|:)\s*False\b", r"\1 no", text)
+    text = _NUMBER.sub(lambda n: f"{float(n.group(0)):.4g}", text)
+    return text.strip()
+
+
+_TEX_WORDS = {r"\approx": "\u2248", r"\rightarrow": "\u2192", r"\to": "\u2192",
+              r"\infty": "\u221e", r"\leq": "\u2264", r"\geq": "\u2265", r"\le": "\u2264",
+              r"\ge": "\u2265", r"\cdot": "\u00b7", r"\dot": "d/dt ", r"\hat": "hat "}
+
+
+def plain_quote(quote: str) -> str:
+    """The paper's words with inline ``$...$`` math as plain text (``x_{cyl}`` -> ``x_cyl``,
+    ``\\approx`` -> ``\u2248``), for a sentence of the findings."""
+    def math(m: re.Match) -> str:
+        t = m.group(1)
+        for k in sorted(_TEX_WORDS, key=len, reverse=True):
+            t = re.sub(re.escape(k) + r"(?![a-zA-Z])", _TEX_WORDS[k], t)
+        return re.sub(r"\s+", " ", t.replace("{", "").replace("}", "")).strip()
+    return re.sub(r"\$([^$]*)\$", math, quote)
 
 
 def _condition(v: ClaimVerdict) -> str:
@@ -66,9 +131,10 @@ def findings(verdicts: list[ClaimVerdict], checks: list[Check]) -> list[tuple[st
         lead = vs[0]
         others = f" (and {len(vs) - 1} claim{'s' if len(vs) > 2 else ''} decided by the same " \
                  "check)" if len(vs) > 1 else ""
-        ev = " ".join(_first_sentence(by_id[k].evidence) for k in deciding
+        ev = " ".join(readable(by_id[k].evidence) for k in deciding
                       if k in by_id and by_id[k].evidence)
-        text = (f"{lead.claim.where}: \u201c{lead.claim.quote}\u201d{others} is {verdict}, "
+        text = (f"{lead.claim.where}: \u201c{plain_quote(lead.claim.quote)}\u201d{others} "
+                f"is {verdict}, "
                 f"{_condition(lead)}. Decided by {', '.join(deciding)}: {ev}")
         out.append((text.strip(), tuple(v.claim.id for v in vs)))
     errata = [v for v in verdicts if v.claim.kind == "derivation" and v.verdict == "erratum"]

@@ -191,12 +191,16 @@ def render_html(title: str, subtitle: str, sections: list[Section], footer: str)
     known = frozenset(anchors(sections))
     body = []
     nav = []
+    n_body = 0
     for i, s in enumerate(sections, 1):
+        # body sections are numbered, appendix sections lettered (as in the PDF)
+        n_body += not s.appendix
+        number = chr(ord("A") + i - 1 - n_body) if s.appendix else str(n_body)
         nav.append(f'<li><a href="#{_e(s.id)}">{_e(s.title)}</a>'
                    f"{' (not yet available)' if s.status != 'available' else ''}</li>")
         if s.appendix and not any(x.appendix for x in sections[:i - 1]):
             body.append('<h2 class="appendix">Appendix: the data behind the claims</h2>')
-        body.append(f'<section id="{_e(s.id)}">\n<h2>{i}. {_e(s.title)}</h2>')
+        body.append(f'<section id="{_e(s.id)}">\n<h2>{number}. {_e(s.title)}</h2>')
         inner = [_block(b, counter, known) for b in s.blocks]
         if s.appendix:
             inner = [f"<details><summary>Show {_e(s.title.lower())}</summary>", *inner,
