@@ -104,7 +104,7 @@ def plain_quote(quote: str) -> str:
         for k in sorted(_TEX_WORDS, key=len, reverse=True):
             t = re.sub(re.escape(k) + r"(?![a-zA-Z])", _TEX_WORDS[k], t)
         return re.sub(r"\s+", " ", t.replace("{", "").replace("}", "")).strip()
-    return re.sub(r"\$([^$]*)\$", math, quote)
+    return re.sub(r"_\{(\w+)\}", r"_\1", re.sub(r"\$([^$]*)\$", math, quote))
 
 
 def _condition(v: ClaimVerdict) -> str:

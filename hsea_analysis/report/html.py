@@ -43,7 +43,7 @@ figcaption{font-size:.9rem;color:#333}
 math{max-width:100%}.small{font-size:.85rem;color:#444}
 details{margin:.6rem 0}summary{cursor:pointer;font-weight:bold}
 ol.findings li{margin:.4rem 0}
-code.latex{font-size:.8rem}.lead{font-size:1.1rem;font-weight:bold}nav ol{columns:2}footer{margin-top:3rem;font-size:.85rem;color:#444}
+code.latex{font-size:.8rem}.lead{font-size:1.1rem;font-weight:bold}nav ul{columns:2;list-style:none;padding-left:1rem}footer{margin-top:3rem;font-size:.85rem;color:#444}
 """
 
 
@@ -196,7 +196,7 @@ def render_html(title: str, subtitle: str, sections: list[Section], footer: str)
         # body sections are numbered, appendix sections lettered (as in the PDF)
         n_body += not s.appendix
         number = chr(ord("A") + i - 1 - n_body) if s.appendix else str(n_body)
-        nav.append(f'<li><a href="#{_e(s.id)}">{_e(s.title)}</a>'
+        nav.append(f'<li>{number}. <a href="#{_e(s.id)}">{_e(s.title)}</a>'
                    f"{' (not yet available)' if s.status != 'available' else ''}</li>")
         if s.appendix and not any(x.appendix for x in sections[:i - 1]):
             body.append('<h2 class="appendix">Appendix: the data behind the claims</h2>')
@@ -217,7 +217,7 @@ def render_html(title: str, subtitle: str, sections: list[Section], footer: str)
         f"<style>{css}</style></head>",
         "<body>",
         f"<header><h1>{_e(title)}</h1><p class=\"small\">{_e(subtitle)}</p></header>",
-        "<nav><ol>" + "".join(nav) + "</ol></nav>",
+        "<nav><ul>" + "".join(nav) + "</ul></nav>",
         *body,
         f"<footer>{_e(footer)}</footer>",
         "</body></html>",
