@@ -96,7 +96,10 @@ def test_findings_are_sentences_not_reprs(summary):
     texts = [t for t, _ in findings(verdicts, _checks(summary))]
     bad = [(raw, t) for t in texts for raw in _RAW if raw in t]
     assert not bad, bad
-    assert all(not re.search(r"\d\.\d{5,}", t) for t in texts)  # numbers rounded
+    # numbers rounded: no float repr such as 6.069390621816553 (at most 6 significant digits)
+    sig = [len(n.replace(".", "").lstrip("0")) for t in texts
+           for n in re.findall(r"\d+\.\d+", t)]
+    assert sig and max(sig) <= 6, max(sig)
 
 
 def test_readable_turns_reprs_into_words():
