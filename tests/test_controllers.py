@@ -93,6 +93,27 @@ def test_xdot5eq_is_the_time_derivative_along_a_trajectory(variant):
     assert terms(tm)[1] == pytest.approx(dz1 + P0.drc.k1 * terms(tm)[0], rel=1e-6, abs=1e-9)
 
 
+@pytest.mark.parametrize("variant", _codegen.VARIANTS)
+def test_exogenous_command_with_the_impedance_command_substituted_is_the_simulated_law(variant):
+    """drc_expressions(command="exogenous") (the position loop of Prop. 1) with
+    x_c = x_e + F_r/K_es + x_p (27)-(28) and its exact derivatives along the impedance filter
+    substituted equals the law the simulator runs (command="impedance"), symbolically."""
+    imp, s = _codegen.drc_expressions(variant)
+    exo, _ = _codegen.drc_expressions(variant, "exogenous")
+    Fr = [s[f"Fr{k}"] for k in range(4)]
+    Kes, xp, vp = s["Kes"], s["xp"], s["vp"]
+    E = Fr[0] - s["K_s"] * (s["x2"] - s["x1"])
+    Edot = Fr[1] - s["K_s"] * (s["x4"] - s["x3"])
+    vp1 = (E - s["B_t"] * vp - s["K_t"] * xp) / s["M_t"]
+    vp2 = (Edot - s["B_t"] * vp1 - s["K_t"] * vp) / s["M_t"]
+    sub = {s["xc0"]: s["x_e"] + Fr[0] / Kes + xp, s["xc1"]: Fr[1] / Kes + vp,
+           s["xc2"]: Fr[2] / Kes + vp1, s["xc3"]: Fr[3] / Kes + vp2}
+    for a, b in zip(imp, exo):
+        assert sp.simplify(a - b.subs(sub)) == 0
+    with pytest.raises(ValueError, match="command must be one of"):
+        _codegen.drc_expressions(variant, "given")
+
+
 def test_x5eq_never_depends_on_unmeasurable_derivatives():
     for v in _codegen.VARIANTS:
         (_, _, x5eq, _), s = _codegen.drc_expressions(v)

@@ -20,6 +20,14 @@ P0 = paper_params()
 
 def test_generated_jacobians_are_up_to_date():
     assert _linearize_codegen.GENERATED.read_text(encoding="utf-8") == _linearize_codegen.generate()
+    # every loop the package calls is generated: the impedance loops and the position loop of
+    # Prop. 1 for every DRC variant (the printed one included)
+    from hsea_analysis.controllers._codegen import VARIANTS
+    from hsea_analysis.linear import _generated
+
+    want = {"C1_consistent", "C1_backstepping", "C2"} | {f"C1pos_{v}" for v in VARIANTS}
+    assert set(_linearize_codegen.LOOPS) == want
+    assert set(_generated.__all__) == {f"jacobians_{v}" for v in want}
 
 
 def _numeric_rhs(ctrl, P, X, r, w=None):

@@ -22,7 +22,8 @@ from hsea_analysis.lmi.certificates import _finish
 from hsea_analysis.lmi.prop1 import _paper_rates
 from hsea_analysis.lmi.theorem1 import _full_order_affine
 from hsea_analysis.model.plant_python import plant_model, rhs
-from hsea_analysis.params import paper_params
+from hsea_analysis.params import load_params, paper_params
+from oracles import numpy_drc
 
 P0 = paper_params()
 
@@ -58,13 +59,13 @@ def test_z_matrix_matches_plant_rhs_and_drc_law_at_random_states(law):
         t = rng.uniform(0, 3)
         x = np.array([rng.uniform(-0.01, 0.01), rng.uniform(-0.03, 0.03),
                       rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-500, 500)])
-        w = lmi.drc_pump_speed(t, x, _xc(t), p, law, m)
+        w = numpy_drc.drc_pump_speed(t, x, _xc(t), p, law, m)
         xdot = rhs(t, x, w, m)
         h = 1e-7
-        zp = lmi.drc_errors(t + h, x + h * xdot, _xc(t + h), p, law)
-        zm = lmi.drc_errors(t - h, x - h * xdot, _xc(t - h), p, law)
+        zp = numpy_drc.drc_errors(t + h, x + h * xdot, _xc(t + h), p, law)
+        zm = numpy_drc.drc_errors(t - h, x - h * xdot, _xc(t - h), p, law)
         zdot_fd = (zp - zm) / (2 * h)
-        z = lmi.drc_errors(t, x, _xc(t), p, law)
+        z = numpy_drc.drc_errors(t, x, _xc(t), p, law)
         scale = np.abs(A) @ np.abs(z) + 1e-12
         np.testing.assert_allclose(zdot_fd, A @ z, rtol=0, atol=1e-5 * scale.max() + 0)
         np.testing.assert_array_less(np.abs(zdot_fd - A @ z), 1e-5 * scale + 1e-9)
@@ -79,12 +80,12 @@ def test_printed_law_does_not_close_in_z():
     A = lmi.z_dynamics_matrix(p, "corrected")
     x = np.array([0.002, 0.01, 0.05, 0.02, 300.0])
     t = 0.4
-    w = lmi.drc_pump_speed(t, x, _xc(t), p, "printed", m)
+    w = numpy_drc.drc_pump_speed(t, x, _xc(t), p, "printed", m)
     xdot = rhs(t, x, w, m)
     h = 1e-7
-    zdot = (lmi.drc_errors(t + h, x + h * xdot, _xc(t + h), p, "printed")
-            - lmi.drc_errors(t - h, x - h * xdot, _xc(t - h), p, "printed")) / (2 * h)
-    z = lmi.drc_errors(t, x, _xc(t), p, "printed")
+    zdot = (numpy_drc.drc_errors(t + h, x + h * xdot, _xc(t + h), p, "printed")
+            - numpy_drc.drc_errors(t - h, x - h * xdot, _xc(t - h), p, "printed")) / (2 * h)
+    z = numpy_drc.drc_errors(t, x, _xc(t), p, "printed")
     assert abs(zdot[1] - (A @ z)[1]) > 1e-2 * abs(zdot[1])
 
 
@@ -108,7 +109,7 @@ def test_z_matrix_matches_symbolic_derivation():
 
 
 def test_full_order_jacobian_contains_z_spectrum_and_load_zero_dynamics():
-    """5-state closed loop (finite differences of plant.rhs + DRC) = z-system + load mode."""
+    """5-state closed loop (generated Jacobians of plant + DRC) = z-system + load mode."""
     J = lmi.closed_loop_jacobian(P0, "corrected", matched=True)
     ev = np.sort_complex(np.linalg.eigvals(J))
     env, pl = P0.environment, P0.plant
@@ -116,6 +117,39 @@ def test_full_order_jacobian_contains_z_spectrum_and_load_zero_dynamics():
     expect = np.sort_complex(np.concatenate([np.linalg.eigvals(lmi.z_dynamics_matrix(P0)),
                                              load]))
     np.testing.assert_allclose(ev, expect, rtol=1e-6)
+
+
+_MY = "reports/my_actuator.toml"
+
+
+@pytest.mark.parametrize("law", numpy_drc.DRC_LAWS)
+@pytest.mark.parametrize("matched", [True, False])
+@pytest.mark.parametrize("x_c", [0.0, 0.01])
+@pytest.mark.parametrize("pset", ["paper", "my_actuator"])
+def test_closed_loop_jacobian_matches_numpy_drc_finite_differences(law, matched, x_c, pset):
+    """Generated position-loop Jacobian (linear.position) vs the former numpy DRC's central
+    differences (tests/oracles/numpy_drc.py, step 1e-6 of each state's scale).
+
+    At rest with x_c = 0 the central differences are exact up to rounding: <= 1e-14 of each
+    column's scale (measured <= 1e-15).  At x_c = 0.01 m the hydraulics are no longer symmetric
+    and the difference quotient carries its O(h^2) error: <= 1e-7 (measured 2e-8), and the
+    spectra agree to 1e-7 of the largest modulus.
+    """
+    from pathlib import Path
+
+    p = P0 if pset == "paper" else load_params(Path(__file__).resolve().parents[1] / _MY)
+    J = lmi.closed_loop_jacobian(p, law, matched=matched, x_c=x_c)
+    J_fd = numpy_drc.closed_loop_jacobian(p, law, matched=matched, x_c=x_c)
+    col = np.abs(J_fd).max(axis=0)
+    tol = 1e-14 if x_c == 0.0 else 1e-7
+    assert np.all(np.abs(J - J_fd) <= tol * col)
+    e, e_fd = (np.sort_complex(np.linalg.eigvals(M)) for M in (J, J_fd))
+    np.testing.assert_allclose(e, e_fd, rtol=0, atol=1e-7 * np.abs(e_fd).max())
+
+
+def test_closed_loop_jacobian_rejects_unknown_law():
+    with pytest.raises(ValueError, match="law must be one of"):
+        lmi.closed_loop_jacobian(P0, "consistent")
 
 
 def test_decay_rate_bisection_equals_spectral_abscissa_of_normal_matrix():

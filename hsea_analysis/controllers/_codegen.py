@@ -20,6 +20,10 @@ The command ``x_c = x_r + x_p`` (27) is expanded symbolically:
 * ``x_p`` from the impedance filter (26)/(35) ``M_t x_p'' + B_t x_p' + K_t x_p = E`` with state
   ``(x_p, v_p)``, ``E = F_r - K_s (x2 - x1)`` (25) and ``E' = F_r' - K_s (x4 - x3)``.
 
+With ``command="exogenous"`` (:func:`drc_expressions` only; used by the linearisation of the
+position loop of Proposition 1, :mod:`hsea_analysis._linearize_codegen`) ``x_c`` and its first
+three derivatives are given inputs ``xc0 .. xc3`` instead, with ``xc0' = xc1`` and so on.
+
 ``xdot_4eq`` and ``xdot_5eq`` are total time derivatives along the closed-loop flow, computed by the
 chain rule with ``x1' = x3``, ``x2' = x4``, ``x4' = (-B_cyl x4 - K_s (x2 - x1) + x5) / m_cyl`` (8),
 ``x_p' = v_p``, ``v_p' = x_p''`` and ``F_r^(k)' = F_r^(k+1)``.  The generator checks that ``x5eq``
@@ -34,31 +38,47 @@ from pathlib import Path
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["ARGS", "VARIANTS", "drc_expressions", "generate", "main"]
+__all__ = ["ARGS", "COMMANDS", "VARIANTS", "XC_ARGS", "drc_expressions", "generate", "main"]
 
 VARIANTS = ("consistent", "backstepping", "printed")
 
 ARGS = ("x1", "x2", "x3", "x4", "x5", "xp", "vp", "Fr0", "Fr1", "Fr2", "Fr3", "Kes", "x_e",
         "m_cyl", "B_cyl", "K_s", "M_t", "B_t", "K_t", "k1", "k2")
 
+#: commanded position and its first three derivatives when ``command="exogenous"``
+XC_ARGS = ("xc0", "xc1", "xc2", "xc3")
+
+COMMANDS = ("impedance", "exogenous")
+
 GENERATED = Path(__file__).with_name("_drc_generated.py")
 
 
 def _symbols():
-    return {name: sp.Symbol(name, real=True) for name in ARGS}
+    return {name: sp.Symbol(name, real=True) for name in ARGS + XC_ARGS}
 
 
-def drc_expressions(variant: str):
+def drc_expressions(variant: str, command: str = "impedance"):
     """Sympy expressions ``(z1, z2, x5eq, xdot5eq)`` of the DRC for ``variant``, and the symbols.
+
+    Parameters
+    ----------
+    variant : str
+        One of :data:`VARIANTS`.
+    command : {"impedance", "exogenous"}
+        ``x_c = x_r + x_p`` of (27) (the control law the simulator runs), or ``x_c`` and its
+        derivatives given as the symbols :data:`XC_ARGS` (the position loop of Proposition 1).
 
     Raises
     ------
     ValueError
-        If ``variant`` is not one of :data:`VARIANTS`, or if the generated ``x5eq`` would depend on
-        a state whose derivative the controller cannot know (``x3`` or ``x5``).
+        If ``variant`` is not one of :data:`VARIANTS` or ``command`` not one of :data:`COMMANDS`,
+        or if the generated ``x5eq`` would depend on a state whose derivative the controller
+        cannot know (``x3`` or ``x5``).
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}; got {variant!r}")
+    if command not in COMMANDS:
+        raise ValueError(f"command must be one of {COMMANDS}; got {command!r}")
     s = _symbols()
     x1, x2, x3, x4, x5 = (s[k] for k in ("x1", "x2", "x3", "x4", "x5"))
     xp, vp = s["xp"], s["vp"]
@@ -69,17 +89,23 @@ def drc_expressions(variant: str):
     # impedance filter (26): M_t xp'' + B_t xp' + K_t xp = E, E = F_r - F_s (25)
     E = Fr[0] - Ks * (x2 - x1)
     xp2 = (E - Bt * vp - Kt * xp) / Mt
-    x_r = x_e + Fr[0] / Kes                       # (28), K_es_hat frozen
-    xc = x_r + xp                                 # (27)
-    xc1 = Fr[1] / Kes + vp
     # total derivative along the flow; x3 and x5 are measured states, their own
     # derivatives never needed (checked below)
-    flow = {x1: x3, x2: x4, x4: (-B * x4 - Ks * (x2 - x1) + x5) / m, xp: vp, vp: xp2,
-            Fr[0]: Fr[1], Fr[1]: Fr[2], Fr[2]: Fr[3]}
+    flow = {x1: x3, x2: x4, x4: (-B * x4 - Ks * (x2 - x1) + x5) / m}
+    if command == "impedance":
+        x_r = x_e + Fr[0] / Kes                   # (28), K_es_hat frozen
+        xc = x_r + xp                             # (27)
+        xc1 = Fr[1] / Kes + vp
+        top = Fr[3]
+        flow.update({xp: vp, vp: xp2, Fr[0]: Fr[1], Fr[1]: Fr[2], Fr[2]: Fr[3]})
+    else:
+        c = [s[k] for k in XC_ARGS]
+        xc, xc1, top = c[0], c[1], c[3]
+        flow.update({c[0]: c[1], c[1]: c[2], c[2]: c[3]})
 
     def D(expr):
-        if expr.has(Fr[3]):
-            raise ValueError("expression already contains F_r''' and cannot be differentiated")
+        if expr.has(top):
+            raise ValueError(f"expression already contains {top} and cannot be differentiated")
         return sum(sp.diff(expr, v) * vdot for v, vdot in flow.items())
 
     z1 = x2 - xc                                  # (9)

@@ -12,7 +12,7 @@ Modules
   :func:`affine_lyapunov_lmi` (parameter-dependent ``P(k) = P0 + k P1`` with
   multi-convexity), :func:`rate_certified_by`.
 * :mod:`~hsea_analysis.lmi.prop1`, Proposition 1 (eqs. (9)-(17)): :func:`z_dynamics_matrix`,
-  :func:`drc_pump_speed`, :func:`closed_loop_jacobian`, :func:`disturbance_sup`,
+  :func:`closed_loop_jacobian`, :func:`disturbance_sup`,
   :func:`ultimate_bounds`, :func:`compare_bound_with_trajectory`.
 * :mod:`~hsea_analysis.lmi.theorem1`, Theorem 1 (eqs. (26)-(34)): :func:`ideal_loop_matrices`,
   :func:`ideal_loop_energy`, :func:`full_order_matrix` (C1 + impedance + plant, 7 states),
@@ -46,8 +46,6 @@ from .prop1 import (
     closed_loop_jacobian,
     compare_bound_with_trajectory,
     disturbance_sup,
-    drc_errors,
-    drc_pump_speed,
     ultimate_bounds,
     z_dynamics_matrix,
 )
@@ -92,8 +90,6 @@ __all__ = [
     "compare_bound_with_trajectory",
     "diagonal_scaling",
     "disturbance_sup",
-    "drc_errors",
-    "drc_pump_speed",
     "excitation",
     "full_order_matrix",
     "ideal_adaptation_trajectory",

@@ -1,8 +1,7 @@
 """Proposition 1 (eqs. (9)-(17)): the DRC error dynamics, their decay rate and ultimate bounds.
 
-The numpy DRC law (``_drc``, :func:`drc_errors`, :func:`drc_pump_speed`) and the
-finite-difference :func:`closed_loop_jacobian` are a copy of the controllers' physics, kept
-here until the generated linearisation replaces them (issue 11, round 2).
+The full 5-state position loop (:func:`closed_loop_jacobian`) is the generated linearisation
+:func:`hsea_analysis.linear.position.drc_position_jacobian`; this module only names its laws.
 """
 
 from __future__ import annotations
@@ -13,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..linear.position import drc_position_jacobian
 from ..params import Params
-from ..model.plant_python import PlantModel, hydraulic_coefficients, plant_model, rhs
 from .certificates import (
     _SOLVERS,
     _scaled,
@@ -32,8 +31,6 @@ __all__ = [
     "closed_loop_jacobian",
     "compare_bound_with_trajectory",
     "disturbance_sup",
-    "drc_errors",
-    "drc_pump_speed",
     "ultimate_bounds",
     "z_dynamics_matrix",
 ]
@@ -41,28 +38,16 @@ __all__ = [
 Z_NAMES = ("z1", "z2", "z3")
 Z_UNITS = ("m", "m/s", "N")
 
-# (c_m, c_a, c_z1, c_z2): x5eq = c_m (B_cyl x4 + K_s (x2 - x1)) + c_a xdot_4eq - k2 z2
-#                                - c_z1 m_cyl z1;   w_p numerator gets - c_z2 z2 / m_cyl.
 # Names against the controllers' (hsea_analysis.controllers.drc, ``drc_variant`` and
 # ``drc_robust``): every law here keeps the printed robust term ``- k3s2 z3`` (the printed
 # sign of k3s2), i.e. ``drc_robust="printed"``; "corrected" is ``drc_variant="consistent"``,
 # "backstepping" and "printed" are the variants of the same names.  The values are public
 # (summary.json keys ``<law>_matched``), so they keep these names.
-_LAWS = {
-    "corrected": ("1", "m", 0.0, 0.0),
-    "backstepping": ("1", "m", 1.0, 1.0),
-    "printed": ("m", "1", 0.0, 0.0),
-}
+_VARIANTS = {"corrected": "consistent", "backstepping": "backstepping", "printed": "printed"}
 #: law names of this package (see the comment above for the controllers' names)
-DRC_LAWS = tuple(_LAWS)
-
-
-def _law(law: str, m_cyl: float):
-    if law not in _LAWS:
-        raise ValueError(f"law must be one of {DRC_LAWS}; got {law!r}")
-    cm, ca, cz1, cz2 = _LAWS[law]
-    val = {"1": 1.0, "m": m_cyl}
-    return val[cm], val[ca], cz1, cz2
+DRC_LAWS = tuple(_VARIANTS)
+# (c_z1, c_z2) of the closed z-system: zdot2 gets - c_z1 z1, zdot3 gets - c_z2 z2 / m_cyl
+_Z_TERMS = {"corrected": (0.0, 0.0), "backstepping": (1.0, 1.0)}
 
 
 def z_dynamics_matrix(params: Params, law: str = "corrected", *, k3s2: float | None = None,
@@ -105,8 +90,10 @@ def z_dynamics_matrix(params: Params, law: str = "corrected", *, k3s2: float | N
         raise ValueError("the printed law (11) does not close in z: zdot2 keeps "
                          "(1 - 1/m_cyl)(B_cyl x4 + K_s(x2 - x1)) and (1/m_cyl - 1) xdot_4eq; "
                          "use closed_loop_jacobian(params, law='printed') for the full loop")
+    if law not in _Z_TERMS:
+        raise ValueError(f"law must be one of {DRC_LAWS}; got {law!r}")
     m = params.plant.m_cyl
-    _, _, cz1, cz2 = _law(law, m)
+    cz1, cz2 = _Z_TERMS[law]
     g = params.drc
     k1 = g.k1 if k1 is None else float(k1)
     k2 = g.k2 if k2 is None else float(k2)
@@ -118,76 +105,18 @@ def z_dynamics_matrix(params: Params, law: str = "corrected", *, k3s2: float | N
     ])
 
 
-def drc_errors(t: float, x, xc, params: Params, law: str = "corrected") -> np.ndarray:
-    """Backstepping errors ``(z1, z2, z3)`` of eqs. (9)-(11) at state x.
-
-    ``xc`` holds ``(x_c, xdot_c, xddot_c, xdddot_c)`` at time t (m, m/s, m/s^2, m/s^3).
-    """
-    return _drc(t, x, xc, params, law, None)[0]
-
-
-def drc_pump_speed(t: float, x, xc, params: Params, law: str = "corrected",
-                   model: PlantModel | None = None) -> float:
-    """Pump speed w_p [rad/s] of the DRC law (13) with x5eq of (11) in the chosen form.
-
-    Parameters
-    ----------
-    t : float
-        Time, s.
-    x : array_like, shape (5,)
-        Plant state (eq. (8) layout).
-    xc : sequence of 4 floats
-        ``x_c`` and its first three derivatives at t.
-    params : Params
-    law : {"corrected", "backstepping", "printed"}
-        See :func:`z_dynamics_matrix`; ``printed`` uses
-        ``x5eqa = m_cyl (B_cyl x4 + K_s (x2 - x1)) + xdot_4eq`` verbatim.
-    model : PlantModel, optional
-        Hydraulic model the controller believes; default the plant model with the
-        controller's bulk modulus (section 4.1.2).
-
-    Notes
-    -----
-    ``xdot_5eq`` is the exact time derivative of x5eq along the mechanical
-    equations (8), which the controller knows; it contains neither w_p nor d1.
-    """
-    return _drc(t, x, xc, params, law, model)[1]
-
-
-def _drc(t, x, xc, params: Params, law: str, model: PlantModel | None):
-    pl, g = params.plant, params.drc
-    m, B, Ks = pl.m_cyl, pl.B_cyl, pl.K_s
-    c_m, c_a, cz1, cz2 = _law(law, m)
-    x1, x2, x3, x4, x5 = (float(v) for v in x)
-    c0, c1, c2, c3 = (float(v) for v in xc)
-    z1 = x2 - c0
-    zd1 = x4 - c1
-    x4eq = c1 - g.k1 * z1
-    z2 = x4 - x4eq
-    xdot4 = (-B * x4 - Ks * (x2 - x1) + x5) / m
-    xdot4eq = c2 - g.k1 * zd1
-    xddot4eq = c3 - g.k1 * (xdot4 - c2)
-    zd2 = xdot4 - xdot4eq
-    x5eq = c_m * (B * x4 + Ks * (x2 - x1)) + c_a * xdot4eq - g.k2 * z2 - cz1 * m * z1
-    xdot5eq = (c_m * (B * xdot4 + Ks * (x4 - x3)) + c_a * xddot4eq - g.k2 * zd2
-               - cz1 * m * zd1)
-    z3 = x5 - x5eq
-    if model is None:
-        model = plant_model(params, beta_e=params.controller.beta_e)
-    alpha, beta, phi = hydraulic_coefficients(x2, model)
-    wa = -beta * x4 - phi * x5 + xdot5eq
-    wp = (wa - g.k3 * z3 - g.k3s2 * z3 - cz2 * z2 / m) / alpha
-    return np.array([z1, z2, z3]), wp
-
-
 def closed_loop_jacobian(params: Params, law: str = "corrected", *, matched: bool = True,
-                         x_c: float = 0.0, rel_step: float = 1e-6) -> np.ndarray:
+                         x_c: float = 0.0) -> np.ndarray:
     """Jacobian of the 5-state plant (8) under DRC, at its equilibrium for constant x_c.
 
-    Central finite differences of ``plant.rhs(t, x, drc_pump_speed(x), m)`` with d1 off.
+    The generated linearisation :func:`~hsea_analysis.linear.position.drc_position_jacobian`
+    with the controllers' variant of ``law`` and the printed robust term, d1 off.
 
     Parameters
     ----------
+    law : {"corrected", "backstepping", "printed"}
+        See :func:`z_dynamics_matrix`; ``printed`` is (11) verbatim,
+        ``x5eqa = m_cyl (B_cyl x4 + K_s (x2 - x1)) + xdot_4eq``.
     matched : bool
         True: the controller's bulk modulus equals the plant's (the setting of
         Proposition 1).  False: the controller uses ``controller.beta_e`` and the plant
@@ -197,27 +126,12 @@ def closed_loop_jacobian(params: Params, law: str = "corrected", *, matched: boo
 
     Returns
     -------
-    numpy.ndarray, shape (5, 5), in the state layout of :mod:`hsea_analysis.plant`.
+    numpy.ndarray, shape (5, 5), in the state layout of :mod:`hsea_analysis.model.plant`.
     """
-    pm = plant_model(params, d1_on=False)
-    cm = pm if matched else plant_model(params, beta_e=params.controller.beta_e, d1_on=False)
-    env, pl = params.environment, params.plant
-    # equilibrium: x_cyl = x_c, load at rest, F1 = K_s (x_c - x_load)
-    x_load = (pl.K_s * x_c + env.K_e * env.x_e) / (pl.K_s + env.K_e)
-    xs = np.array([x_load, x_c, 0.0, 0.0, pl.K_s * (x_c - x_load)])
-    xc = (x_c, 0.0, 0.0, 0.0)
-
-    def f(x):
-        return rhs(0.0, x, drc_pump_speed(0.0, x, xc, params, law, cm), pm)
-
-    scale = np.array([1e-3, 1e-3, 1e-2, 1e-2, 1e2])
-    J = np.empty((5, 5))
-    for j in range(5):
-        h = rel_step * scale[j]
-        e = np.zeros(5)
-        e[j] = h
-        J[:, j] = (f(xs + e) - f(xs - e)) / (2 * h)
-    return J
+    if law not in _VARIANTS:
+        raise ValueError(f"law must be one of {DRC_LAWS}; got {law!r}")
+    return drc_position_jacobian(params, _VARIANTS[law], x_c=x_c, robust="printed",
+                                 beta_c=params.plant.beta_e if matched else None)
 
 
 def disturbance_sup(params: Params, n: int = 20001) -> float:

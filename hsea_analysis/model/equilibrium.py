@@ -5,7 +5,7 @@ from __future__ import annotations
 from .hydraulics import series_stiffness
 from .layout import A1, A2, BETA_P, D_P, L_P, V_A0, V_B0
 
-__all__ = ["x_e_for", "rest_positions", "pump_speed"]
+__all__ = ["x_e_for", "rest_positions", "rest_at_x_cyl", "pump_speed"]
 
 
 def x_e_for(x_cyl: float, F_op: float, K_e: float, K_s: float) -> float:
@@ -17,6 +17,16 @@ def rest_positions(x_e: float, F_op: float, K_e: float, K_s: float) -> tuple[flo
     """``(x_load, x_cyl)`` [m] at rest with ``F_1 = F_s = F_e = F_op`` [N]."""
     x1 = x_e + F_op / K_e
     return x1, x1 + F_op / K_s
+
+
+def rest_at_x_cyl(x_cyl: float, x_e: float, K_e: float, K_s: float) -> tuple[float, float]:
+    """``(x_load [m], F_1 [N])`` at rest with the piston held at ``x_cyl`` [m].
+
+    The load settles where spring and environment balance,
+    ``x_load = (K_s x_cyl + K_e x_e) / (K_s + K_e)``, and ``F_1 = F_s = K_s (x_cyl - x_load)``.
+    """
+    x_load = (K_s * x_cyl + K_e * x_e) / (K_s + K_e)
+    return x_load, K_s * (x_cyl - x_load)
 
 
 def pump_speed(x_cyl: float, F_op: float, P) -> float:
