@@ -2,7 +2,7 @@
 
 The model is the continuous closed loop of the paper's C1 (DRC (9)-(13) with the impedance model,
 estimator (22)) in the adaptive scenario, d1 (39) on, 10 s, sampled for output at 1 kHz.  Every
-implementation integrates the same right-hand side: :func:`hsea_analysis.model.plant_python.rhs` for the
+implementation integrates the same right-hand side: :func:`oracles.plant_python.rhs` for the
 plant and the compiled control law (called from Python for python-control and scipy).
 
 * ``python-control``: ``control.nlsys`` + ``control.input_output_response`` (RK45, its default
@@ -32,12 +32,12 @@ from pathlib import Path
 import numpy as np
 
 from hsea_analysis.model.layout import idx
-from hsea_analysis.model.plant_python import rhs as py_rhs
 from hsea_analysis.params import paper_params
 from hsea_analysis.sim import kernel as K
 from hsea_analysis.sim import scenario_setup, simulate, simulate_batch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from oracles.plant_python import rhs as py_rhs
 from oracles.solve_ivp_run import _python_plant, reference_run
 
 CTRL, SCEN = "C1", "adaptive"

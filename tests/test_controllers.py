@@ -18,8 +18,8 @@ from hsea_analysis.controllers import (
 )
 from hsea_analysis.model import layout as _layout
 from hsea_analysis.model.hydraulics import hydraulics
-from hsea_analysis.model.plant_python import hydraulic_coefficients, plant_model
-from hsea_analysis.model.plant_python import rhs as plant_rhs
+from oracles.plant_python import hydraulic_coefficients, plant_model
+from oracles.plant_python import rhs as plant_rhs
 from hsea_analysis.model.reference import force_reference, reference
 from hsea_analysis.params import paper_params
 

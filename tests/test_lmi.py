@@ -21,7 +21,7 @@ from hsea_analysis.lmi.analysis import (
 from hsea_analysis.lmi.certificates import _finish
 from hsea_analysis.lmi.prop1 import _paper_rates
 from hsea_analysis.lmi.theorem1 import _full_order_affine
-from hsea_analysis.model.plant_python import plant_model, rhs
+from oracles.plant_python import plant_model, rhs
 from hsea_analysis.params import load_params, paper_params
 from oracles import numpy_drc
 

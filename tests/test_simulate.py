@@ -7,7 +7,7 @@ import pytest
 from oracles.solve_ivp_run import convergence_study, reference_run
 
 from hsea_analysis.model.layout import pack
-from hsea_analysis.model.plant_python import plant_model, rhs
+from oracles.plant_python import plant_model, rhs
 from hsea_analysis.params import paper_params
 from hsea_analysis.sim import SimulationError, simulate, simulate_batch
 from hsea_analysis.sim import kernel as K

@@ -74,7 +74,7 @@ from scipy.integrate import solve_ivp  # noqa: E402
 
 from hsea_analysis.symbolic import paper_eqs as pe  # noqa: E402
 from hsea_analysis.params import paper_params  # noqa: E402
-from hsea_analysis.model import plant_python as plant  # noqa: E402
+from oracles import plant_python as plant  # noqa: E402
 
 
 def _hyd_values():

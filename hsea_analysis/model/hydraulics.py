@@ -13,7 +13,7 @@ __all__ = ["hydraulics", "series_stiffness"]
 def hydraulics(x_cyl, beta, P):
     """``(alpha [N/rad], beta [N/m], phi [1/s])`` of eq. (2) at ``x_cyl`` [m] for bulk modulus ``beta``.
 
-    Same formulas as :func:`hsea_analysis.model.plant_python.hydraulic_coefficients`: derived from chamber
+    Same formulas as the test oracle ``tests/oracles/plant_python.py``: derived from chamber
     continuity when ``P[form_p] == 0``, the printed (3)-(5) otherwise.
     """
     V1 = P[V_A0] + P[A1] * x_cyl

@@ -23,7 +23,7 @@ from .layout import (
     D1_A,
     D1_B,
     D1_C,
-    D1_OM,
+    D1_OMEGA,
     D1_ON,
     D1_T0,
     D_P,
@@ -60,12 +60,12 @@ def d1(t, P):
     """Disturbance (39) [N/s]."""
     if P[D1_ON] == 0.0:
         return 0.0
-    return (P[D1_A] + P[D1_B] * math.exp(-P[D1_C] * (t - P[D1_T0]))) * math.sin(P[D1_OM] * t)
+    return (P[D1_A] + P[D1_B] * math.exp(-P[D1_C] * (t - P[D1_T0]))) * math.sin(P[D1_OMEGA] * t)
 
 
 @njit(cache=True)
 def plant_rhs(t, x, w, P, out):
-    """Eq. (8) with the plant's bulk modulus; same model as :func:`hsea_analysis.model.plant_python.rhs`."""
+    """Eq. (8) with the plant's bulk modulus; same model as the test oracle ``tests/oracles/plant_python.py``."""
     plant_rhs_d(t, x, w, d1(t, P), P, out)
 
 
@@ -153,8 +153,8 @@ def d1_table(P, dt, n, substeps):
         return out
     hh = 0.5 * dt / substeps
     q = math.exp(-P[D1_C] * hh)
-    cw = math.cos(P[D1_OM] * hh)
-    sw = math.sin(P[D1_OM] * hh)
+    cw = math.cos(P[D1_OMEGA] * hh)
+    sw = math.sin(P[D1_OMEGA] * hh)
     e = 0.0
     sn = 0.0
     cs = 1.0
@@ -162,8 +162,8 @@ def d1_table(P, dt, n, substeps):
         if i % 256 == 0:
             t = i * hh
             e = math.exp(-P[D1_C] * (t - P[D1_T0]))
-            sn = math.sin(P[D1_OM] * t)
-            cs = math.cos(P[D1_OM] * t)
+            sn = math.sin(P[D1_OMEGA] * t)
+            cs = math.cos(P[D1_OMEGA] * t)
         out[i] = (P[D1_A] + P[D1_B] * e) * sn
         e *= q
         sn, cs = sn * cw + cs * sw, cs * cw - sn * sw

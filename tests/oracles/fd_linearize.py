@@ -1,7 +1,7 @@
 """Test oracles: frequency's own linearisations of the full-order loop, moved out of the package.
 
 ``pid_full_order`` is the hand-written analytic C2 Jacobian; ``numeric_full_order`` the
-central differences of :func:`hsea_analysis.model.plant_python.rhs` and the compiled law;
+central differences of :func:`oracles.plant_python.rhs` and the compiled law;
 ``sample_full_order`` their sampled loop.  The package uses
 :func:`hsea_analysis.linear.full_order_loop` (sympy-generated Jacobians) instead; the tests
 compare it against these independent forms.
@@ -217,7 +217,7 @@ def numeric_full_order(params: Params, controller: str, K_e: float, B_e: float,
     """
     from hsea_analysis.controllers import drc, pid_impedance
     from hsea_analysis.model.layout import NC
-    from hsea_analysis.model.plant_python import plant_model, rhs
+    from oracles.plant_python import plant_model, rhs
     from hsea_analysis.sim import scenario_setup
 
     if controller not in ("C1", "C2"):

@@ -2,7 +2,7 @@
 
 This is the code ``hsea_analysis.lmi.prop1`` used before the generated linearisation replaced it
 (issue 11, plan step 8), moved as-is: the DRC law (9)-(13) written by hand in numpy
-(:func:`drc_errors`, :func:`drc_pump_speed`) over :mod:`hsea_analysis.model.plant_python`, and
+(:func:`drc_errors`, :func:`drc_pump_speed`) over :mod:`oracles.plant_python`, and
 :func:`closed_loop_jacobian` by central differences.  The package uses
 :func:`hsea_analysis.linear.position.drc_position_jacobian` (sympy-generated Jacobians); the
 tests compare it against this independent form.
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hsea_analysis.model.plant_python import PlantModel, hydraulic_coefficients, plant_model, rhs
+from oracles.plant_python import PlantModel, hydraulic_coefficients, plant_model, rhs
 from hsea_analysis.params import Params
 
 __all__ = ["DRC_LAWS", "closed_loop_jacobian", "drc_errors", "drc_pump_speed"]

@@ -20,10 +20,10 @@ __all__ = ["reference_run", "convergence_study"]
 
 
 def _python_plant(params: Params, P: np.ndarray):
-    """The :mod:`hsea_analysis.model.plant_python` model equal to the packed ``P`` (for independent checks)."""
+    """The :mod:`oracles.plant_python` model equal to the packed ``P`` (for independent checks)."""
     import dataclasses
 
-    from hsea_analysis.model.plant_python import plant_model
+    from oracles.plant_python import plant_model
 
     m = plant_model(params, K_e=P[idx("K_e")], B_e=P[idx("B_e")], beta_e=P[idx("beta_p")],
                     form="printed" if P[idx("form_p")] else "derived",
@@ -39,7 +39,7 @@ def reference_run(params: Params, controller: str = "C1", scenario: str = "rigid
                   **overrides):
     """The same closed loop integrated by :func:`scipy.integrate.solve_ivp` (tight tolerances).
 
-    The plant is :func:`hsea_analysis.model.plant_python.rhs` (an implementation independent of the compiled
+    The plant is :func:`oracles.plant_python.rhs` (an implementation independent of the compiled
     one); the law is the compiled one.  Sampled data: one ``solve_ivp`` call per control period
     with ``w_p`` held and the controller state advanced by the same forward-Euler update;
     continuous: one call on the augmented state.  Slow (Python); for tests and benchmarks.
@@ -52,7 +52,7 @@ def reference_run(params: Params, controller: str = "C1", scenario: str = "rigid
     """
     from scipy.integrate import solve_ivp
 
-    from hsea_analysis.model.plant_python import rhs as py_rhs
+    from oracles.plant_python import rhs as py_rhs
 
     ctrl = _ctrl_id(controller)
     dt = params.run.dt if dt is None else float(dt)

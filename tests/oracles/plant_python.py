@@ -1,4 +1,4 @@
-"""The 5-state HSEA plant of eq. (8) in plain Python (dataclass, hydraulic coefficients, rhs): an independent check.
+"""Test oracle: the 5-state HSEA plant of eq. (8) in plain Python (dataclass, hydraulic coefficients, rhs).
 
 State ``x = (x_load, x_cyl, xdot_load, xdot_cyl, F_1)`` (eq. (8)); input ``u = w_p``
 (pump speed, rad/s).  The hydraulic coefficients come from chamber continuity
@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import Params
-from .plant import F1, STATE_NAMES, STATE_UNITS, V_CYL, V_LOAD, X_CYL, X_LOAD  # noqa: F401
+from hsea_analysis.params import Params
+from hsea_analysis.model.plant import F1, STATE_NAMES, STATE_UNITS, V_CYL, V_LOAD, X_CYL, X_LOAD  # noqa: F401
 
 __all__ = [
     "PlantModel",

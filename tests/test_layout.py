@@ -1,0 +1,90 @@
+"""The packed parameter vector of model.layout: one declaration (SLOTS), consistent with its readers."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import math
+import operator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hsea_analysis.model import layout
+from hsea_analysis.params import load_params, paper_params
+
+ROOT = Path(__file__).resolve().parents[1]
+PKG = ROOT / "hsea_analysis"
+SETS = {"paper": paper_params(), "my_actuator": load_params(ROOT / "reports" / "my_actuator.toml")}
+
+
+def test_slots_are_unique_and_the_constants_number_them_in_order():
+    names = [n for n, _ in layout.SLOTS]
+    assert len(set(names)) == len(names) == layout.NP
+    assert len({n.upper() for n in names}) == layout.NP  # constants do not collide
+    for i, n in enumerate(names):
+        assert getattr(layout, n.upper()) == i == layout.idx(n)
+    with pytest.raises(ValueError, match="unknown parameter slot 'nope'"):
+        layout.idx("nope")
+
+
+@pytest.mark.parametrize("pset", sorted(SETS))
+def test_pack_puts_each_declared_field_in_its_slot(pset):
+    p = SETS[pset]
+    P = layout.pack(p)
+    assert P.shape == (layout.NP,) and P.dtype == np.float64
+    for name, src in layout.SLOTS:
+        if src is not None:
+            assert P[layout.idx(name)] == float(operator.attrgetter(src)(p)), (name, src)
+    # scenario knobs at their defaults
+    assert P[layout.T_SWITCH] == math.inf and P[layout.K_E_FINAL] == P[layout.K_E]
+    assert P[layout.D1_ON] == 1.0 and P[layout.ADAPT] == 0.0 and P[layout.FORM_P] == 0.0
+
+
+def test_every_plant_field_is_packed():
+    """A plant parameter the compiled plant can read must have a slot (adding one = one line)."""
+    sources = {src for _, src in layout.SLOTS if src is not None}
+    plant = {f"plant.{f.name}" for f in dataclasses.fields(paper_params().plant)}
+    assert plant <= sources, sorted(plant - sources)
+
+
+def test_each_override_and_knob_moves_only_its_own_slots():
+    p = paper_params()
+    base = layout.pack(p)
+    cases = {("K_e", "K_e_final"): dict(K_e=123.0), ("B_e",): dict(B_e=7.0),
+             ("D_p",): dict(D_p=3e-6), ("beta_p",): dict(beta_p=2e9), ("beta_c",): dict(beta_c=3e9),
+             ("form_p",): dict(form="printed"), ("d1_on",): dict(d1_on=False),
+             ("K_e_final",): dict(K_e_final=9.0), ("t_switch",): dict(t_switch=1.0),
+             ("F_div",): dict(F_div=2.0), ("drc_variant",): dict(drc_variant="printed"),
+             ("drc_robust",): dict(drc_robust="printed"), ("adapt",): dict(adapt=True)}
+    for slots, kw in cases.items():
+        moved = {layout.P_NAMES[i] for i in np.flatnonzero(layout.pack(p, **kw) != base)}
+        assert moved == set(slots), (kw, moved)
+
+
+def _slot_reads():
+    """Slot constants subscripted as ``P[NAME]`` and slot names passed to ``idx("name")``."""
+    subs, idx_names = set(), set()
+    for path in PKG.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name)
+                    and node.value.id == "P" and isinstance(node.slice, ast.Name)
+                    and node.slice.id.isupper()):
+                subs.add((node.slice.id, path.relative_to(ROOT).as_posix()))
+            elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                  and node.func.id == "idx" and node.args
+                  and isinstance(node.args[0], ast.Constant)):
+                idx_names.add(node.args[0].value)
+    return subs, idx_names
+
+
+def test_every_slot_read_is_declared_and_every_slot_is_read():
+    subs, idx_names = _slot_reads()
+    constants = {n.upper() for n in layout.P_NAMES}
+    unknown = sorted((c, f) for c, f in subs if c not in constants)
+    assert not unknown, f"P[...] with a name that is not a slot: {unknown}"
+    assert idx_names <= set(layout.P_NAMES), sorted(idx_names - set(layout.P_NAMES))
+    read = {c for c, _ in subs} | {n.upper() for n in idx_names}
+    assert len(subs) > 50  # the scan sees the compiled plant and laws
+    assert constants <= read, f"slots nothing reads: {sorted(constants - read)}"
