@@ -129,9 +129,44 @@ def test_compiled_hydraulics_and_reference_match_the_plant_module():
                                        hydraulic_coefficients(x2, m), rtol=1e-13)
     P = _layout.pack(P0)
     r = np.empty(4)
-    for t in np.r_[RNG.uniform(0, 4, 30), 0.5, 2.5]:
-        np.testing.assert_allclose(reference(t, P, r), force_reference(t, P0.reference)[:, ...],
-                                   rtol=1e-11, atol=1e-9)
+    ref = P0.reference
+    t = np.r_[RNG.uniform(0, 4, 300), 0.5, 2.5, ref.t_start, ref.t_start + ref.t_rise]
+    got = force_reference(t, ref)
+    # force_reference is the compiled septic: bitwise what the controllers see
+    for i, ti in enumerate(t):
+        np.testing.assert_array_equal(got[:, i], reference(ti, P, r))
+    assert force_reference(t.reshape(2, -1), ref, order=1).shape == (2, 2, t.size // 2)
+    with pytest.raises(ValueError, match="order must be"):
+        force_reference(t, ref, order=4)
+
+
+def test_force_reference_against_mpmath():
+    """The septic ramp and its derivatives against a 40-digit evaluation of the monomial form.
+
+    Tolerance 1e-13 of each derivative's largest value over the ramp (measured 4.8e-14, at the
+    third derivative; the factored and the monomial forms both lose ~2^-53 x 209, the sum of
+    the coefficient magnitudes, near tau = 1), and outside the ramp exact.
+    """
+    import mpmath as mp
+
+    ref = P0.reference
+    T, F = ref.t_rise, ref.F_max
+    t = np.r_[ref.t_start + T * np.linspace(0.0, 1.0, 2001), ref.t_start - 1.0,
+              ref.t_start + T + 1.0]
+    got = force_reference(t, ref)
+    c = [0, 0, 0, 0, 35, -84, 70, -20]
+    with mp.workdps(40):
+        want = np.empty_like(got)
+        for i, ti in enumerate(t):
+            tau = min(max((mp.mpf(float(ti)) - mp.mpf(ref.t_start)) / T, 0), 1)
+            for k in range(4):
+                dk = sum(mp.mpf(c[j]) * mp.ff(j, k) * tau ** (j - k) for j in range(k, 8))
+                inside = 0 < tau < 1
+                want[k, i] = float(F * dk / mp.mpf(T) ** k) if (k == 0 or inside) else 0.0
+    scale = np.abs(want).max(axis=1)
+    for k in range(4):
+        assert np.max(np.abs(got[k] - want[k])) <= 1e-13 * scale[k], k
+    np.testing.assert_array_equal(got[:, -2:], want[:, -2:])
 
 
 def test_pid_laws_match_hand_written_formulas():

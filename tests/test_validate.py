@@ -153,11 +153,9 @@ def test_kernel_references_match_closed_forms(p):
     from hsea_analysis.model.reference import (
         REF_SINE,
         REF_STEP,
-        force_reference,
         reference_samples,
         set_reference,
     )
-    from hsea_analysis.params import Reference
 
     t = np.linspace(0.0, 3.0, 301)
     F0, a, w = 20.0, 3.0, 7.0
@@ -167,8 +165,12 @@ def test_kernel_references_match_closed_forms(p):
     assert np.max(np.abs(got - want)) <= 1e-12 * a * w ** 3
     dF, t0, T = 5.0, 0.4, 1.3
     got = reference_samples(t, set_reference(pack(p), REF_STEP, (F0, dF, t0, T)))
-    want = force_reference(t, Reference(F_max=dF, t_start=t0, t_rise=T)).T
-    want[:, 0] += F0
+    # the monomial form of the smoothstep and its derivatives (numpy Polynomial)
+    tau = np.clip((t - t0) / T, 0.0, 1.0)
+    inside = (t > t0) & (t < t0 + T)
+    c = np.polynomial.Polynomial([0, 0, 0, 0, 35.0, -84.0, 70.0, -20.0])
+    want = np.stack([F0 + dF * c(tau)] + [np.where(inside, dF * c.deriv(k)(tau) / T ** k, 0.0)
+                                          for k in (1, 2, 3)], 1)
     for k in range(4):
         assert np.max(np.abs(got[:, k] - want[:, k])) <= 1e-12 * (F0 + dF) / T ** k
 

@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from ..params import Reference
-from .layout import F_MAX, REF_A, REF_F0, REF_KIND, REF_T, REF_W_OR_T0, T_RISE, T_START
+from .layout import F_MAX, NP, REF_A, REF_F0, REF_KIND, REF_T, REF_W_OR_T0, T_RISE, T_START
 
 __all__ = ["REF_KINDS", "REF_PAPER", "REF_SINE", "REF_STEP", "force_reference", "reference",
            "reference_samples", "septic", "set_reference", "sine"]
@@ -20,7 +20,7 @@ REF_SINE, REF_STEP, REF_PAPER = range(3)
 
 # Septic smoothstep s(tau) = 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7: s(0)=0, s(1)=1 and
 # the first three derivatives vanish at both ends, so F_r is C^3 as section 4.1.2 requires.
-_C = np.array([0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0])
+# One implementation, :func:`septic` (compiled); :func:`force_reference` evaluates it too.
 
 
 def force_reference(t, ref: Reference, order: int = 3) -> np.ndarray:
@@ -38,7 +38,8 @@ def force_reference(t, ref: Reference, order: int = 3) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (order + 1, *t.shape)
-        Row k is d^k F_r / dt^k in N/s^k.
+        Row k is d^k F_r / dt^k in N/s^k: the values the simulator's controllers see, bitwise
+        (:func:`septic` through :func:`reference_samples`).
 
     Examples
     --------
@@ -47,16 +48,14 @@ def force_reference(t, ref: Reference, order: int = 3) -> np.ndarray:
     >>> float(force_reference(r.t_start + r.t_rise, r)[0])
     100.0
     """
+    if order not in (0, 1, 2, 3):
+        raise ValueError(f"order must be 0, 1, 2 or 3; got {order!r}")
     t = np.asarray(t, dtype=float)
-    tau = np.clip((t - ref.t_start) / ref.t_rise, 0.0, 1.0)
-    inside = (t > ref.t_start) & (t < ref.t_start + ref.t_rise)
-    out = np.empty((order + 1,) + t.shape)
-    coeffs = _C.copy()
-    for k in range(order + 1):
-        val = np.polyval(coeffs[::-1], tau) * ref.F_max / ref.t_rise ** k
-        out[k] = val if k == 0 else np.where(inside, val, 0.0)
-        coeffs = np.array([i * coeffs[i] for i in range(1, len(coeffs))] + [0.0])
-    return out
+    P = np.zeros(NP)
+    P[REF_KIND] = float(REF_PAPER)
+    P[F_MAX], P[T_START], P[T_RISE] = ref.F_max, ref.t_start, ref.t_rise
+    out = reference_samples(np.ascontiguousarray(t.ravel()), P)
+    return np.ascontiguousarray(out.T[:order + 1]).reshape((order + 1,) + t.shape)
 
 
 @njit(cache=True, inline="always")
