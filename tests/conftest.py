@@ -4,7 +4,8 @@
   or writes the user's real cache or config folders.
 * The full report of each parameter set is built once per session (fixtures ``report`` for
   the paper's set and ``my_report`` for reports/my_actuator.toml) and shared by every test
-  that reads a built report.
+  that reads a built report; the text of the paper report's PDF pages is extracted once
+  (``report_pages``).
 """
 
 from __future__ import annotations
@@ -66,3 +67,11 @@ def report(tmp_path_factory, cache_dir, golden_params) -> Path:
 def my_report(tmp_path_factory, cache_dir, golden_params) -> Path:
     """The report of reports/my_actuator.toml, built once per session."""
     return _build(golden_params("my_actuator"), tmp_path_factory, cache_dir, "my_actuator")
+
+
+@pytest.fixture(scope="session")
+def report_pages(report) -> list[str]:
+    """Text of every page of the paper's report.pdf (pypdf), extracted once per session."""
+    from pypdf import PdfReader
+
+    return [p.extract_text() for p in PdfReader(str(report / "report.pdf")).pages]

@@ -7,7 +7,6 @@ import re
 from pathlib import Path
 
 import pytest
-from pypdf import PdfReader
 
 REPO = Path(__file__).resolve().parents[1]
 MAX_BODY_PAGES = 30
@@ -17,8 +16,8 @@ CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u200b-\u200d\u2060\ufeff]")
 
 
 @pytest.fixture(scope="module")
-def pages(report) -> list[str]:
-    return [p.extract_text() for p in PdfReader(str(report / "report.pdf")).pages]
+def pages(report_pages) -> list[str]:
+    return report_pages
 
 
 def _joined(text: str) -> str:

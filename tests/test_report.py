@@ -104,7 +104,7 @@ def test_sections_in_order(summary):
     assert [s["id"] for s in _section_list(summary)] == [sid for sid, _ in SECTION_ORDER]
 
 
-def test_pdf_opens_with_pages_and_headings(report, summary):
+def test_pdf_opens_with_pages_and_headings(report, summary, report_pages):
     reader = PdfReader(str(report / "report.pdf"))
     assert len(reader.pages) >= 3
     # typst turns every level-1 heading into a PDF outline entry, in order, with its page
@@ -124,9 +124,9 @@ def test_pdf_opens_with_pages_and_headings(report, summary):
     assert pages == sorted(pages) and pages[-1] < len(reader.pages)
     # and the heading text is on the page the outline points to
     for title, page in outline:
-        text = re.sub(r"\s+", " ", reader.pages[page].extract_text())
+        text = re.sub(r"\s+", " ", report_pages[page])
         assert title.split(" ", 1)[1] in text, title
-    flat = " ".join(re.sub(r"\s+", " ", reader.pages[p].extract_text()) for p in set(pages))
+    flat = " ".join(re.sub(r"\s+", " ", report_pages[p]) for p in set(pages))
     # each section that is not available says so in the PDF as well
     n_unavail = sum(s["status"] == "not-available" for s in _section_list(summary))
     assert flat.count("Not yet available in this version") >= n_unavail
@@ -249,10 +249,14 @@ def test_hostile_title_escaped(tmp_path, cache_dir):
                   "*b* _i_", "@ref <l> [c]", '"q" & end'):
         assert piece in first, piece
     assert float(reader.pages[0].mediabox.width) > 500  # A4, not 1 cm wide
-    # the parameter table (now in the appendix) shows the hostile assumption literally: it was
-    # text, not a Typst #pagebreak() call
-    all_text = " ".join(page.extract_text() for page in reader.pages)
-    assert "#pagebreak() $" in re.sub(r"\s+", " ", all_text)
+    # the parameter table (the appendix section "Parameters and assumptions", from its first
+    # page to the first page of the next section) shows the hostile assumption literally: it
+    # was text, not a Typst #pagebreak() call
+    top = [(o.title, reader.get_destination_page_number(o)) for o in reader.outline
+           if not isinstance(o, list)]
+    i = next(k for k, (t, _) in enumerate(top) if t.endswith(" Parameters and assumptions"))
+    table = " ".join(reader.pages[k].extract_text() for k in range(top[i][1], top[i + 1][1] + 1))
+    assert "#pagebreak() $" in re.sub(r"\s+", " ", table)
     assert json.loads((out / "summary.json").read_text())["report"]["title"] == HOSTILE
 
 
@@ -386,17 +390,20 @@ def test_cli_reports_failure_cleanly(report, tmp_path, cache_dir, monkeypatch, c
     assert "--jobs must be" in capsys.readouterr().err
 
 
-def test_absent_module_is_labelled_not_available(monkeypatch):
-    """A stage whose module is absent becomes a labelled 'not yet available' section."""
+def test_absent_module_is_labelled_not_available(report, cache_dir, monkeypatch):
+    """A stage whose module is absent becomes a labelled 'not yet available' section.
+
+    lmi, whose declared input is the simulation, is absent too; the other stages the sections
+    read (ledger, envelopes) come from the session's cache, which the ``report`` build filled."""
     for name, mod in (("frequency", "frequency"), ("simulation", "simulate"),
-                      ("validation", "validate")):
+                      ("validation", "validate"), ("lmi", "lmi")):
         fake = stages._Analysis(name, f"hsea_analysis._absent_{mod}_for_test", "analyse",
                                 f"hsea_analysis.plots._absent_{mod}_too")
         monkeypatch.setitem(stages.ANALYSES, name, fake)
-    ctx = stages.Context(paper_params(), Cache(Path("/nonexistent"), enabled=False),
-                         Progress(quiet=True))
-    o = ctx.analysis("frequency")
-    assert not o.available and "_absent_frequency_for_test" in o.reason
+    ctx = stages.Context(paper_params(), Cache(cache_dir), Progress(quiet=True))
+    for name in ("frequency", "lmi"):
+        o = ctx.analysis(name)
+        assert not o.available and f"_absent_{name}_for_test" in o.reason
     from hsea_analysis.report import sections as S
 
     for fn in (S.section_frequency, S.section_robustness, S.section_simulation,
