@@ -152,7 +152,9 @@ def generate() -> str:
             "Parameter arguments, after states, w and r (F_r^(k), or x_c^(k) for C1pos):\n"
             f"{', '.join(PARAM_ARGS)}.\n"
             '"""\n\n'
-            f"__all__ = {[f'jacobians_{v}' for v in LOOPS]!r}\n")
+            f"__all__ = {['PARAM_ARGS'] + [f'jacobians_{v}' for v in LOOPS]!r}\n\n"
+            "#: the parameter arguments of every function, in order\n"
+            f"PARAM_ARGS = {PARAM_ARGS!r}\n")
     return head + "\n\n" + "\n\n".join(_function_source(v) for v in LOOPS)
 
 

@@ -27,7 +27,8 @@ def test_generated_jacobians_are_up_to_date():
 
     want = {"C1_consistent", "C1_backstepping", "C2"} | {f"C1pos_{v}" for v in VARIANTS}
     assert set(_linearize_codegen.LOOPS) == want
-    assert set(_generated.__all__) == {f"jacobians_{v}" for v in want}
+    assert set(_generated.__all__) == {"PARAM_ARGS"} | {f"jacobians_{v}" for v in want}
+    assert _generated.PARAM_ARGS == _linearize_codegen.PARAM_ARGS
 
 
 def _numeric_rhs(ctrl, P, X, r, w=None):

@@ -6,7 +6,10 @@ Parameter arguments, after states, w and r (F_r^(k), or x_c^(k) for C1pos):
 m_cyl, m_load, B_cyl, K_s, K_e, B_e, x_e, A1, A2, V_A0, V_B0, L_p, D_p, beta_p, beta_c, M_t, B_t, K_t, k1, k2, k3, ks2, kp, ki, kd, sign.
 """
 
-__all__ = ['jacobians_C1_consistent', 'jacobians_C1_backstepping', 'jacobians_C2', 'jacobians_C1pos_consistent', 'jacobians_C1pos_backstepping', 'jacobians_C1pos_printed']
+__all__ = ['PARAM_ARGS', 'jacobians_C1_consistent', 'jacobians_C1_backstepping', 'jacobians_C2', 'jacobians_C1pos_consistent', 'jacobians_C1pos_backstepping', 'jacobians_C1pos_printed']
+
+#: the parameter arguments of every function, in order
+PARAM_ARGS = ('m_cyl', 'm_load', 'B_cyl', 'K_s', 'K_e', 'B_e', 'x_e', 'A1', 'A2', 'V_A0', 'V_B0', 'L_p', 'D_p', 'beta_p', 'beta_c', 'M_t', 'B_t', 'K_t', 'k1', 'k2', 'k3', 'ks2', 'kp', 'ki', 'kd', 'sign')
 
 
 def jacobians_C1_consistent(x1, x2, x3, x4, x5, xp, vp, w, Fr0, Fr1, Fr2, Fr3, m_cyl, m_load, B_cyl, K_s, K_e, B_e, x_e, A1, A2, V_A0, V_B0, L_p, D_p, beta_p, beta_c, M_t, B_t, K_t, k1, k2, k3, ks2, kp, ki, kd, sign):

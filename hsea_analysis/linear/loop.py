@@ -168,11 +168,14 @@ def _fr(A, B, C, D, omega):
     return out
 
 
-def _args(P, ks2):
-    names = ("m_cyl", "m_load", "B_cyl", "K_s", "K_e", "B_e", "x_e", "A1", "A2", "V_A0", "V_B0",
-             "L_p", "D_p", "beta_p", "beta_c", "M_t", "B_t", "K_t", "k1", "k2", "k3")
-    vals = [P[idx(n)] for n in names] + [ks2]
-    return vals
+def _args(P, ks2, pid):
+    """Parameter arguments of the generated functions (``_generated.PARAM_ARGS``), in order.
+
+    Packed slots by name; the robust gain ``ks2`` [1/s] and the position PID's gains ``pid``
+    (``params.pid_position``) are not slots of these names.
+    """
+    extra = {"ks2": ks2, "kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "sign": pid.sign}
+    return [extra[n] if n in extra else P[idx(n)] for n in _g.PARAM_ARGS]
 
 
 def _setup(params, controller, variant, robust, K_e, B_e, x_e, overrides):
@@ -185,8 +188,7 @@ def _setup(params, controller, variant, robust, K_e, B_e, x_e, overrides):
     if x_e is not None:
         P[idx("x_e")] = float(x_e)
     ks2 = abs(P[idx("k3s2")]) if robust == "corrected" else P[idx("k3s2")]
-    pid = params.pid_position
-    par = _args(P, ks2) + [pid.kp, pid.ki, pid.kd, pid.sign]
+    par = _args(P, ks2, params.pid_position)
     fn = getattr(_g, f"jacobians_{controller}_{variant}" if controller == "C1" else "jacobians_C2")
     return P, par, fn
 

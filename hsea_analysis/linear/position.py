@@ -48,8 +48,7 @@ def drc_position_jacobian(params: Params, variant: str = "consistent", *, x_c: f
         raise ValueError(f"variant must be one of {DRC_VARIANTS}; got {variant!r}")
     P = pack(params, drc_variant=variant, drc_robust=robust, beta_c=beta_c)
     ks2 = abs(P[idx("k3s2")]) if robust == "corrected" else P[idx("k3s2")]
-    pid = params.pid_position
-    par = _args(P, ks2) + [pid.kp, pid.ki, pid.kd, pid.sign]
+    par = _args(P, ks2, params.pid_position)
     x_load, F1 = rest_at_x_cyl(float(x_c), P[idx("x_e")], P[idx("K_e")], P[idx("K_s")])
     X = (x_load, float(x_c), 0.0, 0.0, F1)
     r = (float(x_c), 0.0, 0.0, 0.0)
