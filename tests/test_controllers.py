@@ -18,8 +18,8 @@ from hsea_analysis.controllers import (
 )
 from hsea_analysis.model import layout as _layout
 from hsea_analysis.model.hydraulics import hydraulics
-from hsea_analysis.model.plant_python import hydraulic_coefficients, plant_model
-from hsea_analysis.model.plant_python import rhs as plant_rhs
+from oracles.plant_python import hydraulic_coefficients, plant_model
+from oracles.plant_python import rhs as plant_rhs
 from hsea_analysis.model.reference import force_reference, reference
 from hsea_analysis.params import paper_params
 
@@ -93,6 +93,27 @@ def test_xdot5eq_is_the_time_derivative_along_a_trajectory(variant):
     assert terms(tm)[1] == pytest.approx(dz1 + P0.drc.k1 * terms(tm)[0], rel=1e-6, abs=1e-9)
 
 
+@pytest.mark.parametrize("variant", _codegen.VARIANTS)
+def test_exogenous_command_with_the_impedance_command_substituted_is_the_simulated_law(variant):
+    """drc_expressions(command="exogenous") (the position loop of Prop. 1) with
+    x_c = x_e + F_r/K_es + x_p (27)-(28) and its exact derivatives along the impedance filter
+    substituted equals the law the simulator runs (command="impedance"), symbolically."""
+    imp, s = _codegen.drc_expressions(variant)
+    exo, _ = _codegen.drc_expressions(variant, "exogenous")
+    Fr = [s[f"Fr{k}"] for k in range(4)]
+    Kes, xp, vp = s["Kes"], s["xp"], s["vp"]
+    E = Fr[0] - s["K_s"] * (s["x2"] - s["x1"])
+    Edot = Fr[1] - s["K_s"] * (s["x4"] - s["x3"])
+    vp1 = (E - s["B_t"] * vp - s["K_t"] * xp) / s["M_t"]
+    vp2 = (Edot - s["B_t"] * vp1 - s["K_t"] * vp) / s["M_t"]
+    sub = {s["xc0"]: s["x_e"] + Fr[0] / Kes + xp, s["xc1"]: Fr[1] / Kes + vp,
+           s["xc2"]: Fr[2] / Kes + vp1, s["xc3"]: Fr[3] / Kes + vp2}
+    for a, b in zip(imp, exo):
+        assert sp.simplify(a - b.subs(sub)) == 0
+    with pytest.raises(ValueError, match="command must be one of"):
+        _codegen.drc_expressions(variant, "given")
+
+
 def test_x5eq_never_depends_on_unmeasurable_derivatives():
     for v in _codegen.VARIANTS:
         (_, _, x5eq, _), s = _codegen.drc_expressions(v)
@@ -108,9 +129,44 @@ def test_compiled_hydraulics_and_reference_match_the_plant_module():
                                        hydraulic_coefficients(x2, m), rtol=1e-13)
     P = _layout.pack(P0)
     r = np.empty(4)
-    for t in np.r_[RNG.uniform(0, 4, 30), 0.5, 2.5]:
-        np.testing.assert_allclose(reference(t, P, r), force_reference(t, P0.reference)[:, ...],
-                                   rtol=1e-11, atol=1e-9)
+    ref = P0.reference
+    t = np.r_[RNG.uniform(0, 4, 300), 0.5, 2.5, ref.t_start, ref.t_start + ref.t_rise]
+    got = force_reference(t, ref)
+    # force_reference is the compiled septic: bitwise what the controllers see
+    for i, ti in enumerate(t):
+        np.testing.assert_array_equal(got[:, i], reference(ti, P, r))
+    assert force_reference(t.reshape(2, -1), ref, order=1).shape == (2, 2, t.size // 2)
+    with pytest.raises(ValueError, match="order must be"):
+        force_reference(t, ref, order=4)
+
+
+def test_force_reference_against_mpmath():
+    """The septic ramp and its derivatives against a 40-digit evaluation of the monomial form.
+
+    Tolerance 1e-13 of each derivative's largest value over the ramp (measured 4.8e-14, at the
+    third derivative; the factored and the monomial forms both lose ~2^-53 x 209, the sum of
+    the coefficient magnitudes, near tau = 1), and outside the ramp exact.
+    """
+    import mpmath as mp
+
+    ref = P0.reference
+    T, F = ref.t_rise, ref.F_max
+    t = np.r_[ref.t_start + T * np.linspace(0.0, 1.0, 2001), ref.t_start - 1.0,
+              ref.t_start + T + 1.0]
+    got = force_reference(t, ref)
+    c = [0, 0, 0, 0, 35, -84, 70, -20]
+    with mp.workdps(40):
+        want = np.empty_like(got)
+        for i, ti in enumerate(t):
+            tau = min(max((mp.mpf(float(ti)) - mp.mpf(ref.t_start)) / T, 0), 1)
+            for k in range(4):
+                dk = sum(mp.mpf(c[j]) * mp.ff(j, k) * tau ** (j - k) for j in range(k, 8))
+                inside = 0 < tau < 1
+                want[k, i] = float(F * dk / mp.mpf(T) ** k) if (k == 0 or inside) else 0.0
+    scale = np.abs(want).max(axis=1)
+    for k in range(4):
+        assert np.max(np.abs(got[k] - want[k])) <= 1e-13 * scale[k], k
+    np.testing.assert_array_equal(got[:, -2:], want[:, -2:])
 
 
 def test_pid_laws_match_hand_written_formulas():
