@@ -136,7 +136,9 @@ def _cmd_check(argv: list[str]) -> int:
     print(format_ledger(checks))
     if args.json:
         try:
-            write_ledger_json(checks, Path(args.json))
+            from .envelopes import enveloped_claims
+
+            write_ledger_json(checks, Path(args.json), enveloped_claims())
         except OSError as exc:
             raise UserError(f"check --json {args.json}: cannot write the file: "
                             f"{exc.strerror or exc}") from exc

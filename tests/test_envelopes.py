@@ -8,7 +8,7 @@ import math
 import pytest
 
 from hsea_analysis.envelopes import (
-    CRITERIA,
+    ALL_CRITERIA,
     Criterion,
     bisect_batched,
     evaluate_criterion,
@@ -99,7 +99,7 @@ def test_each_boundary_confirmed_on_both_sides_by_criterion_and_simulation(summa
     """boundary x (1 -+ 1e-2): the criterion differs, and so does a nonlinear batch run."""
     p = paper_params()
     declared = {a.key: a for a in p.assumptions()}
-    crits = {c.name: c for c in CRITERIA}
+    crits = {c.name: c for c in ALL_CRITERIA}
     seen = 0
     for c in summary["envelopes"]["criteria"]:
         crit = crits[c["criterion"]]
@@ -109,7 +109,7 @@ def test_each_boundary_confirmed_on_both_sides_by_criterion_and_simulation(summa
                 pts = [assumption_point(p, a, b * f) for f in (1 - 1e-2, 1 + 1e-2)]
                 below, above = crit.evaluate(pts)
                 assert below != above, (c["criterion"], e["assumption"], b)
-                if not crit.simulated:  # a linear criterion: the nonlinear run must agree
+                if crit.name == "c1-sampled":  # the linear C1 loop: the nonlinear run must agree
                     _, S = batch_metrics(pts, "C1", "rigid")
                     assert [s == 0 for s in S] == [below, above]
                 seen += 1
@@ -119,7 +119,7 @@ def test_each_boundary_confirmed_on_both_sides_by_criterion_and_simulation(summa
 def test_report_claims_carry_their_envelopes(summary):
     claims = {c["id"]: c for c in summary["claims"]}
     crit_names = {c["criterion"]: c for c in summary["envelopes"]["criteria"]}
-    for crit in CRITERIA:
+    for crit in ALL_CRITERIA:
         c = crit_names[crit.name]
         # the criterion at the chosen values reproduces the deciding check's verdict
         chk = [k for k in summary["checks"] if k["id"] == crit.check]
@@ -129,9 +129,12 @@ def test_report_claims_carry_their_envelopes(summary):
             assert {e["assumption"] for e in env} == {e["assumption"] for e in c["envelope"]}
             for e in env:
                 assert set(e) >= {"assumption", "range", "holds_for", "boundary"}
+    verdicts = {k["id"]: k["verdict"] for k in summary["checks"]}
     for cl in summary["claims"]:
         deciding = [c for c in summary["envelopes"]["criteria"]
                     if cl["id"] in c["claims"] and c["decides"]]
-        mixed = any(not (c["all_hold"] or c["none_hold"]) for c in deciding)
+        flipping = {c["check"] for c in deciding if not (c["all_hold"] or c["none_hold"])}
+        others_ok = all(verdicts[k] == "confirmed" for k in cl["checks"] if k not in flipping)
+        mixed = bool(flipping) and others_ok
         assert (cl["verdict"] == "conditional") is mixed
         assert (cl["condition"] is not None) is mixed

@@ -8,9 +8,21 @@ from dataclasses import dataclass
 
 from ..params import ParameterError, Params, envelope_points
 from .bisect import bisect_batched, sig3
+from .check_criteria import CHECK_CRITERIA
 from .criteria import CRITERIA, Criterion, Point
 
-__all__ = ["EnvelopeAnalysis", "analyse", "assumption_point", "evaluate_criterion"]
+__all__ = ["ALL_CRITERIA", "EnvelopeAnalysis", "analyse", "enveloped_claims", "assumption_point", "evaluate_criterion"]
+
+#: every envelope criterion: those of :mod:`.criteria` and of :mod:`.check_criteria`
+ALL_CRITERIA = CRITERIA + CHECK_CRITERIA
+
+
+
+def enveloped_claims() -> frozenset:
+    """The claims whose verdict an envelope criterion can change (its ``decides`` is set):
+    ``hsea-report check`` does not evaluate the envelopes, the full report does."""
+    return frozenset(k for c in ALL_CRITERIA if c.decides for k in c.claims)
+
 
 #: points of a range (ends, the chosen value and interior points; envelope_points)
 N_POINTS = 5
@@ -129,7 +141,7 @@ def evaluate_criterion(params: Params, crit: Criterion, n: int = N_POINTS) -> di
 
 @dataclass
 class EnvelopeAnalysis:
-    """The envelopes of every criterion of :data:`~.criteria.CRITERIA`."""
+    """The envelopes of every criterion of :data:`ALL_CRITERIA`."""
 
     params: Params
     results: list
@@ -148,7 +160,8 @@ class EnvelopeAnalysis:
 
 
 def analyse(params: Params) -> EnvelopeAnalysis:
-    """Evaluate every criterion across its envelopes (the report's ``envelopes`` stage)."""
+    """Evaluate every criterion of :data:`ALL_CRITERIA` across its envelopes (the report's
+    ``envelopes`` stage)."""
     t0 = time.perf_counter()
-    res = [evaluate_criterion(params, c) for c in CRITERIA]
+    res = [evaluate_criterion(params, c) for c in ALL_CRITERIA]
     return EnvelopeAnalysis(params, res, time.perf_counter() - t0)

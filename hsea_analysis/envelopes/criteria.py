@@ -210,7 +210,7 @@ CRITERIA = (
               f"over the last second < {100 * WORKS_SS_FRACTION:.0f} % F_max",
               ("plant.D_p", "plant.beta_e", "pid_position.sign", "pid_force.sign",
                "reference.F_max"), True, _pid_works),
-    Criterion("estimates-converge", ("s43-estimates-follow",), "sim-estimates-converge-sampled",
+    Criterion("estimates-converge", ("s43-estimates-follow", "fig8-converge", "remark2"), "sim-estimates-converge-sampled",
               f"the sampled C1 adaptive run ends with K_e_hat and B_e_hat within "
               f"{100 * _TOL_EST:.0f} % of the actual values",
               ("reference.F_max", "adaptation.K_e_hat0", "adaptation.B_e_hat0",

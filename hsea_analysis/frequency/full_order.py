@@ -25,7 +25,7 @@ from .study import FULL_ORDER_K_E_GRID, FULL_ORDER_POINTS
 from ..checks import num
 from .sweeps import _loop_rows, _round_row
 
-__all__ = ["FullOrderStudy", "study_loop"]
+__all__ = ["FullOrderStudy", "port_passivity", "study_loop"]
 
 
 def study_loop(params: Params, controller: str, K_e: float, B_e: float, F_op: float = 0.0,
@@ -171,15 +171,11 @@ def _full_order(params: Params) -> FullOrderStudy:
                 Ld = fo.loop_wp(dt)
                 sr = _fo_row(fo, Ld, ctrl, "w_p_sampled", F, x, dt=dt, A_cl=Ld.closed_loop_A())
                 srows.append(sr)
-    # port passivity of each controller at the mid operating point and the nominal stiffness
     pas = []
-    F_mid, x_mid = ops[1]
     for ctrl in ("C1", "C2"):
-        try:
-            fo = study_loop(params, ctrl, params.environment.K_e, B, F_mid, x_mid)
-        except ValueError:
-            continue
-        pas.append(passivity_statespace(fo.port_admittance(), label=f"full order {ctrl}"))
+        res, point = port_passivity(params, ctrl)
+        if res is not None:
+            pas.append(res)
     notes = (
         ("Full order: analytic (sympy-generated) Jacobians of the plant (derived hydraulics, "
         "d1 off) and of the control law, estimator frozen at the true environment "
@@ -192,5 +188,24 @@ def _full_order(params: Params) -> FullOrderStudy:
         "by forward Euler, as in the simulator."),
     )
     return FullOrderStudy(rows, srows, tuple(pas), tuple(loops), tuple(skipped), notes, dt,
-                          {"K_e": params.environment.K_e, "B_e": B, "F_op": F_mid,
-                           "x_cyl": x_mid})
+                          point)
+
+
+def port_passivity(params: Params, ctrl: str):
+    """Port passivity of the continuous full-order loop of ``ctrl`` at the study's passivity
+    point (the mid operating point of :func:`_full_order_points`, the file's ``K_e``, ``B_e``).
+
+    Returns
+    -------
+    (PassivityResult or None, dict)
+        ``None`` when the point has no equilibrium; the point ``{K_e, B_e, F_op, x_cyl}``.
+    """
+    ops, _ = _full_order_points(params)
+    F_mid, x_mid = ops[1]
+    K, B = params.environment.K_e, params.environment.B_e
+    point = {"K_e": K, "B_e": B, "F_op": F_mid, "x_cyl": x_mid}
+    try:
+        fo = study_loop(params, ctrl, K, B, F_mid, x_mid)
+    except ValueError:
+        return None, point
+    return passivity_statespace(fo.port_admittance(), label=f"full order {ctrl}"), point

@@ -26,7 +26,7 @@ from ._common import _REGISTRY
 from .units import _unit_checks
 # isort: on
 
-__all__ = ["check_ids", "covered_claims", "format_ledger", "run_checks", "write_ledger_json"]
+__all__ = ["ENVELOPE_NOT_EVALUATED", "check_ids", "covered_claims", "format_ledger", "run_checks", "write_ledger_json"]
 
 
 def check_ids() -> list[str]:
@@ -98,13 +98,19 @@ def format_ledger(checks: list[Check]) -> str:
     return console.export_text()
 
 
-def covered_claims(checks: list[Check]) -> list[dict]:
+#: ``envelope`` of a ``check --json`` claim whose verdict an envelope criterion can change
+ENVELOPE_NOT_EVALUATED = "not evaluated (run hsea-report)"
+
+
+def covered_claims(checks: list[Check], enveloped=frozenset()) -> list[dict]:
     """The claims of the register that ``checks`` bear on, each with its verdict from them.
 
     A claim is listed when at least one of its evidence checks (primary or supporting) is
     among ``checks``; its verdict follows :data:`.verdicts.RULE` over the checks given, and
     ``not_run`` names its evidence checks that are not among them (in ``hsea-report check``:
-    the frequency, LMI, simulation and validation checks of the full report).
+    the frequency, LMI, simulation and validation checks of the full report).  ``envelope``
+    is :data:`ENVELOPE_NOT_EVALUATED` for a claim in ``enveloped`` (one whose verdict the
+    full report's envelope criteria can change: ``check`` runs none), else ``None``.
     """
     from .verdicts import judge
 
@@ -113,15 +119,17 @@ def covered_claims(checks: list[Check]) -> list[dict]:
     return [{"id": v.claim.id, "where": v.claim.where, "kind": v.claim.kind,
              "verdict": v.verdict, "checks": list(v.claim.checks),
              "supporting": list(v.claim.supporting), "decided_by": list(v.decided_by),
-             "not_run": list(v.not_run), "reason": v.reason}
+             "not_run": list(v.not_run), "reason": v.reason,
+             "envelope": ENVELOPE_NOT_EVALUATED if v.claim.id in enveloped else None}
             for v in verdicts if ids & set(v.claim.checks + v.claim.supporting)]
 
 
-def write_ledger_json(checks: list[Check], path) -> None:
-    """Write ``{"checks": [c.to_json() ...], "claims": covered_claims(checks)}`` to ``path``
-    (UTF-8, indented)."""
+def write_ledger_json(checks: list[Check], path, enveloped=frozenset()) -> None:
+    """Write ``{"checks": [c.to_json() ...], "claims": covered_claims(checks, enveloped)}``
+    to ``path`` (UTF-8, indented)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(json.dumps({"checks": [c.to_json() for c in checks],
-                             "claims": covered_claims(checks)}, indent=2, default=str),
+                             "claims": covered_claims(checks, enveloped)}, indent=2,
+                            default=str),
                  encoding="utf-8")

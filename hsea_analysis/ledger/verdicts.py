@@ -222,21 +222,41 @@ def condition_text(envelope: list) -> str:
     return "; ".join(parts)
 
 
-def apply_envelopes(verdicts: list, envelopes: dict | None) -> list:
+def _others_confirmed(claim: Claim, covered: set, have: dict | None) -> bool:
+    """Every primary check of ``claim`` outside ``covered`` (the checks whose criterion flips)
+    was computed and is ``confirmed`` (``True`` when the checks are not given)."""
+    if have is None:
+        return True
+    for k in claim.checks:
+        if k in covered:
+            continue
+        done = [c for c in have.get(k, []) if not c.error]
+        if not done or any(c.verdict != "confirmed" for c in done):
+            return False
+    return True
+
+
+def apply_envelopes(verdicts: list, envelopes: dict | None, checks=None) -> list:
     """Claim verdicts with the envelope evaluation (the report's ``envelopes`` stage) applied.
 
     For each criterion of ``envelopes["criteria"]`` and each claim it names, the claim's
     ``envelope`` gains the criterion's entries ``{assumption, range, holds_for, boundary,
     criterion, decides}``.  A deciding criterion (``decides``) that holds at some evaluated
-    points and fails at others makes the claim ``conditional`` with :func:`condition_text`;
-    one that holds everywhere or nowhere leaves the rule's verdict.  A supporting criterion
-    only adds its entries.  A claim marked untestable in the register is left alone.
+    points and fails at others makes the claim ``conditional`` with :func:`condition_text`
+    -- provided every other primary check of the claim (one no flipping criterion recomputes)
+    is ``confirmed`` among ``checks``: otherwise that check fails the claim at every point
+    and the rule's verdict stays (the flip is in the envelope and the reason).  Without
+    ``checks`` that proviso is not applied.  One that holds everywhere or nowhere leaves the
+    rule's verdict.  A supporting criterion only adds its entries.  A claim marked untestable
+    in the register is left alone.
     """
     if not envelopes:
         return list(verdicts)
+    have = None if checks is None else (checks if isinstance(checks, dict) else
+                                        _by_id(checks))
     out = []
     for v in verdicts:
-        env, cond, flips = list(v.envelope), [], False
+        env, cond, flips, covered = list(v.envelope), [], False, set()
         for c in envelopes.get("criteria", []):
             if v.claim.id not in c["claims"]:
                 continue
@@ -249,17 +269,25 @@ def apply_envelopes(verdicts: list, envelopes: dict | None) -> list:
                             **({"scale": e["scale"]} if "scale" in e else {})})
             if c["decides"] and not (c["all_hold"] or c["none_hold"]):
                 flips = True
+                covered.add(c["check"])
                 cond.append(condition_text(env[len(env) - len(c["envelope"]):]) or
                             f"holds only at the corners {c['corners']}")
         if env == v.envelope:
             out.append(v)
             continue
-        if flips and not v.claim.untestable:
+        if flips and not v.claim.untestable and _others_confirmed(v.claim, covered, have):
             cond_s = "; ".join(cond)
             out.append(ClaimVerdict(v.claim, "conditional", decided_by=v.decided_by,
                                     reason=f"conditional ({v.verdict} at the chosen values): "
                                            f"{cond_s}", not_run=v.not_run, condition=cond_s,
                                     envelope=env))
+        elif flips and not v.claim.untestable:
+            out.append(ClaimVerdict(
+                v.claim, v.verdict, decided_by=v.decided_by,
+                reason=(f"{v.reason}; the criterion of {', '.join(sorted(covered))} holds in "
+                        f"part of the envelope ({'; '.join(cond)}), but another primary "
+                        "check fails the claim at every point"),
+                not_run=v.not_run, condition=v.condition, envelope=env))
         else:
             out.append(ClaimVerdict(v.claim, v.verdict, decided_by=v.decided_by,
                                     reason=v.reason, not_run=v.not_run, condition=v.condition,

@@ -297,7 +297,7 @@ def section_summary(ctx: Context) -> Section:
     of ReScience; every check of the report goes to summary.json ``checks``."""
     checks = ctx.all_checks()
     verdicts, tools = judge(checks)
-    verdicts = apply_envelopes(verdicts, envs := ctx.summary_of("envelopes"))
+    verdicts = apply_envelopes(verdicts, envs := ctx.summary_of("envelopes"), checks)
     head = findings_blocks(verdicts, checks, ctx.params)
     blocks: list = claims_blocks(verdicts, tools, checks, ctx.checks_of("ledger"))
     blocks.insert(4, Para(

@@ -10,7 +10,7 @@ import numpy as np
 from ..checks import Check, fmt
 from .study import WORKS_SS_FRACTION
 
-__all__ = ["FORCE_ERRORS", "simulation_checks"]
+__all__ = ["FORCE_ERRORS", "drc_works", "simulation_checks"]
 
 _TOL_EST = 0.05  # relative tolerance on converged estimates
 
@@ -312,6 +312,13 @@ def _max_working_dt(grid, ok):
     return best
 
 
+def drc_works(r, F_max: float, d: str = "F_s") -> bool:
+    """The criterion of ``sim-drc-gains-sampled`` on one run: it completes and its mean
+    |force error| (definition ``d`` of :data:`FORCE_ERRORS`) over the last second is below
+    :data:`~.study.WORKS_SS_FRACTION` ``F_max``."""
+    return (not r.failed) and _m(r, FORCE_ERRORS[d]["ss"]) < WORKS_SS_FRACTION * F_max
+
+
 def _drc_gains(an, d="F_s"):
 
     r = an.runs[("sampled", "rigid", "C1")]
@@ -323,7 +330,7 @@ def _drc_gains(an, d="F_s"):
     dt = an.params.run.dt
     lab = FORCE_ERRORS[d]["label"]
     ss = _m(r, FORCE_ERRORS[d]["ss"])
-    ok = (not r.failed) and ss < WORKS_SS_FRACTION * F_max
+    ok = drc_works(r, F_max, d)
     ev = (f"sampled at {1 / dt:.0f} Hz: "
           + (r.message if r.failed else _row(r, d))
           + f" (criterion: completes and mean |{lab}| over the last second < "

@@ -43,6 +43,7 @@ def dumps(obj) -> str:
 
 
 def capture(name: str, param_file: str | None, cache_dir: Path, work: Path) -> None:
+    from hsea_analysis.envelopes import enveloped_claims
     from hsea_analysis.ledger import run_checks, write_ledger_json
     from hsea_analysis.params import load_params
     from hsea_analysis.report import build_report
@@ -54,7 +55,7 @@ def capture(name: str, param_file: str | None, cache_dir: Path, work: Path) -> N
     (HERE / f"{name}.summary.json").write_text(dumps(strip_provenance(summary)),
                                                encoding="utf-8")
     check = work / f"{name}.check.json"
-    write_ledger_json(run_checks(params), check)
+    write_ledger_json(run_checks(params), check, enveloped_claims())
     (HERE / f"{name}.check.json").write_text(
         dumps(json.loads(check.read_text(encoding="utf-8"))), encoding="utf-8")
     print(f"wrote {name}.summary.json and {name}.check.json")

@@ -1,0 +1,158 @@
+"""Envelope criteria that recompute a deciding check at a point: its own function, its verdict.
+
+Each criterion here runs, at one parameter set, the computation behind a claim's deciding
+check and reads that check's verdict off the check function itself (no physics of its own):
+
+* simulation comparisons and performance (section 4): the report's sampled runs
+  (:func:`hsea_analysis.sim.simulate`, as :func:`hsea_analysis.sim.analysis.analyse` makes
+  them) go to :func:`hsea_analysis.sim.claims._c1_beats_c2`, ``_c4_worst``, ``_variable``
+  and :func:`~hsea_analysis.sim.claims.drc_works`, judged on ``reading.force_error`` of
+  the point (so the force-error reading is an assumption like any other);
+* the ideal loop's stiffness margins (Remark 3): :func:`~hsea_analysis.frequency.sweeps.
+  ideal_sweep` into ``_check_margins``;
+* the port passivity of the full-order loops (title, Remark 3):
+  :func:`~hsea_analysis.frequency.full_order.port_passivity` into ``_check_fo_passivity``;
+* Proposition 1's inner loop (``freq-prop1-inner-loop``): the C1 loop is stable sampled at
+  ``run.dt`` (:func:`~.criteria.c1_sampled_radius`) and continuous at every point of the
+  full-order study.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from ..frequency.claims import _check_fo_passivity, _check_margins
+from ..frequency.full_order import _full_order_points, port_passivity, study_loop
+from ..frequency.sweeps import ideal_sweep
+from ..sim import simulate
+from ..sim.claims import _c1_beats_c2, _c4_worst, _variable, drc_works
+from .criteria import Criterion, _loop_printed, c1_sampled_radius
+
+__all__ = ["CHECK_CRITERIA", "c1_continuous_stable", "sampled_runs"]
+
+#: the assumptions a section-4 run reads (simulation of the rigid and adaptive cases)
+_SIM_READS = ("plant.D_p", "plant.beta_e", "plant.x_lim1", "plant.x_lim2", "environment.x_e",
+              "reference.F_max", "reference.t_start", "reference.t_rise",
+              "pid_position.sign", "pid_force.sign", "reading.force_error")
+_RIGID = ("environment.K_e_rigid", "environment.B_e_rigid")
+_ADAPT = ("adaptation.gain_K", "adaptation.K_e_hat0", "adaptation.B_e_hat0", "run.t_final")
+
+
+def sampled_runs(pt, pairs) -> SimpleNamespace:
+    """The report's sampled runs ``(scenario, controller)`` at a point, as the check functions
+    of :mod:`hsea_analysis.sim.claims` read them (``an.runs[("sampled", s, c)]``)."""
+    p = pt.params
+    runs = {("sampled", s, c): simulate(p, c, s, on_failure="flag", drc_robust=pt.robust)
+            for s, c in pairs}
+    return SimpleNamespace(params=p, runs=runs, D_p_alt=math.nan)
+
+
+def _sim_check(fn, pairs):
+    def evaluate(points):
+        return [fn(sampled_runs(pt, pairs), "sampled", d=pt.params.reading.force_error
+                   ).verdict == "confirmed" for pt in points]
+    return evaluate
+
+
+def _drc(points):
+    out = []
+    for pt in points:
+        an = sampled_runs(pt, (("rigid", "C1"),))
+        out.append(drc_works(an.runs[("sampled", "rigid", "C1")],
+                             pt.params.reference.F_max, pt.params.reading.force_error))
+    return out
+
+
+def _margins(points):
+    return [_check_margins(SimpleNamespace(ideal=ideal_sweep(pt.params))).verdict == "confirmed"
+            for pt in points]
+
+
+def _passivity(ctrl):
+    def evaluate(points):
+        out = []
+        for pt in points:
+            res, point = port_passivity(pt.params, ctrl)
+            s = SimpleNamespace(passivity=() if res is None else (res,), passivity_point=point)
+            out.append(_check_fo_passivity(s, ctrl).verdict == "confirmed")
+        return out
+    return evaluate
+
+
+def c1_continuous_stable(params, robust: str = "corrected") -> bool:
+    """Every linearisable point of the full-order study has a stable continuous C1 loop
+    (``robust`` as in :class:`~.criteria.Point`)."""
+    ops, Ks = _full_order_points(params)
+    B = params.environment.B_e
+    for K in Ks:
+        for F, x in ops:
+            try:
+                fo = (study_loop(params, "C1", K, B, F, x) if robust == "corrected" else
+                      _loop_printed(params, K, B, F, x))
+            except ValueError:
+                continue
+            if not np.linalg.eigvals(fo.A).real.max() < 0.0:
+                return False
+    return True
+
+
+def _prop1_inner(points):
+    # the check's verdict is (continuous stable) and (sampled stable); the sampled radius is
+    # the cheaper of the two and decides alone when it fails
+    return [c1_sampled_radius(pt.params, pt.robust, stop_above=1.0) < 1.0
+            and c1_continuous_stable(pt.params, pt.robust) for pt in points]
+
+
+_C1C2 = tuple((s, c) for s in ("rigid", "adaptive") for c in ("C1", "C2"))
+
+CHECK_CRITERIA = (
+    Criterion("c1-beats-c2", ("s42-c1-beats-c2-rigid", "fig4-c1-best-rigid",
+                              "s43-adaptive-effective", "s43-c1-beats-c2-soft"),
+              "sim-c1-beats-c2-sampled",
+              "the check sim-c1-beats-c2-sampled at the point: C1 and C2 both complete, rigid "
+              "and adaptive, and C1 is clearly better (its criterion), on the force error of "
+              "reading.force_error",
+              _SIM_READS + _RIGID + _ADAPT, True, _sim_check(_c1_beats_c2, _C1C2)),
+    Criterion("c4-worst", ("s42-c4-worse", "fig5-c4-largest"), "sim-c4-worst-sampled",
+              "the check sim-c4-worst-sampled at the point: C1-C3 complete on the rigid run and "
+              "C4 has the clearly largest RMS force error (or fails alone)",
+              _SIM_READS + _RIGID, True,
+              _sim_check(_c4_worst, tuple(("rigid", c) for c in ("C1", "C2", "C3", "C4")))),
+    Criterion("drc-works", ("eq36-drc-gains", "fig5-c1-fast-convergence", "s42-precise"),
+              "sim-drc-gains-sampled",
+              "the sampled C1 rigid run completes with mean |force error| over the last second "
+              "below the works fraction of F_max (the criterion of sim-drc-gains-sampled)",
+              _SIM_READS + _RIGID + ("drc.k3s2",), True, _drc),
+    Criterion("variable-stiffness", ("s43-variable-valid", "fig10-estimation-verified"),
+              "sim-variable-stiffness-sampled",
+              "the check sim-variable-stiffness-sampled at the point: the sampled C1 run with "
+              "the stiffness change completes, K_e_hat ends within 5 % of K_e_final and the "
+              "mean |force error| over the last second is below 1 % F_max",
+              _SIM_READS + _ADAPT + ("environment.t_switch",), True,
+              _sim_check(_variable, tuple(("variable", c) for c in ("C1", "C2", "C3", "C4")))),
+    Criterion("stiffness-margins", ("remark3",), "freq-robust-stiffness-margins",
+              "the check freq-robust-stiffness-margins at the point: the ideal loop keeps the "
+              "phase and gain margin limits at every point of the K_e x B_e sweep",
+              ("plant.beta_e", "drc.k3s2", "reference.F_max", "plant.K_s"), False, _margins),
+    Criterion("port-passivity-c1", ("remark3", "intro-impedance-safe"),
+              "freq-port-passivity-c1",
+              "the check freq-port-passivity-c1 at the point: the linearised continuous C1 "
+              "loop's port admittance is positive real",
+              ("plant.beta_e", "drc.k3s2", "reference.F_max", "plant.D_p", "plant.x_lim1"),
+              False, _passivity("C1")),
+    Criterion("port-passivity-c2", ("intro-impedance-safe",), "freq-port-passivity-c2",
+              "the check freq-port-passivity-c2 at the point: the linearised continuous C2 "
+              "loop's port admittance is positive real",
+              ("plant.D_p", "plant.beta_e", "pid_position.sign", "reference.F_max",
+               "plant.x_lim1"), False, _passivity("C2")),
+    Criterion("prop1-inner-loop", ("prop1-almost-perfect", "s42-position-error-reason",
+                                   "remark2"), "freq-prop1-inner-loop",
+              "the check freq-prop1-inner-loop at the point: the full-order C1 loop is stable "
+              "continuous and sampled at run.dt at every point of the full-order study",
+              ("plant.beta_e", "drc.k3s2", "reference.F_max", "plant.D_p", "plant.x_lim1"),
+              False, _prop1_inner),
+)
+"""The criteria of this module (with :data:`~.criteria.CRITERIA`, every envelope criterion)."""
