@@ -351,6 +351,34 @@ def test_validation_consequences_follow_the_numbers(big_force):
     assert ("no resonance peak" in f.consequence) == (rise <= 1.0)
 
 
+def test_the_ess_checks_judge_one_model_each(big_force):
+    """val-ess-eq34 is the continuous C1 sweep, val-ess-eq34-c1-sampled the sweep's runs at
+    run.dt (confirmed iff every run completes within the tolerance), val-ess-eq34-c2-sampled
+    is untestable without a C2 sweep; an independent single run at run.dt agrees with the
+    completion count."""
+    from hsea_analysis.model.layout import idx
+    from hsea_analysis.sim.run import run_custom
+    from hsea_analysis.validation.study import ESS_REL_TOL
+
+    pb, a = big_force
+    cs = {c.id: c for c in a.checks()}
+    sw = a.ess["C1 continuous"]
+    lab = f"wrong_estimate_sampled_dt={pb.run.dt:g}"
+    w = sw.worst(lab)
+    holds = w["n_ok"] == w["n"] and w["max_abs_rel_diff"] <= ESS_REL_TOL
+    assert cs["val-ess-eq34-c1-sampled"].verdict == ("confirmed" if holds else "not-reproduced")
+    assert f"{w['n_ok']}/{w['n']} runs complete" in cs["val-ess-eq34-c1-sampled"].evidence
+    assert "sampled_dt" not in cs["val-ess-eq34"].evidence
+    assert cs["val-ess-eq34-c2-sampled"].verdict == "untestable"
+    p_ess = pb.replace("reference", F_max=a.ess_F_r) if a.ess_F_r != pb.reference.F_max else pb
+    K0 = float(sw.K_e[0])
+    P, X0 = scenario_setup(p_ess, "adaptive", K_e=K0, K_e_hat0=sw.cases[lab]["K_e_hat"][0],
+                           B_e_hat0=p_ess.environment.B_e)
+    P[idx("gain_K")] = P[idx("gain_B")] = 0.0
+    _, _, S = run_custom(p_ess, "C1", P, X0, t_final=sw.t_final, continuous=False)
+    assert bool(S[0] == 0) is bool(sw.cases[lab]["status"][0] == 0)
+
+
 def test_untestable_claims_match_the_real_checks(big_force):
     _, a = big_force
     assert {c.id: (c.equations, c.claim) for c in a.checks()} == vc._CLAIMS

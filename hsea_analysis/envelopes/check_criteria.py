@@ -5,7 +5,8 @@ check and reads that check's verdict off the check function itself (no physics o
 
 * simulation comparisons and performance (section 4): the report's sampled runs
   (:func:`hsea_analysis.sim.simulate`, as :func:`hsea_analysis.sim.analysis.analyse` makes
-  them) go to :func:`hsea_analysis.sim.claims._c1_beats_c2`, ``_c4_worst``, ``_variable``
+  them) go to :func:`hsea_analysis.sim.claims._c1_beats_c2` (rigid and adaptive apart),
+  ``_c1_best``, ``_c4_worst``, ``_variable``
   and :func:`~hsea_analysis.sim.claims.drc_works`, judged on ``reading.force_error`` of
   the point (so the force-error reading is an assumption like any other);
 * the ideal loop's stiffness margins (Remark 3): :func:`~hsea_analysis.frequency.sweeps.
@@ -28,7 +29,7 @@ from ..frequency.claims import _check_fo_passivity, _check_margins
 from ..frequency.full_order import _full_order_points, port_passivity, study_loop
 from ..frequency.sweeps import ideal_sweep
 from ..sim import simulate
-from ..sim.claims import _c1_beats_c2, _c4_worst, _variable, drc_works
+from ..sim.claims import _c1_beats_c2, _c1_best, _c4_worst, _variable, drc_works
 from .criteria import Criterion, _loop_printed, c1_sampled_radius
 
 __all__ = ["CHECK_CRITERIA", "c1_continuous_stable", "sampled_runs"]
@@ -38,6 +39,7 @@ _SIM_READS = ("plant.D_p", "plant.beta_e", "plant.x_lim1", "plant.x_lim2", "envi
               "reference.F_max", "reference.t_start", "reference.t_rise",
               "pid_position.sign", "pid_force.sign", "reading.force_error")
 _RIGID = ("environment.K_e_rigid", "environment.B_e_rigid")
+_RIGID4 = tuple(("rigid", c) for c in ("C1", "C2", "C3", "C4"))
 _ADAPT = ("adaptation.gain_K", "adaptation.K_e_hat0", "adaptation.B_e_hat0", "run.t_final")
 
 
@@ -50,9 +52,9 @@ def sampled_runs(pt, pairs) -> SimpleNamespace:
     return SimpleNamespace(params=p, runs=runs, D_p_alt=math.nan)
 
 
-def _sim_check(fn, pairs):
+def _sim_check(fn, pairs, *args):
     def evaluate(points):
-        return [fn(sampled_runs(pt, pairs), "sampled", d=pt.params.reading.force_error
+        return [fn(sampled_runs(pt, pairs), "sampled", *args, d=pt.params.reading.force_error
                    ).verdict == "confirmed" for pt in points]
     return evaluate
 
@@ -106,21 +108,25 @@ def _prop1_inner(points):
             and c1_continuous_stable(pt.params, pt.robust) for pt in points]
 
 
-_C1C2 = tuple((s, c) for s in ("rigid", "adaptive") for c in ("C1", "C2"))
-
 CHECK_CRITERIA = (
-    Criterion("c1-beats-c2", ("s42-c1-beats-c2-rigid", "fig4-c1-best-rigid",
-                              "s43-adaptive-effective", "s43-c1-beats-c2-soft"),
-              "sim-c1-beats-c2-sampled",
-              "the check sim-c1-beats-c2-sampled at the point: C1 and C2 both complete, rigid "
-              "and adaptive, and C1 is clearly better (its criterion), on the force error of "
-              "reading.force_error",
-              _SIM_READS + _RIGID + _ADAPT, True, _sim_check(_c1_beats_c2, _C1C2)),
+    *(Criterion(f"c1-beats-c2-{scen}", claims, f"sim-c1-beats-c2-sampled-{scen}",
+                f"the check sim-c1-beats-c2-sampled-{scen} at the point: C1 and C2 both "
+                f"complete on the {scen} run and C1 is clearly better (its criterion), on the "
+                "force error of reading.force_error",
+                _SIM_READS + extra, True,
+                _sim_check(_c1_beats_c2, ((scen, "C1"), (scen, "C2")), (scen,)))
+      for scen, claims, extra in (
+          ("rigid", ("s42-c1-beats-c2-rigid",), _RIGID),
+          ("adaptive", ("s43-adaptive-effective", "s43-c1-beats-c2-soft"), _ADAPT))),
+    Criterion("c1-best-rigid", ("fig4-c1-best-rigid",), "sim-c1-best-sampled-rigid",
+              "the check sim-c1-best-sampled-rigid at the point: C1-C4 complete on the rigid "
+              "run and C1 is clearly better than each of C2, C3 and C4",
+              _SIM_READS + _RIGID, True, _sim_check(_c1_best, _RIGID4)),
     Criterion("c4-worst", ("s42-c4-worse", "fig5-c4-largest"), "sim-c4-worst-sampled",
               "the check sim-c4-worst-sampled at the point: C1-C3 complete on the rigid run and "
               "C4 has the clearly largest RMS force error (or fails alone)",
               _SIM_READS + _RIGID, True,
-              _sim_check(_c4_worst, tuple(("rigid", c) for c in ("C1", "C2", "C3", "C4")))),
+              _sim_check(_c4_worst, _RIGID4)),
     Criterion("drc-works", ("eq36-drc-gains", "fig5-c1-fast-convergence", "s42-precise"),
               "sim-drc-gains-sampled",
               "the sampled C1 rigid run completes with mean |force error| over the last second "

@@ -143,10 +143,13 @@ def _mode_label(mode, an):
             "work)")
 
 
-def _c1_beats_c2(an, mode, d="F_s"):
+def _c1_beats_c2(an, mode, scenarios=("rigid", "adaptive"), d="F_s"):
+    """C1 against C2 on ``scenarios``: both (the id ``sim-c1-beats-c2-<mode>``, Figs. 4-7) or
+    one (``sim-c1-beats-c2-<mode>-<scenario>``: the rigid case of Fig. 4 or the adaptive one
+    of Fig. 7, each judged on its own)."""
     R = an.runs
     verdicts, ev, why = [], [], []
-    for scen in ("rigid", "adaptive"):
+    for scen in scenarios:
         a, b = R[(mode, scen, "C1")], R[(mode, scen, "C2")]
         v, text = _compare(a, b, d)
         verdicts.append(v)
@@ -155,10 +158,15 @@ def _c1_beats_c2(an, mode, d="F_s"):
             why.append(f"{scen}: " + (text if v is None else
                                        f"C1 is not {100 * MARGIN:.0f} % better ({text})"))
     ok = all(v is True for v in verdicts)
+    one = len(scenarios) == 1
+    where = ({"rigid": "the rigid environment (Figs. 4, 5)",
+              "adaptive": "the adaptive (unknown, soft) environment (Fig. 7)"}[scenarios[0]]
+             if one else "rigid and adaptive environments (Figs. 4, 5, 7)")
     return Check(
-        id=f"sim-c1-beats-c2-{mode}", equations=(36, 37), section="simulation",
+        id=f"sim-c1-beats-c2-{mode}" + (f"-{scenarios[0]}" if one else ""), equations=(36, 37),
+        section="simulation",
         claim="C1 (DRC inner loop) tracks force with smaller steady-state error and faster "
-              "transients than C2 (PID inner loop), rigid and adaptive environments (Figs. 4, 5, 7)",
+              f"transients than C2 (PID inner loop), {where}",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=f"[{_mode_label(mode, an)}] " + " | ".join(ev),
         consequence=("the DRC advantage holds in this configuration (criterion: both run, C1 at "
@@ -167,7 +175,29 @@ def _c1_beats_c2(an, mode, d="F_s"):
                     "the comparison of Figs. 4-7 is not reproduced in this configuration: "
                     + " | ".join(why),
         extra={"mode": mode, "margin": MARGIN,
-               "per_scenario": dict(zip(("rigid", "adaptive"), verdicts))})
+               "per_scenario": dict(zip(scenarios, verdicts))})
+
+
+def _c1_best(an, mode, d="F_s"):
+    """C1 against each of C2, C3 and C4 on the rigid run (Fig. 4: "compared with other
+    controllers"), each pair by :func:`_compare`."""
+    runs = {c: an.runs[(mode, "rigid", c)] for c in ("C1", "C2", "C3", "C4")}
+    res = [(c, *_compare(runs["C1"], runs[c], d)) for c in ("C2", "C3", "C4")]
+    ok = all(v is True for _, v, _ in res)
+    why = [f"against {c}: " + (t if v is None else f"C1 is not {100 * MARGIN:.0f} % better "
+                                                    f"({t})") for c, v, t in res if v is not True]
+    return Check(
+        id=f"sim-c1-best-{mode}-rigid", equations=(36, 37, 38), section="simulation",
+        claim="C1 has a smaller steady-state error and faster transients than the other "
+              "controllers C2, C3 and C4 in the rigid environment (Fig. 4)",
+        verdict="confirmed" if ok else "not-reproduced",
+        evidence=(f"[{_mode_label(mode, an)}] " + " | ".join(_row(r, d) for r in runs.values())
+                  + " | " + "; ".join(t for _, v, t in res if v is not None)),
+        consequence=("C1 is clearly better than each of C2-C4 (criterion of sim-c1-beats-c2)"
+                     if ok else "Fig. 4's ranking is not reproduced in this configuration: "
+                     + " | ".join(why)),
+        extra={"mode": mode, "margin": MARGIN,
+               "per_controller": {c: v for c, v, _ in res}})
 
 
 def _c4_worst(an, mode, d="F_s"):
@@ -490,6 +520,9 @@ def simulation_checks(an) -> list:
     out = []
     for mode in _modes(an):
         out.append(_judged(_c1_beats_c2, an, mode))
+        if mode == "sampled":  # the model the comparison claims are judged on, case by case
+            out.extend(_judged(_c1_beats_c2, an, mode, (s,)) for s in ("rigid", "adaptive"))
+            out.append(_judged(_c1_best, an, mode))
         out.append(_judged(_c4_worst, an, mode))
         out.append(_estimates(an, mode))
         out.append(_judged(_variable, an, mode))

@@ -10,7 +10,16 @@ import numpy as np
 from ..checks import Check
 from ..params import Params
 from ._common import _clean, _wrap_deg, linear_loop
-from .claims import _CLAIMS, _check_ess, _check_ess_printed, _check_freq, _check_prop1, _check_step
+from .claims import (
+    _CLAIMS,
+    _check_ess,
+    _check_ess_c1_sampled,
+    _check_ess_c2_sampled,
+    _check_ess_printed,
+    _check_freq,
+    _check_prop1,
+    _check_step,
+)
 from .ess import _grid_in_stroke, ess_sweep
 from .frequency_response import empirical_frequency_response
 from .step import step_comparison
@@ -165,7 +174,8 @@ class ValidationAnalysis:
             return [Check(id=i, equations=eqs, claim=claim, verdict="untestable",
                           evidence=f"Not run: {why}", consequence="No conclusion.",
                           section="validation") for i, (eqs, claim) in _CLAIMS.items()]
-        return [_check_ess(self), _check_ess_printed(self), _check_prop1(self),
+        return [_check_ess(self), _check_ess_c1_sampled(self), _check_ess_c2_sampled(self),
+                _check_ess_printed(self), _check_prop1(self),
                 _check_step(self), _check_freq(self)]
 
 

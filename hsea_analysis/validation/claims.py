@@ -13,7 +13,8 @@ import numpy as np
 from ..checks import Check, fmt
 from .study import ESS_REL_TOL, FREQ_TOL_DB, FREQ_TOL_DEG, PROP1_TOL, RESONANCE_RISE_DB, STEP_TOL
 
-__all__ = ["_CLAIMS", "_check_ess", "_check_ess_printed", "_check_freq", "_check_prop1",
+__all__ = ["_CLAIMS", "_check_ess", "_check_ess_c1_sampled", "_check_ess_c2_sampled",
+           "_check_ess_printed", "_check_freq", "_check_prop1",
            "_check_step"]
 
 
@@ -22,6 +23,12 @@ _CLAIMS = {
     "val-ess-eq34": ((28, 29, 34),
                      ("Theorem 1: the steady-state force error is e_ss = K_t/(K_t+K_es)(F_r - K_es "
                       "x_r +/- K_es x_e), zero when x_r follows (28).")),
+    "val-ess-eq34-c1-sampled": ((28, 29, 34),
+                                ("Theorem 1's e_ss (34), corrected, for C1 sampled at the paper's "
+                                 "run.dt with a frozen wrong estimate.")),
+    "val-ess-eq34-c2-sampled": ((28, 29, 34),
+                                ("Theorem 1's e_ss (34), corrected, for C2 (PID inner loop) "
+                                 "sampled at run.dt with a frozen wrong estimate.")),
     "val-ess-eq34-printed-xe": ((31, 34),
                                 ("The printed (34): e_ss = K_t/(K_t+K_es)(F_r - K_es x_r - K_es "
                                  "x_e).")),
@@ -46,18 +53,6 @@ def _check_ess(a) -> Check:
     fail = (w["n_ok"] < w["n"]) or ex["n_ok"] < ex["n"]
     ok = (not fail and w["max_abs_rel_diff"] <= ESS_REL_TOL
           and w0["max_abs_rel_diff"] <= ESS_REL_TOL and ex["max_abs_diff_N"] <= ESS_REL_TOL * Fm)
-    modes = []
-    for lab in sw.cases:
-        if lab.startswith("wrong_estimate_sampled"):
-            ww = sw.worst(lab)
-            modes.append(f"{lab.replace('wrong_estimate_', '')}: {ww['n_ok']}/{ww['n']} runs "
-                         f"complete" + (f", max relative difference "
-                                        f"{fmt(ww['max_abs_rel_diff'])}" if ww["n_ok"] else ""))
-    for run, s2 in a.ess.items():
-        if run != "C1 continuous":
-            ww = s2.worst("wrong_estimate")
-            modes.append(f"{run}: {ww['n_ok']}/{ww['n']} complete, max relative difference "
-                         f"{fmt(ww['max_abs_rel_diff'])}")
     Kh = sw.cases["wrong_estimate"]["K_e_hat"][0]
     emax = float(np.max(np.abs(sw.cases["wrong_estimate"]["formula"])))
     return Check(
@@ -72,7 +67,8 @@ def _check_ess(a) -> Check:
                   f"{fmt(w['max_abs_rel_diff'])} with d1 on, {fmt(w0['max_abs_rel_diff'])} "
                   f"with d1 off; exact estimate: max |E_ss| {fmt(ex['max_abs_diff_N'])} N "
                   f"(formula 0). Tolerance {ESS_REL_TOL:g} relative (x F_max absolute in the "
-                  "exact case). " + "; ".join(modes)),
+                  "exact case). The sampled loops are val-ess-eq34-c1-sampled and "
+                  "val-ess-eq34-c2-sampled."),
         consequence=("The corrected (34) predicts the simulator's steady state; the residual is "
                      "the disturbance d1 (it vanishes when d1 is off; the bulk-modulus mismatch "
                      "does not change it, since the DRC's alpha and phi scale together, and "
@@ -80,6 +76,68 @@ def _check_ess(a) -> Check:
                      if ok else "The simulator's steady state departs from (34)."),
         section="validation",
         extra={"worst": {"paper": w, "no_d1": w0, "exact": ex}})
+
+
+def _mode_text(lab: str, w: dict) -> str:
+    return (f"{lab}: {w['n_ok']}/{w['n']} runs complete"
+            + (f", max relative difference {fmt(w['max_abs_rel_diff'])}" if w["n_ok"] else ""))
+
+
+def _ess_holds(w: dict) -> bool:
+    return w["n_ok"] == w["n"] and w["max_abs_rel_diff"] <= ESS_REL_TOL
+
+
+def _check_ess_c1_sampled(a) -> Check:
+    """(34) against the C1 loop sampled at ``run.dt`` (one model: the paper's rate)."""
+    sw = a.ess["C1 continuous"]
+    dt = a.params.run.dt
+    lab = f"wrong_estimate_sampled_dt={dt:g}"
+    others = [k for k in sw.cases if k.startswith("wrong_estimate_sampled") and k != lab]
+    if lab not in sw.cases:
+        verdict, ev = "untestable", f"the sweep has no run sampled at {dt:g} s"
+    else:
+        w = sw.worst(lab)
+        verdict = "confirmed" if _ess_holds(w) else "not-reproduced"
+        ev = (f"C1 sampled at dt = {dt:g} s (ZOH), K_e_hat frozen, {w['n']} K_e: "
+              + _mode_text(lab.replace("wrong_estimate_", ""), w)
+              + f". Tolerance {ESS_REL_TOL:g} relative.")
+    faster = "; ".join(_mode_text(k.replace("wrong_estimate_", ""), sw.worst(k))
+                       for k in others)
+    return Check(
+        id="val-ess-eq34-c1-sampled", equations=(28, 29, 34),
+        claim=_CLAIMS["val-ess-eq34-c1-sampled"][1],
+        verdict=verdict,
+        derived=r"e_{ss} = \frac{K_t}{K_t+K_{es}}\left(F_r - K_{es} x_r + K_{es} x_e\right)",
+        evidence=ev,
+        consequence=("The corrected (34) predicts the steady state of C1 at the paper's rate."
+                     if verdict == "confirmed" else
+                     "At the paper's rate the C1 runs do not reach the steady state (34) "
+                     "describes" + (f" (at a shorter period, where the linearised loop is "
+                                    f"stable: {faster})" if faster else "") + "."),
+        section="validation")
+
+
+def _check_ess_c2_sampled(a) -> Check:
+    """(34) against the C2 loop sampled at ``run.dt`` (one model: C2 at its D_p)."""
+    labs = [k for k in a.ess if k.startswith("C2")]
+    if not labs:
+        verdict, ev = "untestable", ("no C2 e_ss sweep: the linearised sampled C2 loop has no "
+                                     "decaying mode at the validation's D_p")
+    else:
+        w = a.ess[labs[0]].worst("wrong_estimate")
+        verdict = "confirmed" if _ess_holds(w) else "not-reproduced"
+        ev = (f"{labs[0]}, K_e_hat frozen, {w['n']} K_e: " + _mode_text("wrong estimate", w)
+              + f". Tolerance {ESS_REL_TOL:g} relative.")
+    return Check(
+        id="val-ess-eq34-c2-sampled", equations=(28, 29, 34),
+        claim=_CLAIMS["val-ess-eq34-c2-sampled"][1],
+        verdict=verdict, evidence=ev,
+        consequence=("The corrected (34) predicts C2's steady state as well."
+                     if verdict == "confirmed" else
+                     "C2's steady state departs from (34): its PID inner loop is not the ideal "
+                     "x_cyl = x_c that (34) assumes." if verdict == "not-reproduced" else
+                     "No C2 verdict."),
+        section="validation")
 
 
 def _check_ess_printed(a) -> Check:
