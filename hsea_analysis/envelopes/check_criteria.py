@@ -30,6 +30,7 @@ from ..frequency.full_order import _full_order_points, port_passivity, study_loo
 from ..frequency.sweeps import ideal_sweep
 from ..sim import simulate
 from ..sim.claims import _c1_beats_c2, _c1_best, _c4_worst, _variable, drc_works
+from ..sim.claims_figs import _faster_softer, _peaking, _xp_checks
 from .criteria import Criterion, _loop_printed, c1_sampled_radius
 
 __all__ = ["CHECK_CRITERIA", "c1_continuous_stable", "sampled_runs"]
@@ -39,6 +40,7 @@ _SIM_READS = ("plant.D_p", "plant.beta_e", "plant.x_lim1", "plant.x_lim2", "envi
               "reference.F_max", "reference.t_start", "reference.t_rise",
               "pid_position.sign", "pid_force.sign", "reading.force_error")
 _RIGID = ("environment.K_e_rigid", "environment.B_e_rigid")
+_CHANGE = ("environment.t_switch", "reading.stiffness_change")
 _RIGID4 = tuple(("rigid", c) for c in ("C1", "C2", "C3", "C4"))
 _ADAPT = ("adaptation.gain_K", "adaptation.K_e_hat0", "adaptation.B_e_hat0", "run.t_final")
 
@@ -56,6 +58,15 @@ def _sim_check(fn, pairs, *args):
     def evaluate(points):
         return [fn(sampled_runs(pt, pairs), "sampled", *args, d=pt.params.reading.force_error
                    ).verdict == "confirmed" for pt in points]
+    return evaluate
+
+
+def _xp_check(which: int, pairs):
+    """The ``which``-th check of :func:`~hsea_analysis.sim.claims_figs._xp_checks` (0: the
+    turning points, 1: C2's x_p against C1's) at each point."""
+    def evaluate(points):
+        return [_xp_checks(sampled_runs(pt, pairs), "sampled")[which].verdict == "confirmed"
+                for pt in points]
     return evaluate
 
 
@@ -137,8 +148,26 @@ CHECK_CRITERIA = (
               "the check sim-variable-stiffness-sampled at the point: the sampled C1 run with "
               "the stiffness change completes, K_e_hat ends within 5 % of K_e_final and the "
               "mean |force error| over the last second is below 1 % F_max",
-              _SIM_READS + _ADAPT + ("environment.t_switch",), True,
+              _SIM_READS + _ADAPT + _CHANGE, True,
               _sim_check(_variable, tuple(("variable", c) for c in ("C1", "C2", "C3", "C4")))),
+    Criterion("peaking", ("s43-peaking",), "sim-peaking-sampled",
+              "the check sim-peaking-sampled at the point: the sampled C1 error peaks at the "
+              "stiffness change and C1's peak is clearly below C4's",
+              _SIM_READS + _ADAPT + _CHANGE, True,
+              _sim_check(_peaking, (("variable", "C1"), ("variable", "C4")))),
+    Criterion("c1-faster-softer", ("fig9-c1-faster-softer",), "sim-c1-faster-softer-sampled",
+              "the check sim-c1-faster-softer-sampled at the point: after the stiffness change "
+              "C1 settles faster and peaks lower per unit change than C2, sampled",
+              _SIM_READS + _ADAPT + _CHANGE, True,
+              _sim_check(_faster_softer, (("variable", "C1"), ("variable", "C2")))),
+    Criterion("xp-turning-points", ("fig6-xp-turning-point",), "sim-xp-turning-points-sampled",
+              "the check sim-xp-turning-points-sampled at the point: C1's |x_p| on the sampled "
+              "rigid run is confined to windows around F_r's turning points",
+              _SIM_READS + _RIGID, True, _xp_check(0, (("rigid", "C1"), ("rigid", "C2")))),
+    Criterion("xp-c2-drastic", ("s42-xp-c2-drastic",), "sim-xp-c2-drastic-sampled",
+              "the check sim-xp-c2-drastic-sampled at the point: C2's x_p is large and not "
+              "confined to the turning points, C1's is",
+              _SIM_READS + _RIGID, True, _xp_check(1, (("rigid", "C1"), ("rigid", "C2")))),
     Criterion("stiffness-margins", ("remark3",), "freq-robust-stiffness-margins",
               "the check freq-robust-stiffness-margins at the point: the ideal loop keeps the "
               "phase and gain margin limits at every point of the K_e x B_e sweep",

@@ -21,7 +21,7 @@ from ..params import Params
 # isort: off
 # the parts register their checks on import, in the paper's order (= the ledger's order);
 # first, since .units imports .impedance
-from . import plant, drc, adaptation, impedance, pid  # noqa: F401
+from . import plant, drc, adaptation, impedance, pid, readings  # noqa: F401
 from ._common import _REGISTRY
 from .units import _unit_checks
 # isort: on

@@ -30,6 +30,8 @@ P_NAMES = (
     # (model.reference.REF_KINDS), a sine ref_F0 + ref_a sin(ref_w_or_t0 t) or a septic step of
     # ref_a from ref_F0 starting at ref_w_or_t0 over ref_T
     "F_max", "t_start", "t_rise", "ref_kind", "ref_F0", "ref_a", "ref_w_or_t0", "ref_T",
+    # the stiffness change: a step at t_switch (0) or a linear ramp over this many seconds
+    "K_e_ramp",
 )
 NP = len(P_NAMES)
 _IDX = {n: i for i, n in enumerate(P_NAMES)}
@@ -54,13 +56,14 @@ def idx(name: str) -> int:
  D1_B, D1_C, D1_T0, D1_OM, D1_ON, X_LIM1, X_LIM2, K_E_FINAL, T_SWITCH, F_DIV,
  BETA_C, M_T, B_T, K_T, K1, K2, K3, K3S2, DRC_VARIANT, DRC_ROBUST,
  KP2, KI2, KD2, SIGN2, KP3, KI3, KD3, SIGN3, GAIN_K, GAIN_B, ADAPT,
- F_MAX, T_START, T_RISE, REF_KIND, REF_F0, REF_A, REF_W_OR_T0, REF_T) = range(NP)
+ F_MAX, T_START, T_RISE, REF_KIND, REF_F0, REF_A, REF_W_OR_T0, REF_T, K_E_RAMP) = range(NP)
 
 XP, VP, INTEG, KHAT, BHAT = range(NC)
 
 
 def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
-         K_e_final: float | None = None, t_switch: float | None = None, adapt: bool = False,
+         K_e_final: float | None = None, t_switch: float | None = None,
+         K_e_ramp: float = 0.0, adapt: bool = False,
          form: str = "derived", d1_on: bool = True, drc_variant: str = "consistent",
          drc_robust: str = "corrected", beta_p: float | None = None, beta_c: float | None = None,
          D_p: float | None = None, F_div: float = 1e6) -> np.ndarray:
@@ -74,6 +77,9 @@ def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
         Environment stiffness [N/m] and damping [N s/m]; default ``environment.K_e``, ``B_e``.
     K_e_final, t_switch : float, optional
         Stiffness after the step [N/m] and step time [s]; default: no step (``t_switch = inf``).
+    K_e_ramp : float
+        Duration of the stiffness change [s]: 0 for a step at ``t_switch``, else a linear ramp
+        from ``K_e`` at ``t_switch`` to ``K_e_final`` at ``t_switch + K_e_ramp``.
     adapt : bool
         Run the estimator (22); otherwise ``K_e_hat``, ``B_e_hat`` stay at their initial values.
     form : {"derived", "printed"}
@@ -119,6 +125,7 @@ def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
         sign3=pf.sign, gain_K=ad.gain_K, gain_B=ad.gain_B, adapt=1.0 if adapt else 0.0,
         F_max=ref.F_max, t_start=ref.t_start, t_rise=ref.t_rise,
         ref_kind=2.0, ref_F0=0.0, ref_a=0.0, ref_w_or_t0=0.0, ref_T=0.0,  # the paper's ramp
+        K_e_ramp=float(K_e_ramp),
     )
     for name in ("K_e", "K_e_final", "D_p", "beta_p", "beta_c"):
         if not vals[name] > 0:

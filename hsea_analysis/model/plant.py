@@ -30,6 +30,7 @@ from .layout import (
     FORM_P,
     K_E,
     K_E_FINAL,
+    K_E_RAMP,
     K_S,
     L_P,
     M_CYL,
@@ -41,7 +42,7 @@ from .layout import (
 )
 
 __all__ = ["STATE_NAMES", "STATE_UNITS", "X_LOAD", "X_CYL", "V_LOAD", "V_CYL", "F1",
-           "stiffness", "d1", "d1_table", "plant_rhs", "plant_rhs_d", "plant_consts",
+           "stiffness", "ramp_stiffness", "d1", "d1_table", "plant_rhs", "plant_rhs_d", "plant_consts",
            "plant_consts_dummy", "rk4_plant", "measure"]
 
 STATE_NAMES = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1")
@@ -51,8 +52,19 @@ X_LOAD, X_CYL, V_LOAD, V_CYL, F1 = range(5)
 
 @njit(cache=True, inline="always")
 def stiffness(t, P):
-    """Environment stiffness at ``t`` [N/m]: ``K_e``, or ``K_e_final`` from ``t_switch`` on."""
-    return P[K_E_FINAL] if t >= P[T_SWITCH] else P[K_E]
+    """Environment stiffness at ``t`` [N/m]: ``K_e``, or ``K_e_final`` from ``t_switch`` on
+    (``K_e_ramp = 0``), or a linear ramp between them over ``K_e_ramp`` seconds from
+    ``t_switch``."""
+    return ramp_stiffness(t, P[K_E], P[K_E_FINAL], P[T_SWITCH], P[K_E_RAMP])
+
+
+@njit(cache=True, inline="always")
+def ramp_stiffness(t, K0, K1, t_switch, ramp):
+    """The stiffness change of :func:`stiffness` from its four values (a step when
+    ``ramp <= 0``)."""
+    if ramp > 0.0 and t < t_switch + ramp:
+        return K0 if t <= t_switch else K0 + (K1 - K0) * ((t - t_switch) / ramp)
+    return K1 if t >= t_switch else K0
 
 
 @njit(cache=True)

@@ -10,6 +10,7 @@ import numpy as np
 from ..controllers import CONTROLLERS
 from ..params import Params
 from .claims import FORCE_ERRORS, simulation_checks
+from .claims_figs import figure_checks
 from .run import simulate, simulate_batch
 from .study import (
     BETA_P_FACTORS,
@@ -150,7 +151,7 @@ class SimulationAnalysis:
 
     def checks(self) -> list:
         """Ledger verdicts computed from the metrics (section ``simulation``)."""
-        return simulation_checks(self)
+        return simulation_checks(self) + figure_checks(self)
 
 
 def _sweep_status(params, controller, scenario, name, grid, **kw):

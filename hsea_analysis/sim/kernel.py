@@ -2,7 +2,13 @@
 
 Kept apart from :mod:`hsea_analysis.sim.run` (the labelled, user-facing layer) so that only the
 kernels are compiled.  Every function takes the packed parameter vector ``P``
-(:mod:`hsea_analysis.model.layout`); the plant is :mod:`hsea_analysis.model.plant`.
+(:mod:`hsea_analysis.model.layout`); the plant is :mod:`hsea_analysis.model.plant`, and the
+environment's stiffness at each RK4 stage is its ``stiffness(t, P)`` (a step at ``t_switch``,
+or the linear ramp over ``K_e_ramp`` seconds of ``reading.stiffness_change = "ramp"``).
+
+numba's cache is keyed on each file's own source: a change to an inlined function of
+:mod:`hsea_analysis.model.plant` (such as ``stiffness``) needs an edit here as well, or the
+cached loop keeps the old code.
 """
 
 from __future__ import annotations

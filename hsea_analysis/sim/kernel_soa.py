@@ -11,8 +11,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..model.layout import BHAT, F_DIV, K_E, K_E_FINAL, K_S, KHAT, NC, T_SWITCH, X_LIM1, X_LIM2, XP
-from ..model.plant import d1_table, measure, plant_consts
+from ..model.layout import (
+    BHAT, F_DIV, K_E, K_E_FINAL, K_E_RAMP, K_S, KHAT, NC, T_SWITCH, X_LIM1, X_LIM2, XP)
+from ..model.plant import d1_table, measure, plant_consts, ramp_stiffness
 from ..model.reference import reference
 from .kernel import control
 
@@ -161,7 +162,7 @@ def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
     cdot = np.zeros(NC)
     xj = np.empty(5)
     # per-run scalars read at every substep, contiguous over runs (rows of Ps are far apart)
-    lim = np.empty((6, m))
+    lim = np.empty((7, m))
     for j in range(m):
         lim[0, j] = Ps[j, K_E]
         lim[1, j] = Ps[j, K_E_FINAL]
@@ -169,6 +170,7 @@ def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
         lim[3, j] = Ps[j, X_LIM1]
         lim[4, j] = Ps[j, X_LIM2]
         lim[5, j] = Ps[j, F_DIV]
+        lim[6, j] = Ps[j, K_E_RAMP]
     _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, active, sum_e2,
               max_e, sum_last, xp_min, xp_max, max_w, kend, r, fe, cdot, xj, lim, acc_c)
 
@@ -181,7 +183,8 @@ def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, acti
     with counting, two threads updating the counter of the shared ``Ps`` serialise)."""
     m = Ps.shape[0]
     n_last = 0
-    Ke0, Kef, tsw, lim1, lim2, fdiv = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
+    Ke0, Kef, tsw, lim1, lim2, fdiv, kramp = (lim[0], lim[1], lim[2], lim[3], lim[4], lim[5],
+                                              lim[6])
     h = dt / substeps
     t_last = n * dt - 1.0
     for k in range(n + 1):
@@ -234,7 +237,7 @@ def _soa_loop(ctrl, Ps, dt, n, substeps, dtab, M, S, FAIL, c, xs, C, w, ke, acti
             ts = t + sub * h
             base = 2 * (k * substeps + sub)
             for j in range(m):
-                ke[j] = Kef[j] if ts >= tsw[j] else Ke0[j]
+                ke[j] = ramp_stiffness(ts, Ke0[j], Kef[j], tsw[j], kramp[j])
             _soa_rk4(xs, w, ke, dtab[base], dtab[base + 1], dtab[base + 2], c, h)
             # the controller states change only at the samples, so after the first substep
             # (checked in full) one cheap pass over the plant states decides whether to check

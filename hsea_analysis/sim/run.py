@@ -18,7 +18,7 @@ from .stability import (
     settling_time,
 )
 
-__all__ = ["run_custom", "simulate", "simulate_batch"]
+__all__ = ["run_custom", "simulate", "simulate_batch", "stiffness_trace"]
 
 
 def _fail_message(status: int, fail: np.ndarray, controller: str, scenario: str, P) -> str:
@@ -37,6 +37,17 @@ def _fail_message(status: int, fail: np.ndarray, controller: str, scenario: str,
     elif status == 4:
         lim = f" (F_div = {P[idx('F_div')]:.4g} N)"
     return f"{controller}/{scenario}: {what}{lim} at t = {t:.6g} s; state: {st}"
+
+
+def stiffness_trace(T, P) -> np.ndarray:
+    """The environment stiffness of :func:`hsea_analysis.model.plant.stiffness` at the times
+    ``T`` [N/m]: a step at ``t_switch``, or (``K_e_ramp > 0``) the linear ramp, as
+    ``np.interp`` between its two corners."""
+    T = np.asarray(T, dtype=float)
+    K0, K1, ts, ramp = (P[idx(k)] for k in ("K_e", "K_e_final", "t_switch", "K_e_ramp"))
+    if ramp > 0.0:
+        return np.interp(T, [ts, ts + ramp], [K0, K1])
+    return np.where(T >= ts, K1, K0)
 
 
 def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
@@ -96,7 +107,7 @@ def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
     from ..model.reference import force_reference
 
     F_r = force_reference(T, params.reference, order=0)[0]
-    K_e_t = np.where(T >= P[idx("t_switch")], P[idx("K_e_final")], P[idx("K_e")])
+    K_e_t = stiffness_trace(T, P)
     F_s = K_s * (x[:, 1] - x[:, 0])
     F_e = K_e_t * (x[:, 0] - P[idx("x_e")]) + P[idx("B_e")] * x[:, 2]
     E = F_r - F_s

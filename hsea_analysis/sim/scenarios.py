@@ -30,7 +30,9 @@ def scenario_setup(params: Params, scenario: str = "rigid", **overrides):
     scenario : {"rigid", "adaptive", "variable", "known"}
         ``rigid``: ``K_e_rigid``, ``B_e_rigid``, estimates fixed at the true values (section 4.2).
         ``adaptive``: ``K_e``, ``B_e``, estimator (22) from ``K_e_hat0``, ``B_e_hat0`` (Figs. 7-8).
-        ``variable``: as adaptive with ``K_e -> K_e_final`` at ``t_switch`` (Figs. 9-10).
+        ``variable``: as adaptive with ``K_e -> K_e_final`` at ``t_switch`` (Figs. 9-10): a
+        step, or with ``reading.stiffness_change = "ramp"`` a linear change over
+        ``reading.stiffness_change_duration``.
         ``known``: ``K_e``, ``B_e`` known exactly, no estimation (for comparison with the
         linear analysis).
     **overrides
@@ -57,8 +59,10 @@ def scenario_setup(params: Params, scenario: str = "rigid", **overrides):
     elif scenario == "adaptive":
         kw = dict(K_e=env.K_e, B_e=env.B_e, adapt=True)
     else:
+        rd = params.reading
         kw = dict(K_e=env.K_e, B_e=env.B_e, adapt=True, K_e_final=env.K_e_final,
-                  t_switch=env.t_switch)
+                  t_switch=env.t_switch,
+                  K_e_ramp=rd.stiffness_change_duration if rd.stiffness_change == "ramp" else 0.0)
     kw.update(ov)
     P = pack(params, **kw)
     if K_hat0 is None:
