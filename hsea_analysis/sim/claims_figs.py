@@ -10,6 +10,7 @@ comparisons use :func:`hsea_analysis.sim.claims._compare` and its margin.
 from __future__ import annotations
 
 import math
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -45,6 +46,11 @@ GAIN_FACTORS = (0.8, 1.2)
 """Each printed gain is multiplied by these factors, one gain at a time ('best' gains, 4.1.1)."""
 
 
+def _why(r) -> str:
+    """A run's failure in short: what and when, without the state and limits."""
+    return re.sub(r" \([^()]*=[^()]*\)", "", _fail_reason(r))
+
+
 def _xp_profile(r, ref):
     """Peak |x_p| and the largest |x_p| outside the windows around the turning points."""
     xp = np.abs(r.x_p)
@@ -69,7 +75,7 @@ def _xp_checks(an, mode):
     failed = [r for r in (r1, r2) if r.failed]
     lab = _mode_label(mode, an)
     if r1.failed:
-        ev1 = f"[{lab}] C1 rigid run failed ({_fail_reason(r1)})"
+        ev1 = f"[{lab}] C1 rigid run failed ({_why(r1)})"
         turning = None
     else:
         p1, o1 = _xp_profile(r1, ref)
@@ -77,15 +83,14 @@ def _xp_checks(an, mode):
         ev1 = f"[{lab}] " + _xp_text("C1", p1, o1)
     fig6 = Check(
         id=f"sim-xp-turning-points-{mode}", equations=(26, 27), section="simulation",
-        claim="x_p plays a role at the turning points of F_r (Fig. 6): C1's |x_p| outside "
-              f"+-{XP_WINDOW_S:g} s of the start and end of the ramp stays below "
-              f"{100 * XP_OUTSIDE_FRACTION:.0f} % of its peak",
+        claim=f"C1's x_p matters only at F_r's turning points (Fig. 6): outside +-{XP_WINDOW_S:g} "
+              f"s of them |x_p| < {100 * XP_OUTSIDE_FRACTION:.0f} % of its peak",
         verdict="confirmed" if turning else "not-reproduced", evidence=ev1,
         consequence="" if turning else (
             "the C1 run fails: there is no x_p to read" if turning is None else
             "C1's x_p is not confined to the turning points in this configuration"))
     if failed:
-        ev2 = f"[{lab}] " + "; ".join(f"{r.controller} rigid run failed ({_fail_reason(r)})"
+        ev2 = f"[{lab}] " + "; ".join(f"{r.controller} rigid run failed ({_why(r)})"
                                       for r in failed)
         ok2 = False
         cons2 = "a run fails: the x_p of the two controllers cannot be compared"
@@ -100,9 +105,8 @@ def _xp_checks(an, mode):
             + ("C1's x_p is not confined to the turning points" if not turning else ""))
     xp_c2 = Check(
         id=f"sim-xp-c2-drastic-{mode}", equations=(26, 27, 37), section="simulation",
-        claim="x_p varies drastically for C2 (peak |x_p| at least "
-              f"{XP_DRASTIC_FACTOR:g}x C1's, and not confined to the turning points) while for "
-              "C1 it comes into play only at the turning points (section 4.2)",
+        claim=f"x_p varies drastically for C2 (peak >= {XP_DRASTIC_FACTOR:g}x C1's, not confined "
+              "to the turning points), for C1 only at the turning points (4.2)",
         verdict="confirmed" if ok2 else "not-reproduced", evidence=ev2, consequence=cons2)
     return [fig6, xp_c2]
 
@@ -123,7 +127,7 @@ def _failed_pair(a, b, what: str):
     ``(None, None, None)``."""
     if not (a.failed or b.failed):
         return None, None, None
-    ev = "; ".join(f"{r.controller} variable run failed ({_fail_reason(r)})"
+    ev = "; ".join(f"{r.controller} variable run failed ({_why(r)})"
                    for r in (a, b) if r.failed)
     return False, ev, f"a run fails: {what}"
 
@@ -148,9 +152,9 @@ def _peaking(an, mode, d="F_s"):
                                "impedance model does not absorb it") if w)
     return Check(
         id=f"sim-peaking-{mode}", equations=(26, 27), section="simulation",
-        claim="the force error peaks at the stiffness change (peak in the second after it at "
-              f"least {PEAK_FACTOR:g}x the second before) and the impedance model absorbs it "
-              f"(C1's peak {100 * MARGIN:.0f} % below C4's) (section 4.3)",
+        claim=f"the error peaks at the stiffness change (>= {PEAK_FACTOR:g}x the second before) "
+              f"and the impedance model absorbs it (C1's peak {100 * MARGIN:.0f} % below C4's) "
+              "(4.3)",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=f"[{_mode_label(mode, an)}] " + ev, consequence=cons)
 
@@ -178,8 +182,8 @@ def _faster_softer(an, mode, d="F_s"):
                               + " than C2 after the change")
     return Check(
         id=f"sim-c1-faster-softer-{mode}", equations=(26, 27, 36, 37), section="simulation",
-        claim="after the stiffness change C1 settles faster and yields a smaller force peak per "
-              f"unit stiffness change than C2 (each {100 * MARGIN:.0f} % lower) (Fig. 9)",
+        claim="after the stiffness change C1 settles faster and peaks lower per unit change "
+              f"than C2 (each {100 * MARGIN:.0f} % lower) (Fig. 9)",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=f"[{_mode_label(mode, an)}] " + ev, consequence=cons)
 
@@ -192,21 +196,15 @@ def _best_gains(an, d="F_s"):
                                 ("C2", "pid_position", ("kp", "ki", "kd"))):
         base = an.runs[("sampled", "rigid", ctrl)]
         if base.failed:
-            base_failed.append(f"{ctrl} ({_fail_reason(base)})")
+            base_failed.append(f"{ctrl} ({_why(base)})")
         for k in keys:
             v0 = getattr(getattr(p, section), k)
             if v0 == 0.0:
                 continue
             for f in GAIN_FACTORS:
                 r = simulate(p.replace(section, **{k: v0 * f}), ctrl, "rigid", on_failure="flag")
-                if base.failed:
-                    wins = not r.failed
-                    text = "works" if wins else "fails as well"
-                else:
-                    wins, text = _compare(r, base, d)
-                    wins = bool(wins)
-                rows.append(f"{ctrl} {k} x {f:g}: "
-                            + (text if base.failed else ("better" if wins else "not better")))
+                wins = (not r.failed) if base.failed else bool(_compare(r, base, d)[0])
+                rows.append((ctrl, wins))
                 if wins:
                     better.append(f"{ctrl} {k} x {f:g}")
     ok = not better and not base_failed
@@ -216,12 +214,16 @@ def _best_gains(an, d="F_s"):
         ("nearby gains track better or work: " + ", ".join(better)) if better else "") if w)
     return Check(
         id="sim-best-gains-sampled", equations=(36, 37), section="simulation",
-        claim="the printed gains (36)-(37) give the best tracking of C1 and C2 (section 4.1.1): "
-              f"no gain x {', '.join(f'{f:g}' for f in GAIN_FACTORS)} (one at a time) tracks "
-              f"clearly better ({100 * MARGIN:.0f} %) on the sampled rigid run, or works where "
-              "the printed gains fail (printed gains that fail are not the best)",
+        claim=f"the printed gains (36)-(37) are the best (4.1.1): no gain x "
+              f"{' or x'.join(f'{f:g}' for f in GAIN_FACTORS)} tracks {100 * MARGIN:.0f} % "
+              "better on the sampled rigid run, or works where the printed ones fail",
         verdict="confirmed" if ok else "not-reproduced",
-        evidence=f"[{_mode_label('sampled', an)}] " + "; ".join(rows),
+        evidence=f"[{_mode_label('sampled', an)}] " + "; ".join(
+            f"{ctrl} ({'printed gains fail' if an.runs[('sampled', 'rigid', ctrl)].failed else 'printed gains work'}): "
+            f"{sum(w for c, w in rows if c == ctrl)} of {sum(c == ctrl for c, _ in rows)} "
+            "perturbed runs " + ("work" if an.runs[("sampled", "rigid", ctrl)].failed
+                                 else "track clearly better")
+            for ctrl in dict.fromkeys(c for c, _ in rows)),
         consequence=cons)
 
 
@@ -238,14 +240,17 @@ def _gamma_reading(an):
             r = simulate(q, "C1", "adaptive", on_failure="flag", continuous=mode == "continuous")
             c = _estimates(SimpleNamespace(params=q, runs={(mode, "adaptive", "C1"): r},
                                            D_p_alt=math.nan), mode)
-            rows.append(f"{lab}, {mode}: {c.verdict} ({c.evidence.split('] ', 1)[-1][:160]})")
+            ex, env = c.extra, q.environment
+            rows.append(f"{lab}, {mode}: " + (f"run fails ({_why(r)})" if r.failed else
+                        f"K_e_hat = {ex['K_e_hat_final']:.4g} N/m (K_e {env.K_e:.4g}), "
+                        f"B_e_hat = {ex['B_e_hat_final']:.4g} N s/m (B_e {env.B_e:.4g})"))
             if mode == "sampled":
                 ok.append(c.verdict == "confirmed")
     verdict = "confirmed" if any(ok) else "not-reproduced"
     return Check(
         id="sim-gamma-reading", equations=(22,), section="simulation",
-        claim="the adaptive gain [1000, 0; 0, 66] of (22), read as Gamma^-1 or as Gamma, gives "
-              "Fig. 8's convergence on the sampled run (sim-estimates-converge's criterion)",
+        claim="[1000, 0; 0, 66] of (22), as Gamma^-1 or as Gamma, gives Fig. 8's convergence "
+              "on the sampled run (criterion of sim-estimates-converge)",
         verdict=verdict, evidence=" | ".join(rows),
         consequence="" if any(ok) else
         "neither reading gives converged estimates on the sampled run at the paper's rate",
@@ -266,16 +271,16 @@ def _stiffness_reading(an):
                                                     continuous=mode == "continuous")
                     for c in ("C1", "C4")}
             c = _peaking(SimpleNamespace(params=q, runs=runs, D_p_alt=math.nan), mode, d)
-            rows.append(f"{rd}, {mode}: {c.verdict} ({c.evidence.split('] ', 1)[-1]})")
+            rows.append(f"{rd}, {mode}: {c.verdict}"
+                        + (f" ({c.consequence})" if c.consequence else ""))
             if mode == "sampled":
                 shows[rd] = c.verdict == "confirmed"
     ok = any(shows.values())
     dur = p.reading.stiffness_change_duration
     return Check(
         id="sim-stiffness-change-reading", equations=(26, 27), section="simulation",
-        claim="'The stiffness of the environment changes from 1.0e4 to 1.2e4 in 5 s', read as "
-              f"a step at t_switch = {p.environment.t_switch:g} s or as a linear change over "
-              f"{dur:g} s: one of the readings shows section 4.3's peaking on the sampled run",
+        claim=f"'changes ... in 5 s' as a step at t_switch = {p.environment.t_switch:g} s or a "
+              f"ramp over {dur:g} s: one reading shows 4.3's peaking on the sampled run",
         verdict="confirmed" if ok else "not-reproduced",
         evidence=f"[force error {FORCE_ERRORS[d]['label']}] " + " | ".join(rows),
         consequence=("the reading(s) " + ", ".join(k for k, v in shows.items() if v)
