@@ -10,7 +10,10 @@ import pytest
 from pypdf import PdfReader
 
 REPO = Path(__file__).resolve().parents[1]
-MAX_BODY_PAGES = 30
+#: the body's page budget: 30 pages at 9e485b0 (measured, the limit then); 32 since the 13
+#: claims that were untestable with a todo are decided by checks shown in full in the body
+#: (measured: 30 -> 32 pages on the same build; branch c12)
+MAX_BODY_PAGES = 32
 APPENDIX = "Appendix: the data behind the claims"
 # a control character other than newline and tab
 CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u200b-\u200d\u2060\ufeff]")
