@@ -49,7 +49,8 @@ RULE = ("Each claim's verdict is decided by its primary checks only (those on th
         "that has only a todo (\"not yet checked: ...\"), is untestable with that reason. "
         "A claim whose own criterion (the computation of its deciding check) holds at some "
         "and fails at other evaluated points of the assumption envelopes it reads is "
-        "conditional, with the condition stated numerically.")
+        "conditional (if its other primary checks are confirmed), with the condition stated "
+        "numerically.")
 """The rule of this module in one paragraph, as the report prints it."""
 
 
