@@ -50,6 +50,8 @@ SLOTS = (
     ("F_max", "reference.F_max"), ("t_start", "reference.t_start"),
     ("t_rise", "reference.t_rise"), ("ref_kind", None), ("ref_F0", None), ("ref_a", None),
     ("ref_w_or_t0", None), ("ref_T", None),
+    # the stiffness change: a step at t_switch (0) or a linear ramp over this many seconds
+    ("K_e_ramp", None),
 )
 P_NAMES = tuple(name for name, _ in SLOTS)
 NP = len(P_NAMES)
@@ -57,7 +59,7 @@ _IDX = {n: i for i, n in enumerate(P_NAMES)}
 _FROM_PARAMS = tuple((name, operator.attrgetter(src)) for name, src in SLOTS if src is not None)
 
 # module-level integer constants for compiled code (numba treats globals as constants):
-# M_CYL = 0, M_LOAD = 1, ..., REF_T = NP - 1
+# M_CYL = 0, M_LOAD = 1, ..., K_E_RAMP = NP - 1
 globals().update({name.upper(): i for i, name in enumerate(P_NAMES)})
 
 CTRL_STATE_NAMES = ("x_p", "v_p", "integral", "K_e_hat", "B_e_hat")
@@ -79,7 +81,8 @@ XP, VP, INTEG, KHAT, BHAT = range(NC)
 
 
 def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
-         K_e_final: float | None = None, t_switch: float | None = None, adapt: bool = False,
+         K_e_final: float | None = None, t_switch: float | None = None,
+         K_e_ramp: float = 0.0, adapt: bool = False,
          form: str = "derived", d1_on: bool = True, drc_variant: str = "consistent",
          drc_robust: str = "corrected", beta_p: float | None = None, beta_c: float | None = None,
          D_p: float | None = None, F_div: float = 1e6) -> np.ndarray:
@@ -93,6 +96,9 @@ def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
         Environment stiffness [N/m] and damping [N s/m]; default ``environment.K_e``, ``B_e``.
     K_e_final, t_switch : float, optional
         Stiffness after the step [N/m] and step time [s]; default: no step (``t_switch = inf``).
+    K_e_ramp : float
+        Duration of the stiffness change [s]: 0 for a step at ``t_switch``, else a linear ramp
+        from ``K_e`` at ``t_switch`` to ``K_e_final`` at ``t_switch + K_e_ramp``.
     adapt : bool
         Run the estimator (22); otherwise ``K_e_hat``, ``B_e_hat`` stay at their initial values.
     form : {"derived", "printed"}
@@ -130,6 +136,7 @@ def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
         drc_variant=float(DRC_VARIANTS.index(drc_variant)),
         drc_robust=0.0 if drc_robust == "corrected" else 1.0, adapt=1.0 if adapt else 0.0,
         ref_kind=2.0, ref_F0=0.0, ref_a=0.0, ref_w_or_t0=0.0, ref_T=0.0,  # the paper's ramp
+        K_e_ramp=float(K_e_ramp),
     )
     for name in ("K_e", "K_e_final", "D_p", "beta_p", "beta_c"):
         if not vals[name] > 0:
