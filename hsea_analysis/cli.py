@@ -238,10 +238,18 @@ def finished_message(out: Path) -> str:
     return "\n".join(lines)
 
 
+def _cmd_uncertainty(argv: list[str]) -> int:
+    from .uncertainty.command import parser, run
+
+    args = parser(_params_arg).parse_args(argv)
+    return run(args, _load(args), UserError)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hsea-report``; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    commands = {"check": _cmd_check, "params": _cmd_params, "compare": _cmd_compare}
+    commands = {"check": _cmd_check, "params": _cmd_params, "compare": _cmd_compare,
+                "uncertainty": _cmd_uncertainty}
     try:
         if argv and argv[0] in commands:
             return commands[argv[0]](argv[1:])

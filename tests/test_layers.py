@@ -26,7 +26,7 @@ RANKS = {
     "linear": 3,
     "sim": 4,
     "frequency": 5, "lmi": 5, "ledger": 5,
-    "validation": 6, "envelopes": 6,
+    "validation": 6, "envelopes": 6, "uncertainty": 6, "uncertainty.command": 8,
     "plots": 7,
     "report": 8,
     "cli": 9,

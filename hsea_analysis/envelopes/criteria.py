@@ -37,7 +37,8 @@ from ..sim.scenarios import _ctrl_id, scenario_setup
 from ..sim.stability import rk4_stability
 from ..sim.study import WORKS_SS_FRACTION
 
-__all__ = ["CRITERIA", "Criterion", "Point", "batch_metrics", "c1_sampled_radius"]
+__all__ = ["CRITERIA", "Criterion", "Point", "batch_metrics", "c1_sampled_radius",
+           "estimate_errors", "pid_runs"]
 
 
 def c1_sampled_radius(params: Params, robust: str = "corrected", stop_above: float = math.inf
@@ -136,28 +137,54 @@ def _c1_sampled(points) -> list[bool]:
 _PID = tuple((c, s) for c in ("C2", "C3", "C4") for s in ("rigid", "adaptive"))
 
 
-def _pid_works(points) -> list[bool]:
+def pid_runs(points) -> tuple[np.ndarray, np.ndarray]:
+    """The ``pid-works`` runs of each point: whether all six work, and the worst error.
+
+    Returns
+    -------
+    ok : ndarray of bool
+        All six runs complete with mean ``|E|`` over the last second below
+        ``WORKS_SS_FRACTION`` F_max (the criterion).
+    worst : ndarray
+        The largest of the six mean ``|E|`` over the last second, over F_max; ``inf`` when a
+        run fails (the continuous quantity of the uncertainty study).
+    """
     ok = np.ones(len(points), dtype=bool)
+    worst = np.zeros(len(points))
     F_max = np.array([pt.params.reference.F_max for pt in points])
     for c, s in _PID:
         M, S = batch_metrics(points, c, s)
-        ok &= (S == 0) & (M[:, _k.METRIC_NAMES.index("mean_abs_E_last_s")]
-                          < WORKS_SS_FRACTION * F_max)
-    return ok.tolist()
+        e = M[:, _k.METRIC_NAMES.index("mean_abs_E_last_s")]
+        ok &= (S == 0) & (e < WORKS_SS_FRACTION * F_max)
+        worst = np.maximum(worst, np.where((S == 0) & np.isfinite(e), e / F_max, np.inf))
+    return ok, worst
 
 
-def _estimates_converge(points, continuous: bool = False, with_B: bool = True) -> list[bool]:
+def _pid_works(points) -> list[bool]:
+    return pid_runs(points)[0].tolist()
+
+
+def estimate_errors(points, continuous: bool = False
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Status of the C1 adaptive run of each point and the relative errors of its final
+    estimates, ``|K_e_hat - K_e| / K_e`` and ``|B_e_hat - B_e| / B_ref`` (``B_ref = |B_e|``,
+    or ``|B_e_hat0|`` when ``B_e = 0``), the quantities of ``estimates-converge``."""
     M, S = batch_metrics(points, "C1", "adaptive", continuous)
-    out = []
-    for pt, m, s in zip(points, M, S):
+    dK, dB = np.empty(len(points)), np.empty(len(points))
+    for j, (pt, m) in enumerate(zip(points, M)):
         env, ad = pt.params.environment, pt.params.adaptation
         Kf, Bf = m[_k.METRIC_NAMES.index("K_e_hat_final")], m[_k.METRIC_NAMES.index(
             "B_e_hat_final")]
         B_ref = abs(env.B_e) if env.B_e != 0.0 else abs(ad.B_e_hat0)
-        dK = abs(Kf - env.K_e) / env.K_e
-        dB = abs(Bf - env.B_e) / B_ref if B_ref > 0 else (0.0 if Bf == env.B_e else math.inf)
-        out.append(bool(s == 0 and dK < _TOL_EST and (dB < _TOL_EST or not with_B)))
-    return out
+        dK[j] = abs(Kf - env.K_e) / env.K_e
+        dB[j] = abs(Bf - env.B_e) / B_ref if B_ref > 0 else (0.0 if Bf == env.B_e else math.inf)
+    return S, dK, dB
+
+
+def _estimates_converge(points, continuous: bool = False, with_B: bool = True) -> list[bool]:
+    S, dK, dB = estimate_errors(points, continuous)
+    return [bool(s == 0 and k < _TOL_EST and (b < _TOL_EST or not with_B))
+            for s, k, b in zip(S, dK, dB)]
 
 
 @dataclass(frozen=True)

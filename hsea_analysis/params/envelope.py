@@ -29,6 +29,7 @@ __all__ = [
     "check_envelopes",
     "envelope_points",
     "parse_envelope",
+    "read_range",
     "stroke_force_bound",
 ]
 
@@ -154,13 +155,7 @@ def parse_envelope(raw: dict, f, where: str, path: str, value: Any,
     if md.get("kind") in ("choice", "sign", "int"):
         raise ParameterError(f"{path}: '{where}' is a {md['kind']} key: declare its "
                              "alternatives as readings = [...], not a range")
-    if not isinstance(rng, list) or len(rng) != 2:
-        raise ParameterError(f"{path}: '{where}.range' must be a list of two values [lo, hi] "
-                             f"(numbers in SI or strings with a unit); got {rng!r}")
-    lo, hi = (read_value(r, f, f"{where}.range[{i}]", path) for i, r in enumerate(rng))
-    if not lo < hi:
-        raise ParameterError(f"{path}: '{where}.range' must have lo < hi; got "
-                             f"[{lo:g}, {hi:g}]{u}")
+    lo, hi = read_range(rng, f, where, path)
     if not lo <= value <= hi:
         raise ParameterError(f"{path}: '{where}' = {value:g}{u} lies outside its own range "
                              f"[{lo:g}, {hi:g}]{u}")
@@ -173,6 +168,26 @@ def parse_envelope(raw: dict, f, where: str, path: str, value: Any,
                              f"[{lo:g}, {hi:g}]{u}")
     return Assumption(where, value, unit, (lo, hi), None, scale, reason or "", range_reason,
                       group)
+
+
+def read_range(rng: Any, f, where: str, path: str) -> tuple[float, float]:
+    """``(lo, hi)`` in SI of a declared ``range = [lo, hi]`` of entry ``where`` (field ``f``).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``path`` and ``where.range``: not a list of two values, an end in the wrong unit
+        or outside the plausible range, or an empty range (``lo >= hi``).
+    """
+    if not isinstance(rng, list) or len(rng) != 2:
+        raise ParameterError(f"{path}: '{where}.range' must be a list of two values [lo, hi] "
+                             f"(numbers in SI or strings with a unit); got {rng!r}")
+    lo, hi = (read_value(r, f, f"{where}.range[{i}]", path) for i, r in enumerate(rng))
+    if not lo < hi:
+        u = f" {f.metadata['unit']}" if f.metadata["unit"] else ""
+        raise ParameterError(f"{path}: '{where}.range' must have lo < hi; got "
+                             f"[{lo:g}, {hi:g}]{u}")
+    return lo, hi
 
 
 def stroke_force_bound(p: Params) -> float:

@@ -16,7 +16,7 @@ import hashlib
 import json
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -34,6 +34,7 @@ from .model import (
     suggest,
 )
 from .quantity import ParameterError, describe_unit
+from .uncertainty import parse_uncertainty
 
 __all__ = [
     "MAX_BASE_DEPTH",
@@ -51,7 +52,7 @@ PAPER_BASE = "paper"
 """``base = "paper"`` names the paper's set shipped with the package."""
 MAX_BASE_DEPTH = 16
 """Longest chain of ``base`` files followed."""
-_TOP_KEYS = {"title", "base"} | set(ALL_SECTIONS)
+_TOP_KEYS = {"title", "base", "uncertainty"} | set(ALL_SECTIONS)
 _ENTRY_FIELDS = ("value", "source", "assumed", *ENVELOPE_FIELDS)
 _DEFAULT_READING = "not in the file: the reading the analyses implement"
 
@@ -76,6 +77,7 @@ class _Layer:
     items: dict[tuple[str, str], _Item]
     texts: list[str]
     sections: set[str]
+    uncertainty: dict = field(default_factory=dict)  # "section.name" -> (entry, path, inherited)
 
 
 def _paper_text() -> str:
@@ -134,9 +136,11 @@ def _layer(text: str, path: str, chain: tuple[str, ...]) -> _Layer:
             base.items[item_key] = _Item(it.raw, it.source, it.assumed, it.path, Origin.INHERITED,
                                          it.envelope)
         layer = _Layer(title if title is not None else base.title, base.items,
-                       base.texts + [text], base.sections)
+                       base.texts + [text], base.sections,
+                       {k: (e, p, True) for k, (e, p, _) in base.uncertainty.items()})
     else:
         layer = _Layer(title, {}, [text], set())
+    layer.uncertainty.update(_uncertainty_items(data.get("uncertainty"), path))
     for section, cls in ALL_SECTIONS.items():
         if section not in data:
             continue
@@ -152,6 +156,23 @@ def _layer(text: str, path: str, chain: tuple[str, ...]) -> _Layer:
                                                 envelope)
         layer.sections.add(section)
     return layer
+
+
+def _uncertainty_items(table: Any, path: str) -> dict:
+    """``{"section.name": (entry, path, False)}`` of a file's ``[uncertainty]`` table."""
+    if table is None:
+        return {}
+    if not isinstance(table, dict):
+        raise ParameterError(f"{path}: [uncertainty] must be a table; got {type(table).__name__}")
+    out = {}
+    for section, sub in table.items():
+        if not isinstance(sub, dict):
+            raise ParameterError(f"{path}: 'uncertainty.{section}' must name a parameter as "
+                                 f"section.key, e.g. plant.beta_e = {{ from = \"envelope\" }}; "
+                                 f"got {sub!r}")
+        for name, entry in sub.items():
+            out[f"{section}.{name}"] = (entry, path, False)
+    return out
 
 
 def _layer_of_base(base: Any, path: str, chain: tuple[str, ...]) -> _Layer:
@@ -232,7 +253,14 @@ def _build(layer: _Layer, path: str, digest: str) -> Params:
         f"{path}: the envelope of '{k}' inherited from {declared_in[k]} does not fit this "
         f"file ({msg}); declare a range for '{k}' in this file (range = [lo, hi], "
         "range_reason = \"...\") or set its value here" for k, msg in stale.items())
-    return dataclasses.replace(params, envelopes=tuple(declared), envelope_problems=stale_msgs)
+    # an entry of a key that --set changed is judged like an inherited one (its envelope
+    # may be gone): a problem raised when the study is asked for, not at load
+    items = {k: (e, p, inh or getattr(layer.items.get(tuple(k.split(".", 1))), "set_by",
+                                       None) is Origin.SET)
+             for k, (e, p, inh) in layer.uncertainty.items()}
+    uncertain, problems = parse_uncertainty(items, params, tuple(declared), set(stale))
+    return dataclasses.replace(params, envelopes=tuple(declared), envelope_problems=stale_msgs,
+                               uncertain=uncertain, uncertain_problems=problems)
 
 
 def parse_set(text: str) -> tuple[str, Any]:

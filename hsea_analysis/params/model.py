@@ -287,6 +287,8 @@ class Params:
     reading_entries: tuple[Entry, ...] = field(default=(), compare=False, repr=False)
     envelopes: tuple = field(default=(), compare=False, repr=False)
     envelope_problems: tuple[str, ...] = field(default=(), compare=False, repr=False)
+    uncertain: tuple = field(default=(), compare=False, repr=False)
+    uncertain_problems: tuple[str, ...] = field(default=(), compare=False, repr=False)
 
     def replace(self, section: str | None = None, /, **changes: Any) -> Params:
         """Return a copy with some values changed, run through the checks of a file.
@@ -369,6 +371,23 @@ class Params:
         if self.envelope_problems:
             raise ParameterError("; ".join(self.envelope_problems))
         return self.envelopes
+
+    def uncertainties(self) -> tuple:
+        """The ``[uncertainty]`` declarations of the file (and its bases), in order.
+
+        Returns
+        -------
+        tuple of :class:`~hsea_analysis.params.uncertainty.Uncertain`
+
+        Raises
+        ------
+        ParameterError
+            When an entry inherited from a base no longer fits this file (e.g. it reads an
+            envelope that this file dropped by setting the value again).
+        """
+        if self.uncertain_problems:
+            raise ParameterError("; ".join(self.uncertain_problems))
+        return self.uncertain
 
     def as_dict(self) -> dict[str, dict[str, float]]:
         """Resolved SI values by section and name (JSON-ready)."""
