@@ -140,7 +140,8 @@ def _layer(text: str, path: str, chain: tuple[str, ...]) -> _Layer:
                        {k: (e, p, True) for k, (e, p, _) in base.uncertainty.items()})
     else:
         layer = _Layer(title, {}, [text], set())
-    layer.uncertainty.update(_uncertainty_items(data.get("uncertainty"), path))
+    if "uncertainty" in data:  # a file's [uncertainty] replaces its base's: one set per study
+        layer.uncertainty = _uncertainty_items(data["uncertainty"], path)
     for section, cls in ALL_SECTIONS.items():
         if section not in data:
             continue

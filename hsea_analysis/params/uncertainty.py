@@ -13,7 +13,9 @@ under ``[uncertainty]``, e.g. ``plant.beta_e = { from = "envelope" }``):
   it is truncated to;
 * ``distribution = "relative"`` with ``plusminus = "5 %"``: uniform on value (1 -+ 5 %).
 
-Every entry but ``from = "envelope"`` needs a ``reason``.  Values and ends are read with the
+Every entry but ``from = "envelope"`` needs a ``reason``.  A file that has an ``[uncertainty]``
+section replaces its base's whole section (the set of uncertain parameters is one choice);
+without one it inherits the base's.  Values and ends are read with the
 parameter's unit by the strict parser (:func:`~.model.read_value`); mistakes raise
 :class:`ParameterError` naming the file and the key.
 """
@@ -80,14 +82,16 @@ class Uncertain:
         """Values at quantiles ``u`` in [0, 1) (inverse-CDF transform of a uniform sample)."""
         u = np.asarray(u, dtype=float)
         if self.law == "uniform":
-            return self.lo + (self.hi - self.lo) * u
-        if self.law == "loguniform":
+            v = self.lo + (self.hi - self.lo) * u
+        elif self.law == "loguniform":
             a, b = math.log(self.lo), math.log(self.hi)
-            return np.exp(a + (b - a) * u)
-        from scipy.stats import truncnorm
+            v = np.exp(a + (b - a) * u)
+        else:
+            from scipy.stats import truncnorm
 
-        a, b = (self.lo - self.mean) / self.sd, (self.hi - self.mean) / self.sd
-        return np.clip(truncnorm.ppf(u, a, b, loc=self.mean, scale=self.sd), self.lo, self.hi)
+            a, b = (self.lo - self.mean) / self.sd, (self.hi - self.mean) / self.sd
+            v = truncnorm.ppf(u, a, b, loc=self.mean, scale=self.sd)
+        return np.clip(v, self.lo, self.hi)  # exp(log lo) can round below lo
 
     def as_dict(self) -> dict:
         """Plain record for summary.json and the report."""
