@@ -63,7 +63,8 @@ def sensitivity_figure(summary: dict) -> Figure:
             ax.text(0.5, 0.5, "quantity constant over the samples: no index",
                     transform=ax.transAxes, ha="center", fontsize=8)
         ax.set_xticks(x, [n.split(".")[-1] for n in names], fontsize=7)
-        ax.set_ylim(min(0.0, np.nanmin(s1 + st + [0.0])) - 0.05, 1.05)
+        vals = [v for v in s1 + st if not np.isnan(v)] + [0.0, 1.0]
+        ax.set_ylim(min(vals) - 0.05, max(vals) + 0.05)  # estimates may leave [0, 1] at small N
         ax.set_title(f"{e['criterion']}: {e['quantity']}", fontsize=8)
         ax.grid(True, axis="y", lw=0.3)
         ax.legend(fontsize=7, loc="upper right")

@@ -180,15 +180,19 @@ def pid_alive(pid: int) -> bool:
 
 
 def params_fingerprint(params) -> str:
-    """sha256 of the resolved SI values of ``params`` and of its readings (``[reading]``:
-    which force error decides, how the stiffness changes); title, sources and comments
-    excluded."""
+    """sha256 of the resolved SI values of ``params``, of its readings (``[reading]``:
+    which force error decides, how the stiffness changes), its envelopes and ``[uncertainty]``
+    declarations; title, sources and comments excluded."""
     import dataclasses
 
     data = params.as_dict()
     reading = getattr(params, "reading", None)
     if reading is not None:
         data = {**data, "reading": dataclasses.asdict(reading)}
+    # the declared envelopes and [uncertainty] laws decide the envelopes and uncertainty stages
+    data["envelopes"] = [dataclasses.asdict(a) for a in getattr(params, "envelopes", ())]
+    data["uncertain"] = [u.as_dict() for u in getattr(params, "uncertain", ())]
+    data["uncertain_problems"] = list(getattr(params, "uncertain_problems", ()))
     text = json.dumps(data, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 

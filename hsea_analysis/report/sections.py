@@ -22,6 +22,7 @@ from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, 
 from .findings import claim_body_blocks, findings_blocks
 from .figures import figure_to_svg, reference_figure
 from .provenance import DEPENDENCIES, reproducibility_info, section_reproducibility
+from .sections_uncertainty import section_uncertainty
 from .stages import Context
 
 __all__ = ["DEPENDENCIES", "MAX_TABLE_ROWS", "SECTION_ORDER", "build_sections",
@@ -561,6 +562,7 @@ SECTION_ORDER = (
     ("simulation", section_simulation),
     ("validation", section_validation),
     ("robustness", section_robustness),
+    ("uncertainty", section_uncertainty),
     ("reproducibility", section_reproducibility),
 )
 

@@ -60,6 +60,8 @@ ANALYSES = {
     "lmi": _Analysis("lmi", "hsea_analysis.lmi", "analyse", "hsea_analysis.plots.lmi",
                      depends=("simulation",)),
     "envelopes": _Analysis("envelopes", "hsea_analysis.envelopes", "analyse", ""),
+    "uncertainty": _Analysis("uncertainty", "hsea_analysis.uncertainty", "analyse",
+                             "hsea_analysis.plots.uncertainty"),
 }
 
 
@@ -337,7 +339,8 @@ class Context:
 # ----------------------------------------------------------------------------- parallel
 
 
-_COST_ORDER = ("validation", "simulation", "lmi", "frequency", "envelopes", "ledger")
+_COST_ORDER = ("validation", "uncertainty", "simulation", "lmi", "frequency", "envelopes",
+               "ledger")
 
 
 def _chains(names: list[str]) -> list[list[str]]:

@@ -30,13 +30,15 @@ __all__ = ["DEFAULT_CHUNK", "REPORT_CLAIMS", "REPORT_SAMPLES", "REPORT_SEED", "C
 
 DEFAULT_CHUNK = 16
 """Samples per chunk (each sample is D + 2 evaluations)."""
-REPORT_SAMPLES = 64
-"""Samples of the report's study (x (D + 2) evaluations; the `uncertainty` command runs more)."""
+REPORT_SAMPLES = 32
+"""Samples of the report's study (x (D + 2) evaluations; the `uncertainty` command runs more):
+at about 0.08 s of CPU per evaluation of ``c1-sampled``, 32 samples of the paper's 8 parameters
+keep the stage near 25 s of CPU (measured; see the notes of issue 15)."""
 REPORT_SEED = 20240615
 """Seed of the report's study."""
-REPORT_CLAIMS = ("pid-works", "estimates-converge")
-"""Claims the report's study judges: ``c1-sampled`` (about 0.1 s per evaluation, 20 linearised
-loops) is left to the ``uncertainty`` command to keep the cold report within its budget."""
+REPORT_CLAIMS = ("c1-sampled", "estimates-converge")
+"""Claims the report's study judges: ``pid-works`` (six runs per evaluation) is left to the
+``uncertainty`` command to keep the cold report within its budget."""
 
 
 @dataclass(frozen=True)
@@ -139,6 +141,7 @@ class StudyResult:
     infeasible: int
     seconds: float
     resumed: int
+    note: str = ""
 
     def summary(self) -> dict:
         """summary.json ``uncertainty``: samples, seed, executor, parameters, claims.
@@ -152,7 +155,7 @@ class StudyResult:
                                       "analyze.sobol on Saltelli rows of one scrambled Sobol' "
                                       "sequence",
                 "parameters": [u.as_dict() for u in self.spec.uncertain],
-                "claims": self.claims}
+                "claims": self.claims, **({"note": self.note} if self.note else {})}
 
     def checks(self) -> list:
         """No check of its own: the probabilities are shown with the claims, not verdicts."""
@@ -229,6 +232,19 @@ def run_study(spec: Spec, n: int, *, chunk: int = DEFAULT_CHUNK, executor: str =
 
 
 def analyse(params) -> StudyResult:
-    """The report's study (stage ``uncertainty``): :data:`REPORT_SAMPLES` samples in process."""
-    spec = Spec(params, params.uncertainties(), REPORT_SEED, REPORT_CLAIMS)
+    """The report's study (stage ``uncertainty``): :data:`REPORT_SAMPLES` samples in process.
+
+    A file without ``[uncertainty]``, or whose inherited declarations no longer fit it, gives
+    a study of 0 samples whose ``note`` says why (the rest of the report is unaffected)."""
+    from ..params import ParameterError
+
+    try:
+        uncertain = params.uncertainties()
+        note = "" if uncertain else "the parameter file declares no [uncertainty] section"
+    except ParameterError as exc:
+        uncertain, note = (), str(exc)
+    spec = Spec(params, uncertain, REPORT_SEED, REPORT_CLAIMS)
+    if note:
+        return StudyResult(spec, 0, "local", [], {"parameters": [], "values": [], "holds": {},
+                                                  "feasible": []}, 0, 0.0, 0, note)
     return run_study(spec, REPORT_SAMPLES, executor="serial", label="local")
