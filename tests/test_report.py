@@ -432,13 +432,13 @@ def test_cache_key_depends_on_values_not_title():
 
 def test_module_closure_follows_imports():
     # model.reference imports params and model.layout; importing it runs hsea_analysis/__init__
-    # (which imports params, a package whose __init__ imports its four modules) and
+    # (which imports params, a package whose __init__ imports its five modules) and
     # model/__init__ (which imports nothing)
     assert module_closure("hsea_analysis.model.reference") == (
         "hsea_analysis", "hsea_analysis.model", "hsea_analysis.model.layout",
         "hsea_analysis.model.reference", "hsea_analysis.params", "hsea_analysis.params.envelope",
         "hsea_analysis.params.files", "hsea_analysis.params.model",
-        "hsea_analysis.params.quantity")
+        "hsea_analysis.params.quantity", "hsea_analysis.params.uncertainty")
     closure = module_closure("hsea_analysis.report.stages")
     for name in ("hsea_analysis.checks", "hsea_analysis.report.cache",
                  "hsea_analysis.report.figures", "hsea_analysis.report",
