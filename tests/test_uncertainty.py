@@ -134,6 +134,17 @@ def test_bad_uncertainty_entry_exits_2_naming_file_and_key(tmp_path, capsys, lin
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("opts, word", [(["--samples", "1"], "--samples"),
+                                         (["--seed", "-3"], "--seed"),
+                                         (["--dask", "nohost"], "--dask"),
+                                         (["--claims", "c1,bogus"], "--claims"),
+                                         (["--chunk", "0"], "--chunk")])
+def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, opts, word):
+    code = main(["uncertainty", "--out", str(tmp_path / "o"), "--no-cache", *opts])
+    err = capsys.readouterr().err
+    assert code == 2 and word in err and "Traceback" not in err
+
+
 # --- design and reduction ---------------------------------------------------------------
 
 def test_design_is_salibs_and_independent_of_chunking():

@@ -117,6 +117,11 @@ def run(args: argparse.Namespace, params, user_error) -> int:
         v = getattr(args, opt)
         if v is not None and v < 1:
             raise user_error(f"--{opt} must be a whole number >= 1; got {v}")
+    if args.seed < 0:
+        raise user_error(f"--seed must be a whole number >= 0; got {args.seed}")
+    if args.dask is not None and args.dask != "local" and "://" not in args.dask:
+        raise user_error(f"--dask must be 'local' or a scheduler address such as "
+                         f"tcp://HOST:8786; got {args.dask!r}")
     uncertain = params.uncertainties()
     if not uncertain:
         raise user_error(f"{params.source_path}: no [uncertainty] section: declare at least "
