@@ -198,10 +198,16 @@ def _obj(space: DesignSpace, x) -> dict:
             "kind": "log distance sqrt(sum ln(new/old)^2) over the changed gains"}
 
 
-def repair_pid(params: Params, popsize: int = 5, maxiter: int = 12) -> Candidate:
-    """Nearest PID gains of C2/C4 (position) and C3 (force) for which the six runs work."""
+def repair_pid(params: Params, popsize: int = 5, maxiter: int = 12, joint: tuple = ()
+               ) -> Candidate:
+    """Nearest PID gains of C2/C4 (position) and C3 (force) for which the six runs work.
+
+    ``joint``: further keys searched with the position gains (the adaptation gains: the
+    C4 adaptive run's x_r (28) uses K_e_hat), so the answer is the nearest joint change.
+    """
     x_all, search, feasible = {}, {}, True
     for part, keys in PID_KEYS.items():
+        keys = keys + (joint if part == "position" else ())
         space = DesignSpace(params, keys, span=1e3)
         runs = _PID_RUNS[part]
 
@@ -211,7 +217,7 @@ def repair_pid(params: Params, popsize: int = 5, maxiter: int = 12) -> Candidate
             v = np.full(len(ps), 10.0)
             if ok:
                 _, vv = works(ok, runs)
-                if space.keys == PID_KEYS["position"]:  # the sampled C2 loop at 1 kHz too
+                if space.keys[0] == PID_KEYS["position"][0]:  # the sampled C2 loop at 1 kHz
                     vv = vv + 10.0 * np.array([c2_sampled_radius(q) >= 1.0 for q in ok])
                 v[[i for i, q in enumerate(ps) if q is not None]] = vv
             return v
@@ -227,7 +233,7 @@ def repair_pid(params: Params, popsize: int = 5, maxiter: int = 12) -> Candidate
         else:
             x, feasible = f.x, False
         x_all.update(space.values(x))
-    keys = PID_KEYS["position"] + PID_KEYS["force"]
+    keys = PID_KEYS["position"] + PID_KEYS["force"] + joint
     space = DesignSpace(params, keys)
     x = np.array([math.log(x_all[k]) for k in keys])
     p = _replace_all(params, space.values(x))

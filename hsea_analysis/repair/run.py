@@ -8,24 +8,31 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..params import ParameterError, Params, load_params
+from .estimates import repair_estimates
 from .problems import Candidate, repair_c1, repair_pid, repair_robust
 from .space import repair_toml
 from .verify import claim_holds, margins_to_failure, verify
 
 __all__ = ["FULL", "QUICK", "Repair", "RepairAnalysis", "analyse", "repair_all", "write_repairs"]
 
-FULL = {"n_starts": 4, "popsize": 5, "maxiter": 12}
+FULL = {"n_starts": 4, "popsize": 5, "maxiter": 12, "rounds": 3, "pid_alone": True}
 """Search effort of ``hsea-report repair``."""
-QUICK = {"n_starts": 2, "popsize": 4, "maxiter": 6}
-"""Search effort of the main report's Repairs section (fewer starts and generations)."""
+QUICK = {"n_starts": 2, "popsize": 4, "maxiter": 6, "rounds": 1, "pid_alone": False}
+"""Search effort of the main report's Repairs section (fewer starts and generations; the
+PID gains are searched jointly with ``adaptation.gain_K`` at once, a space that contains
+the PID-only one at the file's gain_K)."""
 
 _CLAIMS = {
     "c1-sampled": ("freq-c1-sampled-1khz", "C1's gains k1, k2, k3 at the paper's 1 kHz"),
     "pid-works": ("sim-pid-gains-displacement", "PID gains of C2, C4 (37) and C3 (38)"),
     "prop1-robust-gain": ("prop1-robust-gain", "robust term k3s2, eps3 meeting the corrected (14)"),
+    "estimates-converge": ("sim-estimates-converge-sampled",
+                           "adaptation gains and the ramp's duration (the reference's excitation) "
+                           "for the estimates of Fig. 8"),
 }
 _FILES = {"c1-sampled": "repair_c1_gains.toml", "pid-works": "repair_pid_gains.toml",
-          "prop1-robust-gain": "repair_robust_term.toml"}
+          "prop1-robust-gain": "repair_robust_term.toml",
+          "estimates-converge": "repair_estimates.toml"}
 
 
 @dataclass
@@ -74,7 +81,8 @@ def _needs(params: Params) -> dict:
     """Which claims fail at the user's set (only those are repaired)."""
     return {"c1-sampled": not claim_holds("c1-sampled", [params])[0],
             "pid-works": not claim_holds("pid-works", [params])[0],
-            "prop1-robust-gain": not claim_holds("prop1-robust-gain", [params])[0]}
+            "prop1-robust-gain": not claim_holds("prop1-robust-gain", [params])[0],
+            "estimates-converge": not claim_holds("estimates-converge", [params])[0]}
 
 
 def _finish(params: Params, cand: Candidate, with_margins: bool) -> Repair:
@@ -95,20 +103,56 @@ def _finish(params: Params, cand: Candidate, with_margins: bool) -> Repair:
 
 
 def repair_all(params: Params, effort: dict = FULL, with_margins: bool = True) -> list:
-    """The repairs of every failing claim of :data:`_CLAIMS`, in order C1, PID, robust term."""
+    """The repairs of every failing claim of :data:`_CLAIMS`, in order C1, estimates, PID,
+    robust term.
+
+    The estimates' repair runs on the C1 repair's gains when those were repaired (the
+    sampled C1 adaptive run needs a stable loop).  When no PID gains alone are verified,
+    the PID repair is searched again jointly with ``adaptation.gain_K`` (C4's x_r (28)
+    uses K_e_hat) and the joint answer, if verified, is the PID repair; the PID-only
+    attempt is kept in its ``search["pid_only"]``.
+    """
     need = _needs(params)
     out = []
     c1 = None
     if need["c1-sampled"]:
         c1 = _finish(params, repair_c1(params, n_starts=effort["n_starts"]), with_margins)
         out.append(c1)
-    if need["pid-works"]:
-        out.append(_finish(params, repair_pid(params, effort["popsize"], effort["maxiter"]),
+    base = c1.params if c1 is not None and c1.found else params
+    if need["estimates-converge"]:
+        out.append(_finish(params, repair_estimates(params, base, effort["popsize"],
+                                                    effort["maxiter"], effort["rounds"]),
                            with_margins))
+    if need["pid-works"]:
+        out.append(_repair_pid(params, effort, with_margins))
     if need["prop1-robust-gain"]:
-        base = c1.params if c1 is not None and c1.found else params
         out.append(_finish(params, repair_robust(params, base), with_margins))
     return out
+
+
+def _repair_pid(params: Params, effort: dict, with_margins: bool) -> Repair:
+    """PID gains alone (when ``effort["pid_alone"]``); if not verified, jointly with
+    ``adaptation.gain_K``."""
+    alone = None
+    if effort.get("pid_alone", True):
+        alone = _finish(params, repair_pid(params, effort["popsize"], effort["maxiter"]),
+                        with_margins)
+        if alone.found:
+            return alone
+    joint = repair_pid(params, effort["popsize"], effort["maxiter"], joint=_JOINT)
+    if alone is not None:
+        joint.search["pid_only"] = {"changed": {k: [o, n] for k, (o, n) in alone.changed.items()},
+                                    "distance": alone.objective.get("distance"),
+                                    "why_not_verified": alone.why}
+    r = _finish(params, joint, with_margins)
+    if not r.found:
+        r.why = (f"PID gains alone: {alone.why}; " if alone is not None else "") + \
+            f"jointly with {', '.join(_JOINT)}: {r.why}"
+    return r
+
+
+_JOINT = ("adaptation.gain_K",)
+"""Searched with the position PID gains when those alone fail (C4's x_r (28) uses K_e_hat)."""
 
 
 def write_repairs(params: Params, repairs: list, out: Path) -> list:

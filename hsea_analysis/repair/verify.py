@@ -21,8 +21,8 @@ from ..lmi.prop1 import z_dynamics_matrix
 from ..params import ParameterError, Params
 from ..sim import kernel as _k
 from ..sim.study import WORKS_SS_FRACTION
-from .problems import (_PID_RUNS, Candidate, c2_sampled_radius, envelope_of, robust_required,
-                       works)
+from .problems import (_PID_RUNS, Candidate, c2_sampled_radius, criterion, envelope_of,
+                       robust_required, works)
 
 __all__ = ["MARGIN_FACTOR", "claim_holds", "margins_to_failure", "verify"]
 
@@ -46,8 +46,11 @@ def claim_holds(claim: str, params_list) -> list[bool]:
 
     ``c1-sampled``: the sampled C1 loop's spectral radius < 1; ``pid-works``: the six PID
     runs work; ``prop1-robust-gain``: the corrected (14) and the sampled C1 loop stable with
-    the gain as written.
+    the gain as written; ``estimates-converge``: the criterion of that name (the sampled C1
+    adaptive run's final estimates within 5 %).
     """
+    if claim == "estimates-converge":
+        return [bool(b) for b in criterion(claim).evaluate([Point(p) for p in params_list])]
     if claim == "c1-sampled":
         return [c1_sampled_radius(p, stop_above=1.0) < 1.0 for p in params_list]
     if claim == "pid-works":
@@ -134,6 +137,15 @@ def _failing_runs(nl: dict, p: Params) -> str:
     return "runs that do not work: " + "; ".join(parts)
 
 
+def _estimates(p: Params) -> dict:
+    M, _S = batch_metrics([Point(p)], "C1", "adaptive")
+    return {"criterion": criterion("estimates-converge").text,
+            "K_e_hat_final": _num(M[0, _k.METRIC_NAMES.index("K_e_hat_final")]),
+            "B_e_hat_final": _num(M[0, _k.METRIC_NAMES.index("B_e_hat_final")]),
+            "K_e": p.environment.K_e, "B_e": p.environment.B_e,
+            "holds": claim_holds("estimates-converge", [p])[0]}
+
+
 def _num(x: float):
     return float(x) if math.isfinite(x) else None
 
@@ -179,6 +191,18 @@ def verify(cand: Candidate) -> tuple[dict, bool, str, str]:
             why.append("no decay-rate certificate")
         if not v["nonlinear"]["all_work"]:
             why.append(_failing_runs(v["nonlinear"], p))
+    elif cand.claim == "estimates-converge":
+        rho = c1_sampled_radius(p)
+        v["sampled_1kHz"] = {"loop": "C1 full order", "dt": p.run.dt, "spectral_radius": rho,
+                             "stable": bool(rho < 1.0)}
+        v["nonlinear"] = _runs(p, (("C1", "adaptive"),))
+        v["estimates"] = _estimates(p)
+        if not rho < 1.0:
+            why.append(f"the sampled C1 loop has spectral radius {rho:.6g} >= 1")
+        if not v["estimates"]["holds"]:
+            why.append("the estimates do not end within 5 % (K_e_hat "
+                       f"{v['estimates']['K_e_hat_final']:.6g}, B_e_hat "
+                       f"{v['estimates']['B_e_hat_final']:.6g})")
     elif cand.claim == "pid-works":
         rho = c2_sampled_radius(p)
         v["sampled_1kHz"] = {"loop": "C2 full order (C3, C4 have no linear loop here: their "
@@ -189,7 +213,7 @@ def verify(cand: Candidate) -> tuple[dict, bool, str, str]:
             why.append(f"the sampled C2 loop has spectral radius {rho:.6g} >= 1")
         if not v["nonlinear"]["all_work"]:
             why.append(_failing_runs(v["nonlinear"], p))
-    env_name = "pid-works" if cand.claim == "pid-works" else "c1-sampled"
+    env_name = cand.claim if cand.claim in ("pid-works", "estimates-converge") else "c1-sampled"
     env = envelope_of(p, env_name) if not why else None
     if env is not None:
         v["envelope"] = {"criterion": env_name, "all_hold": env["all_hold"],
