@@ -84,27 +84,59 @@ def test_robust_repair_meets_corrected_14_and_keeps_1khz_stable(repaired):
     assert not (p.drc.k3s2 >= ultimate_bounds(p, with_lmi=False).k_s2_arc)
 
 
-def test_pid_best_candidate_rebuilt_from_toml(repaired):
-    """The PID repair is not found: the best candidate works for five of the six runs and the
-    C4 adaptive run's error is the reason given."""
+def test_pid_joint_repair_rebuilt_from_toml(repaired):
+    """PID gains alone are not verified (C4 adaptive); jointly with adaptation.gain_K the six
+    runs work: rebuilt from the TOML, each run re-run and the claim's criterion re-checked."""
     p, reps, out = repaired
     r = reps["pid-works"]
+    assert r.found, r.why
+    assert "C4 adaptive" in r.search["pid_only"]["why_not_verified"]
     q = load_params(out / r.file)
     _plant_unchanged(p, q)
     assert q.plant.D_p == p.plant.D_p
+    assert set(r.changed) <= {"pid_position.kp", "pid_position.ki", "pid_position.kd",
+                              "pid_force.kp", "pid_force.ki", "pid_force.kd",
+                              "adaptation.gain_K"}
+    assert q.adaptation.gain_K == r.changed["adaptation.gain_K"][1] != p.adaptation.gain_K
     thr = WORKS_SS_FRACTION * q.reference.F_max
-    works = {}
     for c, s in (("C2", "rigid"), ("C2", "adaptive"), ("C3", "rigid"), ("C3", "adaptive"),
                  ("C4", "rigid"), ("C4", "adaptive")):
         M, S = batch_metrics([Point(q)], c, s)
-        works[(c, s)] = bool(S[0] == 0 and M[0, _k.METRIC_NAMES.index("mean_abs_E_last_s")] < thr)
+        assert S[0] == 0 and M[0, _k.METRIC_NAMES.index("mean_abs_E_last_s")] < thr, (c, s)
     crit = next(c for c in CRITERIA if c.name == "pid-works")
-    assert r.found == crit.holds(q) == all(works.values())
-    if not r.found:
-        bad = [f"{c} {s}" for (c, s), ok in works.items() if not ok]
-        assert all(b in r.why for b in bad) and bad
-    # the paper's gains fail every run; the candidate mends all but C4 adaptive at most
-    assert sum(works.values()) >= 5
+    assert crit.holds(q) and not crit.holds(p)
+    # the joint change is needed: the same PID gains at the file's gain_K fail C4 adaptive
+    q0 = q.replace(**{"adaptation.gain_K": p.adaptation.gain_K})
+    M, S = batch_metrics([Point(q0)], "C4", "adaptive")
+    assert S[0] != 0 or M[0, _k.METRIC_NAMES.index("mean_abs_E_last_s")] >= thr
+
+
+def test_estimates_repair_rebuilt_from_toml(repaired):
+    """Adaptation gains and t_rise (on the C1 repair's gains): the C1 adaptive run's final
+    estimates within 5 % of [K_e; B_e], re-run from the TOML; the initial estimates and the
+    plant untouched; the ramp still ends by t_switch; the envelope failures are real."""
+    p, reps, out = repaired
+    r = reps["estimates-converge"]
+    assert r.found, r.why
+    q = load_params(out / r.file)
+    _plant_unchanged(p, q)
+    assert (q.adaptation.K_e_hat0, q.adaptation.B_e_hat0) == (p.adaptation.K_e_hat0,
+                                                              p.adaptation.B_e_hat0)
+    assert q.reference.t_start + q.reference.t_rise <= q.environment.t_switch
+    crit = next(c for c in CRITERIA if c.name == "estimates-converge")
+    assert "s43-estimates-follow" in crit.claims
+    assert crit.holds(q) and not crit.holds(p)
+    M, S = batch_metrics([Point(q)], "C1", "adaptive")
+    Kf = M[0, _k.METRIC_NAMES.index("K_e_hat_final")]
+    Bf = M[0, _k.METRIC_NAMES.index("B_e_hat_final")]
+    assert S[0] == 0
+    assert abs(Kf - q.environment.K_e) < 0.05 * q.environment.K_e
+    assert abs(Bf - q.environment.B_e) < 0.05 * q.environment.B_e
+    assert r.holds in ("across the envelope", "at the chosen point only")
+    fails = r.verified["envelope"]["fails_at"]
+    assert (r.holds == "at the chosen point only") == bool(fails)
+    for f in fails[:2]:
+        assert not crit.holds(q.replace(**{f["assumption"]: f["value"]})), f
 
 
 def test_known_answer_routh_hurwitz_boundary():
