@@ -2,8 +2,9 @@
 
 ``hsea-report repair --params FILE --out DIR`` (:func:`.run.main`) and the report's
 ``repairs`` stage (:func:`analyse`, a quicker search).  See :mod:`.space` (keys, distance,
-the TOML written), :mod:`.search` (the optimisers), :mod:`.problems` (C1, PID, robust term)
-and :mod:`.verify` (verification and margins to failure).
+the TOML written), :mod:`.search` (the optimisers), :mod:`.problems` (C1, PID, robust term),
+:mod:`.estimates` (adaptation gains and the ramp's excitation for Fig. 8's estimates) and
+:mod:`.verify` (verification and margins to failure).
 """
 
 from __future__ import annotations
