@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..envelopes.bisect import bisect_batched, sig3
 from ..envelopes.criteria import batch_metrics, c1_sampled_radius, Point
 from ..lmi.certificates import max_decay_rate
@@ -53,8 +55,13 @@ def claim_holds(claim: str, params_list) -> list[bool]:
         return [bool(b) for b in criterion(claim).evaluate([Point(p) for p in params_list])]
     if claim == "c1-sampled":
         return [c1_sampled_radius(p, stop_above=1.0) < 1.0 for p in params_list]
-    if claim == "pid-works":
-        return [bool(b) for b in works(params_list, _ALL_PID)[0]]
+    if claim == "pid-works":  # run by run, each on the sets that still work (same verdicts)
+        ok = np.ones(len(params_list), dtype=bool)
+        for run in _ALL_PID:
+            idx = np.flatnonzero(ok)
+            if idx.size:
+                ok[idx] = works([params_list[i] for i in idx], (run,))[0]
+        return [bool(b) for b in ok]
     if claim == "prop1-robust-gain":
         return [_corrected14(p)["holds"] and c1_sampled_radius(p, "printed", 1.0) < 1.0
                 for p in params_list]
