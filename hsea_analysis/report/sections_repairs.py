@@ -27,6 +27,11 @@ def _checks(r: dict) -> str:
         c = v["certificate"]
         parts.append(f"LMI decay rate {c['rate']:.4g} 1/s ({c['solver']}, re-verified)"
                      if c["holds"] else "no LMI certificate")
+    if "estimates" in v:
+        e = v["estimates"]
+        parts.append(f"final estimates K_e_hat {e['K_e_hat_final']:.5g} N/m (actual "
+                     f"{e['K_e']:.5g}), B_e_hat {e['B_e_hat_final']:.4g} N s/m (actual "
+                     f"{e['B_e']:.4g}): {'holds' if e['holds'] else 'fails'}")
     if "nonlinear" in v:
         runs = v["nonlinear"]["runs"]
         parts.append("runs: " + ", ".join(
@@ -58,7 +63,8 @@ def section_repairs(ctx) -> Section:
     reps = ctx.summary_of("repairs")["repairs"]
     blocks: list = [Para(
         "For each claim that fails at these parameters, the nearest change of the designer's "
-        "choices (gains, robust term) that makes it hold, the plant and the sampling rate left "
+        "choices (gains, robust term, adaptation gains, the reference ramp's duration) that "
+        "makes it hold, the plant and the sampling rate left "
         "alone. Nearest: smallest sqrt(sum ln(new/old)^2) over the changed gains; the repair "
         "is placed 10 % of that distance beyond the claim's boundary. Searched with scipy "
         "(COBYLA from several starts for C1's gains, vectorised differential evolution through "
