@@ -167,29 +167,21 @@ def _cmd_report(argv: list[str]) -> int:
 
 
 def _cmd_compare(argv: list[str]) -> int:
-    import json
-
     args = _parser_compare().parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs must be a whole number >= 1; got {args.jobs}")
     # both files are checked before anything is built: a mistake in B costs no time
     sets = [load_params(None if f == "paper" and not Path(f).exists() else f)
             for f in (args.a, args.b)]
-    from .report import OutputError, ReportError, build_report
-    from .report.compare import compare_summaries
-    from .report.compare_render import write_compare
+    from .report import OutputError, ReportError
+    from .report.compare_render import build_compare
 
     out = Path(args.out)
     extra = {"cache_dir": Path(args.cache_dir)} if args.cache_dir else {}
-    summaries = []
     try:
-        for name, params in zip("AB", sets):
-            build_report(params, out / name, quiet=args.quiet, use_cache=not args.no_cache,
-                         jobs=args.jobs, **extra)
-            summaries.append(json.loads((out / name / "summary.json").read_text("utf-8")))
-        cmp = compare_summaries(*summaries, label_a=f"{args.a} ({sets[0].title})",
-                                label_b=f"{args.b} ({sets[1].title})")
-        write_compare(cmp, out)
+        cmp = build_compare(sets, [f"{f} ({s.title})" for f, s in zip((args.a, args.b), sets)],
+                            out, quiet=args.quiet, use_cache=not args.no_cache, jobs=args.jobs,
+                            **extra)
     except OutputError as exc:
         print(f"hsea-report: error: {exc}", file=sys.stderr)
         return 2

@@ -329,3 +329,124 @@ def test_schema_violation_names_the_json_path():
         rep._validated({"parameters": {"plant": {"K_s": 1.0}}, "checks": [], "claims": [],
                         "toolkit_validation": [], "reproducibility": {},
                         "report": {"title": "t", "sections": []}})
+
+
+# ----------------------------------------------------------------------------- compare set
+
+
+def _compare(out: Path, a: str = "A", b: str = "B"):
+    from hsea_analysis.report.compare_render import build_compare
+
+    return build_compare([_params(a), _params(b)], [a, b], out, quiet=True)
+
+
+def _tree(out: Path) -> dict:
+    """Every file under ``out`` (relative path -> bytes)."""
+    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*"))
+            if p.is_file()}
+
+
+def _compare_consistent(out: Path) -> str:
+    """The compare id the three files carry (asserted equal), and A/ and B/ are whole sets."""
+    import re
+
+    from pypdf import PdfReader
+
+    pdf = PdfReader(io.BytesIO((out / "compare.pdf").read_bytes()))
+    text = "\n".join(p.extract_text() for p in pdf.pages)
+    hid = re.search(r"compare ([0-9a-f]{16})", (out / "compare.html").read_text())
+    pid = re.search(r"compare ([0-9a-f]{16})", text)
+    ids = {"compare.json": json.loads((out / "compare.json").read_text())["compare_id"],
+           "compare.html": hid and hid.group(1), "compare.pdf": pid and pid.group(1)}
+    assert len(set(ids.values())) == 1, ids
+    _consistent(out / "A")
+    _consistent(out / "B")
+    return ids["compare.json"]
+
+
+def test_compare_set_carries_one_id_and_is_published_by_one_folder_swap(env, tmp_path,
+                                                                         monkeypatch):
+    from hsea_analysis.report.compare_render import COMPARE_FILES
+
+    out = tmp_path / "out"
+    _compare(out, "A1", "B1")
+    first = _compare_consistent(out)
+    real, swaps = publish.exchange, []
+    monkeypatch.setattr(publish, "exchange", lambda x, y: swaps.append((x, y)) or real(x, y))
+    _compare(out, "A2", "B2")
+    second = _compare_consistent(out)
+    assert first != second
+    assert [Path(y) for _x, y in swaps] == [out]  # the reports A/, B/ came in with that swap
+    man = publish.read_manifest(out)
+    assert man["state"] == "complete" and man["build_id"] == second
+    assert set(man["files"]) == set(COMPARE_FILES)
+    assert sorted(os.listdir(out)) == sorted((*COMPARE_FILES, "A", "B", publish.MANIFEST))
+    title = json.loads((out / "A" / "summary.json").read_text())["report"]["title"]
+    assert title == "A2" and _leftovers(tmp_path) == [] and _leftovers(out) == []
+
+
+def test_compare_failure_mid_write_or_mid_swap_keeps_the_old_set(env, tmp_path, monkeypatch):
+    from hsea_analysis.report import typst as typst_mod
+
+    out = tmp_path / "out"
+    _compare(out, "A1", "B1")
+    old, before = _compare_consistent(out), _tree(out)
+    real_pdf = typst_mod.compile_pdf
+
+    def failing_pdf(source, build, *a, **k):  # compare.json and .html are written by now
+        if Path(build).name == ".compare-typst":
+            raise OSError(errno.EIO, "Input/output error (injected)", str(build))
+        return real_pdf(source, build, *a, **k)
+
+    monkeypatch.setattr(typst_mod, "compile_pdf", failing_pdf)
+    with pytest.raises(OutputError, match="injected"):
+        _compare(out, "A2", "B2")
+    assert _tree(out) == before and _compare_consistent(out) == old
+    assert _leftovers(tmp_path) == []
+    monkeypatch.setattr(typst_mod, "compile_pdf", real_pdf)
+    # the two-rename swap failing at its second rename rolls back
+    monkeypatch.setattr(publish, "exchange", lambda x, y: False)
+    real_rename = os.rename
+
+    def flaky(src, dst, *args, **kw):
+        if Path(dst) == out and Path(src).name.startswith(".out.tmp-"):
+            raise OSError(errno.EIO, "Input/output error (injected)", str(src))
+        return real_rename(src, dst, *args, **kw)
+
+    monkeypatch.setattr(publish.os, "rename", flaky)
+    with pytest.raises(OutputError, match="injected"):
+        _compare(out, "A2", "B2")
+    assert _tree(out) == before and _leftovers(tmp_path) == []
+
+
+def test_compare_keeps_user_files_and_cleans_dead_runs(env, tmp_path):
+    out = tmp_path / "out"
+    _compare(out, "A1", "B1")
+    old = _compare_consistent(out)
+    (out / "notes.txt").write_text("mine")
+    (out / "A" / "mine.txt").write_text("also mine")
+    dead = tmp_path / ".out.tmp-999999999-abc"
+    dead.mkdir()
+    (dead / "compare.html").write_text("half")
+    _compare(out, "A2", "B2")
+    assert _compare_consistent(out) != old and publish.read_manifest(out)["state"] == "complete"
+    assert (out / "notes.txt").read_text() == "mine"
+    assert (out / "A" / "mine.txt").read_text() == "also mine"
+    assert not dead.exists() and _leftovers(tmp_path) == [] and _leftovers(out) == []
+
+
+def test_compare_into_read_only_out(env, tmp_path, capsys, no_compute):
+    mnt = tmp_path / "ro"
+    _mount_tmpfs(mnt, "4m")
+    try:
+        (mnt / "out" / "A").mkdir(parents=True)
+        (mnt / "out" / "compare.html").write_text("old")
+        subprocess.run(["mount", "-o", "remount,ro", str(mnt)], check=True)
+        before = _tree(mnt / "out")
+        for out in (mnt / "out", mnt / "new" / "out"):
+            assert main(["compare", "paper", "paper", "--out", str(out), "--quiet"]) == 2
+            err = capsys.readouterr().err
+            assert "read-only" in err and str(mnt) in err and "Traceback" not in err, err
+        assert _tree(mnt / "out") == before
+    finally:
+        _umount(mnt)

@@ -8,15 +8,13 @@ parameters that cause it and the deciding checks' numbers in A and B.
 from __future__ import annotations
 
 import hashlib
-import os
 import shutil
-import tempfile
 from pathlib import Path
 
 from .compare import APPROXIMATE_NOTE, CheckDiff, ClaimDiff, Comparison, NumberDiff
 from .document import Cell, Heading, Notice, Para, Section, Table
 
-__all__ = ["COMPARE_FILES", "compare_sections", "write_compare"]
+__all__ = ["COMPARE_FILES", "build_compare", "compare_sections", "write_compare"]
 
 COMPARE_FILES = ("compare.html", "compare.pdf", "compare.json")
 _TOP = 3  # numbers shown per check on the page (compare.json has all of them)
@@ -189,26 +187,12 @@ def compare_sections(cmp: Comparison) -> list[Section]:
             _method(cmp)]
 
 
-def _atomic_write(path: Path, data: bytes) -> Path:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.tmp-{os.getpid()}-")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-    return Path(tmp)
-
-
 def write_compare(cmp: Comparison, out_dir, *, title: str = "", cache=None) -> str:
     """Write compare.json, compare.html and compare.pdf into ``out_dir``; return the compare id.
 
-    All three are rendered and written to temporary files first and then renamed into place
-    (each rename is atomic); the three carry one id (the sha256 of compare.json's content),
-    so a set mixed by a crash between the renames shows.
+    ``out_dir`` is the staging folder of :func:`build_compare` (nothing here is atomic: the
+    publisher puts the set in place).  The three carry one id, the sha256 of compare.json's
+    content, which is also the build id in the set's manifest.
     """
     from .html import render_html
     from .jsonout import dumps_summary
@@ -223,21 +207,52 @@ def write_compare(cmp: Comparison, out_dir, *, title: str = "", cache=None) -> s
     subtitle = f"A: {cmp.label_a} — B: {cmp.label_b}"
     footer = f"hsea-report compare · compare {cid}"
     sections = compare_sections(cmp)
-    html = render_html(title, subtitle, sections, footer)
-    build = Path(tempfile.mkdtemp(dir=out, prefix=f".compare-typst-{os.getpid()}-"))
-    staged: list[tuple[Path, Path]] = []
+    (out / "compare.json").write_text(dumps_summary(data), encoding="utf-8")
+    (out / "compare.html").write_text(render_html(title, subtitle, sections, footer),
+                                      encoding="utf-8")
+    build = out / ".compare-typst"
+    build.mkdir()
     try:
         pdf = compile_pdf(render_typst(title, subtitle, sections, build, footer, cache=cache),
                           build)
-        for name, blob in (("compare.json", dumps_summary(data).encode()),
-                           ("compare.html", html.encode()), ("compare.pdf", pdf)):
-            staged.append((_atomic_write(out / name, blob), out / name))
-        for tmp, dst in staged:
-            os.replace(tmp, dst)
-        staged = []
+        (out / "compare.pdf").write_bytes(pdf)
     finally:
-        for tmp, _dst in staged:
-            if tmp.exists():
-                tmp.unlink()
         shutil.rmtree(build, ignore_errors=True)
     return cid
+
+
+def build_compare(sets, labels, out_dir, **build) -> Comparison:
+    """Build the reports of two parameter sets and their comparison into ``out_dir``.
+
+    ``out_dir`` gets A/ and B/ (the two reports) and compare.html/.pdf/.json, built in one
+    staging folder and published together by :class:`~.publish.Staging` (one folder swap;
+    files of the user's kept; dead runs' folders cleaned); ``build`` goes to
+    :func:`~hsea_analysis.report.build_report`.
+
+    Raises
+    ------
+    OutputError
+        ``out_dir`` cannot take the set; the previous set is left unchanged.
+    """
+    import json
+
+    from . import build_report
+    from .compare import compare_summaries
+    from .publish import Staging
+
+    staging = Staging(out_dir, quiet=build.get("quiet", False), files=COMPARE_FILES,
+                      folders=("A", "B"))
+    try:
+        staging.create()
+        with staging.writing():
+            summaries = []
+            for name, params in zip("AB", sets):
+                where = staging.folder(name)
+                build_report(params, where, **build)
+                summaries.append(json.loads((where / "summary.json").read_text("utf-8")))
+            cmp = compare_summaries(*summaries, label_a=labels[0], label_b=labels[1])
+            cid = write_compare(cmp, staging.path)
+        staging.publish(cid)
+    finally:
+        staging.discard()
+    return cmp

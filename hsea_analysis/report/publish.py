@@ -15,6 +15,11 @@ gives the build a temporary folder, and publishes the finished set:
   between leaves a set that the next run detects and completes from the dead run's staging
   folder (or, when that is gone, reports and replaces).
 
+The same publisher puts ``hsea-report compare``'s set in place: ``files`` names its
+three files and ``folders`` its two report folders (A/, B/), built inside the staging folder
+and swapped with it as one; a report folder holding a file the tool did not write makes the
+set go in place (the sub-report is then published into it by its own :class:`Staging`).
+
 Temporary folders of dead runs (their PID in the name, no longer alive) are removed by the
 next run; a folder ``.<name>.old-<pid>-*`` left by a run killed between its two renames is
 renamed back first when ``--out`` is missing.
@@ -133,7 +138,10 @@ def read_manifest(out_dir: Path) -> dict | None:
 class Staging:
     """The temporary folder of one build and the checks and moves around it."""
 
-    def __init__(self, out_dir, quiet: bool = False):
+    def __init__(self, out_dir, quiet: bool = False, *, files=OUTPUT_FILES, folders=()):
+        self.files = tuple(files)
+        self.folders = tuple(folders)
+        self.tool = frozenset((*self.files, MANIFEST, *self.folders))
         self.requested = Path(out_dir)
         self.out = Path(os.path.abspath(out_dir))
         try:
@@ -215,7 +223,7 @@ class Staging:
         files = man.get("files", {})
         missing = []
         for fname, digest in files.items():
-            if fname not in OUTPUT_FILES or _sha256(self.out / fname) == digest:
+            if fname not in self.files or _sha256(self.out / fname) == digest:
                 continue
             src = stage / fname
             if stage.name and _sha256(src) == digest:
@@ -268,7 +276,9 @@ class Staging:
             mode = (stat.S_IMODE(out.stat().st_mode) if out.is_dir()
                     else 0o777 & ~_umask())
             os.chmod(self.path, mode | 0o700)
-        old = sum((out / n).stat().st_size for n in OUTPUT_FILES if (out / n).is_file())
+        old = sum((out / n).stat().st_size for n in (
+            *self.files, *(f"{d}/{n}" for d in self.folders for n in OUTPUT_FILES))
+            if (out / n).is_file())
         need = max(MIN_FREE_BYTES, int(1.25 * old))
         st = os.statvfs(self.path)
         free = st.f_bavail * st.f_frsize
@@ -279,6 +289,15 @@ class Staging:
                 f"on its filesystem, the report needs about {need / 1e6:.1f} MB; the previous "
                 f"report (if any) was left unchanged")
         return self.path
+
+    def folder(self, name: str) -> Path:
+        """Where the report folder ``name`` (one of ``folders``) is built.
+
+        Inside the staging folder, so that it is swapped in with the set; in ``--out``
+        itself when the set goes in place (a mount point, or files the tool did not write),
+        where the report's own :class:`Staging` publishes it.
+        """
+        return self.out / name if self.inplace or self._foreign() else self.path / name
 
     def scratch(self, name: str) -> Path:
         """A folder for intermediate files inside the staging folder (remove it when done)."""
@@ -335,7 +354,7 @@ class Staging:
 
     def publish(self, build_id: str) -> None:
         """Put the staged files in place together (see the module docstring)."""
-        files = {n: _sha256(self.path / n) for n in OUTPUT_FILES}
+        files = {n: _sha256(self.path / n) for n in self.files}
         man = {"build_id": build_id, "files": files, "pid": os.getpid(),
                "stage": str(self.path), "state": "complete",
                "written_by": "hsea_analysis (only the files listed here)"}
@@ -350,9 +369,16 @@ class Staging:
 
     def _foreign(self) -> list[str]:
         try:
-            return sorted(n for n in os.listdir(self.out) if n not in TOOL_FILES)
+            names = [n for n in os.listdir(self.out) if n not in self.tool]
         except FileNotFoundError:
             return []
+        for d in self.folders:  # a report folder of the set: only a report's files
+            sub = self.out / d
+            if sub.is_dir():
+                names += [f"{d}/{n}" for n in os.listdir(sub) if n not in TOOL_FILES]
+            elif os.path.lexists(sub):
+                names.append(d)
+        return sorted(names)
 
     def _swap(self) -> bool:
         """The folder swap; False when --out must be replaced inside instead."""
@@ -394,9 +420,15 @@ class Staging:
 
     def _drop_old(self, old: Path) -> None:
         """Remove the tool's files of the swapped-out folder; move anything else back."""
-        for n in TOOL_FILES:
+        for n in (*self.files, MANIFEST, *(f"{d}/{n}" for d in self.folders
+                                           for n in TOOL_FILES)):
             try:
                 os.unlink(old / n)
+            except OSError:
+                pass
+        for d in self.folders:
+            try:
+                os.rmdir(old / d)
             except OSError:
                 pass
         try:
@@ -417,9 +449,14 @@ class Staging:
         self._write_manifest(man, self.out)
         done = []
         try:
-            for n in OUTPUT_FILES:
+            for n in self.files:
                 self._move(self.path / n, self.out / n)
                 done.append(n)
+            for d in self.folders:  # staged before files of the user's appeared in --out
+                if (self.path / d).is_dir():
+                    sub = Staging(self.out / d, quiet=self.quiet)
+                    sub.path = self.path / d
+                    sub.publish(str((read_manifest(sub.path) or {}).get("build_id")))
         except OSError:
             self._keep = True  # the next run completes the set from this folder
             raise
