@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..checks import Check, fmt
+from ..checks import Check, fmt, fmt_list, yes_no
 from .derived import char_poly_latex, dc_error_latex, loop_gain_latex, port_impedance_latex
 from .ideal import _static_force_error
 from .passivity import _colgate_hogan_text
@@ -50,14 +50,14 @@ def _check_prop1(a, s) -> Check:
               "outer loop behaves as the ideal one.",
         verdict="confirmed" if ok else "gap",
         evidence=(f"C1 linearised about {len(c1)} points (K_e 1e3-1e7 N/m, several F_op, x_cyl): "
-                  f"continuous stable at all = {c1_ok} (largest real pole "
+                  f"continuous stable at all = {yes_no(c1_ok)} (largest real pole "
                   f"{fmt(worst_c1 and worst_c1['max_real_pole'], '.4g', '1/s', nonfinite=None)}; it keeps the "
                   f"ideal loop's four poles to {fmt(match, '.4g', nonfinite=None)} relative and its F_s/F_r "
                   f"to {fmt(dev, '.4g', nonfinite=None)} up to twice the crossover); at dt = {s.dt:g} s "
-                  f"stable at all = {c1s_ok} (largest |z| "
+                  f"stable at all = {yes_no(c1s_ok)} (largest |z| "
                   f"{fmt(max((r['max_abs_z_pole'] for r in c1s), default=None), '.4g', nonfinite=None)}); w_p-loop "
                   f"crossover {fmt(wc1, '.4g', 'rad/s', nonfinite=None)} "
-                  f"vs Nyquist {math.pi / s.dt:.4g} rad/s. C2: stable at all = {c2_ok}; outer-loop "
+                  f"vs Nyquist {math.pi / s.dt:.4g} rad/s. C2: stable at all = {yes_no(c2_ok)}; outer-loop "
                   f"phase margin kept from the ideal loop: "
                   f"{fmt(min(surv) if surv else None, '.4g', nonfinite=None)} to {fmt(max(surv) if surv else None, '.4g', nonfinite=None)} "
                   f"(ratio full/ideal)."),
@@ -180,10 +180,10 @@ def _check_pump_displacement(rb, dp: dict) -> Check:
               "D_p the tuned C2 loop is stable.",
         verdict=verdict,
         evidence=(f"D_p swept over {min(vals):.3g}-{max(vals):.3g} m^3/rad (file value "
-                  f"{D0:.3g}, stable there: {at_file}): C2 stable (continuous) at "
+                  f"{D0:.3g}, stable there: {yes_no(at_file)}): C2 stable (continuous) at "
                   f"{len(ok_v)} of {len(known)} computable points, stable runs of the sweep "
-                  f"{rng}, D_p = {[float(f'{v:.3g}') for v in ok_v]}; at 1 kHz at "
-                  f"{[float(f'{v:.3g}') for v in ok_d]}; {n_excl} point(s) excluded "
+                  f"{rng}, D_p = {fmt_list(ok_v, '.3g')}; at 1 kHz at "
+                  f"{fmt_list(ok_d, '.3g')}; {n_excl} point(s) excluded "
                   f"(no equilibrium could be computed); C1 divides D_p out (its margins do "
                   f"not change)."),
         consequence=cons,
@@ -243,10 +243,11 @@ def _check_stability(a) -> Check:
         derived=char_poly_latex(),
         evidence=(f"{ex['n_points']} points, K_e in [{min(r['K_e'] for r in rows):.3g}, "
                   f"{max(r['K_e'] for r in rows):.3g}] N/m, B_e in "
-                  f"{sorted({r['B_e'] for r in rows})} N s/m: all stable = {ex['all_stable']}; "
+                  f"{fmt_list(sorted({r['B_e'] for r in rows}))} N s/m: all stable = "
+                  f"{yes_no(ex['all_stable'])}; "
                   f"largest real part of a closed-loop pole {fmt(mrp and mrp['value'], '.4g', '1/s', nonfinite=None)} "
                   f"(K_e = {fmt(mrp and mrp['K_e'], '.4g', nonfinite=None)} N/m); Routh-Hurwitz agrees with the "
-                  f"poles at every point: {agree}."),
+                  f"poles at every point: {yes_no(agree)}."),
         consequence=("The ideal loop is stable for every stiffness swept, as Theorem 1 needs; "
                      "it is a quartic with positive coefficients whose Hurwitz determinants stay "
                      "positive." if ok else
@@ -337,14 +338,14 @@ def _check_sampled(a) -> Check:
                   f"by {a.sampled.loop.filter_method} (the simulator advances its filter by "
                   f"forward Euler: with the Euler filter smallest phase margin "
                   f"{fmt((a.filter_comparison.get('euler') or {}).get('min_phase_margin_deg'), '.4g', 'deg', nonfinite=None)}"
-                  f" on every {FILTER_COMPARISON_EVERY}th point): all stable = {ok}; "
+                  f" on every {FILTER_COMPARISON_EVERY}th point): all stable = {yes_no(ok)}; "
                   f"smallest phase margin {fmt(pm and pm['value'], '.4g', 'deg', nonfinite=None)}; phase margin lost "
                   f"to sampling between {fmt(-max(dpm) if dpm else None, '.4g', 'deg', nonfinite=None)} and "
                   f"{fmt(-min(dpm) if dpm else None, '.4g', 'deg', nonfinite=None)}; the sampled loop gains a finite "
                   f"gain margin, smallest {fmt(gm and 20 * math.log10(gm['value']), '.4g', 'dB', nonfinite=None)}; "
                   f"smallest delay margin {fmt(dmin and dmin['value'], '.4g', 's', nonfinite=None)} = "
                   f"{fmt(dmin and dmin['value'] / a.sampled.loop.dt, '.4g', 'samples', nonfinite=None)}; with the "
-                  f"Euler filter all stable = {ok_euler}."),
+                  f"Euler filter all stable = {yes_no(ok_euler)}."),
         consequence=(f"At {a.sampled.loop.dt:g} s the ideal loop stays stable over the sweep "
                      f"(Tustin and Euler filter), with "
                      f"{fmt(-max(dpm) if dpm else None, '.4g', 'deg', nonfinite=None)} to "
@@ -367,8 +368,8 @@ def _check_passivity(a) -> Check:
               "read for the ideal inner loop (x_cyl = x_c) of Theorem 1.",
         verdict="confirmed" if p.verdict == "passive" else "gap",
         derived=port_impedance_latex(),
-        evidence=(f"port admittance Y = 1/Z: stable = {p.stable}; min Re Y/max|Y| = "
+        evidence=(f"port admittance Y = 1/Z: stable = {yes_no(p.stable)}; min Re Y/max|Y| = "
                   f"{p.min_re:.3g}; bands with Re Y < 0: {_bands(p.bands)}; "
-                  f"control.ispassive: {p.ispassive}."),
+                  f"control.ispassive: {yes_no(p.ispassive)}."),
         consequence=_colgate_hogan_text(p),
         section="frequency")

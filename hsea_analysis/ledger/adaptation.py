@@ -6,7 +6,7 @@ import numpy as np
 import sympy as sp
 
 from .. import symbolic as sy
-from ..checks import fmt
+from ..checks import fmt, fmt_list
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 from ._common import (
@@ -55,7 +55,7 @@ def _eq19(params):
     ok = r19 == 0 and r20 == 0 and r21 == 0 and all(x == 0 for x in rphi)
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq20_rhs),
                 derived=r"\tilde{F}_e = " + _tex(A.F_e_tilde) + r",\ \phi = " + _tex(A.phi),
-                evidence=f"residuals (19): {r19}, (20): {r20}, (21) vs (20): {r21}, phi: {list(rphi)}",
+                evidence=f"residuals (19): {r19}, (20): {r20}, (21) vs (20): {r21}, phi: {fmt_list(rphi)}",
                 consequence=_consequence(
                     ok, "Holds with F_e the spring-damper force K_e (x_load - x_e) + B_e "
                         "xdot_load (not the F_e of (30)).",
@@ -71,7 +71,7 @@ def _eq22(params):
     return dict(verdict="confirmed" if ok else "erratum",
                 printed=r"\dot{\tilde{\theta}} = -\Gamma^{-1}\phi\tilde{F}_e",
                 derived=r"\dot{\hat{\theta}} = " + _tex(A.theta_tilde_dot),
-                evidence=f"residual {list(r)}",
+                evidence=f"residual {fmt_list(r)}",
                 consequence=_consequence(
                     ok, "Implementable with the measured F_e (theta constant, so "
                         "theta_tilde' = theta_hat').",
@@ -85,7 +85,7 @@ def _eq23(params):
     num = [float(e.subs(_values(params))) for e in ev]
     ok = all(e.is_positive for e in ev)
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq23_V),
-                derived=r"Q = " + _tex(Q), evidence=f"eigenvalues {ev} (= {num} at the file's Gamma)",
+                derived=r"Q = " + _tex(Q), evidence=f"eigenvalues {fmt_list(ev)} (= {fmt_list(num)} at the file's Gamma)",
                 consequence=_consequence(
                     ok, "Positive definite for any positive diagonal Gamma.",
                     "V is not positive definite: it cannot serve as Proposition 2's Lyapunov "
@@ -107,7 +107,8 @@ def _eq24(params):
                 printed=_tex(pe.eq24_rhs) + " < 0",
                 derived=r"\dot{V} = " + _tex(A.Vdot) + r" \leq 0",
                 evidence=f"middle - derived V': {r_mid}; right side - derived: {r_rhs}; quadratic "
-                         f"form matrix {Q.tolist()} has det {det} and eigenvalues {ev}: negative "
+                         f"form matrix with rows {fmt_list(Q.tolist())} has det {det} and eigenvalues "
+                         f"{fmt_list(ev)}: negative "
                          "semidefinite, zero for theta_tilde orthogonal to phi",
                 consequence="V' <= 0 gives bounded estimates, not convergence.")
 

@@ -8,7 +8,7 @@ import numpy as np
 import sympy as sp
 
 from .. import symbolic as sy
-from ..checks import fmt
+from ..checks import fmt, fmt_list
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 from ._common import (
@@ -71,7 +71,7 @@ def _eq11(params):
     ok = not leftover
     return dict(erratum_only=True, verdict="confirmed" if ok else "erratum", printed=_tex(printed_law),
                 derived=r"x_{5eq} = " + _tex(x5eq) + r",\ \dot{z}_2 = " + _tex(Bm.zdot[1]),
-                evidence=(f"under the printed law z2' still contains {leftover}: "
+                evidence=(f"under the printed law z2' still contains {fmt_list(leftover)}: "
                           f"z2' = {Bp.zdot[1]}" if leftover else f"z2' = {Bp.zdot[1]}"),
                 consequence="The printed law does not cancel the piston dynamics (it multiplies "
                             "them by m_cyl); the minimal consistent law does, with rate k2/m_cyl.")
@@ -86,7 +86,7 @@ def _eq12(params):
                        (pe.eq12_z3dot.free_symbols & {S.x_v}), key=str)
     return dict(erratum_only=True, verdict="confirmed" if r == 0 else "erratum", printed=_tex(pe.eq12_z3dot),
                 derived=r"\dot{z}_3 = " + _tex(derived),
-                evidence=f"residual printed - derived = {r}; symbols not in the model: {undefined}",
+                evidence=f"residual printed - derived = {r}; symbols not in the model: {fmt_list(undefined)}",
                 consequence="Typo: x_v stands for x4 = xdot_cyl; (13) compensates beta x4.")
 
 
@@ -128,7 +128,8 @@ def _eq14(params):
                 derived=r"(i)\ z_3 (w_{s2} + d_1) \leq \epsilon_3,\ (ii)\ z_3 w_{s2} \leq 0",
                 evidence=(f"robust part of z3 z3' is {robust} (= z3 (w_s2 + d1): residual "
                           f"{r_i_form}); printed (i) minus it: {r_i}; printed (ii) minus z3 w_s2: "
-                          f"{r_ii}; printed (ii) holds for both signs of z3 only for {sol}"),
+                          f"{r_ii}; printed (ii) holds for both signs of z3 only for "
+                          f"{'; '.join(fmt_list(d) for d in sol) or 'no value'}"),
                 consequence="(14) puts the gain k3s2 where the control term w_s2 belongs and "
                             "-d1 for +d1; with the standard conditions the argument works.")
 
@@ -141,7 +142,7 @@ def _eq15(params):
     ok = all(e.is_positive for e in ev) and _zero(pe.eq15_V3.subs({zi: 0 for zi in z}))
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq15_V3),
                 derived=r"\nabla^2 V_3 = " + _tex(Hs),
-                evidence=f"Hessian eigenvalues {ev}, V3(0) = 0",
+                evidence=f"Hessian eigenvalues {fmt_list(ev)}, V3(0) = 0",
                 consequence=_consequence(
                     ok, "Positive definite (its units are mixed: see units-eq15).",
                     "V3 is not positive definite, so it cannot serve as the Lyapunov function "
@@ -169,7 +170,8 @@ def _eq16_cross(params):
     return dict(verdict=verdict, printed=_tex(pe.eq16_line1),
                 derived=r"\dot{V}_3 = " + _tex(Bm.V3dot),
                 evidence=(f"V3' (every term kept, (11) read dimensionally consistently) minus "
-                          f"(16): {sp.expand(r)}; cross terms dropped by (16): {cross}. They cancel "
+                          f"(16): {sp.expand(r)}; cross terms dropped by (16): "
+                          f"{fmt_list(f'{m} (coefficient {c})' for m, c in cross.items())}. They cancel "
                           f"iff x5eq gets -c1 z1 and the w_p numerator -c3 z2 with c1 = "
                           f"{gains['c1']}, c3 = {gains['c3']} (for weights w_i in V: c1 = "
                           f"{gains['c1_w']}, c3 = {gains['c3_w']})"),
@@ -215,8 +217,8 @@ def _eq16_lambda(params):
     return dict(verdict=verdict, printed=r"\lambda = " + _tex(pe.eq17_lambda),
                 derived=r"\lambda = " + _tex(lam_d_expr),
                 evidence=f"at the file's gains printed lambda = {fmt(lam_p, '.4g', nonfinite=None)}, derived "
-                         f"{fmt(lam_d, '.4g', nonfinite=None)} 1/s; k_i - lambda (printed) = {coeffs_p}, with the "
-                         f"derived rates {coeffs_d}",
+                         f"{fmt(lam_d, '.4g', nonfinite=None)} 1/s; k_i - lambda (printed) = {fmt_list(coeffs_p)}, with the "
+                         f"derived rates {fmt_list(coeffs_d)}",
                 consequence=(
                     "The printed lambda is the derived rate; the bound holds." if verdict ==
                     "confirmed" else
@@ -269,8 +271,8 @@ def _prop1(params):
     ev = ("(16) follows from the laws. " if printed_closes else
           "(16) does not follow from the laws (eq16-cross-terms). ")
     ev += (f"The z-dynamics are linear; eigenvalues at the file's gains: printed laws read "
-           f"consistently {np.round(out['minimal'][1], 3).tolist()}, with cancellation terms "
-           f"{np.round(out['corrected'][1], 3).tolist()}. ")
+           f"consistently {fmt_list(np.round(out['minimal'][1], 3).tolist())}, with cancellation "
+           f"terms {fmt_list(np.round(out['corrected'][1], 3).tolist())}. ")
     if stable["minimal"]:
         ev += (f"With sup|d1| = {fmt(h, '.4g', nonfinite=None)} N/s, |z1| <= {fmt(z1_bound, '.4g', nonfinite=None)} m ultimately (L1 norm "
                f"of the d1 -> z1 impulse response). ")
@@ -332,7 +334,7 @@ def _eq36(params):
                 derived=r"k_{3s2} \geq " + _tex(arc["kappa_min"]) + r",\ h \geq \max_t |d_1|",
                 evidence=(f"worst case of z3(-kappa z3 + d1) over z3, |d1| <= h is "
                           f"{arc['worst']}; the printed gain equals h^2/(4 eps3) only for h^2 = "
-                          f"{sol}; the printed rule at the file's eps3 = {params.drc.eps3:g} gives "
+                          f"{fmt_list(sol)}; the printed rule at the file's eps3 = {params.drc.eps3:g} gives "
                           f"k3s2 = {fmt(k_val, '.4g', nonfinite=None)} 1/s"
                           + (" (negative: (ii) fails)" if not meets_ii else "")
                           + f", required >= {fmt(kappa_min, '.4g', nonfinite=None)} 1/s for sup|d1| = {fmt(h, '.4g', nonfinite=None)} N/s"),

@@ -8,7 +8,7 @@ import numpy as np
 import sympy as sp
 
 from .. import symbolic as sy
-from ..checks import fmt
+from ..checks import fmt, fmt_list, yes_no
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 from ._common import (
@@ -32,7 +32,8 @@ def _eq26(params):
     zeta = vals[1] / (2 * math.sqrt(vals[0] * vals[2])) if ok else float("nan")
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq26_x_p),
                 derived=r"\frac{X_p}{E} = \frac{1}{" + _tex(pe.eq26_Z_t) + "}",
-                evidence=f"coefficients at the file's values {vals}, poles {np.round(roots, 4).tolist()}, "
+                evidence=f"coefficients at the file's values {fmt_list(vals)}, poles "
+                         f"{fmt_list(np.round(roots, 4).tolist())}, "
                          f"damping ratio {fmt(zeta, '.4g', nonfinite=None)}",
                 consequence=_consequence(
                     ok, "The outer loop filter is stable; (25) and (27) are definitions.",
@@ -54,7 +55,7 @@ def _eq30(params):
     return dict(erratum_only=True, verdict="confirmed" if ok else "erratum",
                 printed=r"F_s = " + _tex(pe.eq30_F_s) + r",\ F_e = " + _tex(pe.eq30_F_e),
                 derived=r"F_s = K_s (x_{cyl} - x_{load}),\ F_e = " + _tex(A.F_e_true),
-                evidence=f"undefined symbols {undefined} (read as x_cyl); third line vs load "
+                evidence=f"undefined symbols {fmt_list(undefined)} (read as x_cyl); third line vs load "
                          f"dynamics (1): residual {bal}; F_e of (30) minus the F_e of (20): {r_fe}",
                 consequence="With x_m = x_cyl the load balance is right; (30)'s F_e omits the "
                             "damper force that (19)-(20) include, so two different F_e are used.")
@@ -132,10 +133,10 @@ def _eq33_poly(params):
                 printed=r"Z_t Z_e + K_s (Z_t + Z_e)",
                 derived=_tex(sy.ideal_loop_polynomial().as_expr()),
                 evidence=(f"denominator of the printed (33) / derived: {ratio}; coefficients and "
-                          f"Delta_2 have only positive terms: {coeff_pos}; Delta_3 = "
-                          f"{square} + (positive terms): {cert}. At the file's values "
-                          f"{ {k: float(f'{v:.4g}') for k, v in num.items()} }; rigid case all > 0: "
-                          f"{all(v > 0 for v in num_r.values())}"),
+                          f"Delta_2 have only positive terms: {yes_no(coeff_pos)}; Delta_3 = "
+                          f"{square} + (positive terms): {yes_no(cert)}. At the file's values "
+                          f"{fmt_list(num)}; rigid case all > 0: "
+                          f"{yes_no(all(v > 0 for v in num_r.values()))}"),
                 consequence=_consequence(
                     ok, "The ideal loop (x_cyl = x_c) is stable for every positive K_e, B_e, "
                         "M_t, B_t, K_t, K_s, m_load: a fact the proof of Theorem 1 needs "
@@ -184,7 +185,7 @@ def _theorem1(params):
                 derived=r"e_{ss} = " + _tex(derived),
                 evidence=(f"printed (34) under (28): {printed} (= {printed_file:g} N at the file's "
                           f"x_e = {x_e:g} m); derived e_ss under (28): {derived}; loop Hurwitz for "
-                          f"all positive parameters: {cert}"),
+                          f"all positive parameters: {yes_no(cert)}"),
                 consequence=(("The theorem and its printed proof hold for the ideal inner loop "
                               "with exact K_es. " if verdict == "confirmed" else
                               "The theorem holds for the ideal inner loop with exact K_es"
@@ -210,7 +211,7 @@ def _eq35(params):
     ok = all(v[0] for v in out.values())
     return dict(verdict="confirmed" if ok else "erratum", printed=_tex(pe.eq35_Z_t),
                 derived=", ".join(f"{k}: poles {np.round(v[1], 2).tolist()}" for k, v in out.items()),
-                evidence=", ".join(f"{k} Routh-Hurwitz satisfied: {v[0]}" for k, v in out.items()),
+                evidence=", ".join(f"{k} Routh-Hurwitz satisfied: {yes_no(v[0])}" for k, v in out.items()),
                 consequence=_consequence(
                     ok, "The outer loop is stable for both environments of section 4.",
                     "With the printed impedance the ideal loop is unstable for the "

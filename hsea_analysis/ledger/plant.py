@@ -5,7 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .. import symbolic as sy
-from ..checks import fmt
+from ..checks import fmt, fmt_list
 from ..symbolic import paper_eqs as pe
 from ..symbolic import symbols as S
 from ._common import (
@@ -56,7 +56,7 @@ def _eq2(params):
     return dict(erratum_only=True,
         verdict=verdict, printed=_tex(pe.eq2_rate.rhs) + r",\ \gamma(x_{cyl},\dot{x}_{cyl})",
         derived=r"\gamma = " + _tex(g),
-        evidence=(f"chamber continuity gives a remainder gamma that depends on {extra} "
+        evidence=(f"chamber continuity gives a remainder gamma that depends on {fmt_list(extra)} "
                   f"(not only on x_cyl, xdot_cyl); it vanishes iff A1 = A2. At x_cyl = 0, "
                   f"F_1 = 1 kN, P_2 = 1 MPa: gamma = {fmt(gv, '.4g', nonfinite=None)} N/s vs varphi F_1 = {fmt(pv, '.4g', nonfinite=None)} N/s"
                   if extra else "remainder depends only on the printed arguments"),
@@ -143,7 +143,7 @@ def _eq7(params):
                 printed=", ".join(f"{k} = {_tex(e)}" for k, e in printed.items()),
                 derived=", ".join(f"{k} = {_tex(e)}" for k, e in derived.items()),
                 evidence="residuals " + ", ".join(f"{k}: {r}" for k, r in res.items())
-                         + (f"; at the file's values {diff} m^3" if bad else ""),
+                         + (f"; at the file's values {fmt_list(diff)} m^3" if bad else ""),
                 consequence="Only a bound used nowhere else; no conclusion depends on it.")
 
 
@@ -166,7 +166,8 @@ def _eq8(params):
     return dict(erratum_only=True, verdict="erratum" if bad else "confirmed",
                 printed=r"\dot{x}_3 = " + _tex(pe.eq8_rhs[2]),
                 derived=r"\dot{x}_3 = " + _tex(derived[2]),
-                evidence=f"rows with nonzero residual: {bad} ({[str(res[i - 1]) for i in bad]}); "
-                         f"undefined symbols {undefined}; residual vanishes with "
-                         f"{[(str(a), str(b)) for a, b in fixed]}",
+                evidence=f"rows with nonzero residual: {fmt_list(bad)} "
+                         f"({fmt_list(str(res[i - 1]) for i in bad)}); undefined symbols "
+                         f"{fmt_list(undefined)}; residual vanishes with "
+                         f"{fmt_list(f'{a} = {b}' for a, b in fixed)}",
                 consequence="Notation only: B_load must be the environment damping B_e of (1).")

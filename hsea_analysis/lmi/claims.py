@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..checks import Check
+from ..checks import Check, fmt_list, yes_no
 from .prop1 import Z_NAMES
 from .prop2 import PE_RATIO_THRESHOLD
 
@@ -61,8 +61,8 @@ def lmi_checks(an) -> list[Check]:
         derived=r"\lambda_{V_3} = -\lambda_{\max}\big(\tfrac12(A_z + A_z^\top)\big)",
         evidence=(f"P = I/2 certifies {an.identity_rate:.8g} 1/s (closed form "
                   f"-lambda_max(sym A_z) = {an.identity_rate_closed_form:.8g}); (17) states "
-                  f"{lp:.6g} 1/s; diagonal of sym A_z {np.diag(S).tolist()} against the "
-                  f"printed (16) {printed_diag.tolist()}, largest off-diagonal {off:.4g}; "
+                  f"{lp:.6g} 1/s; diagonal of sym A_z {fmt_list(np.diag(S).tolist(), '.6g')} against "
+                  f"the printed (16) {fmt_list(printed_diag.tolist(), '.6g')}, largest off-diagonal {off:.4g}; "
                   f"V3 adds m^2, (m/s)^2 and N^2, so its rate depends on units: in mm, mm/s "
                   f"and kN the same P = I/2 gives {an.identity_rate_mm_kN:.4g} 1/s"),
         consequence=(("the paper's V3 does certify the stated rate at these gains"
@@ -109,8 +109,8 @@ def lmi_checks(an) -> list[Check]:
                 r"2\lambda P \preceq 0\} = -\max\operatorname{Re}\operatorname{eig}(A_z)",
         evidence=(f"LMI bisection certifies lambda* = {lam:.6g} 1/s (infeasible at "
                   f"{an.decay.upper:.6g}, {an.decay.certificate.solver}, reverified "
-                  f"{reproduced}); exact -alpha(A_z) = {an.exact_rate:.6g}; loop rates "
-                  f"-diag(A_z) = {own.tolist()}; (17) at the file's gains {lp:.6g} 1/s; "
+                  f"{yes_no(reproduced)}); exact -alpha(A_z) = {an.exact_rate:.6g}; loop rates "
+                  f"-diag(A_z) = {fmt_list(own.tolist(), '.6g')}; (17) at the file's gains {lp:.6g} 1/s; "
                   f"relative gap {rel:.2e}"),
         consequence=cons,
     ))
@@ -166,7 +166,7 @@ def lmi_checks(an) -> list[Check]:
             derived=r"P(K_e) = P_0 + K_e P_1,\ A(K_e)^\top P + P A(K_e) \prec 0\ "
                     r"\forall K_e \in [K_{lo}, K_{hi}]",
             evidence=(f"parameter-dependent P certifies the ideal loop for K_e in "
-                      f"{_fmt_iv(ra.interval)} N/m with B_e in {list(ra.B_e_range)} (tried "
+                      f"{_fmt_iv(ra.interval)} N/m with B_e in {_fmt_iv(ra.B_e_range)} (tried "
                       f"{_fmt_iv(ra.tried_max)}); a common quadratic P only for "
                       f"{_fmt_iv(rc.interval)} N/m (first infeasible "
                       f"{_fmt_iv(rc.first_infeasible[0]) if rc.first_infeasible else '-'}); "
@@ -175,7 +175,7 @@ def lmi_checks(an) -> list[Check]:
                       f"{_fmt_iv(an.robust_full_affine.interval if an.robust_full_affine else None)}"
                       f", common P on "
                       f"{_fmt_iv(an.robust_full_common.interval if an.robust_full_common else None)}"
-                      f"; pointwise stable on the tried range: {ra.pointwise_stable}"),
+                      f"; pointwise stable on the tried range: {yes_no(ra.pointwise_stable)}"),
             consequence=((f"the paper takes the final value of (33) without showing "
                           f"stability; a parameter-dependent Lyapunov function shows the "
                           f"ideal loop stable for every constant K_e on "

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from ..checks import Check, fmt
+from ..checks import Check, fmt, fmt_list
 from .study import WORKS_SS_FRACTION
 
 __all__ = ["FORCE_ERRORS", "simulation_checks"]
@@ -332,10 +332,10 @@ def _drc_gains(an, d="F_s"):
           + f" | k2/m_cyl = {drc.k2 / pl.m_cyl:.4g} 1/s against the sampling rate "
             f"{1 / dt:.0f} 1/s"
           + f" | stable k2 ranges at {1 / dt:.0f} Hz [N s/m] (sweep criterion on "
-            f"E = F_r - F_s): {sw_k2['ok_ranges']}"
-          + f" | stable plant beta_e ranges at k2 = {drc.k2:.3g} [Pa]: {sw_b['ok_ranges']}"
+            f"E = F_r - F_s): {fmt_list(sw_k2['ok_ranges'])}"
+          + f" | stable plant beta_e ranges at k2 = {drc.k2:.3g} [Pa]: {fmt_list(sw_b['ok_ranges'])}"
             f" (controller beta_e = {an.params.controller.beta_e:.3g} Pa)"
-          + f" | stable control periods dt at k2 = {drc.k2:.3g} [s]: {sw_dt['ok_ranges']}")
+          + f" | stable control periods dt at k2 = {drc.k2:.3g} [s]: {fmt_list(sw_dt['ok_ranges'])}")
     lin = an.sweeps.get("linear_sampled/C1/rigid")
     if lin:
         dom = lin["paper_gains_dominant_eigenvalue"]
@@ -348,8 +348,9 @@ def _drc_gains(an, d="F_s"):
         ev += (f" | linearised sampled-data loop: spectral radius {rho:.4g} "
                f"({'unstable' if rho >= 1 else 'stable'}) at the paper's gains (dominant "
                f"eigenvalue {dom[0]:.4g}{dom[1]:+.3g}j: {kind}); |z| < 1 for "
-               f"k2 in {lin['stable_ranges']['k2']}, plant beta_e in "
-               f"{lin['stable_ranges']['beta_p']}, dt in {lin['stable_ranges']['dt']}"
+               f"k2 in {fmt_list(lin['stable_ranges']['k2'])}, plant beta_e in "
+               f"{fmt_list(lin['stable_ranges']['beta_p'])}, dt in "
+               f"{fmt_list(lin['stable_ranges']['dt'])}"
                f" | continuous loop broken at w_p: gain crossover {w_gc:.4g} rad/s "
                f"{'above' if w_gc > w_ny else 'below'} the Nyquist frequency "
                f"pi/dt = {w_ny:.4g} rad/s (phase margin "
@@ -411,11 +412,12 @@ def _pid_gains(an, d="F_s"):
     n_ok = an.sweeps["D_p/all_pid"].get("n_ok_at_alt")
     common = an.sweeps["D_p/all_pid"]["ok_ranges"]
     ev = (f"assumed D_p = {pl.D_p:.3g} m^3/rad: PID runs that fail or miss the criterion "
-          f"{bad or 'none'} (criterion: completes and mean |{FORCE_ERRORS[d]['label']}| last "
+          f"{fmt_list(f'{c}/{m}' for m, c in bad)} (criterion: completes and mean |{FORCE_ERRORS[d]['label']}| last "
           f"second < {100 * WORKS_SS_FRACTION:.0f} % F_max); working D_p ranges [m^3/rad] "
           f"(sweep: run completes, mean |E = F_r - F_s| last second "
-          f"< {100 * WORKS_SS_FRACTION:.0f} % F_max): {ranges}; "
-          f"D_p where all of C2, C3, C4 work, rigid and adaptive: {common or 'none on the grid'}; "
+          f"< {100 * WORKS_SS_FRACTION:.0f} % F_max): {fmt_list(ranges, '.3g')}; "
+          f"D_p where all of C2, C3, C4 work, rigid and adaptive: "
+          f"{fmt_list(common, '.3g', empty='none on the grid')}; "
           f"best compromise D_p_alt = {fmt(alt, unit='m^3/rad')} = "
           f"{fmt(alt * 2 * math.pi * 1e6, unit='cm^3/rev')} ({n_ok} of 6 PID runs work), needing "
           f"|w_p| up to {fmt(w_alt, unit='rad/s')}")
