@@ -115,3 +115,52 @@ def test_readable_turns_reprs_into_words():
 def test_plain_quote():
     assert plain_quote(r"achieved, i.e., $x_{cyl} \approx x_c$") == "achieved, i.e., x_cyl \u2248 x_c"
     assert plain_quote(r"as $t \rightarrow +\infty$") == "as t \u2192 +\u221e"
+
+
+# Python output in an evidence text: the rule is strict where a repr cannot be prose (quotes or
+# brackets inside brackets, a dict, numpy, a truth value) and lets a two-number bracket pass
+# (an interval such as K_e in [100, 1e+09] N/m is mathematics, not a repr).
+_REPR = (
+    (r"(?<![_^\\])\{\s*['\"A-Za-z_]", "a dict"),
+    (r"\[\s*[\[('\"]", "a list of lists, tuples or strings"),
+    (r"\[[^\[\]\s,]+(?:,\s*[^\[\]\s,]+){2,}\]", "a list of three or more"),
+    (r"\[-?\d[\d.e+-]*\]|\[[A-Za-z]\w*_\w*\]", "a one-element list"),  # not a unit [Pa]
+    (r"\[[A-Za-z_][^\[\]\s,]*(?:,\s*[^\[\]\s,]+)+\]", "a list of names"),
+    (r"\b(?:True|False|None)\b", "a Python truth value or None"),
+    (r"np\.\w+\(|array\(", "a numpy repr"),
+)
+
+
+def python_output(text: str) -> list[tuple[str, str]]:
+    """The pieces of ``text`` that are Python's output, with what each one is."""
+    found = [(why, m.group(0)) for pat, why in _REPR for m in re.finditer(pat, text)]
+    found += [("a float repr", n) for n in re.findall(r"\d+\.\d+(?:e[-+]\d+)?", text)
+              if len(re.sub(r"e.*|\.", "", n).lstrip("0")) > 11]
+    return found
+
+
+def test_python_output_rule():
+    assert python_output("a {'z_1*z_2': 1} b") == [("a dict", "{'")]
+    assert ("a list of three or more", "[0.0, 49900.0, 500.0]") in python_output(
+        "k_i - lambda = [0.0, 49900.0, 500.0]")
+    assert python_output("symbols [x_v], row [3]") == [("a one-element list", "[x_v]"),
+                                                       ("a one-element list", "[3]")]
+    assert python_output("depends on [F_1, P_2]") == [("a list of names", "[F_1, P_2]")]
+    assert python_output("stable = True") == [("a Python truth value or None", "True")]
+    assert ("a numpy repr", "np.float64(") in python_output("np.float64(1.5), array([1])")
+    assert python_output("= 0.015151515151515152") == [("a float repr", "0.015151515151515152")]
+    for prose in ("K_e in [100, 1e+09] N/m", "[sampled at 1000 Hz, D_p = 3.18e-07 m^3/rad]",
+                  "x_{cyl} = 0.000512482 m", "rows 1, 2 and 3: yes", "99.999896 1/s",
+                  "beta_e ranges [Pa]: 7e+07 to 3.936e+08"):
+        assert python_output(prose) == [], prose
+
+
+def test_no_claim_block_evidence_holds_python_output(report):
+    """Every claim block's evidence in report.html reads as prose (the source writes it so)."""
+    page = (report / "report.html").read_text(encoding="utf-8")
+    evidence = [_html.unescape(re.sub(r"<[^>]+>", "", e))
+                for e in re.findall(r"<p><b>Evidence\.</b> (.*?)</p>", page, re.DOTALL)]
+    summary = json.loads((report / "summary.json").read_text(encoding="utf-8"))
+    assert len(evidence) == sum(bool(c["evidence"]) for c in summary["checks"])
+    bad = [(e[:80], python_output(e)) for e in evidence if python_output(e)]
+    assert not bad, bad

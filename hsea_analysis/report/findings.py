@@ -249,9 +249,8 @@ def claim_body_blocks(verdicts: list[ClaimVerdict], check_block, checks: list[Ch
                     blocks.extend(check_block(x) for x in by_id[k])
             others = [k for k in (*c.checks, *c.supporting) if k not in v.decided_by]
             if others:
-                blocks.append(Para("Other evidence (each check's block is in the appendix or "
-                                   "with an earlier claim): " + ", ".join(others) + ".",
-                                   style="small"))
+                blocks.append(Para("Also: " + ", ".join(others) + " (blocks above or in the "
+                                   "appendix).", style="small"))
             blocks.extend(figures_for(v))
     return blocks, shown
 

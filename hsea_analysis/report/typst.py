@@ -208,6 +208,30 @@ def _findings(f: Findings, known: frozenset) -> str:
     return "#enum(" + ", ".join(items) + ")"
 
 
+def _figure(b: Figure, figdir: Path, counter: list[int], width: str) -> str:
+    counter[0] += 1
+    name = f"fig-{counter[0]:03d}.svg"
+    (figdir / name).write_text(b.svg, encoding="utf-8")
+    return f'figure(image("{name}", width: {width}), caption: {_t(b.caption)})'
+
+
+def _blocks(blocks, images: MathImages, figdir: Path, counter: list[int],
+            known: frozenset) -> list[str]:
+    """The blocks of a section; two figures in a row share it (half the page's width each)."""
+    out, i = [], 0
+    while i < len(blocks):
+        b = blocks[i]
+        if isinstance(b, Figure) and i + 1 < len(blocks) and isinstance(blocks[i + 1], Figure):
+            pair = ", ".join(f"[#{_figure(f, figdir, counter, '100%')}]"
+                             for f in blocks[i:i + 2])
+            out.append(f"#grid(columns: (1fr, 1fr), gutter: 10pt, {pair})")
+            i += 2
+            continue
+        out.append(_block(b, images, figdir, counter, known))
+        i += 1
+    return out
+
+
 def _block(b, images: MathImages, figdir: Path, counter: list[int],
            known: frozenset = frozenset()) -> str:
     if isinstance(b, Heading):
@@ -230,10 +254,7 @@ def _block(b, images: MathImages, figdir: Path, counter: list[int],
     if isinstance(b, Table):
         return _table(b, images, known)
     if isinstance(b, Figure):
-        counter[0] += 1
-        name = f"fig-{counter[0]:03d}.svg"
-        (figdir / name).write_text(b.svg, encoding="utf-8")
-        return (f'#figure(image("{name}", width: 78%), caption: {_t(b.caption)})')
+        return "#" + _figure(b, figdir, counter, "78%")
     if isinstance(b, CheckBlock):
         return _check(b, images, known)
     raise TypeError(f"unknown block {type(b).__name__}")
@@ -252,7 +273,7 @@ def render_typst(title: str, subtitle: str, sections: list[Section], root: Path,
         '#h(1fr) #counter(page).display("1")]])',
         "#set text(size: 10pt)",
         '#set heading(numbering: "1.1")',
-        "#set par(justify: false)",
+        "#set par(justify: false, leading: 0.55em, spacing: 0.85em)",
         "#show figure: set block(breakable: false)",
         # display math that is too wide is scaled down to 60 %, below that set inline
         # (inline equations break across lines)
@@ -274,7 +295,7 @@ def render_typst(title: str, subtitle: str, sections: list[Section], root: Path,
             out.append('#set heading(numbering: "A.1")')
             out.append("#counter(heading).update(0)")
         out.append(f"#heading(level: 1, {_t(s.title)}) <{s.id}>")
-        out.extend(_block(b, images, root, counter, known) for b in s.blocks)
+        out.extend(_blocks(s.blocks, images, root, counter, known))
     return "\n\n".join(out) + "\n"
 
 
