@@ -214,7 +214,9 @@ def test_short_example_equals_the_long_form_bit_for_bit():
         for k, v in vals.items():
             assert repr(getattr(getattr(short, sec), k)) == repr(v), (sec, k)
     text = (ROOT / "reports" / "my_actuator.toml").read_text()
-    body = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
+    # the values: everything before the optional [uncertainty] declarations (issue 15)
+    values = text.split("\n[uncertainty]")[0]
+    body = [ln for ln in values.splitlines() if ln.strip() and not ln.startswith("#")]
     assert len(body) <= 6 and body[0] == 'base = "paper"'
     assert re.search(r"(?m)^#.*hsea-report --params reports/my_actuator\.toml --out \S+", text)
     assert "--out hsea_report_out" not in text
