@@ -210,7 +210,10 @@ def test_claims_are_the_registers_and_agree_with_the_criteria():
 def test_probability_one_where_the_claim_holds_everywhere_zero_where_it_fails():
     n = 16
     res = run_study(_spec(EXACT), n, chunk=8)
-    (c,) = res.summary()["claims"]
+    # one entry per claim the criterion decides, each with the criterion's numbers
+    c, *same = res.summary()["claims"]
+    assert [d["id"] for d in [c, *same]] == list(STUDY_CLAIMS[2].claims)
+    assert all({**d, "id": c["id"]} == c for d in same)
     assert (c["p_holds"], c["holds"], c["judged"]) == (1.0, n, n)
     assert c["ci95"] == [pytest.approx(n / (n + Z * Z), rel=1e-12), 1.0]
     assert all(s["ST"] is None for s in c["sensitivity"])  # error 0 at every row
@@ -221,7 +224,7 @@ def test_probability_one_where_the_claim_holds_everywhere_zero_where_it_fails():
         for db in (500.0, 1500.0):
             assert not CRITERIA[2].holds(q.replace(**{"disturbance.a": da, "disturbance.b": db}))
     res0 = run_study(_spec(text), n, chunk=8)
-    (c0,) = res0.summary()["claims"]
+    c0 = res0.summary()["claims"][0]
     assert (c0["p_holds"], c0["holds"]) == (0.0, 0)
     assert c0["ci95"] == [0.0, pytest.approx(Z * Z / (n + Z * Z), rel=1e-12)]
 
@@ -309,10 +312,87 @@ def test_cli_writes_the_study(tmp_path, capsys):
     assert "4/4 samples" in cap.err
     data = json.loads((out / "uncertainty.json").read_text())
     assert data["samples"] == 4 and data["executor"] == "local"
-    assert [c["id"] for c in data["claims"]] == ["s43-estimates-follow"]
+    assert [c["id"] for c in data["claims"]] == list(STUDY_CLAIMS[2].claims)
     assert (out / "uncertainty-probability.svg").read_text().startswith("<?xml")
     # the chunk evaluated alone is the same as inside the command
     spec = Spec(parse_params(MOVING), parse_params(MOVING).uncertainties(), data["seed"],
                 ("estimates-converge",))
     ch = evaluate_chunk(spec, 0, 4)
     assert data["claims"][0]["holds"] == int(ch.holds[:, 0, 0].sum())
+
+
+# --- the batched full-order criteria ------------------------------------------------------
+
+def _design_points(text: str, n: int, seed: int = 5):
+    p = parse_params(text)
+    u = p.uncertainties()
+    plist, _ = row_params(p, u, design_rows(len(u), seed, 0, n))
+    return p, u, plist
+
+
+def _per_point_loops(params, controller):
+    from hsea_analysis.frequency.full_order import _full_order_points, study_loop
+
+    ops, Ks = _full_order_points(params)
+    out = []
+    for K in Ks:
+        for F, x in ops:
+            try:
+                out.append(study_loop(params, controller, K, params.environment.B_e, F, x))
+            except ValueError:
+                continue
+    return out
+
+
+def test_batched_full_order_poles_equal_the_per_point_criterion():
+    from hsea_analysis.envelopes.criteria import c1_sampled_radius, full_order_poles
+    from hsea_analysis.linear import sample_with_reference
+
+    _, _, plist = _design_points('base = "paper"', 2)
+    pts = [Point(q) for q in plist] + [Point(paper_params(), "printed")]
+    rho, re = full_order_poles(pts, "C1")
+    # the sampled radius: bit-identical to the per-point criterion (one loop, one zoh at a time)
+    assert rho.tolist() == [c1_sampled_radius(pt.params, pt.robust) for pt in pts]
+    assert np.ptp(rho) > 0
+    # C2: each loop sampled alone through LinearLoop.sampled, its eigenvalues one at a time
+    rho2, re2 = full_order_poles(pts[:-1], "C2")
+    for pt, r, e in zip(pts, rho2, re2):
+        loops = _per_point_loops(pt.params, "C2")
+        assert r == max(float(np.max(np.abs(np.linalg.eigvals(fo.sampled(pt.params.run.dt)[0]))))
+                        for fo in loops)
+        assert e == max(float(np.linalg.eigvals(fo.A).real.max()) for fo in loops)
+    # the batch of sample_with_reference is the stack of its single calls
+    loops = _per_point_loops(paper_params(), "C1")
+    args = [np.array([getattr(fo, a) for fo in loops]) for a in ("J_X", "J_w", "J_r", "L_X",
+                                                                 "L_r")]
+    M, N = sample_with_reference(*args, 1e-3)
+    for i, fo in enumerate(loops):
+        Mi, Ni = fo.sampled(1e-3)
+        assert np.array_equal(M[i], Mi) and np.array_equal(N[i], Ni)
+
+
+#: the impedance filter far from the paper's: the slowest continuous pole of C1 moves from
+#: about -1 1/s towards 0 (a quantity that moves; the claim holds at every row)
+IMPEDANCE = """
+base = "paper"
+[uncertainty]
+impedance.M_t = { distribution = "loguniform", range = ["0.001 kg", "1000 kg"], reason = "test" }
+impedance.B_t = { distribution = "loguniform", range = ["0.001 N*s/m", "2000 N*s/m"], reason = "test" }
+impedance.K_t = { distribution = "loguniform", range = ["0.001 N/m", "1e6 N/m"], reason = "test" }
+"""
+
+
+@pytest.mark.parametrize("text", ['base = "paper"', IMPEDANCE])
+def test_continuous_c1_probability_is_a_direct_count(text):
+    n = 12
+    p, u, plist = _design_points(text, n, seed=11)
+    res = run_study(Spec(p, u, 11, ("c1-continuous",)), n, chunk=5)
+    (c,) = res.summary()["claims"]
+    assert c["id"] == "remark3"
+    # independently: every A row (the first of each sample's rows), its loops one by one
+    R = len(plist) // n
+    worst = [max(float(np.linalg.eigvals(fo.A).real.max()) for fo in _per_point_loops(q, "C1"))
+             for q in plist[::R]]
+    assert (c["holds"], c["judged"]) == (sum(w < 0 for w in worst), n)
+    assert c["quantity_range"] == [pytest.approx(min(worst), rel=1e-12),
+                                   pytest.approx(max(worst), rel=1e-12)]

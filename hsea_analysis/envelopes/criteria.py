@@ -38,7 +38,7 @@ from ..sim.stability import rk4_stability
 from ..sim.study import WORKS_SS_FRACTION
 
 __all__ = ["CRITERIA", "Criterion", "Point", "batch_metrics", "c1_sampled_radius",
-           "estimate_errors", "pid_runs"]
+           "estimate_errors", "full_order_poles", "pid_runs"]
 
 
 def c1_sampled_radius(params: Params, robust: str = "corrected", stop_above: float = math.inf
@@ -64,6 +64,67 @@ def c1_sampled_radius(params: Params, robust: str = "corrected", stop_above: flo
             if rho[-1] > stop_above:
                 return rho[-1]
     return max(rho) if rho else math.inf
+
+
+def _study_loops(points, controller: str):
+    """The full-order loops of every point at the study's points, and the index of their point.
+
+    As :func:`c1_sampled_radius`: a study point without an equilibrium is skipped; C1 reads
+    ``Point.robust`` (C2 has no robust term).
+    """
+    loops, owner = [], []
+    for j, pt in enumerate(points):
+        p = pt.params
+        ops, Ks = _full_order_points(p)
+        B = p.environment.B_e
+        for K in Ks:
+            for F, x in ops:
+                try:
+                    fo = (_loop_printed(p, K, B, F, x)
+                          if controller == "C1" and pt.robust != "corrected" else
+                          study_loop(p, controller, K, B, F, x))
+                except ValueError:
+                    continue
+                loops.append(fo)
+                owner.append(j)
+    return loops, np.array(owner, dtype=np.int64)
+
+
+def full_order_poles(points, controller: str = "C1") -> tuple[np.ndarray, np.ndarray]:
+    """Per point, the largest sampled spectral radius and continuous real part of the loops.
+
+    The full-order ``controller`` loops of every point at every point of the frequency
+    analysis's full-order study (as :func:`c1_sampled_radius`) are built, sampled at each
+    point's ``run.dt`` (:meth:`hsea_analysis.linear.LinearLoop.sampled`) in one batched
+    :func:`~hsea_analysis.linear.sample_with_reference` call per ``dt``, and their eigenvalues
+    taken in one batched call.
+
+    Returns
+    -------
+    rho : ndarray
+        Largest ``|z|`` of the sampled loops (``inf`` for a point without a loop); for C1 the
+        numbers of :func:`c1_sampled_radius`.
+    re : ndarray
+        Largest real part [1/s] of the continuous loops' poles (``nan`` without a loop).
+    """
+    from ..linear import sample_with_reference
+
+    m = len(points)
+    rho, re = np.full(m, -np.inf), np.full(m, -np.inf)
+    loops, owner = _study_loops(points, controller)
+    if loops:
+        dts = np.array([points[j].params.run.dt for j in owner])
+        r = np.empty(len(loops))
+        for dt in np.unique(dts):
+            g = np.nonzero(dts == dt)[0]
+            M, _ = sample_with_reference(*(np.array([getattr(loops[i], a) for i in g])
+                                           for a in ("J_X", "J_w", "J_r", "L_X", "L_r")), dt)
+            r[g] = np.max(np.abs(np.linalg.eigvals(M)), axis=1)
+        np.maximum.at(rho, owner, r)
+        np.maximum.at(re, owner, np.linalg.eigvals(np.array([fo.A for fo in loops])).real.max(1))
+    none = np.bincount(owner, minlength=m) == 0
+    rho[none], re[none] = np.inf, np.nan
+    return rho, re
 
 
 def _loop_printed(params, K, B, F, x):

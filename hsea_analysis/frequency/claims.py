@@ -254,14 +254,21 @@ def _check_stability(a) -> Check:
         section="frequency")
 
 
+def _low_margins(ex: dict) -> tuple[bool, bool]:
+    """Whether the smallest phase and gain margins of ``ex`` (``_extremes`` of a sweep's rows)
+    are below ``PM_LIMIT_DEG`` and ``GM_LIMIT_DB``: the verdict of ``_check_margins``."""
+    pm, gm = ex["min_phase_margin_deg"], ex["min_gain_margin"]
+    return (pm is not None and pm["value"] < PM_LIMIT_DEG,
+            gm is not None and 20 * math.log10(gm["value"]) < GM_LIMIT_DB)
+
+
 def _check_margins(a) -> Check:
     ex = _extremes(a.ideal.rows)
     pm = ex["min_phase_margin_deg"]
     gm = ex["min_gain_margin"]
     dm = ex["min_disk_margin"]
     gm_db = None if gm is None else 20 * math.log10(gm["value"])
-    low_pm = pm is not None and pm["value"] < PM_LIMIT_DEG
-    low_gm = gm_db is not None and gm_db < GM_LIMIT_DB
+    low_pm, low_gm = _low_margins(ex)
     n_low = sum(1 for r in a.ideal.rows if r["phase_margin_deg"] is not None
                 and r["phase_margin_deg"] < PM_LIMIT_DEG)
     zmin = ex["min_dominant_damping"]

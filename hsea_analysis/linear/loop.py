@@ -276,7 +276,7 @@ def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | Non
     X, w_op, x_e = operating_point(params, controller, F_op=F_op, K_e=K_e, B_e=B_e, x_e=x_e,
                                    x_cyl=x_cyl, **overrides)
     F = X[4]
-    _, par, fn = _setup(params, controller, variant, robust, K_e, B_e, x_e, overrides)
+    P, par, fn = _setup(params, controller, variant, robust, K_e, B_e, x_e, overrides)
     r = (F, 0.0, 0.0, 0.0)
     JX, Jw, Jr, LX, Lr, w_c = (np.array(v, float) if i < 5 else float(v)
                                for i, v in enumerate(fn(*X, w_op, *r, *par)))
@@ -306,8 +306,7 @@ def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | Non
     return LinearLoop(
         controller=controller, variant=variant if controller == "C1" else "pid",
         state_names=names, x_op=X, w_op=float(w_op), F_op=float(F),
-        K_e=float(pack(params, K_e=K_e)[idx("K_e")]),
-        B_e=float(pack(params, B_e=B_e)[idx("B_e")]), x_e=float(x_e),
+        K_e=float(P[idx("K_e")]), B_e=float(P[idx("B_e")]), x_e=float(x_e),
         A=A, B=G0, C=C, D=Dp, B_derivs=Bd,
         loop_A=JX, loop_B=Jw[:, None], loop_C=-LX[None, :], loop_D=np.zeros((1, 1)),
         J_X=JX, J_w=Jw, J_r=Jr, L_X=LX, L_r=Lr, K_s=float(K_s), M_t=float(params.impedance.M_t),

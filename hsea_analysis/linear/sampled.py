@@ -102,17 +102,18 @@ def sample_loop(A: np.ndarray, B: np.ndarray, dt: float, n_plant: int = 5):
 
 
 def sample_with_reference(J_X, J_w, J_r, L_X, L_r, dt: float, n_plant: int = 5):
-    """``(M, N)`` of ``X_{k+1} = M X_k + N r_k`` for one loop with the law sampled at ``dt``.
+    """``(M, N)`` of ``X_{k+1} = M X_k + N r_k`` for a loop (or a batch) with the law sampled at ``dt``.
 
     Parameters
     ----------
-    J_X : ndarray, shape (k, k)
-        Rate Jacobian with respect to the state, ``w_p`` held (:class:`~.loop.LinearLoop`).
-    J_w : ndarray, shape (k,)
+    J_X : ndarray, shape (k, k) or (n, k, k)
+        Rate Jacobian with respect to the state, ``w_p`` held (:class:`~.loop.LinearLoop`);
+        a leading axis makes a batch of ``n`` loops (every argument then has it).
+    J_w : ndarray, shape (k,) or (n, k)
         Rate Jacobian with respect to ``w_p`` (zero in the controller rows).
-    J_r : ndarray, shape (k, 4)
+    J_r : ndarray, shape (k, 4) or (n, k, 4)
         Rate Jacobian with respect to ``r = (F_r, F_r', F_r'', F_r''')`` (zero in the plant rows).
-    L_X, L_r : ndarray, shape (k,), (4,)
+    L_X, L_r : ndarray, shape (k,), (4,) or (n, k), (n, 4)
         Law gradient: ``w_k = L_X X_k + L_r r_k``, held over the period.
     dt : float
         Sample period [s].
@@ -121,26 +122,32 @@ def sample_with_reference(J_X, J_w, J_r, L_X, L_r, dt: float, n_plant: int = 5):
 
     Returns
     -------
-    M : ndarray, shape (k, k)
-    N : ndarray, shape (k, 4)
+    M : ndarray, shape (k, k) or (n, k, k)
+    N : ndarray, shape (k, 4) or (n, k, 4)
+        A batch goes through one :func:`zoh` call; each loop's numbers are those of the loop
+        alone.
     """
     dt = _check_dt(dt)
     J_X, J_r = np.asarray(J_X, float), np.asarray(J_r, float)
-    J_w = np.asarray(J_w, float).reshape(-1, 1)
-    L_X, L_r = np.asarray(L_X, float).reshape(1, -1), np.asarray(L_r, float).reshape(1, -1)
+    one = J_X.ndim == 2
+    if one:
+        J_X, J_r = J_X[None], J_r[None]
+    b = J_X.shape[0]
+    J_w = np.asarray(J_w, float).reshape(b, -1, 1)
+    L_X = np.asarray(L_X, float).reshape(b, 1, -1)
+    L_r = np.asarray(L_r, float).reshape(b, 1, -1)
     p = n_plant
-    if np.any(J_X[:p, p:]) or np.any(J_w[p:]) or np.any(J_r[:p]):
+    if np.any(J_X[:, :p, p:]) or np.any(J_w[:, p:]) or np.any(J_r[:, :p]):
         raise ValueError("sampled loop: the plant rows must not depend on the controller states "
                          "or the reference, nor the controller rows on w_p")
-    n = J_X.shape[0]
-    Ad, Bd = zoh(J_X[None, :p, :p], J_w[None, :p], dt)
-    Phi, Gam = Ad[0], Bd[0]
-    M = np.zeros((n, n))
-    N = np.zeros((n, 4))
-    M[:p, :p] = Phi
-    M[:p] += Gam @ L_X
-    N[:p] = Gam @ L_r
-    M[p:] = dt * J_X[p:]
-    M[p:, p:] += np.eye(n - p)
-    N[p:] = dt * J_r[p:]
-    return M, N
+    n = J_X.shape[1]
+    Phi, Gam = zoh(J_X[:, :p, :p], J_w[:, :p], dt)
+    M = np.zeros((b, n, n))
+    N = np.zeros((b, n, 4))
+    M[:, :p, :p] = Phi
+    M[:, :p] += Gam @ L_X
+    N[:, :p] = Gam @ L_r
+    M[:, p:] = dt * J_X[:, p:]
+    M[:, p:, p:] += np.eye(n - p)
+    N[:, p:] = dt * J_r[:, p:]
+    return (M[0], N[0]) if one else (M, N)

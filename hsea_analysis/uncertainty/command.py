@@ -14,6 +14,7 @@ import json
 import sys
 from pathlib import Path
 
+from .claims import STUDY_CLAIMS
 from .study import DEFAULT_CHUNK, REPORT_SEED, ChunkStore, Spec, run_study
 
 __all__ = ["DEFAULT_SAMPLES", "Progress", "parser", "run"]
@@ -70,8 +71,8 @@ def parser(params_arg) -> argparse.ArgumentParser:
                    help=f"samples per chunk (default {DEFAULT_CHUNK}); the result does not "
                         "depend on it")
     p.add_argument("--claims", default=None, metavar="A,B",
-                   help="criteria to judge (default: all: c1-sampled, pid-works, "
-                        "estimates-converge)")
+                   help="criteria to judge (default: all: "
+                        f"{', '.join(c.criterion for c in STUDY_CLAIMS)})")
     p.add_argument("--no-cache", action="store_true", help="recompute every chunk")
     p.add_argument("--cache-dir", metavar="DIR", default=None, help="cache folder (as the "
                    "report's)")

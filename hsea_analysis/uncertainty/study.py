@@ -30,13 +30,15 @@ __all__ = ["DEFAULT_CHUNK", "REPORT_CLAIMS", "REPORT_SAMPLES", "REPORT_SEED", "C
 
 DEFAULT_CHUNK = 16
 """Samples per chunk (each sample is D + 2 evaluations)."""
-REPORT_SAMPLES = 32
+REPORT_SAMPLES = 256
 """Samples of the report's study (x (D + 2) evaluations; the `uncertainty` command runs more):
-at about 0.08 s of CPU per evaluation of ``c1-sampled``, 32 samples of the paper's 8 parameters
-keep the stage near 25 s of CPU (measured; see the notes of issue 15)."""
+256 samples of the paper's 8 parameters (2560 evaluations of the five report claims, about
+7 ms each with the batched full-order loops and one BLAS thread) keep the stage near 18 s of
+CPU (measured; see the notes of issue 15)."""
 REPORT_SEED = 20240615
 """Seed of the report's study."""
-REPORT_CLAIMS = ("c1-sampled", "estimates-converge")
+REPORT_CLAIMS = ("c1-sampled", "estimates-converge", "c1-continuous", "c2-sampled",
+                 "ideal-margins")
 """Claims the report's study judges: ``pid-works`` (six runs per evaluation) is left to the
 ``uncertainty`` command to keep the cold report within its budget."""
 
@@ -79,7 +81,20 @@ class ChunkResult:
 
 
 def evaluate_chunk(spec: Spec, start: int, stop: int) -> ChunkResult:
-    """Evaluate every row of samples ``start .. stop - 1`` (runs wherever the executor puts it)."""
+    """Evaluate every row of samples ``start .. stop - 1`` (runs wherever the executor puts it).
+
+    BLAS runs on one thread here, whatever the executor: the batched matrix exponentials and
+    eigenvalues of small loops gain nothing from threads, which under load cost up to ten
+    times the CPU time (measured; see the notes of issue 15), and every executor then computes
+    the same numbers the same way.
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _evaluate_chunk(spec, start, stop)
+
+
+def _evaluate_chunk(spec: Spec, start: int, stop: int) -> ChunkResult:
     D = len(spec.uncertain)
     R = rows_per_sample(D)
     claims = study_claims(spec.claims)
