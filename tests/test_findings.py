@@ -5,14 +5,21 @@ from __future__ import annotations
 import html as _html
 import json
 import re
+import tomllib
 from dataclasses import replace
+from html.parser import HTMLParser
+from importlib import resources
 
 import pytest
 
 from hsea_analysis.checks import Check
 from hsea_analysis.ledger.verdicts import judge
-from hsea_analysis.report.findings import (MAX_FINDINGS, claim_part, findings, plain_quote,
-                                           readable)
+from hsea_analysis.report.findings import (MAX_FINDINGS, _is_latex, claim_part, findings,
+                                           plain_quote, quote_markup, readable)
+from hsea_analysis.report.texmath import inline_spans
+
+_CLAIM_QUOTES = {c["id"]: c.get("quote", "") for c in tomllib.loads(
+    resources.files("hsea_analysis.ledger").joinpath("claims.toml").read_text("utf-8"))["claim"]}
 
 
 @pytest.fixture(scope="module")
@@ -164,3 +171,92 @@ def test_no_claim_block_evidence_holds_python_output(report):
     assert len(evidence) == sum(bool(c["evidence"]) for c in summary["checks"])
     bad = [(e[:80], python_output(e)) for e in evidence if python_output(e)]
     assert not bad, bad
+
+
+# ------------------------------------------------------- no "*" / "**" in the report's prose
+
+class _ProseText(HTMLParser):
+    """The text of an HTML page outside formulas: <math>, <code>, <pre>, <svg>, <style>
+    and monospace (class "mono") id cells are skipped."""
+
+    SKIP = frozenset({"math", "code", "pre", "svg", "style", "script"})
+    VOID = frozenset({"br", "img", "hr", "meta", "link", "input", "col", "wbr"})
+
+    def __init__(self):
+        super().__init__()
+        self.stack: list[tuple[str, bool]] = []
+        self.text: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        if tag not in self.VOID:
+            cls = (dict(attrs).get("class") or "").split()
+            self.stack.append((tag, tag in self.SKIP or "mono" in cls))
+
+    def handle_endtag(self, tag):
+        while tag not in self.VOID and self.stack and self.stack.pop()[0] != tag:
+            pass
+
+    def handle_data(self, data):
+        if not any(skip for _, skip in self.stack):
+            self.text.append(data)
+
+
+def stars_in_prose(page: str) -> list[str]:
+    """The pieces of prose text of ``page`` holding ``*`` (or ``**``)."""
+    p = _ProseText()
+    p.feed(page)
+    return [t.strip() for t in p.text if "*" in t]
+
+
+def test_stars_in_prose_rule():
+    page = ("<p>a z_1*z_2 b</p><math><mi>x</mi><mo>*</mo></math><code>k**2</code>"
+            "<table><tr><td class=\"mono\">sim-*</td><td>N*s/m</td></tr></table>"
+            "<p>x<br>y ** z</p><svg><text>a*b</text></svg><p>1 \u00b7 2</p>")
+    assert stars_in_prose(page) == ["a z_1*z_2 b", "N*s/m", "y ** z"]
+
+
+def test_report_prose_has_no_python_operators(report):
+    """Issue 13 item 4: products and powers in the page's prose are typeset or written with
+    "\u00b7" / superscripts, never as Python's ``*`` / ``**``."""
+    page = (report / "report.html").read_text(encoding="utf-8")
+    assert "<td" in page and "<math" in page  # the page has the tables and formulas scanned
+    assert stars_in_prose(page) == []
+
+
+# ------------------------------------------- the paper's words: formula or prose with math
+
+@pytest.mark.parametrize("cid", ["eq6-stroke-bound", "fig3-derivatives", "s42-kes-rigid",
+                                 "remark1-d1-bounded", "prop1-ultimate-bound"])
+def test_word_quotes_are_prose(cid):
+    q = _CLAIM_QUOTES[cid]
+    assert not _is_latex(q)
+    spans = inline_spans(quote_markup(q))
+    words = " ".join(x for m, x in spans if not m)
+    maths = [x for m, x in spans if m]
+    # the words stay words, every TeX piece of the quote is in a math span
+    assert "are physically bound as" in words or "used in controller design" in words \
+        or "environment stiffness is infinite" in words or "is also bounded since" in words \
+        or "arbitrarily small domain" in words
+    assert maths and not re.search(r"[\\{}]|_\w", words), (words, maths)
+
+
+@pytest.mark.parametrize("cid", ["eq1-newton", "eq14-conditions", "eq36-k3s2", "eq11-x5eq"])
+def test_formula_quotes_stay_math(cid):
+    assert _is_latex(_CLAIM_QUOTES[cid])
+
+
+def test_quote_markup_examples():
+    assert quote_markup(r"The $d_1$ holds") == r"The $d_1$ holds"
+    assert quote_markup(r"including F_r , \dot{F}_r , and x_{cyl}.") == \
+        r"including $F_r$ , $\dot{F}_r$ , and $x_{cyl}$."
+    assert quote_markup("E = F_r - F_s.") == "E = $F_r$ - $F_s$."
+
+
+def test_quote_rendered_with_words_apart(report):
+    """eq6-stroke-bound's quote: the words are text between the inline formulas."""
+    page = (report / "report.html").read_text(encoding="utf-8")
+    i = page.index('id="claim-eq6-stroke-bound"')
+    block = page[i:page.index("<h", i + 10)]
+    text = _html.unescape(re.sub(r"<math.*?</math>", "", block, flags=re.DOTALL))
+    assert "and are physically bound as:" in re.sub(r"<[^>]+>", "", text)
+    assert block.count("<math") >= 2 and "arephysicallyboundas" not in page

@@ -54,10 +54,12 @@ class Heading:
 
 @dataclass(frozen=True)
 class Para:
-    """A paragraph of plain text."""
+    """A paragraph of plain text; with ``math`` set, ``$...$`` spans of ``text`` are
+    inline LaTeX (typeset)."""
 
     text: str
     style: str = ""
+    math: bool = False
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ __all__ = [
     "claim_body_blocks",
     "claim_part",
     "findings",
+    "quote_markup",
     "findings_blocks",
     "plain_quote",
     "readable",
@@ -194,8 +195,37 @@ def claim_part(where: str) -> str:
     return "impedance"
 
 
+_WORD = re.compile(r"(?<![\\_^{A-Za-z])[A-Za-z]{3,}\b")
+_TEX_TOKEN = re.compile(r"\\|[_^]\{|^[A-Za-z]+_[A-Za-z0-9]$")
+
+
 def _is_latex(quote: str) -> bool:
+    """Whether the paper's ``quote`` is a formula (shown as displayed math); a quote with
+    ``$...$`` spans or of at least three words is prose with inline math
+    (:func:`quote_markup`)."""
+    if "$" in quote or len(_WORD.findall(quote)) >= 3:
+        return False
     return "\\" in quote or "_{" in quote or "^{" in quote
+
+
+def quote_markup(quote: str) -> str:
+    """A prose ``quote`` with its math as ``$...$`` spans: kept where the paper used them,
+    else each word holding ``\\``, ``_{``, ``^{`` or a one-character subscript (``d_1``;
+    trailing punctuation left out).
+
+    Examples
+    --------
+    >>> quote_markup("x_{cyl} and x_{load} are bound as:")
+    '$x_{cyl}$ and $x_{load}$ are bound as:'
+    """
+    if "$" in quote:
+        return quote
+    out = []
+    for tok in re.split(r"(\s+)", quote):
+        m = re.fullmatch(r"(.*?)([,.:;]*)", tok)
+        core, tail = m.group(1), m.group(2)
+        out.append(f"${core}${tail}" if core and _TEX_TOKEN.search(core) else tok)
+    return "".join(out)
 
 
 def claim_body_blocks(verdicts: list[ClaimVerdict], check_block, checks: list[Check],
@@ -239,7 +269,7 @@ def claim_body_blocks(verdicts: list[ClaimVerdict], check_block, checks: list[Ch
                 blocks.append(Para("The paper prints:"))
                 blocks.append(Math(c.quote))
             else:
-                blocks.append(Para(f"The paper: \u201c{c.quote}\u201d"))
+                blocks.append(Para(f"The paper: \u201c{quote_markup(c.quote)}\u201d", math=True))
             cond = v.condition or c.judged_on
             blocks.append(Para(f"Verdict: {v.verdict} ({CLAIM_MARKS[v.verdict][2]}). "
                                f"Judged on: {cond}. {v.reason}", style="small"))

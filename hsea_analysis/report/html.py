@@ -15,7 +15,7 @@ import re
 from .document import (Cell, CheckBlock, Figure, Findings, Heading, Math, Notice, Para, Section,
                        Table, anchors)
 from .figures import prefix_svg_ids, strip_svg_prolog
-from .texmath import prose
+from .texmath import inline_spans, prose
 
 __all__ = ["render_html", "latex_to_mathml"]
 
@@ -94,7 +94,8 @@ def latex_to_mathml(latex: str, display: str = "block") -> str:
 def _cell(c: Cell, tag: str = "td", known: frozenset = frozenset()) -> str:
     cls = f' class="{_e(c.style)}"' if c.style and c.style != "assumed" else ""
     ident = f' id="{_e(c.anchor)}"' if c.anchor else ""
-    body = latex_to_mathml(c.latex, "inline") if c.latex else _e(c.text)
+    text = c.text if c.style == "mono" else prose(c.text)  # as the PDF's cells
+    body = latex_to_mathml(c.latex, "inline") if c.latex else _e(text)
     links = [f'<a href="#{_e(target)}">{_e(text)}</a>' if target in known else _e(text)
              for text, target in c.links]
     if links:
@@ -160,6 +161,10 @@ def _block(b, counter: list[int], known: frozenset = frozenset()) -> str:
         return _findings(b, known)
     if isinstance(b, Para):
         cls = f' class="{_e(b.style)}"' if b.style else ""
+        if b.math:
+            return f"<p{cls}>" + "".join(
+                latex_to_mathml(x, "inline") if m else _e(prose(x))
+                for m, x in inline_spans(b.text)) + "</p>"
         return f"<p{cls}>{_e(prose(b.text))}</p>"
     if isinstance(b, Notice):
         return f'<div class="notice {_e(b.kind)}">{_e(b.text)}</div>'

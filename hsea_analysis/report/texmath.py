@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["UnsupportedLatex", "latex_to_typst", "prose", "split_latex"]
+__all__ = ["UnsupportedLatex", "inline_spans", "latex_to_typst", "prose", "split_latex"]
 
 
 class UnsupportedLatex(ValueError):
@@ -306,6 +306,17 @@ def prose(text: str) -> str:
     """
     text = _POWER.sub(lambda m: m.group(1).translate(_SUP), str(text))
     return text.replace("**", "^").replace("*", "·")
+
+
+def inline_spans(text: str) -> list[tuple[bool, str]]:
+    """``text`` with ``$...$`` inline math cut into ``(is_math, piece)`` pairs, in order.
+
+    Examples
+    --------
+    >>> inline_spans("so $x_{cyl} < x_c$ holds")
+    [(False, 'so '), (True, 'x_{cyl} < x_c'), (False, ' holds')]
+    """
+    return [(i % 2 == 1, x) for i, x in enumerate(str(text).split("$")) if x]
 
 
 def _prev(toks: list[str], i: int) -> str:

@@ -17,7 +17,7 @@ from pathlib import Path
 from .document import (Cell, CheckBlock, Figure, Findings, Heading, Math, Notice, Para, Section,
                        Table, anchors)
 from .figures import latex_to_svg
-from .texmath import prose
+from .texmath import inline_spans, prose
 
 __all__ = ["typst_string", "render_typst", "compile_pdf", "MathImages"]
 
@@ -240,7 +240,8 @@ def _block(b, images: MathImages, figdir: Path, counter: list[int],
     if isinstance(b, Findings):
         return _findings(b, known)
     if isinstance(b, Para):
-        text = _breakable(prose(b.text))
+        text = "".join(_math(x, images, 440, display=False) if m else _breakable(prose(x))
+                       for m, x in inline_spans(b.text)) if b.math else _breakable(prose(b.text))
         if b.style == "lead":
             return f"#text(weight: \"bold\", size: 11pt)[{text}]"
         return f"#text(size: 8.5pt)[{text}]" if b.style == "small" else f"#[{text}]"
