@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..checks import fmt
+from ..checks import fmt, fmt_list
 from ..model.hydraulics import series_stiffness
 from ..model.reference import force_reference
 from ._common import _check, _tex
@@ -87,10 +87,10 @@ def _linear_ramp(params):
         derived=r"\dddot F_r = 0 \text{ on every piece; } \dot F_r \text{ jumps by } "
                 + _tex(jump) + r" \text{ at } t_0",
         evidence=(f"third derivative of the pieces (before, ramp, after): "
-                  f"{[str(v) for v in d3.values()]}; first derivative jumps by {jump} at the "
+                  f"{fmt_list([str(v) for v in d3.values()])}; first derivative jumps by {jump} at the "
                   f"corners, so the second and third derivatives there are impulses, not "
                   f"signals; the file's smooth ramp: |jump of d3F_r/dt3| across each corner "
-                  f"{[float(f'{g:.3g}') for g in gaps]} N/s^3 (peak {peak:.3g} N/s^3)"),
+                  f"{fmt_list(gaps, '.3g', 'N/s^3')} (peak {peak:.3g} N/s^3)"),
         consequence=("" if literal_ok else
                      "A linear ramp has no third derivative a controller can use (zero on each "
                      "piece, impulses at the corners): the sentence contradicts itself. The "
