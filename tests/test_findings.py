@@ -258,5 +258,5 @@ def test_quote_rendered_with_words_apart(report):
     i = page.index('id="claim-eq6-stroke-bound"')
     block = page[i:page.index("<h", i + 10)]
     text = _html.unescape(re.sub(r"<math.*?</math>", "", block, flags=re.DOTALL))
-    assert "and are physically bound as:" in re.sub(r"<[^>]+>", "", text)
+    assert "\u201c and  are physically bound as:\u201d" in re.sub(r"<[^>]+>", "", text)
     assert block.count("<math") >= 2 and "arephysicallyboundas" not in page
