@@ -9,10 +9,9 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-#: the body's page budget: 30 pages at 9e485b0 (measured, the limit then); 32 since the 13
-#: claims that were untestable with a todo are decided by checks shown in full in the body
-#: (measured: 30 -> 32 pages on the same build; branch c12)
-MAX_BODY_PAGES = 32
+#: the body's page budget, issue 13's bound (measured: 28 of 80 pages after issue 12 added its
+#: checks and p13b/p13c tightened the layout)
+MAX_BODY_PAGES = 30
 APPENDIX = "Appendix: the data behind the claims"
 # a control character other than newline and tab
 CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u200b-\u200d\u2060\ufeff]")
