@@ -26,12 +26,12 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..frequency.claims import _check_fo_passivity, _check_margins
-from ..frequency.full_order import _full_order_points, port_passivity, study_loop
+from ..frequency.full_order import port_passivity
 from ..frequency.sweeps import ideal_sweep
 from ..sim import simulate
 from ..sim.claims import _c1_beats_c2, _c1_best, _c4_worst, _variable, drc_works
 from ..sim.claims_figs import _faster_softer, _peaking, _xp_checks
-from .criteria import Criterion, _loop_printed, c1_sampled_radius
+from .criteria import Criterion, c1_sampled_radius, c1_study_loops
 
 __all__ = ["CHECK_CRITERIA", "c1_continuous_stable", "sampled_runs"]
 
@@ -98,18 +98,7 @@ def _passivity(ctrl):
 def c1_continuous_stable(params, robust: str = "corrected") -> bool:
     """Every linearisable point of the full-order study has a stable continuous C1 loop
     (``robust`` as in :class:`~.criteria.Point`)."""
-    ops, Ks = _full_order_points(params)
-    B = params.environment.B_e
-    for K in Ks:
-        for F, x in ops:
-            try:
-                fo = (study_loop(params, "C1", K, B, F, x) if robust == "corrected" else
-                      _loop_printed(params, K, B, F, x))
-            except ValueError:
-                continue
-            if not np.linalg.eigvals(fo.A).real.max() < 0.0:
-                return False
-    return True
+    return all(np.linalg.eigvals(fo.A).real.max() < 0.0 for fo in c1_study_loops(params, robust))
 
 
 def _prop1_inner(points):

@@ -37,7 +37,7 @@ from ..sim.scenarios import _ctrl_id, scenario_setup
 from ..sim.stability import rk4_stability
 from ..sim.study import WORKS_SS_FRACTION
 
-__all__ = ["CRITERIA", "Criterion", "Point", "batch_metrics", "c1_sampled_radius",
+__all__ = ["CRITERIA", "Criterion", "Point", "batch_metrics", "c1_sampled_radius", "c1_study_loops",
            "estimate_errors", "full_order_poles", "pid_runs"]
 
 
@@ -49,21 +49,27 @@ def c1_sampled_radius(params: Params, robust: str = "corrected", stop_above: flo
     a point without an equilibrium is skipped, as there.  ``inf`` when no point is left.
     With ``stop_above``, returns the first radius above it (the criterion needs no more).
     """
+    rho = []
+    for fo in c1_study_loops(params, robust):
+        M, _ = fo.sampled(params.run.dt)
+        rho.append(float(np.max(np.abs(np.linalg.eigvals(M)))))
+        if rho[-1] > stop_above:
+            return rho[-1]
+    return max(rho) if rho else math.inf
+
+
+def c1_study_loops(params: Params, robust: str = "corrected"):
+    """The full-order C1 loops of the study's points (``K_e`` grid x ``(F_op, x_cyl)``), in
+    order; a point without an equilibrium is skipped."""
     ops, Ks = _full_order_points(params)
     B = params.environment.B_e
-    rho = []
     for K in Ks:
         for F, x in ops:
             try:
-                fo = (study_loop(params, "C1", K, B, F, x) if robust == "corrected" else
-                      _loop_printed(params, K, B, F, x))
+                yield (study_loop(params, "C1", K, B, F, x) if robust == "corrected" else
+                       _loop_printed(params, K, B, F, x))
             except ValueError:
                 continue
-            M, _ = fo.sampled(params.run.dt)
-            rho.append(float(np.max(np.abs(np.linalg.eigvals(M)))))
-            if rho[-1] > stop_above:
-                return rho[-1]
-    return max(rho) if rho else math.inf
 
 
 def _study_loops(points, controller: str):
