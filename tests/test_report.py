@@ -222,13 +222,16 @@ def test_two_runs_byte_identical(report, tmp_path, cache_dir):
         assert (out / name).read_bytes() == (report / name).read_bytes(), name
 
 
-def test_hostile_title_escaped(tmp_path, cache_dir):
+def test_hostile_title_escaped(tmp_path, cache_dir, report):
+    # ``report`` first: the title and the reworded assumption are not part of any stage key
+    # but the uncertainty study's, so the other stages come from the session's cache
     text = PAPER_TOML.replace(
         'title = "Nie et al. HSEA force-tracking impedance control: the paper\'s parameters"',
         "title = " + json.dumps(HOSTILE), 1)
-    text = text.replace('assumed = "never stated; half the actual 200 N*s/m"',
-                        "assumed = " + json.dumps("half of it </td><img src=x> #pagebreak() $"),
-                        1)
+    # t_start's assumption: a parameter outside [uncertainty], whose study quotes its reasons
+    text = text.replace('assumed = "Fig. 3 gives no numbers",',
+                        "assumed = " + json.dumps("half of it </td><img src=x> #pagebreak() $")
+                        + ",", 1)
     assert HOSTILE in parse_params(text).title
     path = tmp_path / "hostile.toml"
     path.write_text(text, encoding="utf-8")
@@ -435,6 +438,42 @@ def test_cache_key_depends_on_values_not_title():
     assert params_fingerprint(p.replace("environment", K_e=2e4)) != base
     text = PAPER_TOML.replace("title = ", 'title = "other" #', 1)
     assert params_fingerprint(parse_params(text)) == base
+
+
+def test_cache_key_ignores_reasons_except_for_the_stage_that_quotes_them():
+    """Rewording a reason keeps every stage's key, but the uncertainty study's when one of its
+    laws quotes that reason."""
+    p = paper_params()
+    old = p.envelopes[0].range_reason
+    q = parse_params(PAPER_TOML.replace(json.dumps(old)[1:-1], "reworded", 1))
+    assert q.envelopes[0].range_reason == "reworded" and q.as_dict() == p.as_dict()
+    assert params_fingerprint(q) == params_fingerprint(p)
+    assert params_fingerprint(q, text=True) != params_fingerprint(p, text=True)  # D_p's law
+    # t_start's assumption is not quoted by any law of [uncertainty]: no key moves
+    t = parse_params(PAPER_TOML.replace('assumed = "Fig. 3 gives no numbers"', 'assumed = "x"', 1))
+    assert t.envelopes != p.envelopes
+    assert params_fingerprint(t, text=True) == params_fingerprint(p, text=True)
+    # a value change moves both
+    r = p.replace("plant", D_p=2 * p.plant.D_p)
+    assert params_fingerprint(r) != params_fingerprint(p)
+    assert params_fingerprint(r, text=True) != params_fingerprint(p, text=True)
+
+
+def test_stages_keyed_without_reasons_do_not_quote_them(report):
+    """A stage whose key leaves the reasons out (``text=False``) must not copy them into its
+    result, or a reworded reason would be served stale from the cache."""
+    p = paper_params()
+    reasons = {t for e in p.envelopes for t in (e.reason, e.range_reason) if t}
+    reasons |= {u.as_dict()["reason"] for u in p.uncertain if u.as_dict().get("reason")}
+    assert len(reasons) > 10
+    summary = json.loads((report / "summary.json").read_text(encoding="utf-8"))
+    quoting = {name for name, spec in stages.ANALYSES.items() if spec.text}
+    assert quoting == {"uncertainty"}
+    for name in set(stages.ANALYSES) - quoting:
+        blob = json.dumps(summary.get(name), ensure_ascii=False)
+        assert not [r for r in reasons if r in blob], name
+    checks = json.dumps(summary["checks"], ensure_ascii=False)
+    assert not [r for r in reasons if r in checks]
 
 
 def test_module_closure_follows_imports():

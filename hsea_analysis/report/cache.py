@@ -179,22 +179,35 @@ def pid_alive(pid: int) -> bool:
         return True
 
 
-def params_fingerprint(params) -> str:
+#: free-text fields of the envelope and ``[uncertainty]`` declarations: reasons for a reader
+_TEXT_FIELDS = ("reason", "range_reason")
+
+
+def params_fingerprint(params, text: bool = False) -> str:
     """sha256 of the resolved SI values of ``params``, of its readings (``[reading]``:
     which force error decides, how the stiffness changes), its envelopes and ``[uncertainty]``
-    declarations; title, sources and comments excluded."""
+    declarations; title, sources and comments excluded.
+
+    The reasons written beside the envelopes and ``[uncertainty]`` laws are left out too; with
+    ``text`` true, those of the ``[uncertainty]`` laws are kept (an envelope's reason is copied
+    into the law that reads ``from = "envelope"``): only a stage that quotes them in its result
+    (the uncertainty study) must be recomputed when a reason is reworded.
+    """
     import dataclasses
+
+    def decl(d: dict, keep: bool = False) -> dict:
+        return d if keep else {k: v for k, v in d.items() if k not in _TEXT_FIELDS}
 
     data = params.as_dict()
     reading = getattr(params, "reading", None)
     if reading is not None:
         data = {**data, "reading": dataclasses.asdict(reading)}
     # the declared envelopes and [uncertainty] laws decide the envelopes and uncertainty stages
-    data["envelopes"] = [dataclasses.asdict(a) for a in getattr(params, "envelopes", ())]
-    data["uncertain"] = [u.as_dict() for u in getattr(params, "uncertain", ())]
+    data["envelopes"] = [decl(dataclasses.asdict(a)) for a in getattr(params, "envelopes", ())]
+    data["uncertain"] = [decl(u.as_dict(), text) for u in getattr(params, "uncertain", ())]
     data["uncertain_problems"] = list(getattr(params, "uncertain_problems", ()))
-    text = json.dumps(data, sort_keys=True, default=repr)
-    return hashlib.sha256(text.encode()).hexdigest()
+    text_ = json.dumps(data, sort_keys=True, default=repr)
+    return hashlib.sha256(text_.encode()).hexdigest()
 
 
 @lru_cache(maxsize=1)

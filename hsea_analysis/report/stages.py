@@ -47,6 +47,7 @@ class _Analysis:
     call: str           # function to call
     plots: str          # module with figures(result), "" for none
     depends: tuple = ()  # stages whose results are passed on (keyword = stage name)
+    text: bool = False   # its result quotes the declarations' reasons (params_fingerprint text)
 
 
 ANALYSES = {
@@ -61,7 +62,7 @@ ANALYSES = {
                      depends=("simulation",)),
     "envelopes": _Analysis("envelopes", "hsea_analysis.envelopes", "analyse", ""),
     "uncertainty": _Analysis("uncertainty", "hsea_analysis.uncertainty", "analyse",
-                             "hsea_analysis.plots.uncertainty"),
+                             "hsea_analysis.plots.uncertainty", text=True),
     "repairs": _Analysis("repairs", "hsea_analysis.repair", "analyse", ""),
 }
 
@@ -167,7 +168,8 @@ class Context:
         self.progress = progress
         self._outcomes: dict[str, Outcome] = {}
         self._keys: dict[str, str | None] = {}
-        self._pfp = params_fingerprint(params)
+        self._pfp = {False: params_fingerprint(params),
+                     True: params_fingerprint(params, text=True)}
 
     # ------------------------------------------------------------------ analyses
     def analysis(self, name: str) -> Outcome:
@@ -188,7 +190,7 @@ class Context:
                 self._keys[name] = None
             else:
                 deps = [f"{d}={self.stage_key(d) or 'absent'}" for d in spec.depends]
-                self._keys[name] = self.cache.key(spec.name, self._pfp,
+                self._keys[name] = self.cache.key(spec.name, self._pfp[spec.text],
                                                   module_source_hash(spec.module), *deps)
         return self._keys[name]
 
