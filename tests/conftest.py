@@ -6,10 +6,15 @@
   the paper's set and ``my_report`` for reports/my_actuator.toml) and shared by every test
   that reads a built report; the text of the paper report's PDF pages is extracted once
   (``report_pages``).
+* Under pytest-xdist (``-n 2``) the workers share these: the first worker that needs a report
+  builds it under a file lock in the run's common temporary folder, with one analysis cache
+  for the run, and the others read the same folder (the signing key is shared because the
+  workers inherit ``XDG_CONFIG_HOME`` from the controller, which set it first).
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
 import tempfile
 from pathlib import Path
@@ -41,20 +46,38 @@ def golden_params():
     return load
 
 
+def _run_root(tmp_path_factory) -> Path:
+    """A folder of this run shared by all xdist workers (this session's own one without xdist)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
 @pytest.fixture(scope="session")
-def cache_dir(request, tmp_path_factory) -> Path:
-    cache = getattr(request.config, "cache", None)  # None under -p no:cacheprovider
-    if cache is None:
-        return tmp_path_factory.mktemp("hsea_cache")
-    return Path(cache.mkdir("hsea_report_cache"))
+def cache_dir(tmp_path_factory) -> Path:
+    """The run's analysis cache (its signing key is new each run, so nothing older is read)."""
+    path = _run_root(tmp_path_factory) / "hsea_cache"
+    path.mkdir(exist_ok=True)
+    return path
+
+
+def _once(tmp_path_factory, name: str, make) -> Path:
+    """``make(path)`` run once per run (once across xdist workers) under a file lock; the path."""
+    root = _run_root(tmp_path_factory)
+    path, done = root / name, root / f"{name}.done"
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)      # released when the file closes
+        if not done.exists():
+            make(path)
+            done.touch()
+    return path
 
 
 def _build(params, tmp_path_factory, cache_dir, name: str) -> Path:
+    """Build the report of ``params`` once per run."""
     from hsea_analysis.report import build_report
 
-    out = tmp_path_factory.mktemp(name) / "out"
-    build_report(params, out, quiet=True, cache_dir=cache_dir)
-    return out
+    return _once(tmp_path_factory, f"report-{name}",
+                 lambda d: build_report(params, d / "out", quiet=True, cache_dir=cache_dir)) / "out"
 
 
 @pytest.fixture(scope="session")
@@ -70,8 +93,14 @@ def my_report(tmp_path_factory, cache_dir, golden_params) -> Path:
 
 
 @pytest.fixture(scope="session")
-def report_pages(report) -> list[str]:
-    """Text of every page of the paper's report.pdf (pypdf), extracted once per session."""
+def report_pages(report, tmp_path_factory) -> list[str]:
+    """Text of every page of the paper's report.pdf (pypdf), extracted once per run."""
+    import json
+
     from pypdf import PdfReader
 
-    return [p.extract_text() for p in PdfReader(str(report / "report.pdf")).pages]
+    def extract(path: Path) -> None:
+        pages = [p.extract_text() for p in PdfReader(str(report / "report.pdf")).pages]
+        path.write_text(json.dumps(pages), encoding="utf-8")
+
+    return json.loads(_once(tmp_path_factory, "report-pages.json", extract).read_text("utf-8"))
