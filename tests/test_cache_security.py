@@ -20,6 +20,7 @@ import pytest
 import hsea_analysis.report.cache as cache_mod
 from hsea_analysis.ledger import run_checks
 from hsea_analysis.params import paper_params
+from hsea_analysis.plots import PlotFigure
 from hsea_analysis.report import build_report, stages
 from hsea_analysis.report.cache import Cache, default_cache_dir, key_file, secret_key
 from hsea_analysis.report.progress import Progress
@@ -178,7 +179,11 @@ def test_wrong_shape_with_valid_mac_is_a_miss(private_dirs, ledger_only):
         out = stages.Context(params, cache, Progress(quiet=True)).analysis("ledger")
         assert [c.to_json() for c in out.checks] == truth, bad
         assert any(r[2].startswith("wrong shape") for r in cache.rejected), bad
-    assert stages.figures_shape([("a", "b", 3)]) and stages.figures_shape([("a", "b", "c")]) is None
+    fig = PlotFigure("a", "b", "<svg/>", "frequency", (4,))
+    assert stages.figures_shape([fig]) is None
+    for bad in ([("a", "b", "c")], [fig._replace(figure=3)], [fig._replace(section="")],
+                [fig._replace(paper_figures=("4",))], [fig, fig]):  # a stale or malformed entry
+        assert stages.figures_shape(bad), bad
     assert stages.result_shape(object()) and stages.result_shape([], ledger=True) is None
 
 

@@ -462,7 +462,7 @@ def test_figures_draw(small_analysis):
     figs = pf.figures(small_analysis)
     slugs = [f[0] for f in figs]
     assert {"bode_across_Ke", "margins_vs_Ke", "pole_map_Ke", "passivity_port"} <= set(slugs)
-    bode = dict((s, f) for s, _, f in figs)["bode_across_Ke"]
+    bode = {f.slug: f.figure for f in figs}["bode_across_Ke"]
     # the plotted |L| curves are the analysis' numbers (plots only draw)
     line = bode.axes[0].lines[0]
     np.testing.assert_allclose(line.get_ydata(), np.abs(small_analysis.bode.L[0]))

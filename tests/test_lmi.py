@@ -470,7 +470,7 @@ def test_figures_draw_the_result_arrays(analysis):
     from hsea_analysis.plots import lmi as plots
 
     figs = plots.figures(analysis)
-    slugs = [s for s, _, _ in figs]
+    slugs = [f.slug for f in figs]
     assert slugs == ["lmi-decay-rate-vs-k1", "lmi-robust-K_e", "lmi-excitation"]
     ax = figs[0][2].axes[0]
     lmi_line = [ln for ln in ax.get_lines() if ln.get_label().startswith("LMI")][0]

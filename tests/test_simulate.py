@@ -186,8 +186,8 @@ def test_analysis_summary_and_verdicts_follow_from_the_traces():
     from hsea_analysis.plots.simulation import figures
 
     figs = figures(an)
-    assert len({slug for slug, _, _ in figs}) == len(figs) >= 9
-    fig = dict((slug, f) for slug, _, f in figs)["sim-rigid-force-sampled-paper"]
+    assert len({f.slug for f in figs}) == len(figs) >= 9
+    fig = {f.slug: f.figure for f in figs}["sim-rigid-force-sampled-paper"]
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     for c in ("C1", "C2", "C3", "C4"):
         failed = an.runs[("sampled", "rigid", c)].failed

@@ -8,6 +8,8 @@ from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
+from . import PlotFigure
+
 __all__ = ["figures", "bode_figure", "margins_figure", "pole_map_figure", "passivity_figure",
            "robustness_figure"]
 
@@ -174,22 +176,24 @@ def robustness_figure(res) -> Figure | None:
     return fig
 
 
-def figures(result) -> list[tuple[str, str, Figure]]:
+def figures(result) -> list[PlotFigure]:
     """All figures of a :class:`hsea_analysis.frequency.FrequencyAnalysis`."""
     out = [
-        ("bode_across_Ke", "Bode magnitude and phase of the ideal loop gain L, the sensitivity S "
-         "and F_s/F_r for several environment stiffnesses (dashed: the 1 kHz sampled loop).",
-         bode_figure(result)),
-        ("margins_vs_Ke", "Phase, gain, disk and delay margins against K_e for the continuous "
-         "and the 1 kHz loops (dotted: 30 deg and 6 dB).", margins_figure(result)),
-        ("pole_map_Ke", "Closed-loop poles of the ideal loop over the K_e sweep, coloured by K_e.",
-         pole_map_figure(result)),
-        ("passivity_port", "Real part of the driving-point admittance seen by the environment; "
-         "positive real means stable coupling with every passive environment.",
-         passivity_figure(result)),
+        PlotFigure("bode_across_Ke", "Bode magnitude and phase of the ideal loop gain L, the "
+                   "sensitivity S and F_s/F_r for several environment stiffnesses (dashed: the "
+                   "1 kHz sampled loop).", bode_figure(result)),
+        PlotFigure("margins_vs_Ke", "Phase, gain, disk and delay margins against K_e for the "
+                   "continuous and the 1 kHz loops (dotted: 30 deg and 6 dB).",
+                   margins_figure(result)),
+        PlotFigure("pole_map_Ke", "Closed-loop poles of the ideal loop over the K_e sweep, "
+                   "coloured by K_e.", pole_map_figure(result)),
+        PlotFigure("passivity_port", "Real part of the driving-point admittance seen by the "
+                   "environment; positive real means stable coupling with every passive "
+                   "environment.", passivity_figure(result)),
     ]
     rf = robustness_figure(result)
     if rf is not None:
-        out.append(("robustness_margins", "Phase margin of the full-order loop against the "
-                    "bulk-modulus mismatch, m_load and the pump displacement D_p.", rf))
+        out.append(PlotFigure("robustness_margins", "Phase margin of the full-order loop "
+                              "against the bulk-modulus mismatch, m_load and the pump "
+                              "displacement D_p.", rf, section="robustness"))
     return out

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from . import PlotFigure
+
 __all__ = ["figures", "decay_rate_figure", "robust_interval_figure", "excitation_figure"]
 
 
@@ -85,22 +87,22 @@ def excitation_figure(res) -> Figure:
     return fig
 
 
-def figures(res) -> list[tuple[str, str, Figure]]:
-    """All figures of an :class:`hsea_analysis.lmi.LMIAnalysis` as (slug, caption, Figure)."""
+def figures(res) -> list[PlotFigure]:
+    """All figures of an :class:`hsea_analysis.lmi.LMIAnalysis`."""
     out = [
-        ("lmi-decay-rate-vs-k1",
+        PlotFigure("lmi-decay-rate-vs-k1",
          "Decay rate of the DRC error system certified by the LMI (bisection), the exact "
          "spectral abscissa, the rate the paper's V3 = |z|^2/2 certifies once the cross terms "
          "are kept, and the rate lambda that (17) states (read from the transcription), against k1 (other gains as in (36)).",
          decay_rate_figure(res)),
-        ("lmi-robust-K_e",
+        PlotFigure("lmi-robust-K_e",
          "Ideal impedance loop: spectral abscissa against K_e and the K_e intervals certified "
          "by a parameter-dependent Lyapunov function (every constant K_e) and by one common "
          "quadratic function (also for K_e varying arbitrarily in time).",
          robust_interval_figure(res)),
     ]
     if res.rates is not None and res.adaptation_traj:
-        out.append(("lmi-excitation",
+        out.append(PlotFigure("lmi-excitation",
                     "Excitation of the regressor phi = (x_load - x_e, xdot_load) of (21), weighted "
                     "by the adaptation gain, over sliding windows, with the observed convergence "
                     "rate of the estimator (22) and the estimates.",

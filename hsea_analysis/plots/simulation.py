@@ -7,6 +7,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from . import PlotFigure  # noqa: E402
+
 __all__ = ["figures", "FIG_MODE"]
 
 FIG_MODE = "continuous-Dp_alt"
@@ -139,11 +141,15 @@ def _fig_sweeps(result):
     return fig
 
 
-def figures(result) -> list:
-    """``[(slug, caption, Figure), ...]`` for a :class:`hsea_analysis.sim.SimulationAnalysis`.
+def figures(result) -> list[PlotFigure]:
+    """The figures of a :class:`hsea_analysis.sim.SimulationAnalysis`.
 
     Failed runs are drawn up to the failure time, marked with a cross and labelled with the
-    reason, never dropped.
+    reason, never dropped.  Figs. 4-10 are shown with the claims that cite them; the
+    reference (Fig. 3) stays in this analysis's section: the claims citing Fig. 3 are judged
+    on the paper's wording (a "linear ramp" with a third derivative; which derivatives the
+    DRC law uses), and the figure draws the smooth ramp the toolkit assumed, not evidence
+    they are judged on.
     """
     m = FIG_MODE
     mt = _mode_text(result, m)
@@ -157,34 +163,38 @@ def figures(result) -> list:
     failed_text = (f"{', '.join(failed)} fail (crosses mark where)" if failed
                    else "every controller completes the run")
     out = [
-        ("sim-fig3-reference", "F_r and its first three derivatives (Fig. 3 equivalent; septic "
-         "smoothstep of paper.toml).", _fig_reference(result)),
-        ("sim-fig4-rigid-force", f"Force tracking (spring force F_s against F_r), rigid "
-         f"environment (K_e = {env.K_e_rigid:.3g} N/m), C1-C4 (Fig. 4); {mt}.",
-         _fig_force(result, m, "rigid", all4)),
-        ("sim-fig5-rigid-error", ("Force errors, rigid environment (Fig. 5): E = F_r - F_s "
-         "(solid) and the contact-force error F_r - F_e (dashed); the checks are judged on "
-         f"{'E = F_r - F_s' if fe == 'F_s' else 'F_r - F_e'} (reading.force_error = {fe}); "
-         f"{mt}."),
-         _fig_force(result, m, "rigid", all4, "error")),
-        ("sim-fig6-rigid-xp", f"Impedance perturbation x_p, rigid environment, C1 and C2 "
-         f"(Fig. 6); {mt}.", _fig_force(result, m, "rigid", ("C1", "C2"), "x_p")),
-        ("sim-fig7-adaptive-force", f"Force tracking (F_s against F_r) with estimation, "
-         f"{ke_ad} (Fig. 7); "
-         f"{mt}.", _fig_force(result, m, "adaptive", ("C1", "C2"))),
-        ("sim-fig8-adaptive-estimates", f"Estimates K_e_hat, B_e_hat (Fig. 8); {mt}.",
-         _fig_estimates(result, m, "adaptive", ("C1", "C2"))),
-        ("sim-fig9-variable-force", f"Force tracking (F_s against F_r), {ke_var} (Fig. 9); "
-         f"{mt}.", _fig_force(result, m, "variable", ("C1", "C2"))),
-        ("sim-fig10-variable-estimates", f"Estimates for the variable stiffness (Fig. 10); {mt}.",
-         _fig_estimates(result, m, "variable", ("C1", "C2"))),
-        ("sim-rigid-force-sampled-paper", "Force tracking (F_s against F_r), rigid environment, "
-         "the paper's gains "
-         f"and the assumed D_p; {_mode_text(result, 'sampled')}: {failed_text}.",
-         _fig_force(result, "sampled", "rigid", all4)),
-        ("sim-stability-sweeps", "Which unstated parameters make the paper's gains work: "
-         "D_p for the PID loops C2-C4, k2 and the plant's beta_e for the DRC sampled at "
-         f"{rate}.",
-         _fig_sweeps(result)),
+        # Fig. 3 with no claim, on purpose (see above): paper_figures=()
+        PlotFigure("sim-fig3-reference", "F_r and its first three derivatives (Fig. 3 "
+                   "equivalent; septic smoothstep of paper.toml).", _fig_reference(result),
+                   paper_figures=()),
+        PlotFigure("sim-fig4-rigid-force", f"Force tracking (spring force F_s against F_r), "
+                   f"rigid environment (K_e = {env.K_e_rigid:.3g} N/m), C1-C4 (Fig. 4); {mt}.",
+                   _fig_force(result, m, "rigid", all4), paper_figures=(4,)),
+        PlotFigure("sim-fig5-rigid-error", "Force errors, rigid environment (Fig. 5): E = F_r "
+                   "- F_s (solid) and the contact-force error F_r - F_e (dashed); the checks "
+                   f"are judged on {'E = F_r - F_s' if fe == 'F_s' else 'F_r - F_e'} "
+                   f"(reading.force_error = {fe}); {mt}.",
+                   _fig_force(result, m, "rigid", all4, "error"), paper_figures=(5,)),
+        PlotFigure("sim-fig6-rigid-xp", f"Impedance perturbation x_p, rigid environment, C1 "
+                   f"and C2 (Fig. 6); {mt}.",
+                   _fig_force(result, m, "rigid", ("C1", "C2"), "x_p"), paper_figures=(6,)),
+        PlotFigure("sim-fig7-adaptive-force", f"Force tracking (F_s against F_r) with "
+                   f"estimation, {ke_ad} (Fig. 7); {mt}.",
+                   _fig_force(result, m, "adaptive", ("C1", "C2")), paper_figures=(7,)),
+        PlotFigure("sim-fig8-adaptive-estimates", f"Estimates K_e_hat, B_e_hat (Fig. 8); {mt}.",
+                   _fig_estimates(result, m, "adaptive", ("C1", "C2")), paper_figures=(8,)),
+        PlotFigure("sim-fig9-variable-force", f"Force tracking (F_s against F_r), {ke_var} "
+                   f"(Fig. 9); {mt}.",
+                   _fig_force(result, m, "variable", ("C1", "C2")), paper_figures=(9,)),
+        PlotFigure("sim-fig10-variable-estimates", "Estimates for the variable stiffness "
+                   f"(Fig. 10); {mt}.",
+                   _fig_estimates(result, m, "variable", ("C1", "C2")), paper_figures=(10,)),
+        PlotFigure("sim-rigid-force-sampled-paper", "Force tracking (F_s against F_r), rigid "
+                   "environment, the paper's gains and the assumed D_p; "
+                   f"{_mode_text(result, 'sampled')}: {failed_text}.",
+                   _fig_force(result, "sampled", "rigid", all4)),
+        PlotFigure("sim-stability-sweeps", "Which unstated parameters make the paper's gains "
+                   "work: D_p for the PID loops C2-C4, k2 and the plant's beta_e for the DRC "
+                   f"sampled at {rate}.", _fig_sweeps(result), section="robustness"),
     ]
     return out

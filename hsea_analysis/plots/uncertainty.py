@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from . import PlotFigure
+
 __all__ = ["deciding_parameters", "figures", "probability_figure", "scatter_figure",
            "sensitivity_figure"]
 
@@ -104,20 +106,19 @@ def scatter_figure(summary: dict, scatter: dict) -> Figure:
     return fig
 
 
-def figures(res) -> list:
-    """The study's figures as (slug, caption, Figure); ``res`` a StudyResult (or with
-    ``summary()`` and ``scatter``)."""
+def figures(res) -> list[PlotFigure]:
+    """The study's figures; ``res`` a StudyResult (or with ``summary()`` and ``scatter``)."""
     summary = res.summary()
     if not summary["claims"]:
         return []
     return [
-        ("uncertainty-probability",
+        PlotFigure("uncertainty-probability",
          "Probability that each claim holds over the declared uncertainty, with its 95 % "
          "Wilson interval.", probability_figure(summary)),
-        ("uncertainty-sensitivity",
+        PlotFigure("uncertainty-sensitivity",
          "First-order (S1) and total (ST) Sobol' indices of each criterion's continuous "
          "quantity over the declared parameters (SALib).", sensitivity_figure(summary)),
-        ("uncertainty-scatter",
+        PlotFigure("uncertainty-scatter",
          "The samples over the two parameters with the largest total index, coloured by "
          "whether the criterion holds.", scatter_figure(summary, res.scatter)),
     ]

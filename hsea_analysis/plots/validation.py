@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from . import PlotFigure
+
 __all__ = ["figures", "ess_figure", "step_figure", "bode_figure"]
 
 
@@ -117,8 +119,8 @@ def bode_figure(res) -> Figure:
     return fig
 
 
-def figures(res) -> list:
-    """``[(slug, caption, Figure)]`` of a :class:`hsea_analysis.validation.ValidationAnalysis`."""
+def figures(res) -> list[PlotFigure]:
+    """The figures of a :class:`hsea_analysis.validation.ValidationAnalysis`."""
     from ..validation.claims import _check_ess_printed
 
     if not all("C1 continuous" in d for d in (res.ess, res.steps, res.freq)):
@@ -135,18 +137,18 @@ def figures(res) -> list:
     }[_check_ess_printed(res).verdict]
     F_r = getattr(res, "ess_F_r", None)
     out = [
-        ("validation-ess",
+        PlotFigure("validation-ess",
          f"Steady-state force error of the nonlinear simulator ({sw.controller}, {sw.mode}) "
          "against Theorem 1's e_ss (34) over K_e, with a frozen wrong stiffness estimate (non-zero "
          f"prediction), and with the environment at x_e = {xe:g} m {printed}"
          + (f"; final reference force {F_r:g} N" if F_r is not None
             and F_r != res.params.reference.F_max else "") + ".",
          ess_figure(res)),
-        ("validation-step",
+        PlotFigure("validation-step",
          "Small force step about the operating point: nonlinear simulator, ideal loop "
          "(x_cyl = x_c) and full-order linearisation; right, the differences over the step size.",
          step_figure(res)),
-        ("validation-bode",
+        PlotFigure("validation-bode",
          f"Empirical frequency response F_s/F_r of the nonlinear simulator (least-squares sine "
          f"fits, markers) on the linear Bode plots. C1 continuous: within "
          f"{w['max_abs_d_mag_db']:.2g} dB and {w['max_abs_d_phase_deg']:.2g} deg of the ideal "

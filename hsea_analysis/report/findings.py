@@ -18,6 +18,7 @@ __all__ = [
     "MAX_FINDINGS",
     "PARTS",
     "claim_body_blocks",
+    "cited_figures",
     "claim_part",
     "findings",
     "quote_markup",
@@ -173,6 +174,15 @@ PARTS = (
 """The parts of the body, in the paper's order."""
 
 
+_FIG_NO = re.compile(r"figs?\. (\d+)(?:, (\d+))?", re.I)
+
+
+def cited_figures(where: str) -> tuple[int, ...]:
+    """Numbers of the paper's figures a claim's ``where`` cites, in its order:
+    ``"section 4.3, Figs. 9, 10"`` -> ``(9, 10)``."""
+    return tuple(int(n) for m in _FIG_NO.finditer(where) for n in m.groups() if n)
+
+
 def claim_part(where: str) -> str:
     """The part of :data:`PARTS` a claim belongs to, from its ``where``."""
     w = where.lower()
@@ -185,9 +195,9 @@ def claim_part(where: str) -> str:
         n = int(m.group(1))
         return "model" if n <= 8 else "drc" if n <= 17 else "adaptation" if n <= 24 else \
             "impedance" if n <= 34 else "simulation"
-    m = re.search(r"figs?\. (\d+)", w)
-    if m:
-        return "model" if int(m.group(1)) <= 2 else "simulation"
+    figs = cited_figures(where)
+    if figs:
+        return "model" if figs[0] <= 2 else "simulation"
     if "proposition 1" in w or "remark 1" in w or "remark 2" in w:
         return "drc"
     if "proposition 2" in w:

@@ -9,8 +9,6 @@ no section invents a number.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from ..checks import Check
@@ -19,14 +17,15 @@ from ..params import Origin
 from .claims import claims_blocks, claims_table_blocks
 from .datatables import MAX_TABLE_ROWS, json_blocks
 from .document import Cell, CheckBlock, Figure, Heading, Notice, Para, Section, Table
-from .findings import claim_body_blocks, findings_blocks
+from .findings import cited_figures, claim_body_blocks, findings_blocks
 from .figures import figure_to_svg, reference_figure
 from .provenance import DEPENDENCIES, reproducibility_info, section_reproducibility
 from .sections_uncertainty import section_uncertainty
 from .sections_repairs import section_repairs
-from .stages import Context
+from .stages import ANALYSES, Context
 
-__all__ = ["DEPENDENCIES", "MAX_TABLE_ROWS", "SECTION_ORDER", "build_sections",
+__all__ = ["DEPENDENCIES", "FIGURE_SECTIONS", "MAX_TABLE_ROWS", "SECTION_ORDER",
+           "build_sections",
            "reproducibility_info", "verdict_mark"]
 
 _MARKS = {
@@ -65,30 +64,26 @@ def _unavailable(what: str, reason: str) -> Notice:
 
 
 def _figure_blocks(figs) -> list:
-    return [Figure(slug, caption, svg) for slug, caption, svg in figs]
+    return [Figure(f.slug, f.caption, f.figure) for f in figs]
 
 
-# --- figure routing: which section shows which analysis figure (by slug)
-_VALIDATION_WORDS = ("valid", "empirical", "linear_vs", "lin_vs", "overlay", "ess_vs")
-_ROBUST_WORDS = ("robust", "mismatch", "beta_sweep", "d_p_sweep", "dp_sweep", "m_load_sweep",
-                 "sweep")
+# --- figures: each plots module declares where its figures go (hsea_analysis.plots.PlotFigure)
+#: the sections that show figures; a figure's declared ``section`` is one of them
+FIGURE_SECTIONS = ("frequency", "lmi", "simulation", "validation", "robustness", "uncertainty")
+_FIGURE_AREAS = tuple(name for name, spec in ANALYSES.items() if spec.plots)
 
 
-def _route(area: str, slug: str) -> str:
-    s = slug.lower()
-    if area == "simulation" and any(w in s for w in _VALIDATION_WORDS):
-        return "validation"
-    if area in ("frequency", "simulation") and any(w in s for w in _ROBUST_WORDS):
-        return "robustness"
-    return area
+def _areas_from(own: str) -> tuple[str, ...]:
+    """The analyses whose figures a section gathers: its own first, then the others in
+    stage order."""
+    return (own,) + tuple(a for a in _FIGURE_AREAS if a != own)
 
 
-def _figs_for(ctx: Context, area: str, section: str) -> list:
-    """Figures of ``area`` routed to ``section``, less those shown with a claim."""
-    o = ctx.analysis(area)
+def _figs_for(ctx: Context, section: str, areas: tuple[str, ...]) -> list:
+    """The figures of ``areas`` declared for ``section``, less those shown with a claim."""
     used = _claim_body(ctx)[2]
-    return [f for f in o.figures if _route(area, f[0]) == section and f[0] not in used] \
-        if o.available else []
+    return [f for a in areas if (o := ctx.analysis(a)).available for f in o.figures
+            if f.section == section and f.slug not in used]
 
 
 def _section_checks(ctx: Context, area: str, heading: str = "Verdicts of this analysis"):
@@ -102,26 +97,26 @@ def _section_checks(ctx: Context, area: str, heading: str = "Verdicts of this an
         [_check_block(c) for c in rest], tuple(checks)
 
 
-_FIG_NO = re.compile(r"figs?\. (\d+)(?:, (\d+))?", re.I)
-
-
 def _claim_body(ctx: Context):
-    """The body's claim blocks and the checks and figures they show (computed once)."""
+    """The body's claim blocks and the checks and figures they show (computed once).
+
+    A figure goes with the first claim whose ``where`` cites one of its declared
+    ``paper_figures``, in the order the ``where`` cites them.
+    """
     if getattr(ctx, "_claim_body_cache", None) is None:
         checks = ctx.all_checks()
         verdicts, _ = judge(checks)
-        sim = ctx.analysis("simulation")
-        figs = {f[0]: f for f in sim.figures} if sim.available else {}
+        figs = [f for a in _FIGURE_AREAS if (o := ctx.analysis(a)).available
+                for f in o.figures if f.paper_figures]
         used: set[str] = set()
 
         def figures_for(v):
             out = []
-            for m in _FIG_NO.finditer(v.claim.where):
-                for n in filter(None, m.groups()):
-                    for slug, f in figs.items():
-                        if f"-fig{n}-" in slug and slug not in used and n != "3":
-                            used.add(slug)
-                            out.append(Figure(*f))
+            for n in cited_figures(v.claim.where):
+                for f in figs:
+                    if n in f.paper_figures and f.slug not in used:
+                        used.add(f.slug)
+                        out.append(Figure(f.slug, f.caption, f.figure))
             return out
 
         blocks, shown = claim_body_blocks(verdicts, _check_block, checks, figures_for)
@@ -247,7 +242,7 @@ def section_frequency(ctx: Context) -> Section:
                        status="not-available", appendix=True)
     summary = ctx.summary_of("frequency")
     blocks: list = []
-    figs = _figs_for(ctx, "frequency", "frequency")
+    figs = _figs_for(ctx, "frequency", _areas_from("frequency"))
     if o.figures_note:
         blocks.append(Notice(o.figures_note, kind="warning"))
     blocks += _figure_blocks(figs)
@@ -273,7 +268,7 @@ def section_lmi(ctx: Context) -> Section:
     blocks: list = []
     if o.figures_note:
         blocks.append(Notice(o.figures_note, kind="warning"))
-    blocks += _figure_blocks(_figs_for(ctx, "lmi", "lmi"))
+    blocks += _figure_blocks(_figs_for(ctx, "lmi", _areas_from("lmi")))
     blocks += json_blocks(summary, path="lmi")
     cb, checks = _section_checks(ctx, "lmi")
     blocks += cb
@@ -309,9 +304,9 @@ def section_simulation(ctx: Context) -> Section:
     """Nonlinear simulations reproducing Figs. 3-10."""
     o = ctx.analysis("simulation")
     title = "Nonlinear simulations (Figs. 3–10)"
-    figs = _figs_for(ctx, "simulation", "simulation")
+    figs = _figs_for(ctx, "simulation", _areas_from("simulation"))
     blocks: list = []
-    if not any("fig3" in f[0].lower() or "reference" in f[0].lower() for f in figs):
+    if not o.figures:  # its figures draw Fig. 3's reference; without them, drawn from params
         with ctx.progress.stage("figures: reference (Fig. 3)"):
             blocks.append(_reference_block(ctx))
     if not o.available:
@@ -341,19 +336,17 @@ def section_validation(ctx: Context) -> Section:
     title = "Linear against nonlinear validation"
     o = ctx.analysis("validation")
     blocks: list = []
-    sim = ctx.analysis("simulation")
-    sim_figs = _figs_for(ctx, "simulation", "validation") if sim.available else []
+    other_figs = _figs_for(ctx, "validation", _areas_from("validation")[1:])
     if not o.available:
         blocks.append(_unavailable("the comparison of the nonlinear simulator with the linear "
                                    "analysis (steady-state error over K_e, small-signal steps, "
                                    "empirical frequency response)", o.reason))
-        blocks += _figure_blocks(sim_figs)
+        blocks += _figure_blocks(other_figs)
         return Section("validation", title, tuple(blocks), status="not-available", appendix=True)
     summary = ctx.summary_of("validation")
     if o.figures_note:
         blocks.append(Notice(o.figures_note, kind="warning"))
-    blocks += _figure_blocks(_figs_for(ctx, "validation", "validation")) + \
-        _figure_blocks(sim_figs)
+    blocks += _figure_blocks(_figs_for(ctx, "validation", ("validation",)) + other_figs)
     blocks += json_blocks(summary, path="validation")
     cb, checks = _section_checks(ctx, "validation")
     blocks += cb
@@ -375,7 +368,7 @@ def section_robustness(ctx: Context) -> Section:
             blocks.append(_unavailable(f"the {what}", o.reason))
             continue
         summary = ctx.summary_of(area)
-        figs = _figs_for(ctx, area, "robustness")
+        figs = _figs_for(ctx, "robustness", (area,))
         if summary.get(field) is None and not figs:
             blocks.append(Notice(f"Not yet available in this version: the {what} (the "
                                  f"{area} summary has no '{field}' result).",
@@ -386,8 +379,18 @@ def section_robustness(ctx: Context) -> Section:
         blocks += _figure_blocks(figs)
         if summary.get(field) is not None:
             blocks += json_blocks(summary[field], level=3, path=f"{area}.{field}")
+    if rest := _figs_for(ctx, "robustness", tuple(a for a in _FIGURE_AREAS
+                                                  if a not in ("frequency", "simulation"))):
+        parts.append("other")
+        blocks.append(Heading("Figures of the other analyses", level=2))
+        blocks += _figure_blocks(rest)
     return Section("robustness", title, tuple(blocks),
                    status="available" if parts else "not-available", appendix=True)
+
+
+def _section_uncertainty(ctx: Context) -> Section:
+    return section_uncertainty(ctx, _figure_blocks(_figs_for(ctx, "uncertainty",
+                                                             _areas_from("uncertainty"))))
 
 
 SECTION_ORDER = (
@@ -401,7 +404,7 @@ SECTION_ORDER = (
     ("simulation", section_simulation),
     ("validation", section_validation),
     ("robustness", section_robustness),
-    ("uncertainty", section_uncertainty),
+    ("uncertainty", _section_uncertainty),
     ("repairs", section_repairs),
     ("reproducibility", section_reproducibility),
 )

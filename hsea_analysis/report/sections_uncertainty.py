@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .document import Cell, Figure, Notice, Para, Section, Table
+from .document import Cell, Notice, Para, Section, Table
 from .stages import Context
 
 __all__ = ["section_uncertainty"]
@@ -39,8 +39,11 @@ def _claims_table(summary: dict) -> Table:
                  tuple(rows), widths=(1.5, 1.3, 0.7, 0.6, 1.1, 3))
 
 
-def section_uncertainty(ctx: Context) -> Section:
-    """Uncertainty study at the report's small N (the ``uncertainty`` command runs more)."""
+def section_uncertainty(ctx: Context, figures: list) -> Section:
+    """Uncertainty study at the report's small N (the ``uncertainty`` command runs more).
+
+    ``figures``: the Figure blocks the report routes to this section.
+    """
     o = ctx.analysis("uncertainty")
     title = "Uncertainty study"
     if not o.available:
@@ -63,6 +66,6 @@ def section_uncertainty(ctx: Context) -> Section:
         f"cluster). The criterion pid-works (six closed-loop runs per evaluation) is judged "
         f"there, not here, to keep the report's build time."), _claims_table(s),
         _laws_table(s)]
-    blocks += [Figure(slug, caption, svg) for slug, caption, svg in o.figures]
+    blocks += figures
     return Section("uncertainty", title, tuple(blocks), json_key="uncertainty", json_value=s,
                    appendix=True)

@@ -29,6 +29,7 @@ from pathlib import Path
 import matplotlib
 
 from ..checks import Check
+from ..plots import PlotFigure
 from .cache import Cache, module_source_hash, params_fingerprint, source_file
 from .figures import figure_to_svg
 
@@ -105,11 +106,16 @@ def stage_data_shape(value, ledger: bool = False) -> str | None:
 
 
 def figures_shape(value) -> str | None:
-    """Why ``value`` is not a list of ``(slug, caption, svg)`` strings (or None)."""
+    """Why ``value`` is not a list of rendered :class:`~hsea_analysis.plots.PlotFigure`
+    (slug, caption and SVG strings, a section id, paper figure numbers; unique slugs) or None."""
     if not isinstance(value, list) or not all(
-            isinstance(f, tuple) and len(f) == 3 and all(isinstance(x, str) for x in f)
-            for f in value):
-        return "expected a list of (slug, caption, svg) string triples"
+            isinstance(f, PlotFigure) and all(isinstance(x, str) for x in f[:4]) and f.section
+            and isinstance(f.paper_figures, tuple)
+            and all(type(n) is int for n in f.paper_figures) for f in value):
+        return ("expected a list of PlotFigure(slug, caption, svg, section, paper_figures) "
+                "with str fields, a section and int figure numbers")
+    if len({f.slug for f in value}) != len(value):
+        return "two figures share a slug"
     return None
 
 
@@ -141,7 +147,7 @@ class Outcome:
     cached: bool = False
     summary: dict | None = None
     checks: list = field(default_factory=list)
-    figures: list = field(default_factory=list)   # [(slug, caption, svg)]
+    figures: list = field(default_factory=list)   # [PlotFigure] with SVG text, section set
     figures_note: str = ""
     _loader: object = None
     _result: object = None
@@ -300,15 +306,18 @@ class Context:
                                         f"its numbers only.")
                     return
                 try:
-                    figs = fn(out.result())
-                    svgs = [(str(slug), str(caption), figure_to_svg(fig))
-                            for slug, caption, fig in figs]
+                    svgs = [f._replace(figure=figure_to_svg(f.figure),
+                                       section=f.section or spec.name)
+                            for f in fn(out.result())]
                 except ReportError:
                     raise
                 except Exception as exc:
                     raise ReportError(
                         f"the '{spec.name}' figures failed: {spec.plots}.figures raised "
                         f"{type(exc).__name__}: {exc}\n{_where(exc)}") from exc
+                if (why := figures_shape(svgs)) is not None:
+                    raise ReportError(f"the '{spec.name}' figures: {spec.plots}.figures() "
+                                      f"returned a wrong shape: {why}")
                 self.cache.put(key, svgs, kind="data")
             st.note(f"{len(svgs)} figures" + (" (cached)" if hit else ""))
         out.figures = list(svgs)

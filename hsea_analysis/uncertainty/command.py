@@ -149,7 +149,7 @@ def run(args: argparse.Namespace, params, user_error) -> int:
     from ..plots.uncertainty import figures
     from ..report.figures import figure_to_svg
 
-    figs = {slug: figure_to_svg(fig) for slug, _, fig in figures(res)}
+    figs = {f.slug: figure_to_svg(f.figure) for f in figures(res)}
     out.mkdir(parents=True, exist_ok=True)
     (out / "uncertainty.json").write_text(
         json.dumps({**summary, "scatter": res.scatter}, indent=1, sort_keys=False) + "\n")
