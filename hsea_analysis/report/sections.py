@@ -4,7 +4,8 @@ Order of the report: summary, claims, then the appendix: claims table, parameter
 frequency, Lyapunov certificates, nonlinear simulations, linear against nonlinear validation,
 robustness, reproducibility.
 A section whose analysis module is absent from this version says so in a labelled block;
-no section invents a number.
+no section invents a number.  Figures go where their plots module declares
+(:class:`hsea_analysis.plots.PlotFigure`: ``section``, ``paper_figures``).
 """
 
 from __future__ import annotations
@@ -330,8 +331,8 @@ def section_validation(ctx: Context) -> Section:
     """Linear against nonlinear validation, including the empirical frequency response.
 
     From :mod:`hsea_analysis.validation` (steady-state error over K_e against e_ss, small-
-    signal steps, empirical frequency response), plus any validation figures of the
-    simulation.
+    signal steps, empirical frequency response), plus the figures other analyses declare
+    for this section.
     """
     title = "Linear against nonlinear validation"
     o = ctx.analysis("validation")
