@@ -136,3 +136,29 @@ def test_built_sections_show_the_declared_figures(report, cache_dir, golden_para
         want = [f.slug for a in own + [a for a in areas if a != sid] for f in declared[a]
                 if f.section == sid and place[f.slug][0] == sid]
         assert got == want, sid
+
+
+def test_a_stale_figures_entry_is_recomputed_not_a_crash(report, cache_dir, golden_params,
+                                                          tmp_path):
+    """A signed figures entry of the old shape ``[(slug, caption, svg)]``: a miss, listed as
+    rejected, and the figures drawn again with their declarations."""
+    import shutil
+
+    from hsea_analysis.report.cache import Cache
+    from hsea_analysis.report.progress import Progress
+    from hsea_analysis.report.stages import Context
+
+    params = golden_params("paper")
+    stage_key = Context(params, Cache(cache_dir), Progress(quiet=True)).stage_key("frequency")
+    for kind in ("data", "object"):  # the frequency stage from the session's build, no recompute
+        (tmp_path / kind).mkdir(parents=True)
+        shutil.copy(cache_dir / kind / f"{stage_key}.pkl", tmp_path / kind)
+    first = Cache(tmp_path)
+    fresh = Context(params, first, Progress(quiet=True)).analysis("frequency").figures
+    (written,) = [k for kind, k in first.written if kind == "data"]  # the figures entry
+    assert first.put(written, [tuple(f[:3]) for f in fresh], kind="data")
+    cache = Cache(tmp_path)
+    again = Context(params, cache, Progress(quiet=True)).analysis("frequency").figures
+    assert again == fresh and all(isinstance(f, PlotFigure) for f in again)
+    assert [(r[0], r[1]) for r in cache.rejected] == [("data", written)]
+    assert cache.rejected[0][2].startswith("wrong shape")
