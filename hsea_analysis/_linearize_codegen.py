@@ -23,20 +23,30 @@ Generated for each loop: ``J_X = df/dX``, ``J_w = df/dw``, ``J_r = df/dr``, ``L_
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 from .controllers._codegen import XC_ARGS, drc_expressions
+from .model.layout import SLOTS
+from .params import PositionPID
 
 __all__ = ["LOOPS", "PARAM_ARGS", "loop_model", "generate", "main"]
 
 GENERATED = Path(__file__).parent / "linear" / "_generated.py"
 
-PARAM_ARGS = ("m_cyl", "m_load", "B_cyl", "K_s", "K_e", "B_e", "x_e", "A1", "A2", "V_A0", "V_B0",
-              "L_p", "D_p", "beta_p", "beta_c", "M_t", "B_t", "K_t", "k1", "k2", "k3", "ks2",
-              "kp", "ki", "kd", "sign")
+#: sections of the packed vector (``model.layout.SLOTS``) the loops read, and their slots that are
+#: not arguments: the stroke limits (no part of the dynamics) and the printed robust gain (the
+#: loops take the gain actually applied, ``ks2``)
+_LOOP_SECTIONS = ("plant", "environment", "controller", "impedance", "drc")
+_NOT_ARGUMENTS = ("x_lim1", "x_lim2", "k3s2")
+#: the parameter arguments of every generated function: those slots in P's order, the robust gain
+#: ``ks2``, then C2's position PID gains (``params.PositionPID``'s fields)
+PARAM_ARGS = (tuple(n for n, src in SLOTS if src is not None and n not in _NOT_ARGUMENTS
+                    and src.partition(".")[0] in _LOOP_SECTIONS)
+              + ("ks2",) + tuple(f.name for f in dataclasses.fields(PositionPID)))
 LOOPS = ("C1_consistent", "C1_backstepping", "C2", "C1pos_consistent", "C1pos_backstepping",
          "C1pos_printed")
 

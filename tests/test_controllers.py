@@ -254,3 +254,29 @@ def test_pack_rejects_bad_options():
         _layout.pack(P0, drc_variant="nope")
     with pytest.raises(ValueError, match="D_p must be > 0"):
         _layout.pack(P0, D_p=-1.0)
+
+
+def test_the_kernel_dispatches_every_registered_controller_to_its_module_law():
+    """controllers.CONTROLLER_MODULES is the registry; sim.kernel.control must follow it (a law
+    without its dispatch line gives NaN, not another controller's law)."""
+    import importlib
+
+    from hsea_analysis.controllers import CONTROLLER_MODULES, CONTROLLERS
+    from hsea_analysis.sim import kernel
+    from hsea_analysis.sim.scenarios import _ctrl_id
+
+    assert CONTROLLERS == tuple(CONTROLLER_MODULES) == ("C1", "C2", "C3", "C4")
+    P = _layout.pack(P0, adapt=True)
+    rng = np.random.default_rng(11)
+    fe = np.array([40.0, 3.0])
+    for name, module in CONTROLLER_MODULES.items():
+        law = importlib.import_module(f"hsea_analysis.controllers.{module}").law
+        for _ in range(3):
+            x, c, r = _random_point(rng)
+            want_cd, got_cd = np.zeros(_layout.NC), np.zeros(_layout.NC)
+            want = law(0.3, x, c, r, fe, P, want_cd)
+            got = kernel.control(_ctrl_id(name), 0.3, x, c, r, fe, P, got_cd)
+            assert got == want and np.array_equal(got_cd, want_cd), name
+    x, c, r = _random_point(rng)
+    assert np.isnan(kernel.control(len(CONTROLLERS) + 1, 0.3, x, c, r, fe, P,
+                                   np.zeros(_layout.NC)))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hsea_analysis.model import layout
-from hsea_analysis.params import load_params, paper_params
+from hsea_analysis.params import SECTIONS, load_params, paper_params
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "hsea_analysis"
@@ -43,10 +43,48 @@ def test_pack_puts_each_declared_field_in_its_slot(pset):
 
 
 def test_every_plant_field_is_packed():
-    """A plant parameter the compiled plant can read must have a slot (adding one = one line)."""
+    """A plant parameter the compiled plant can read must have a slot (adding one = no line here)."""
     sources = {src for _, src in layout.SLOTS if src is not None}
     plant = {f"plant.{f.name}" for f in dataclasses.fields(paper_params().plant)}
     assert plant <= sources, sorted(plant - sources)
+
+
+def test_the_derived_slots_are_the_params_fields_they_come_from():
+    """Each field slot is named after its Params field by its section's rule; nothing else is one."""
+    want = {}
+    for section, fmt, renamed, unread in layout.PACKED:
+        names = [f.name for f in dataclasses.fields(SECTIONS[section])]
+        assert set(unread) <= set(names) and set(renamed) <= set(names), section
+        for f in names:
+            if f not in unread:
+                want[renamed.get(f, fmt.format(f))] = f"{section}.{f}"
+    got = {n: src for n, src in layout.SLOTS if src is not None}
+    assert got == want
+    assert [n for n, src in layout.SLOTS if src is None] == [
+        n for n in layout.P_NAMES if n in layout.KNOBS] and set(layout.KNOBS) <= set(layout.P_NAMES)
+    for pset, p in SETS.items():  # and pack reads each of them from that field
+        P = layout.pack(p)
+        for n, src in got.items():
+            sec, _, f = src.partition(".")
+            assert P[layout.idx(n)] == getattr(getattr(p, sec), f), (pset, n)
+
+
+def test_the_slot_numbers_are_frozen_and_a_new_field_takes_the_next_one(monkeypatch):
+    """numba's disk caches keep slot numbers per module: adding a field must not move a slot."""
+    before = layout._slots()
+    assert before == layout.SLOTS
+    grown = dataclasses.make_dataclass(
+        "Plant", [("C_leak", float, dataclasses.field(default=0.0, metadata={"kind": "float"}))],
+        bases=(SECTIONS["plant"],), frozen=True)
+    monkeypatch.setitem(SECTIONS, "plant", grown)
+    after = layout._slots()
+    assert after[:len(before)] == before and after[len(before):] == (("C_leak", "plant.C_leak"),)
+    # a frozen slot whose field went away (renamed) is an error naming it, not a silent shift
+    renamed = dataclasses.make_dataclass("Impedance", [("M_target", float), ("B_t", float),
+                                                       ("K_t", float)], frozen=True)
+    monkeypatch.setitem(SECTIONS, "impedance", renamed)
+    with pytest.raises(RuntimeError, match=r"frozen slots \['M_t'\]"):
+        layout._slots()
 
 
 def test_each_override_and_knob_moves_only_its_own_slots():

@@ -29,6 +29,14 @@ def test_generated_jacobians_are_up_to_date():
     assert set(_linearize_codegen.LOOPS) == want
     assert set(_generated.__all__) == {"PARAM_ARGS"} | {f"jacobians_{v}" for v in want}
     assert _generated.PARAM_ARGS == _linearize_codegen.PARAM_ARGS
+    # derived from model.layout: the loops' slots in P's order, then the applied robust gain and
+    # C2's position PID gains by field name
+    from hsea_analysis.model.layout import P_NAMES, idx
+
+    slots = [a for a in _linearize_codegen.PARAM_ARGS if a in P_NAMES]
+    assert [idx(a) for a in slots] == sorted(idx(a) for a in slots)
+    assert _linearize_codegen.PARAM_ARGS == (*slots, "ks2", "kp", "ki", "kd", "sign")
+    assert {"m_cyl", "L_p", "D_p", "beta_p", "beta_c", "K_t", "k3"} <= set(slots)
 
 
 def _numeric_rhs(ctrl, P, X, r, w=None):

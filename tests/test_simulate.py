@@ -351,3 +351,18 @@ def test_failed_run_rows_have_null_metrics_and_pass_the_schema():
     schema = json.loads((Path(__file__).parents[1] / "hsea_analysis" / "report" /
                          "summary.schema.json").read_text())
     jsonschema.validate(s, schema["properties"]["simulation"])
+
+
+def test_a_controller_without_a_declared_colour_gets_a_spare_one(monkeypatch):
+    """plots.simulation: a new controller (C5) is drawn in a colour of its own, not a KeyError."""
+    import matplotlib.colors as mcolors
+
+    from hsea_analysis.plots import simulation as ps
+
+    monkeypatch.setattr(ps, "CONTROLLERS", ("C1", "C2", "C3", "C4", "C5", "C6"))
+    assert [ps._color(c) for c in ("C1", "C2", "C3", "C4")] == [
+        "tab:blue", "tab:orange", "tab:green", "tab:red"]
+    c5, c6 = ps._color("C5"), ps._color("C6")
+    assert (c5, c6) == ("tab:purple", "tab:brown") and ps._color("C5") == c5
+    declared = {mcolors.to_hex(v) for v in ps._COLORS.values()}
+    assert all(mcolors.to_hex(ps._color(c)) not in declared for c in ("C5", "C6", "zz"))

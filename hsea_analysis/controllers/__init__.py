@@ -12,5 +12,8 @@ The laws are compiled with numba and take the packed parameter vector of
 
 __all__ = ["CONTROLLERS", "CONTROLLER_MODULES"]
 
-CONTROLLERS = ("C1", "C2", "C3", "C4")
+#: the registry, the one declaration: controller name -> its module here (each has ``law``).  The
+#: compiled loop numbers them 1, 2, ... in this order (``sim.kernel.control`` dispatches on the
+#: number; tests/test_controllers.py checks that it calls each module's law).
 CONTROLLER_MODULES = {"C1": "drc", "C2": "pid_impedance", "C3": "force_pid", "C4": "pid_position"}
+CONTROLLERS = tuple(CONTROLLER_MODULES)

@@ -13,6 +13,7 @@ Stable API (consumed by the frequency analysis)::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -172,9 +173,9 @@ def _args(P, ks2, pid):
     """Parameter arguments of the generated functions (``_generated.PARAM_ARGS``), in order.
 
     Packed slots by name; the robust gain ``ks2`` [1/s] and the position PID's gains ``pid``
-    (``params.pid_position``) are not slots of these names.
+    (``params.pid_position``, by field name) are not slots of these names.
     """
-    extra = {"ks2": ks2, "kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "sign": pid.sign}
+    extra = {"ks2": ks2, **dataclasses.asdict(pid)}
     return [extra[n] if n in extra else P[idx(n)] for n in _g.PARAM_ARGS]
 
 

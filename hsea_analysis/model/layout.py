@@ -3,11 +3,14 @@
 Compiled (numba) code cannot take the frozen dataclasses, so :func:`pack` flattens one parameter
 set into a float64 vector ``P`` whose slots are named here; nothing else indexes ``P``.
 
-The layout has one declaration, :data:`SLOTS`: each slot's name and where :func:`pack` reads it
-(a field ``"section.field"`` of :class:`~hsea_analysis.params.Params`, or ``None`` for a scenario
-knob set from :func:`pack`'s arguments).  :data:`P_NAMES`, :data:`NP`, :func:`idx` and the
-module-level slot constants (the name in capitals: ``M_CYL``, ``D1_OMEGA``, ``REF_W_OR_T0``, ...,
-which numba treats as compile-time integers) are all derived from it.
+The layout is derived from the Params declarations (:mod:`hsea_analysis.params.model`): every
+numeric field of the sections listed in :data:`PACKED` gets a slot (named after the field, with the
+section's prefix/suffix or rename), except the fields listed there as not read by compiled code;
+:data:`KNOBS` are the scenario slots :func:`pack` sets from its arguments.  Slot numbers are frozen
+(``_ORDER``, for numba's on-disk caches); a new field takes the next free slot.  :data:`SLOTS`
+(each slot's name and source ``"section.field"`` or ``None``), :data:`P_NAMES`, :data:`NP`,
+:func:`idx` and the module-level slot constants (the name in capitals: ``M_CYL``, ``D1_OMEGA``,
+``REF_W_OR_T0``, ..., which numba treats as compile-time integers) are all derived from these.
 
 Controller state ``c`` (all control laws use the same 5 slots; a law leaves unused slots at zero
 rate): ``(x_p [m], v_p [m/s], integral [m s or N s], K_e_hat [N/m], B_e_hat [N s/m])``.
@@ -15,44 +18,84 @@ rate): ``(x_p [m], v_p [m/s], integral [m s or N s], K_e_hat [N/m], B_e_hat [N s
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import operator
 
 import numpy as np
 
-from ..params import Params
+from ..params import SECTIONS, Params
 
-__all__ = ["SLOTS", "P_NAMES", "NP", "CTRL_STATE_NAMES", "CTRL_STATE_UNITS", "NC", "DRC_VARIANTS",
+__all__ = ["PACKED", "KNOBS", "SLOTS", "P_NAMES", "NP", "CTRL_STATE_NAMES", "CTRL_STATE_UNITS", "NC", "DRC_VARIANTS",
            "pack", "idx"]
 
-#: the one declaration of ``P``: (slot name, ``"section.field"`` of Params or None = scenario knob)
-SLOTS = (
-    # plant (true values)
-    ("m_cyl", "plant.m_cyl"), ("m_load", "plant.m_load"), ("B_cyl", "plant.B_cyl"),
-    ("K_s", "plant.K_s"), ("K_e", "environment.K_e"), ("B_e", "environment.B_e"),
-    ("x_e", "environment.x_e"), ("A1", "plant.A1"), ("A2", "plant.A2"), ("V_A0", "plant.V_A0"),
-    ("V_B0", "plant.V_B0"), ("L_p", "plant.L_p"), ("D_p", "plant.D_p"),
-    ("beta_p", "plant.beta_e"), ("form_p", None), ("d1_a", "disturbance.a"),
-    ("d1_b", "disturbance.b"), ("d1_c", "disturbance.c"), ("d1_t0", "disturbance.t0"),
-    ("d1_omega", "disturbance.omega"), ("d1_on", None), ("x_lim1", "plant.x_lim1"),
-    ("x_lim2", "plant.x_lim2"), ("K_e_final", None), ("t_switch", None), ("F_div", None),
-    # controller's beliefs and gains
-    ("beta_c", "controller.beta_e"), ("M_t", "impedance.M_t"), ("B_t", "impedance.B_t"),
-    ("K_t", "impedance.K_t"), ("k1", "drc.k1"), ("k2", "drc.k2"), ("k3", "drc.k3"),
-    ("k3s2", "drc.k3s2"), ("drc_variant", None), ("drc_robust", None),
-    ("kp2", "pid_position.kp"), ("ki2", "pid_position.ki"), ("kd2", "pid_position.kd"),
-    ("sign2", "pid_position.sign"), ("kp3", "pid_force.kp"), ("ki3", "pid_force.ki"),
-    ("kd3", "pid_force.kd"), ("sign3", "pid_force.sign"), ("gain_K", "adaptation.gain_K"),
-    ("gain_B", "adaptation.gain_B"), ("adapt", None),
+#: the Params sections packed into ``P``: (section, slot name of a field -- ``{}`` is the field's
+#: name --, fields renamed, fields the compiled code does not read).  Every other numeric field
+#: of these sections gets a slot: a field added to ``Plant`` is packed with nothing to write here.
+PACKED = (
+    ("plant", "{}", {"beta_e": "beta_p"}, ()),
+    ("environment", "{}", {}, ("K_e_rigid", "B_e_rigid", "K_e_final", "t_switch")),
+    ("disturbance", "d1_{}", {}, ()),
+    ("controller", "{}", {"beta_e": "beta_c"}, ()),
+    ("impedance", "{}", {}, ()),
+    ("drc", "{}", {}, ("eps3",)),
+    ("pid_position", "{}2", {}, ()),
+    ("pid_force", "{}3", {}, ()),
+    ("adaptation", "{}", {}, ("K_e_hat0", "B_e_hat0")),
+    ("reference", "{}", {}, ()),
+)
+
+#: scenario knobs: slots set from :func:`pack`'s arguments, not read from a Params field
+KNOBS = (
+    "form_p", "d1_on", "K_e_final", "t_switch", "F_div", "drc_variant", "drc_robust", "adapt",
     # reference: the paper's ramp (F_max, t_start, t_rise) or, by ref_kind
     # (model.reference.REF_KINDS), a sine ref_F0 + ref_a sin(ref_w_or_t0 t) or a septic step of
     # ref_a from ref_F0 starting at ref_w_or_t0 over ref_T
-    ("F_max", "reference.F_max"), ("t_start", "reference.t_start"),
-    ("t_rise", "reference.t_rise"), ("ref_kind", None), ("ref_F0", None), ("ref_a", None),
-    ("ref_w_or_t0", None), ("ref_T", None),
+    "ref_kind", "ref_F0", "ref_a", "ref_w_or_t0", "ref_T",
     # the stiffness change: a step at t_switch (0) or a linear ramp over this many seconds
-    ("K_e_ramp", None),
+    "K_e_ramp",
 )
+
+#: the slot numbers, frozen: numba bakes them into each module's on-disk compiled code and
+#: invalidates that cache only when the module's own file changes, so an existing slot must never
+#: move.  A field added to a packed section gets the next slot after these (nothing to add here).
+_ORDER = (
+    "m_cyl", "m_load", "B_cyl", "K_s", "K_e", "B_e", "x_e", "A1", "A2", "V_A0", "V_B0", "L_p",
+    "D_p", "beta_p", "form_p", "d1_a", "d1_b", "d1_c", "d1_t0", "d1_omega", "d1_on", "x_lim1",
+    "x_lim2", "K_e_final", "t_switch", "F_div", "beta_c", "M_t", "B_t", "K_t", "k1", "k2", "k3",
+    "k3s2", "drc_variant", "drc_robust", "kp2", "ki2", "kd2", "sign2", "kp3", "ki3", "kd3",
+    "sign3", "gain_K", "gain_B", "adapt", "F_max", "t_start", "t_rise", "ref_kind", "ref_F0",
+    "ref_a", "ref_w_or_t0", "ref_T", "K_e_ramp",
+)
+
+
+def _field_slots() -> dict[str, str]:
+    """Slot name -> ``"section.field"`` for every packed field (:data:`PACKED`), in Params order."""
+    out: dict[str, str] = {}
+    for section, fmt, renamed, unread in PACKED:
+        for f in dataclasses.fields(SECTIONS[section]):
+            if f.name in unread or f.metadata.get("kind") == "choice":
+                continue
+            name = renamed.get(f.name, fmt.format(f.name))
+            if name in out or name in KNOBS:
+                raise RuntimeError(f"slot {name!r} of {section}.{f.name} is declared twice")
+            out[name] = f"{section}.{f.name}"
+    return out
+
+
+def _slots() -> tuple[tuple[str, str | None], ...]:
+    fields_ = _field_slots()
+    known = {**fields_, **dict.fromkeys(KNOBS)}
+    gone = [n for n in _ORDER if n not in known]
+    if gone:
+        raise RuntimeError(f"frozen slots {gone} are neither a packed field nor a knob")
+    return tuple((n, known[n]) for n in _ORDER) + tuple(
+        (n, src) for n, src in known.items() if n not in _ORDER)
+
+
+#: ``P``'s slots, derived from :data:`PACKED`, :data:`KNOBS` and the frozen order:
+#: (slot name, ``"section.field"`` of Params or None = scenario knob)
+SLOTS = _slots()
 P_NAMES = tuple(name for name, _ in SLOTS)
 NP = len(P_NAMES)
 _IDX = {n: i for i, n in enumerate(P_NAMES)}

@@ -2,15 +2,31 @@
 
 from __future__ import annotations
 
+import zlib
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ..controllers import CONTROLLERS  # noqa: E402
+
 __all__ = ["figures", "FIG_MODE"]
 
 FIG_MODE = "continuous-Dp_alt"
 _COLORS = {"C1": "tab:blue", "C2": "tab:orange", "C3": "tab:green", "C4": "tab:red"}
+#: colours of controllers without one in _COLORS, in the registry's order (then cycled)
+_SPARE_COLORS = ("tab:purple", "tab:brown", "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+
+
+def _color(controller: str) -> str:
+    """The declared colour of ``controller``, else the next spare one by its place in
+    :data:`~hsea_analysis.controllers.CONTROLLERS` (a name outside it: by its CRC-32)."""
+    if controller in _COLORS:
+        return _COLORS[controller]
+    rest = [c for c in CONTROLLERS if c not in _COLORS]
+    i = rest.index(controller) if controller in rest else zlib.crc32(controller.encode())
+    return _SPARE_COLORS[i % len(_SPARE_COLORS)]
 
 
 def _label(run):
@@ -22,7 +38,7 @@ def _label(run):
 
 def _mark_failure(ax, run, y):
     if run.failed:
-        ax.plot(run.t[-1], y[-1], "x", color=_COLORS[run.controller], ms=9, mew=2)
+        ax.plot(run.t[-1], y[-1], "x", color=_color(run.controller), ms=9, mew=2)
 
 
 def _mode_text(result, mode):
@@ -73,11 +89,11 @@ def _fig_force(result, mode, scen, ctrls, what="force"):
     for c in ctrls:
         r = result.runs[(mode, scen, c)]
         y = {"force": r.F_s, "error": r.E, "x_p": r.x_p * 1e3}[what]
-        ax.plot(r.t, y, color=_COLORS[c],
+        ax.plot(r.t, y, color=_color(c),
                 label=_label(r) + (": E = F_r - F_s" if what == "error" else ""))
         _mark_failure(ax, r, y)
         if what == "error":  # both force errors (issue 12): the contact-force error dashed
-            ax.plot(r.t, r.E_contact, color=_COLORS[c], ls="--", lw=0.9,
+            ax.plot(r.t, r.E_contact, color=_color(c), ls="--", lw=0.9,
                     label=f"{r.controller}: F_r - F_e")
             _mark_failure(ax, r, r.E_contact)
     ax.set_xlabel("t [s]")
@@ -97,8 +113,8 @@ def _fig_estimates(result, mode, scen, ctrls):
                     label="B_e (actual)")
     for c in ctrls:
         r = result.runs[(mode, scen, c)]
-        axes[0].plot(r.t, r.K_e_hat, color=_COLORS[c], label=_label(r))
-        axes[1].plot(r.t, r.B_e_hat, color=_COLORS[c], label=_label(r))
+        axes[0].plot(r.t, r.K_e_hat, color=_color(c), label=_label(r))
+        axes[1].plot(r.t, r.B_e_hat, color=_color(c), label=_label(r))
         _mark_failure(axes[0], r, r.K_e_hat)
         _mark_failure(axes[1], r, r.B_e_hat)
     axes[0].set_ylabel("K_e_hat [N/m]")
