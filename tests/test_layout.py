@@ -74,11 +74,11 @@ def test_the_slot_numbers_are_frozen_and_a_new_field_takes_the_next_one(monkeypa
     before = layout._slots()
     assert before == layout.SLOTS
     grown = dataclasses.make_dataclass(
-        "Plant", [("C_leak", float, dataclasses.field(default=0.0, metadata={"kind": "float"}))],
+        "Plant", [("C_new", float, dataclasses.field(default=0.0, metadata={"kind": "float"}))],
         bases=(SECTIONS["plant"],), frozen=True)
     monkeypatch.setitem(SECTIONS, "plant", grown)
     after = layout._slots()
-    assert after[:len(before)] == before and after[len(before):] == (("C_leak", "plant.C_leak"),)
+    assert after[:len(before)] == before and after[len(before):] == (("C_new", "plant.C_new"),)
     # a frozen slot whose field went away (renamed) is an error naming it, not a silent shift
     renamed = dataclasses.make_dataclass("Impedance", [("M_target", float), ("B_t", float),
                                                        ("K_t", float)], frozen=True)
