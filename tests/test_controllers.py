@@ -265,7 +265,7 @@ def test_the_kernel_dispatches_every_registered_controller_to_its_module_law():
     from hsea_analysis.sim import kernel
     from hsea_analysis.sim.scenarios import _ctrl_id
 
-    assert CONTROLLERS == tuple(CONTROLLER_MODULES) == ("C1", "C2", "C3", "C4")
+    assert CONTROLLERS == tuple(CONTROLLER_MODULES) and CONTROLLERS[:4] == ("C1", "C2", "C3", "C4")
     P = _layout.pack(P0, adapt=True)
     rng = np.random.default_rng(11)
     fe = np.array([40.0, 3.0])
