@@ -258,7 +258,7 @@ def test_pack_rejects_bad_options():
 
 def test_the_kernel_dispatches_every_registered_controller_to_its_module_law():
     """controllers.CONTROLLER_MODULES is the registry; sim.kernel.control must follow it (a law
-    without its dispatch line gives NaN, not another controller's law)."""
+    registered without its dispatch line falls through to C4's law and fails here)."""
     import importlib
 
     from hsea_analysis.controllers import CONTROLLER_MODULES, CONTROLLERS
@@ -277,6 +277,3 @@ def test_the_kernel_dispatches_every_registered_controller_to_its_module_law():
             want = law(0.3, x, c, r, fe, P, want_cd)
             got = kernel.control(_ctrl_id(name), 0.3, x, c, r, fe, P, got_cd)
             assert got == want and np.array_equal(got_cd, want_cd), name
-    x, c, r = _random_point(rng)
-    assert np.isnan(kernel.control(len(CONTROLLERS) + 1, 0.3, x, c, r, fe, P,
-                                   np.zeros(_layout.NC)))

@@ -58,18 +58,14 @@ N_METRICS = len(METRIC_NAMES)
 
 @njit(cache=True, inline="always")
 def control(ctrl, t, x, c, r, fe, P, cdot):
-    """Dispatch to the law of controller ``ctrl`` (1-4 for C1-C4, the order of
-    :data:`hsea_analysis.controllers.CONTROLLERS`); returns ``w_p`` [rad/s], NaN for a number
-    without a law here (the run then stops with the non-finite status)."""
+    """Dispatch to the law of controller ``ctrl`` (1-4 for C1-C4); returns ``w_p`` [rad/s]."""
     if ctrl == 1:
         return drc.law(t, x, c, r, fe, P, cdot)
     if ctrl == 2:
         return pid_impedance.law(t, x, c, r, fe, P, cdot)
     if ctrl == 3:
         return force_pid.law(t, x, c, r, fe, P, cdot)
-    if ctrl == 4:
-        return pid_position.law(t, x, c, r, fe, P, cdot)
-    return math.nan
+    return pid_position.law(t, x, c, r, fe, P, cdot)
 
 
 
