@@ -27,6 +27,8 @@ Examples
 
 from importlib.metadata import PackageNotFoundError, version
 
+# first: numba caches of this package keyed on each kernel's import closure (loads no numba)
+from . import _jitcache  # noqa: F401
 from .params import ParameterError, Params, load_params, paper_params
 
 __all__ = ["ParameterError", "Params", "load_params", "paper_params", "ideal_loop", "margins",

@@ -478,10 +478,11 @@ def test_stages_keyed_without_reasons_do_not_quote_them(report):
 
 def test_module_closure_follows_imports():
     # model.reference imports params and model.layout; importing it runs hsea_analysis/__init__
-    # (which imports params, a package whose __init__ imports its five modules) and
-    # model/__init__ (which imports nothing)
+    # (which imports _jitcache and its _sources, and params, a package whose __init__ imports
+    # its five modules) and model/__init__ (which imports nothing)
     assert module_closure("hsea_analysis.model.reference") == (
-        "hsea_analysis", "hsea_analysis.model", "hsea_analysis.model.layout",
+        "hsea_analysis", "hsea_analysis._jitcache", "hsea_analysis._sources",
+        "hsea_analysis.model", "hsea_analysis.model.layout",
         "hsea_analysis.model.reference", "hsea_analysis.params", "hsea_analysis.params.envelope",
         "hsea_analysis.params.files", "hsea_analysis.params.model",
         "hsea_analysis.params.quantity", "hsea_analysis.params.uncertainty")

@@ -17,7 +17,6 @@ group or others is not used (:func:`unsafe_reason`).
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import hmac
 import json
@@ -27,14 +26,14 @@ import re
 import secrets
 import stat
 import tempfile
-from functools import cache, lru_cache
 from pathlib import Path
+
+from .._sources import module_closure, module_source_hash, source_file
 
 __all__ = ["Cache", "default_cache_dir", "key_file", "module_closure", "module_source_hash",
            "params_fingerprint", "pid_alive", "prepare_cache_dir", "secret_key", "source_file",
            "unsafe_reason"]
 
-_PACKAGE = "hsea_analysis"
 _MAGIC = b"hsea-cache hmac-sha256 v1\n"
 _MAC_LEN = 32
 _TMP_RE = re.compile(r"^\.tmp-(\d+)-")
@@ -208,83 +207,6 @@ def params_fingerprint(params, text: bool = False) -> str:
     data["uncertain_problems"] = list(getattr(params, "uncertain_problems", ()))
     text_ = json.dumps(data, sort_keys=True, default=repr)
     return hashlib.sha256(text_.encode()).hexdigest()
-
-
-@lru_cache(maxsize=1)
-def _package_root() -> Path:
-    return Path(__file__).resolve().parents[1]  # .../hsea_analysis
-
-
-def source_file(modname: str) -> Path | None:
-    """Source file of an ``hsea_analysis`` module, found on disk without importing anything."""
-    parts = modname.split(".")
-    if parts[0] != _PACKAGE:
-        return None
-    base = _package_root().joinpath(*parts[1:])
-    for path in (base.with_suffix(".py") if len(parts) > 1 else None, base / "__init__.py"):
-        if path is not None and path.is_file():
-            return path
-    return None
-
-
-def _imports(modname: str, path: Path) -> set[str]:
-    """Names of ``hsea_analysis`` modules imported by the file ``path`` of ``modname``."""
-    try:
-        tree = ast.parse(path.read_text(encoding="utf-8"))
-    except (OSError, SyntaxError, UnicodeDecodeError):
-        return set()
-    is_pkg = path.name == "__init__.py"
-    package = modname if is_pkg else modname.rpartition(".")[0]
-    found: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            found.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                parts = package.split(".")
-                base_parts = parts[: len(parts) - (node.level - 1)] if node.level > 1 else parts
-                base = ".".join(base_parts)
-                target = f"{base}.{node.module}" if node.module else base
-            else:
-                target = node.module or ""
-            found.add(target)
-            found.update(f"{target}.{a.name}" for a in node.names)
-    return {n for n in found if n == _PACKAGE or n.startswith(_PACKAGE + ".")}
-
-
-@cache
-def module_closure(modname: str) -> tuple[str, ...]:
-    """Every ``hsea_analysis`` module that ``modname`` imports, transitively, with itself.
-
-    Sub-package parents are included (importing ``a.b`` runs ``a/__init__.py``).
-    """
-    seen: dict[str, Path] = {}
-    todo = [modname]
-    while todo:
-        name = todo.pop()
-        if name in seen:
-            continue
-        path = source_file(name)
-        if path is None:
-            continue
-        seen[name] = path
-        parent = name.rpartition(".")[0]
-        if parent:
-            todo.append(parent)
-        todo.extend(_imports(name, path))
-    return tuple(sorted(seen))
-
-
-def module_source_hash(*modnames: str) -> str:
-    """sha256 over the source files of the import closures of ``modnames``."""
-    names = sorted({n for m in modnames for n in module_closure(m)})
-    h = hashlib.sha256()
-    for name in names:
-        path = source_file(name)
-        h.update(name.encode() + b"\0")
-        h.update(path.read_bytes() if path is not None else b"")
-        h.update(b"\0")
-    return h.hexdigest()
 
 
 class Cache:
