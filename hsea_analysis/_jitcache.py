@@ -7,7 +7,7 @@ edit of ``model/plant.py`` alone would leave the loop's cache in place and every
 the old physics.  Here each of numba's file-backed cache locators gets a subclass, used only for
 files of a registered package (:func:`hsea_analysis._sources.register_package`;
 ``hsea_analysis`` itself always), whose source stamp adds the sha256 of the sources of the
-function's module's import closure (:func:`hsea_analysis._sources.module_source_hash`).  Where
+function's module's import closure (:func:`closure_stamp`).  Where
 caches are stored and numba's search order (``NUMBA_CACHE_DIR``, then the in-tree
 ``__pycache__``, then the user-wide folder) are unchanged; functions of other files get
 numba's own locators.
@@ -35,8 +35,12 @@ _LOCATORS: list[type] = []
 
 @lru_cache(maxsize=None)
 def closure_stamp(modname: str) -> str:
-    """sha256 of the sources of ``modname``'s import closure, computed once per process."""
-    return module_source_hash(modname)
+    """sha256 of the sources ``modname``'s code reaches through its imports, once per process.
+
+    Sub-package parents not named by an import are left out (``sim/__init__.py`` and what it
+    imports do not make ``sim.kernel``'s compiled code; an edit there recompiles nothing).
+    """
+    return module_source_hash(modname, parents=False)
 
 
 def _make_locators(caching) -> list[type]:

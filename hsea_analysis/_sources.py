@@ -40,6 +40,7 @@ def register_package(name: str, root: str | Path) -> None:
         raise ValueError(f"register_package: {name!r} is not a top-level package name")
     _ROOTS[name] = Path(root).resolve()
     module_closure.cache_clear()
+    _imports.cache_clear()
 
 
 def package_of(path: str | Path) -> str | None:
@@ -70,12 +71,16 @@ def source_file(modname: str) -> Path | None:
     return None
 
 
-def _imports(modname: str, path: Path) -> set[str]:
-    """Names of modules of ``modname``'s top-level package imported by the file ``path``."""
+@cache
+def _imports(modname: str, path: Path) -> frozenset[str]:
+    """Names of modules of ``modname``'s top-level package imported by the file ``path``.
+
+    Parsed once per process (like :func:`module_closure`): closures share most files.
+    """
     try:
         tree = ast.parse(path.read_text(encoding="utf-8"))
     except (OSError, SyntaxError, UnicodeDecodeError):
-        return set()
+        return frozenset()
     top = modname.partition(".")[0]
     is_pkg = path.name == "__init__.py"
     package = modname if is_pkg else modname.rpartition(".")[0]
@@ -93,14 +98,22 @@ def _imports(modname: str, path: Path) -> set[str]:
                 target = node.module or ""
             found.add(target)
             found.update(f"{target}.{a.name}" for a in node.names)
-    return {n for n in found if n == top or n.startswith(top + ".")}
+    return frozenset(n for n in found if n == top or n.startswith(top + "."))
 
 
 @cache
-def module_closure(modname: str) -> tuple[str, ...]:
+def module_closure(modname: str, parents: bool = True) -> tuple[str, ...]:
     """Every module of its package that ``modname`` imports, transitively, with itself.
 
-    Sub-package parents are included (importing ``a.b`` runs ``a/__init__.py``).
+    Parameters
+    ----------
+    modname : str
+        Dotted module name.
+    parents : bool
+        Include every sub-package parent (importing ``a.b`` runs ``a/__init__.py``: all a
+        module's import can execute).  ``False``: only the modules named by the imports
+        (``from ..controllers import drc`` names ``controllers`` and ``controllers.drc``), i.e.
+        the code the module's own names can reach, which is what a compiled kernel inlines.
     """
     seen: dict[str, Path] = {}
     todo = [modname]
@@ -113,15 +126,18 @@ def module_closure(modname: str) -> tuple[str, ...]:
             continue
         seen[name] = path
         parent = name.rpartition(".")[0]
-        if parent:
+        if parent and parents:
             todo.append(parent)
         todo.extend(_imports(name, path))
     return tuple(sorted(seen))
 
 
-def module_source_hash(*modnames: str) -> str:
-    """sha256 over the source files of the import closures of ``modnames``."""
-    names = sorted({n for m in modnames for n in module_closure(m)})
+def module_source_hash(*modnames: str, parents: bool = True) -> str:
+    """sha256 over the source files of the import closures of ``modnames``.
+
+    ``parents`` as in :func:`module_closure`.
+    """
+    names = sorted({n for m in modnames for n in module_closure(m, parents)})
     h = hashlib.sha256()
     for name in names:
         path = source_file(name)

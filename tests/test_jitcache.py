@@ -76,11 +76,14 @@ def test_every_cached_kernel_of_the_package_has_a_closure_stamped_locator():
         assert isinstance(locator, ours), (d.py_func.__qualname__, type(locator))
         stamp = locator.get_source_stamp()
         assert stamp[1] == _jitcache.closure_stamp(d.py_func.__module__), d.py_func.__qualname__
-    # the kernel's stamp covers what it inlines
-    closure = module_closure("hsea_analysis.sim.kernel")
+    # the kernel's stamp covers what it inlines, and not sim/__init__'s imports (the analyses)
+    closure = module_closure("hsea_analysis.sim.kernel", parents=False)
     for name in ("model.plant", "model.hydraulics", "model.layout", "params.model",
-                 "controllers.drc", "controllers.adaptive"):
+                 "controllers.drc", "controllers._drc_generated", "controllers.adaptive"):
         assert "hsea_analysis." + name in closure, name
+    for name in ("sim", "sim.claims", "sim.run", "model"):
+        assert "hsea_analysis." + name not in closure, name
+        assert "hsea_analysis." + name in module_closure("hsea_analysis.sim.kernel"), name
 
 
 def test_a_function_outside_the_package_keeps_numbas_locator(tmp_path, monkeypatch):
