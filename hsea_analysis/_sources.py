@@ -71,6 +71,17 @@ def source_file(modname: str) -> Path | None:
     return None
 
 
+def _statements(tree: ast.Module):
+    """Every statement of ``tree``, nested ones included (imports are statements; expressions
+    are not entered, which makes this several times faster than ``ast.walk``)."""
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop()
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            todo.extend(getattr(node, field, ()))
+
+
 @cache
 def _imports(modname: str, path: Path) -> frozenset[str]:
     """Names of modules of ``modname``'s top-level package imported by the file ``path``.
@@ -85,7 +96,7 @@ def _imports(modname: str, path: Path) -> frozenset[str]:
     is_pkg = path.name == "__init__.py"
     package = modname if is_pkg else modname.rpartition(".")[0]
     found: set[str] = set()
-    for node in ast.walk(tree):
+    for node in _statements(tree):
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
