@@ -56,9 +56,10 @@ KNOBS = (
     "K_e_ramp",
 )
 
-#: the slot numbers, frozen: numba bakes them into each module's on-disk compiled code and
-#: invalidates that cache only when the module's own file changes, so an existing slot must never
-#: move.  A field added to a packed section gets the next slot after these (nothing to add here).
+#: the slot numbers, frozen: numba bakes them into each module's on-disk compiled code (which
+#: :mod:`hsea_analysis._jitcache` recompiles when this file or params/model.py changes; numba
+#: alone would not), and a fixed order keeps them stable for caches and readers of ``P``.  A
+#: field added to a packed section gets the next slot after these (nothing to add here).
 _ORDER = (
     "m_cyl", "m_load", "B_cyl", "K_s", "K_e", "B_e", "x_e", "A1", "A2", "V_A0", "V_B0", "L_p",
     "D_p", "beta_p", "form_p", "d1_a", "d1_b", "d1_c", "d1_t0", "d1_omega", "d1_on", "x_lim1",

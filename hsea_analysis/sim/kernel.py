@@ -6,9 +6,9 @@ kernels are compiled.  Every function takes the packed parameter vector ``P``
 environment's stiffness at each RK4 stage is its ``stiffness(t, P)`` (a step at ``t_switch``,
 or the linear ramp over ``K_e_ramp`` seconds of ``reading.stiffness_change = "ramp"``).
 
-numba's cache is keyed on each file's own source: a change to an inlined function of
-:mod:`hsea_analysis.model.plant` (such as ``stiffness``) needs an edit here as well, or the
-cached loop keeps the old code.
+numba's cache alone is keyed on each file's own source; :mod:`hsea_analysis._jitcache` adds the
+sources this module imports (transitively), so an edit of an inlined function of
+:mod:`hsea_analysis.model.plant` (such as ``stiffness``) recompiles the loop too.
 """
 
 from __future__ import annotations
