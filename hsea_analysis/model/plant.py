@@ -2,8 +2,8 @@
 
 State ``x = (x_load, x_cyl, xdot_load, xdot_cyl, F_1)`` (eq. (8)), units :data:`STATE_UNITS`;
 input ``w_p`` (pump speed, rad/s).  Every function takes the packed parameter vector ``P`` of
-:func:`hsea_analysis.model.layout.pack`.  ``plant_consts``/``_f5``/``rk4_plant`` are the fused
-hot-loop form of the same rate (derived hydraulics only).
+:func:`hsea_analysis.model.layout.pack`.  ``_f5`` is the one compiled rate of the derived
+hydraulics (constants from ``plant_consts``); every path calls it.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from .layout import (
 
 __all__ = ["STATE_NAMES", "STATE_UNITS", "X_LOAD", "X_CYL", "V_LOAD", "V_CYL", "F1",
            "stiffness", "ramp_stiffness", "d1", "d1_table", "plant_rhs", "plant_rhs_d", "plant_consts",
-           "plant_consts_dummy", "rk4_plant", "measure"]
+           "derived_consts", "derived_hydraulics", "plant_consts_dummy", "rk4_plant", "measure"]
 
 STATE_NAMES = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1")
 STATE_UNITS = ("m", "m", "m/s", "m/s", "N")
@@ -83,8 +83,20 @@ def plant_rhs(t, x, w, P, out):
 
 @njit(cache=True)
 def plant_rhs_d(t, x, w, dist, P, out):
-    """:func:`plant_rhs` with the disturbance value ``dist`` [N/s] given (tabulated by the caller)."""
+    """:func:`plant_rhs` with the disturbance value ``dist`` [N/s] given (tabulated by the caller).
+
+    Derived hydraulics (``P[form_p] == 0``): the one compiled rate :func:`_f5`.  The printed
+    (3)-(5) hydraulics (``form_p == 1``) are a different model, written here once.
+    """
     Ke = stiffness(t, P)
+    if P[FORM_P] == 0.0:
+        f1, f2, f3, f4, f5 = _f5(x[0], x[1], x[2], x[3], x[4], w, Ke, dist, plant_consts(P))
+        out[0] = f1
+        out[1] = f2
+        out[2] = f3
+        out[3] = f4
+        out[4] = f5
+        return
     a, b, f = hydraulics(x[1], P[BETA_P], P)
     out[0] = x[2]
     out[1] = x[3]
@@ -93,15 +105,22 @@ def plant_rhs_d(t, x, w, dist, P, out):
     out[4] = a * w + b * x[3] + f * x[4] + dist
 
 
-@njit(cache=True)
-def plant_consts(P):
-    """Scalars of the plant rhs as a tuple (passed by value into the hot loops)."""
+@njit(cache=True, inline="always")
+def derived_consts(P):
+    """Scalars of the derived-hydraulics rate :func:`_f5` as a tuple (passed by value into the
+    hot loops), whatever ``P[form_p]`` says (:func:`plant_consts` checks it)."""
     b = P[BETA_P]
-    if P[FORM_P] != 0.0:
-        raise ValueError("the scalar RK4 path implements the derived hydraulics only")
     return (1.0 / P[M_LOAD], 1.0 / P[M_CYL], P[B_CYL], P[K_S], P[B_E], P[X_E], P[V_A0], P[A1],
             P[V_B0], P[A2], b * P[D_P] * P[A1], b * P[D_P] * P[A2], b * P[A1] * P[A1],
             b * P[A2] * P[A2], b * P[L_P])
+
+
+@njit(cache=True)
+def plant_consts(P):
+    """:func:`derived_consts` of a parameter set with the derived hydraulics (``form_p == 0``)."""
+    if P[FORM_P] != 0.0:
+        raise ValueError("the scalar RK4 path implements the derived hydraulics only")
+    return derived_consts(P)
 
 
 @njit(cache=True)
@@ -109,16 +128,28 @@ def plant_consts_dummy():
     return (1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@njit(cache=True)
-def _f5(x1, x2, x3, x4, x5, w, Ke, dist, pc):
-    """Scalar eq. (8), derived hydraulics; ``pc`` from :func:`plant_consts`."""
-    iml, imc, Bc, Ks, Be, xe, VA0, a1, VB0, a2, ca1, ca2, cb1, cb2, cf = pc
+@njit(cache=True, inline="always")
+def derived_hydraulics(x2, pc):
+    """``(alpha [N/rad], beta [N/m], phi [1/s])`` of eq. (2), derived from chamber continuity,
+    at ``x_cyl = x2`` [m] with the plant's bulk modulus; ``pc`` from :func:`derived_consts`."""
+    VA0, a1, VB0, a2, ca1, ca2, cb1, cb2, cf = pc[6:]
     iv1 = 1.0 / (VA0 + a1 * x2)
     iv2 = 1.0 / (VB0 - a2 * x2)
+    return ca1 * iv1 + ca2 * iv2, -(cb1 * iv1 + cb2 * iv2), -(cf * (iv1 + iv2))
+
+
+@njit(cache=True, inline="always")
+def _f5(x1, x2, x3, x4, x5, w, Ke, dist, pc):
+    """Scalar eq. (8), derived hydraulics; ``pc`` from :func:`plant_consts`.
+
+    THE compiled plant rate of the derived form: :func:`plant_rhs_d`, :func:`rk4_plant`, the
+    kernel's continuous loop and the struct-of-arrays batch (``sim.kernel_soa._soa_rk4``) call it.
+    """
+    iml, imc, Bc, Ks, Be, xe = pc[:6]
+    alpha, beta, phi = derived_hydraulics(x2, pc)
     fs = Ks * (x2 - x1)
     return (x3, x4, (-Be * x3 - Ke * (x1 - xe) + fs) * iml, (-Bc * x4 - fs + x5) * imc,
-            (ca1 * iv1 + ca2 * iv2) * w - (cb1 * iv1 + cb2 * iv2) * x4 - cf * (iv1 + iv2) * x5
-            + dist)
+            alpha * w + beta * x4 + phi * x5 + dist)
 
 
 @njit(cache=True)

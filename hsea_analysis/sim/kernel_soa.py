@@ -1,6 +1,6 @@
 """The sampled-data batch with the plant vectorised over runs (structure of arrays), compiled.
 
-Same plant (the fused derived-hydraulics rate :func:`hsea_analysis.model.plant._f5`, unrolled),
+Same plant (the one derived-hydraulics rate :func:`hsea_analysis.model.plant._f5`, inlined),
 law dispatch and metrics as :func:`hsea_analysis.sim.kernel.batch`, for all runs of a block at once.
 """
 
@@ -13,7 +13,7 @@ from numba import njit, prange
 
 from ..model.layout import (
     BHAT, F_DIV, K_E, K_E_FINAL, K_E_RAMP, K_S, KHAT, NC, T_SWITCH, X_LIM1, X_LIM2, XP)
-from ..model.plant import d1_table, measure, plant_consts, ramp_stiffness
+from ..model.plant import _f5, d1_table, measure, plant_consts, ramp_stiffness
 from ..model.reference import reference
 from .kernel import control
 
@@ -24,97 +24,34 @@ __all__ = ["batch_soa"]
 def _soa_rk4(xs, w, ke, da, dm, de, c, h):
     """One classical RK4 step of the plant (8), derived hydraulics, for all runs at once.
 
-    Scalar eq. (8) as in :func:`_f5` with the four stages fused in one loop over the runs (the
-    stage values stay in registers; the loop vectorises across runs).
+    The four stages of the one compiled rate :func:`hsea_analysis.model.plant._f5` (inlined) in
+    one loop over the runs (the stage values stay in registers; the loop vectorises across runs).
 
     Compiled without ``fastmath``: with it, the rounding depended on how LLVM had optimised the
     inlined copy, which differs between a kernel compiled in this process and one loaded from
     numba's disk cache (the first run after installing gave other results, up to 1e-4
     relative, than every later run).  IEEE arithmetic gives the same bits on either path.
     """
-    iml, imc, Bc, Ks, Be, xe, VA0, a1, VB0, a2, ca1, ca2, cb1, cb2, cf = (
-        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13],
-        c[14])
     hh = 0.5 * h
     h6 = h / 6.0
     x1a, x2a, x3a, x4a, x5a = xs[0], xs[1], xs[2], xs[3], xs[4]
     for j in range(xs.shape[1]):
         x1, x2, x3, x4, x5 = x1a[j], x2a[j], x3a[j], x4a[j], x5a[j]
         wj, kj = w[j], ke[j]
-        iml_j, imc_j, Bc_j, Ks_j, Be_j, xe_j = iml[j], imc[j], Bc[j], Ks[j], Be[j], xe[j]
-        VA0_j, a1_j, VB0_j, a2_j = VA0[j], a1[j], VB0[j], a2[j]
-        ca1_j, ca2_j, cb1_j, cb2_j, cf_j = ca1[j], ca2[j], cb1[j], cb2[j], cf[j]
-        # stage 1
-        iv1 = 1.0 / (VA0_j + a1_j * x2)
-        iv2 = 1.0 / (VB0_j - a2_j * x2)
-        fs = Ks_j * (x2 - x1)
-        p1 = x3
-        p2 = x4
-        p3 = (-Be_j * x3 - kj * (x1 - xe_j) + fs) * iml_j
-        p4 = (-Bc_j * x4 - fs + x5) * imc_j
-        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * x4
-              - cf_j * (iv1 + iv2) * x5 + da)
-        s1, s2, s3, s4, s5 = p1, p2, p3, p4, p5
-        # stage 2
-        y1 = x1 + hh * p1
-        y2 = x2 + hh * p2
-        y3 = x3 + hh * p3
-        y4 = x4 + hh * p4
-        y5 = x5 + hh * p5
-        iv1 = 1.0 / (VA0_j + a1_j * y2)
-        iv2 = 1.0 / (VB0_j - a2_j * y2)
-        fs = Ks_j * (y2 - y1)
-        p1 = y3
-        p2 = y4
-        p3 = (-Be_j * y3 - kj * (y1 - xe_j) + fs) * iml_j
-        p4 = (-Bc_j * y4 - fs + y5) * imc_j
-        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * y4
-              - cf_j * (iv1 + iv2) * y5 + dm)
-        s1 += 2.0 * p1
-        s2 += 2.0 * p2
-        s3 += 2.0 * p3
-        s4 += 2.0 * p4
-        s5 += 2.0 * p5
-        # stage 3
-        y1 = x1 + hh * p1
-        y2 = x2 + hh * p2
-        y3 = x3 + hh * p3
-        y4 = x4 + hh * p4
-        y5 = x5 + hh * p5
-        iv1 = 1.0 / (VA0_j + a1_j * y2)
-        iv2 = 1.0 / (VB0_j - a2_j * y2)
-        fs = Ks_j * (y2 - y1)
-        p1 = y3
-        p2 = y4
-        p3 = (-Be_j * y3 - kj * (y1 - xe_j) + fs) * iml_j
-        p4 = (-Bc_j * y4 - fs + y5) * imc_j
-        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * y4
-              - cf_j * (iv1 + iv2) * y5 + dm)
-        s1 += 2.0 * p1
-        s2 += 2.0 * p2
-        s3 += 2.0 * p3
-        s4 += 2.0 * p4
-        s5 += 2.0 * p5
-        # stage 4
-        y1 = x1 + h * p1
-        y2 = x2 + h * p2
-        y3 = x3 + h * p3
-        y4 = x4 + h * p4
-        y5 = x5 + h * p5
-        iv1 = 1.0 / (VA0_j + a1_j * y2)
-        iv2 = 1.0 / (VB0_j - a2_j * y2)
-        fs = Ks_j * (y2 - y1)
-        p1 = y3
-        p2 = y4
-        p3 = (-Be_j * y3 - kj * (y1 - xe_j) + fs) * iml_j
-        p4 = (-Bc_j * y4 - fs + y5) * imc_j
-        p5 = ((ca1_j * iv1 + ca2_j * iv2) * wj - (cb1_j * iv1 + cb2_j * iv2) * y4
-              - cf_j * (iv1 + iv2) * y5 + de)
-        x1a[j] = x1 + h6 * (s1 + p1)
-        x2a[j] = x2 + h6 * (s2 + p2)
-        x3a[j] = x3 + h6 * (s3 + p3)
-        x4a[j] = x4 + h6 * (s4 + p4)
-        x5a[j] = x5 + h6 * (s5 + p5)
+        pc = (c[0, j], c[1, j], c[2, j], c[3, j], c[4, j], c[5, j], c[6, j], c[7, j], c[8, j],
+              c[9, j], c[10, j], c[11, j], c[12, j], c[13, j], c[14, j])
+        a1, a2, a3, a4, a5 = _f5(x1, x2, x3, x4, x5, wj, kj, da, pc)
+        b1, b2, b3, b4, b5 = _f5(x1 + hh * a1, x2 + hh * a2, x3 + hh * a3, x4 + hh * a4,
+                                 x5 + hh * a5, wj, kj, dm, pc)
+        c1, c2, c3, c4, c5 = _f5(x1 + hh * b1, x2 + hh * b2, x3 + hh * b3, x4 + hh * b4,
+                                 x5 + hh * b5, wj, kj, dm, pc)
+        d1, d2, d3, d4, d5 = _f5(x1 + h * c1, x2 + h * c2, x3 + h * c3, x4 + h * c4,
+                                 x5 + h * c5, wj, kj, de, pc)
+        x1a[j] = x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        x2a[j] = x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        x3a[j] = x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        x4a[j] = x4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        x5a[j] = x5 + h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
 
 
 @njit(cache=True, boundscheck=False)
