@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from oracles.solve_ivp_run import convergence_study, reference_run
@@ -366,3 +368,55 @@ def test_a_controller_without_a_declared_colour_gets_a_spare_one(monkeypatch):
     assert (c5, c6) == ("tab:purple", "tab:brown") and ps._color("C5") == c5
     declared = {mcolors.to_hex(v) for v in ps._COLORS.values()}
     assert all(mcolors.to_hex(ps._color(c)) not in declared for c in ("C5", "C6", "zz"))
+
+
+def test_pump_speed_balances_the_oracles_flow_equation():
+    """``w_op`` of the equilibrium against ``-phi F / alpha`` of the oracle's hydraulics."""
+    from oracles.plant_python import hydraulic_coefficients
+
+    from hsea_analysis.model.equilibrium import pump_speed
+
+    rng = np.random.default_rng(5)
+    m = plant_model(P0, form="derived")
+    P = pack(P0)
+    for _ in range(50):
+        x2, F = rng.uniform(-0.02, 0.02), rng.uniform(-3000.0, 3000.0)
+        alpha, _, phi = hydraulic_coefficients(x2, m)
+        assert pump_speed(x2, F, P) == pytest.approx(-phi * F / alpha, rel=1e-13, abs=1e-300)
+
+
+def test_the_soa_rk4_step_is_classical_rk4_of_the_oracle_plant():
+    """One ``_soa_rk4`` step of several runs against RK4 on the oracle's rhs, run by run."""
+    from hsea_analysis.model.plant import NPC, plant_consts
+    from hsea_analysis.sim import kernel_soa as KS
+
+    rng = np.random.default_rng(6)
+    sets = [P0.replace("plant", D_p=P0.plant.D_p * f) for f in (0.7, 1.0, 1.3)]
+    Ps = [pack(p) for p in sets]
+    ms = [plant_model(p, form="derived", d1_on=False) for p in sets]
+    nrun = len(Ps)
+    c = np.empty((NPC, nrun))
+    for j, P in enumerate(Ps):
+        c[:, j] = plant_consts(P)
+    xs = (rng.normal(size=(5, nrun)) * np.array([1e-3, 1e-2, 1e-2, 1e-2, 100])[:, None])
+    w, ke = rng.normal(size=nrun) * 50, rng.uniform(1e4, 1e5, nrun)
+    da, dm, de, h = 3.0, -2.0, 1.0, 1e-4
+    expect = np.empty_like(xs)
+    for j in range(nrun):
+        mj = dataclasses.replace(ms[j], K_e=float(ke[j]))
+
+        def f(x, d, mj=mj, j=j):
+            out = rhs(0.0, x, w[j], mj)
+            out[4] += d  # the tabulated d1 enters the flow equation (off in the oracle model)
+            return out
+
+        x = xs[:, j]
+        k1 = f(x, da)
+        k2 = f(x + 0.5 * h * k1, dm)
+        k3 = f(x + 0.5 * h * k2, dm)
+        k4 = f(x + h * k3, de)
+        expect[:, j] = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    got = xs.copy()
+    KS._soa_rk4(got, w, ke, da, dm, de, c, h)
+    np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-15)
+    assert not np.array_equal(got, xs)

@@ -43,7 +43,7 @@ from .layout import (
 
 __all__ = ["STATE_NAMES", "STATE_UNITS", "X_LOAD", "X_CYL", "V_LOAD", "V_CYL", "F1",
            "stiffness", "ramp_stiffness", "d1", "d1_table", "plant_rhs", "plant_rhs_d", "plant_consts",
-           "derived_consts", "derived_hydraulics", "plant_consts_dummy", "rk4_plant", "measure"]
+           "derived_consts", "derived_hydraulics", "NPC", "consts_at", "rk4_plant", "measure"]
 
 STATE_NAMES = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1")
 STATE_UNITS = ("m", "m", "m/s", "m/s", "N")
@@ -123,9 +123,15 @@ def plant_consts(P):
     return derived_consts(P)
 
 
-@njit(cache=True)
-def plant_consts_dummy():
-    return (1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+#: number of scalars in :func:`derived_consts`
+NPC = 15
+
+
+@njit(cache=True, inline="always")
+def consts_at(c, j):
+    """The :func:`derived_consts` tuple stored as column ``j`` of ``c`` (shape ``(NPC, m)``)."""
+    return (c[0, j], c[1, j], c[2, j], c[3, j], c[4, j], c[5, j], c[6, j], c[7, j], c[8, j],
+            c[9, j], c[10, j], c[11, j], c[12, j], c[13, j], c[14, j])
 
 
 @njit(cache=True, inline="always")

@@ -24,9 +24,8 @@ from ..model.plant import (
     _f5,
     d1,
     d1_table,
+    derived_consts,
     measure,
-    plant_consts,
-    plant_consts_dummy,
     plant_rhs,
     plant_rhs_d,
     rk4_plant,
@@ -134,7 +133,7 @@ def run(ctrl, P, X0, dt, n, substeps, continuous, T, XL, WL, M, fail):
     cdot = np.zeros(NC)
     xd = np.empty(5)
     dtab = d1_table(P, dt, n, substeps)
-    pc = plant_consts(P) if P[FORM_P] == 0.0 else plant_consts_dummy()
+    pc = derived_consts(P)  # read only with the derived hydraulics (form_p == 0)
     return _run_loop(ctrl, P, X, dt, n, substeps, continuous, T, XL, WL, M, fail, k1, k2, k3,
                      k4, Xs, r, fe, cdot, xd, dtab, pc)
 

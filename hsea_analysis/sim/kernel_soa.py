@@ -13,7 +13,7 @@ from numba import njit, prange
 
 from ..model.layout import (
     BHAT, F_DIV, K_E, K_E_FINAL, K_E_RAMP, K_S, KHAT, NC, T_SWITCH, X_LIM1, X_LIM2, XP)
-from ..model.plant import _f5, d1_table, measure, plant_consts, ramp_stiffness
+from ..model.plant import NPC, _f5, consts_at, d1_table, measure, plant_consts, ramp_stiffness
 from ..model.reference import reference
 from .kernel import control
 
@@ -38,8 +38,7 @@ def _soa_rk4(xs, w, ke, da, dm, de, c, h):
     for j in range(xs.shape[1]):
         x1, x2, x3, x4, x5 = x1a[j], x2a[j], x3a[j], x4a[j], x5a[j]
         wj, kj = w[j], ke[j]
-        pc = (c[0, j], c[1, j], c[2, j], c[3, j], c[4, j], c[5, j], c[6, j], c[7, j], c[8, j],
-              c[9, j], c[10, j], c[11, j], c[12, j], c[13, j], c[14, j])
+        pc = consts_at(c, j)
         a1, a2, a3, a4, a5 = _f5(x1, x2, x3, x4, x5, wj, kj, da, pc)
         b1, b2, b3, b4, b5 = _f5(x1 + hh * a1, x2 + hh * a2, x3 + hh * a3, x4 + hh * a4,
                                  x5 + hh * a5, wj, kj, dm, pc)
@@ -73,10 +72,10 @@ def _soa_suspect(xs, lim1, lim2, fdiv):
 def _soa_block(ctrl, Ps, X0s, dt, n, substeps, dtab, M, S, FAIL):
     """Sampled-data runs of a block of parameter sets, the plant advanced for all runs at once."""
     m = Ps.shape[0]
-    c = np.empty((15, m))
+    c = np.empty((NPC, m))
     for j in range(m):
         pc = plant_consts(Ps[j])
-        for i in range(15):
+        for i in range(NPC):
             c[i, j] = pc[i]
     xs = np.empty((5, m))
     for j in range(m):
