@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from .hydraulics import series_stiffness
-from .layout import A1, A2, BETA_P, D_P, L_P, V_A0, V_B0
+from .plant import derived_consts, derived_hydraulics
 
 __all__ = ["x_e_for", "rest_positions", "rest_at_x_cyl", "pump_speed"]
 
@@ -32,11 +32,8 @@ def rest_at_x_cyl(x_cyl: float, x_e: float, K_e: float, K_s: float) -> tuple[flo
 def pump_speed(x_cyl: float, F_op: float, P) -> float:
     """Pump speed ``w_op = -phi_p F_op / alpha_p`` [rad/s] that makes up the leakage at ``x_cyl``.
 
-    Derived hydraulics (2) with the plant's bulk modulus ``P[beta_p]`` (packed vector ``P``).
+    Derived hydraulics (2) with the plant's bulk modulus ``P[beta_p]`` (packed vector ``P``):
+    the coefficients of the compiled plant rate, :func:`hsea_analysis.model.plant.derived_hydraulics`.
     """
-    V1 = P[V_A0] + P[A1] * x_cyl
-    V2 = P[V_B0] - P[A2] * x_cyl
-    b = P[BETA_P]
-    alpha = b * P[D_P] * (P[A1] / V1 + P[A2] / V2)
-    phi = -b * P[L_P] * (1 / V1 + 1 / V2)
+    alpha, _, phi = derived_hydraulics(float(x_cyl), derived_consts(P))
     return -phi * F_op / alpha

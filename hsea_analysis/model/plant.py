@@ -2,9 +2,8 @@
 
 State ``x = (x_load, x_cyl, xdot_load, xdot_cyl, F_1)`` (eq. (8)), units :data:`STATE_UNITS`;
 input ``w_p`` (pump speed, rad/s).  Every function takes the packed parameter vector ``P`` of
-:func:`hsea_analysis.model.layout.pack`.  ``_f5`` is the hot-loop rate of the derived
-hydraulics (constants from ``plant_consts``): the scalar RK4, the continuous loop and the SoA batch
-call it; ``plant_rhs_d`` is the general form (both hydraulics).
+:func:`hsea_analysis.model.layout.pack`.  ``_f5`` is the one compiled rate of the derived
+hydraulics (constants from ``plant_consts``); every path calls it.
 """
 
 from __future__ import annotations
@@ -86,13 +85,18 @@ def plant_rhs(t, x, w, P, out):
 def plant_rhs_d(t, x, w, dist, P, out):
     """:func:`plant_rhs` with the disturbance value ``dist`` [N/s] given (tabulated by the caller).
 
-    The general form, both hydraulics (:func:`hsea_analysis.model.hydraulics.hydraulics`, also
-    the controllers' model).  Not through :func:`_f5` for the derived form: that reorders the
-    floating-point operations and moves the finite-difference diagnostics of the report
-    (``linearize_loop_max_rel_diff``, ``finite_difference_vs_analytic_rel``), see
-    ``notes/plantrate.md``.
+    Derived hydraulics (``P[form_p] == 0``): the one compiled rate :func:`_f5`.  The printed
+    (3)-(5) hydraulics (``form_p == 1``) are a different model, written here once.
     """
     Ke = stiffness(t, P)
+    if P[FORM_P] == 0.0:
+        f1, f2, f3, f4, f5 = _f5(x[0], x[1], x[2], x[3], x[4], w, Ke, dist, plant_consts(P))
+        out[0] = f1
+        out[1] = f2
+        out[2] = f3
+        out[3] = f4
+        out[4] = f5
+        return
     a, b, f = hydraulics(x[1], P[BETA_P], P)
     out[0] = x[2]
     out[1] = x[3]
@@ -144,8 +148,8 @@ def derived_hydraulics(x2, pc):
 def _f5(x1, x2, x3, x4, x5, w, Ke, dist, pc):
     """Scalar eq. (8), derived hydraulics; ``pc`` from :func:`plant_consts`.
 
-    The hot-loop rate of the derived form: :func:`rk4_plant`, the kernel's continuous loop and
-    the struct-of-arrays batch (``sim.kernel_soa._soa_rk4``) call it.
+    THE compiled plant rate of the derived form: :func:`plant_rhs_d`, :func:`rk4_plant`, the
+    kernel's continuous loop and the struct-of-arrays batch (``sim.kernel_soa._soa_rk4``) call it.
     """
     iml, imc, Bc, Ks, Be, xe = pc[:6]
     alpha, beta, phi = derived_hydraulics(x2, pc)
