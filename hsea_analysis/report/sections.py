@@ -80,8 +80,10 @@ def _areas_from(own: str) -> tuple[str, ...]:
     return (own,) + tuple(a for a in _FIGURE_AREAS if a != own)
 
 
-def _figs_for(ctx: Context, section: str, areas: tuple[str, ...]) -> list:
-    """The figures of ``areas`` declared for ``section``, less those shown with a claim."""
+def _figs_for(ctx: Context, section: str, areas: tuple[str, ...] | None = None) -> list:
+    """The figures of ``areas`` (default :func:`_areas_from` ``section``) declared for
+    ``section``, less those shown with a claim."""
+    areas = _areas_from(section) if areas is None else areas
     used = _claim_body(ctx)[2]
     return [f for a in areas if (o := ctx.analysis(a)).available for f in o.figures
             if f.section == section and f.slug not in used]
@@ -243,7 +245,7 @@ def section_frequency(ctx: Context) -> Section:
                        status="not-available", appendix=True)
     summary = ctx.summary_of("frequency")
     blocks: list = []
-    figs = _figs_for(ctx, "frequency", _areas_from("frequency"))
+    figs = _figs_for(ctx, "frequency")
     if o.figures_note:
         blocks.append(Notice(o.figures_note, kind="warning"))
     blocks += _figure_blocks(figs)
@@ -269,7 +271,7 @@ def section_lmi(ctx: Context) -> Section:
     blocks: list = []
     if o.figures_note:
         blocks.append(Notice(o.figures_note, kind="warning"))
-    blocks += _figure_blocks(_figs_for(ctx, "lmi", _areas_from("lmi")))
+    blocks += _figure_blocks(_figs_for(ctx, "lmi"))
     blocks += json_blocks(summary, path="lmi")
     cb, checks = _section_checks(ctx, "lmi")
     blocks += cb
@@ -305,7 +307,7 @@ def section_simulation(ctx: Context) -> Section:
     """Nonlinear simulations reproducing Figs. 3-10."""
     o = ctx.analysis("simulation")
     title = "Nonlinear simulations (Figs. 3–10)"
-    figs = _figs_for(ctx, "simulation", _areas_from("simulation"))
+    figs = _figs_for(ctx, "simulation")
     blocks: list = []
     if not o.figures:  # its figures draw Fig. 3's reference; without them, drawn from params
         with ctx.progress.stage("figures: reference (Fig. 3)"):
@@ -390,8 +392,7 @@ def section_robustness(ctx: Context) -> Section:
 
 
 def _section_uncertainty(ctx: Context) -> Section:
-    return section_uncertainty(ctx, _figure_blocks(_figs_for(ctx, "uncertainty",
-                                                             _areas_from("uncertainty"))))
+    return section_uncertainty(ctx, _figure_blocks(_figs_for(ctx, "uncertainty")))
 
 
 SECTION_ORDER = (
