@@ -244,7 +244,6 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
                         summary = _summary_json(ctx, sections)
                     except TypeError as exc:  # an analysis put a non-JSON value in its summary
                         raise ReportError(str(exc)) from exc
-                    _validated(summary)
                     build_id = _build_id(summary)
                     summary["report"]["build_id"] = build_id
                     _validated(summary)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import html as _html
 import re
+from functools import lru_cache
 
 from .document import (Cell, CheckBlock, Figure, Findings, Heading, Math, Notice, Para, Section,
                        Table, anchors)
@@ -57,6 +58,7 @@ _LONG = 48  # characters of LaTeX beyond which a displayed formula is broken int
 FIT_EM = {"block": 44.0, "inline": 18.0}
 
 
+@lru_cache(maxsize=4096)  # a pure function of its arguments; reports repeat their formulas
 def latex_to_mathml(latex: str, display: str = "block") -> str:
     """MathML for ``latex``.
 

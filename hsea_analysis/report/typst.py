@@ -66,6 +66,7 @@ class MathImages:
         self.root = Path(root)
         self.cache = cache
         self.done: dict[str, tuple[str, str | None]] = {}
+        self._converter: str | None = None   # the converter's source hash, once per build
 
     def _decide(self, latex: str) -> tuple[str, str | None]:
         import matplotlib
@@ -75,8 +76,10 @@ class MathImages:
 
         key = None
         if self.cache is not None:
+            if self._converter is None:
+                self._converter = _converter_hash()
             key = self.cache.key("formula", latex, matplotlib.__version__, typst.__version__,
-                                 _converter_hash())
+                                 self._converter)
             hit, value = self.cache.get(key, kind="math")
             if hit:
                 return value
