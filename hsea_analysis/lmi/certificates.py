@@ -14,7 +14,9 @@ is no proof) and "not_reverified" (the solver claimed a certificate that numpy r
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -35,8 +37,21 @@ __all__ = [
 ]
 
 STATUSES = ("certified", "infeasible", "solver_failed", "not_reverified")
+#: solver attempts in order, ``(cvxpy solver name, options)``.  The later Clarabel attempts
+#: switch off Clarabel's own Ruiz equilibration (the data are already balanced by
+#: :func:`diagonal_scaling`) and then also shorten the step.  Why they are needed: in the
+#: 7-state loop of Theorem 1 three DRC-placed modes (-100, -335, -3737 1/s on the paper's
+#: set) are, to about 1e-6, independent of K_e and B_e, so every vertex shares their left
+#: eigenvectors w (``A_i' w = mu w``); ``P = w w'`` then satisfies the homogeneous LMI with
+#: equality and the certificates of infeasibility lie on a degenerate face.  Interior-point
+#: iterations on such problems end in NumericalError / infeasible_inaccurate, differently
+#: for each of these (equivalent) settings; each attempt's answer is still re-checked
 _SOLVERS = ("CLARABEL", "SCS")
-_SOLVER_OPTS = {"SCS": {"max_iters": 20000, "eps_abs": 1e-9, "eps_rel": 1e-9}}
+_ATTEMPTS = {"CLARABEL": ({}, {"equilibrate_enable": False},
+                          {"equilibrate_enable": False, "max_step_fraction": 0.95}),
+             "SCS": ({"max_iters": 20000, "eps_abs": 1e-9, "eps_rel": 1e-9},)}
+#: one lock for the cached parametrised problems (a report may run analyses in threads)
+_LOCK = threading.RLock()
 
 
 
@@ -196,7 +211,7 @@ def rate_certified_by(P, A) -> float:
 
 
 def _solve(problem, solvers: Sequence[str]) -> tuple[str, str]:
-    """Solve with each solver in turn until one returns a definite status."""
+    """Solve with each solver (and each of its :data:`_ATTEMPTS`) until one is definite."""
     import warnings
 
     import cvxpy as cp
@@ -204,24 +219,74 @@ def _solve(problem, solvers: Sequence[str]) -> tuple[str, str]:
     last = ""
     uncertain = None
     for name in solvers:
-        try:
-            with warnings.catch_warnings():
-                # inaccurate answers are re-verified with numpy; the status is recorded
-                warnings.simplefilter("ignore", UserWarning)
-                problem.solve(solver=name, **_SOLVER_OPTS.get(name, {}))
-        except cp.error.SolverError as exc:
-            last = f"{name}: SolverError {exc}"
-            continue
-        st = problem.status
-        if st in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.INFEASIBLE):
-            return name, st
-        if st == cp.INFEASIBLE_INACCURATE:
-            # not a proof of infeasibility: try the next solver, keep it as a last answer
-            uncertain = uncertain or (name, st)
-        last = f"{name}: {st}"
+        for opts in _ATTEMPTS.get(name, ({},)):
+            try:
+                with warnings.catch_warnings():
+                    # inaccurate answers are re-verified with numpy; the status is recorded
+                    warnings.simplefilter("ignore", UserWarning)
+                    problem.solve(solver=name, **opts)
+            except cp.error.SolverError as exc:
+                last = f"{name}: SolverError {exc}"
+                continue
+            st = problem.status
+            if st in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.INFEASIBLE):
+                return name, st
+            if st == cp.INFEASIBLE_INACCURATE:
+                # not a proof of infeasibility: try the next attempt, keep it as a last answer
+                uncertain = uncertain or (name, st)
+            last = f"{name}: {st}"
     if uncertain is not None:
         return uncertain
     return "", last or "no solver ran"
+
+
+@functools.lru_cache(maxsize=16)
+def _common_problem(n: int, m: int):
+    """Parametrised (DPP) problem of :func:`lyapunov_lmi` for m vertices of size n.
+
+    Compiled once by cvxpy and re-used with new parameter values across a bisection.
+    Returns ``(problem, P, [A_1..A_m], rate, margin)`` (the last three are Parameters).
+    """
+    import cvxpy as cp
+
+    P = cp.Variable((n, n), symmetric=True)
+    As = [cp.Parameter((n, n)) for _ in range(m)]
+    rh = cp.Parameter()
+    mg = cp.Parameter(nonneg=True)
+    I = np.eye(n)
+    cons = [P >> I]
+    for A in As:
+        M = A.T @ P + P @ A + 2.0 * rh * P
+        cons.append(0.5 * (M + M.T) << -mg * I)
+    # minimising trace(P) keeps the homogeneous problem bounded and P well conditioned;
+    # an explicit upper bound on P made Clarabel fail instead of reporting infeasibility
+    return cp.Problem(cp.Minimize(cp.trace(P)), cons), P, As, rh, mg
+
+
+@functools.lru_cache(maxsize=16)
+def _affine_problem(n: int, nb: int):
+    """Parametrised (DPP) problem of :func:`affine_lyapunov_lmi` for nb damping vertices.
+
+    Returns ``(problem, P0, P1, [A_base_1..A_base_nb], A_delta, rate, margin)``.
+    """
+    import cvxpy as cp
+
+    P0 = cp.Variable((n, n), symmetric=True)
+    P1 = cp.Variable((n, n), symmetric=True)
+    Abase = [cp.Parameter((n, n)) for _ in range(nb)]
+    Ad = cp.Parameter((n, n))
+    rh = cp.Parameter()
+    mg = cp.Parameter(nonneg=True)
+    I = np.eye(n)
+    cons = [P0 >> I, P0 + P1 >> I]
+    Q = Ad.T @ P1 + P1 @ Ad
+    cons.append(0.5 * (Q + Q.T) >> 0)
+    for Ab in Abase:
+        for Aa, Pt in ((Ab, P0), (Ab + Ad, P0 + P1)):  # theta = 0 and theta = 1
+            M = Aa.T @ Pt + Pt @ Aa + 2.0 * rh * Pt
+            cons.append(0.5 * (M + M.T) << -mg * I)
+    prob = cp.Problem(cp.Minimize(cp.trace(P0) + cp.trace(P0 + P1)), cons)
+    return prob, P0, P1, Abase, Ad, rh, mg
 
 
 def _verify(Ph_list, Ah_list, rate_h, margin):
@@ -271,7 +336,6 @@ def lyapunov_lmi(
     -------
     Certificate
     """
-    import cvxpy as cp
 
     if isinstance(As, np.ndarray) and As.ndim == 2:
         As = [As]
@@ -284,18 +348,14 @@ def lyapunov_lmi(
     sc = scaling or diagonal_scaling(As)
     Ah = [_scaled(A, sc) for A in As]
     rh = rate / sc.omega
-    P = cp.Variable((n, n), symmetric=True)
-    I = np.eye(n)
-    cons = [P >> I]
-    for A in Ah:
-        M = A.T @ P + P @ A + 2.0 * rh * P
-        cons.append(0.5 * (M + M.T) << -margin * I)
-    # minimising trace(P) keeps the homogeneous problem bounded and P well conditioned;
-    # an explicit upper bound on P made Clarabel fail instead of reporting infeasibility
-    prob = cp.Problem(cp.Minimize(cp.trace(P)), cons)
-    solver, st = _solve(prob, solvers)
-    return _finish(solver, st, [P.value] if P.value is not None else None, Ah, As, rate, rh,
-                   margin, sc, lambda Pl: Pl * len(As))
+    with _LOCK:
+        prob, P, Ap, rp, mp = _common_problem(n, len(Ah))
+        for p, A in zip(Ap, Ah):
+            p.value = A
+        rp.value, mp.value = rh, margin
+        solver, st = _solve(prob, solvers)
+        Pl = None if P.value is None else [np.array(P.value)]
+    return _finish(solver, st, Pl, Ah, As, rate, rh, margin, sc, lambda Pl: Pl * len(As))
 
 
 def _finish(solver, st, Ph_list, Ah, As, rate, rh, margin, sc, expand) -> Certificate:
@@ -427,7 +487,6 @@ def affine_lyapunov_lmi(
     (affine).  The re-verification checks ``n_check`` points in k at every b-vertex,
     independently of the convexity argument.
     """
-    import cvxpy as cp
 
     A0 = _check_square(A0, "A0")
     Ak = _check_square(Ak, "Ak")
@@ -444,20 +503,13 @@ def affine_lyapunov_lmi(
     Abase = [_scaled(A0 + k_lo * Ak + V, sc) for V in b_vertices]
     Ad = _scaled((k_hi - k_lo) * Ak, sc)
     rh = rate / sc.omega
-    P0 = cp.Variable((n, n), symmetric=True)
-    P1 = cp.Variable((n, n), symmetric=True)
-    I = np.eye(n)
-    cons = [P0 >> I, P0 + P1 >> I]
-    Q = Ad.T @ P1 + P1 @ Ad
-    cons.append(0.5 * (Q + Q.T) >> 0)
-    for Ab in Abase:
-        for th in (0.0, 1.0):
-            Aa = Ab + th * Ad
-            Pt = P0 + th * P1
-            M = Aa.T @ Pt + Pt @ Aa + 2.0 * rh * Pt
-            cons.append(0.5 * (M + M.T) << -margin * I)
-    prob = cp.Problem(cp.Minimize(cp.trace(P0) + cp.trace(P0 + P1)), cons)
-    solver, st = _solve(prob, solvers)
+    with _LOCK:
+        prob, P0, P1, Bp, Dp, rp, mp = _affine_problem(n, len(Abase))
+        for p, A in zip(Bp, Abase):
+            p.value = A
+        Dp.value, rp.value, mp.value = Ad, rh, margin
+        solver, st = _solve(prob, solvers)
+        Pl = None if P0.value is None else [np.array(P0.value), np.array(P1.value)]
     thetas = np.linspace(0.0, 1.0, n_check)
     Ah_chk = [Ab + th * Ad for Ab in Abase for th in thetas]
     As_chk = [np.asarray(sc.d)[:, None] * Ah * sc.omega / np.asarray(sc.d)[None, :]
@@ -467,5 +519,4 @@ def affine_lyapunov_lmi(
         p0, p1 = Pl
         return [p0 + th * p1 for _ in Abase for th in thetas]
 
-    Pl = None if P0.value is None else [P0.value, P1.value]
     return _finish(solver, st, Pl, Ah_chk, As_chk, rate, rh, margin, sc, expand)
