@@ -6,6 +6,7 @@ The full 5-state position loop (:func:`closed_loop_jacobian`) is the generated l
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -15,6 +16,7 @@ import numpy as np
 from ..linear.position import drc_position_jacobian
 from ..params import Params
 from .certificates import (
+    _LOCK,
     _SOLVERS,
     _scaled,
     _solve,
@@ -220,29 +222,48 @@ def _lmi_bound(A: np.ndarray, h: float, lam_max: float, n_rates: int = 12,
     e3[-1] = 1.0
     b = e3 / d  # input direction in scaled coordinates (z = d * z_hat)
     best = (math.inf, float("nan"))
-    for frac in np.geomspace(0.02, 0.98, n_rates):
-        lam = frac * lam_max
-        Q = cp.Variable(A.shape, symmetric=True)
-        bb = b.reshape(-1, 1)
-        M = Ah @ Q + Q @ Ah.T + 2.0 * lam / sc.omega * Q
-        cons = [0.5 * (M + M.T) << 0, cp.bmat([[Q, bb], [bb.T, np.ones((1, 1))]]) >> 0,
-                Q >> 1e-12 * np.eye(A.shape[0])]
-        prob = cp.Problem(cp.Minimize(Q[0, 0]), cons)
-        solver, st = _solve(prob, solvers)
-        if not solver or Q.value is None or st not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-            continue
-        Qv = 0.5 * (Q.value + Q.value.T)
-        Qo = Qv * d[:, None] * d[None, :]      # back to original coordinates
-        try:
-            P = np.linalg.inv(Qo)
-            ok_rate = rate_certified_by(P, A) >= lam * (1 - 1e-6)
-            ok_in = float(e3 @ P @ e3) <= 1.0 + 1e-6
-        except (ValueError, np.linalg.LinAlgError):
-            continue
-        if ok_rate and ok_in:
-            bound = math.sqrt(Qo[0, 0]) * h / lam
-            if bound < best[0]:
-                best = (bound, lam)
+    with _LOCK:
+        prob, Q, Ap, bp, rp = _ellipsoid_problem(A.shape[0])
+        Ap.value, bp.value = Ah, b.reshape(-1, 1)
+        for frac in np.geomspace(0.02, 0.98, n_rates):
+            lam = frac * lam_max
+            rp.value = lam / sc.omega
+            solver, st = _solve(prob, solvers)
+            if not solver or Q.value is None or st not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+                continue
+            best = _ellipsoid_check(np.array(Q.value), A, d, e3, h, lam, best)
+    return best
+
+
+@functools.lru_cache(maxsize=4)
+def _ellipsoid_problem(n: int):
+    """Parametrised (DPP) SDP of :func:`_lmi_bound`: ``(problem, Q, A, b, rate)``."""
+    import cvxpy as cp
+
+    Q = cp.Variable((n, n), symmetric=True)
+    Ap = cp.Parameter((n, n))
+    bb = cp.Parameter((n, 1))
+    rh = cp.Parameter()
+    M = Ap @ Q + Q @ Ap.T + 2.0 * rh * Q
+    cons = [0.5 * (M + M.T) << 0, cp.bmat([[Q, bb], [bb.T, np.ones((1, 1))]]) >> 0,
+            Q >> 1e-12 * np.eye(n)]
+    return cp.Problem(cp.Minimize(Q[0, 0]), cons), Q, Ap, bb, rh
+
+
+def _ellipsoid_check(Qval, A, d, e3, h, lam, best):
+    """numpy re-check of one ellipsoid of :func:`_lmi_bound`; the better of it and ``best``."""
+    Qv = 0.5 * (Qval + Qval.T)
+    Qo = Qv * d[:, None] * d[None, :]      # back to original coordinates
+    try:
+        P = np.linalg.inv(Qo)
+        ok_rate = rate_certified_by(P, A) >= lam * (1 - 1e-6)
+        ok_in = float(e3 @ P @ e3) <= 1.0 + 1e-6
+    except (ValueError, np.linalg.LinAlgError):
+        return best
+    if ok_rate and ok_in:
+        bound = math.sqrt(Qo[0, 0]) * h / lam
+        if bound < best[0]:
+            return (bound, lam)
     return best
 
 
