@@ -243,11 +243,22 @@ def test_cascade_bound_is_the_l1_gain_and_lmi_bound_is_above_it():
     assert not b.condition_ii_printed
 
 
-def test_bound_against_simulated_position_error():
+@pytest.fixture(scope="module")
+def known_run():
+    """Continuous, matched, known environment, printed k3s2 (4 s), shared by two tests."""
+    return simulate.simulate(P0, "C1", "known", continuous=True, beta_c=P0.plant.beta_e,
+                             drc_robust="printed", t_final=4.0)
+
+
+@pytest.fixture(scope="module")
+def adaptive_run():
+    """Continuous, matched, adaptive run (the simulator's default length), shared by two tests."""
+    return simulate.simulate(P0, "C1", "adaptive", continuous=True, beta_c=P0.plant.beta_e)
+
+
+def test_bound_against_simulated_position_error(known_run):
     """Continuous, matched, known environment: the simulated max |z1| reaches the bound."""
-    r = simulate.simulate(P0, "C1", "known", continuous=True, beta_c=P0.plant.beta_e,
-                          drc_robust="printed", t_final=4.0)
-    s = _from_simulation(r, P0)
+    s = _from_simulation(known_run, P0)
     b = lmi.ultimate_bounds(P0, with_lmi=False)
     cmp = lmi.compare_bound_with_trajectory(s["t"], s["z1"], b.cascade_printed, t_from=0.0)
     assert cmp["within"]
@@ -375,9 +386,9 @@ def test_adaptation_rate_matches_averaged_excitation():
     assert np.all(np.diff(V) <= 1e-14)
 
 
-def test_ideal_adaptation_agrees_with_simulator():
+def test_ideal_adaptation_agrees_with_simulator(adaptive_run):
     tr = lmi.ideal_adaptation_trajectory(P0)
-    r = simulate.simulate(P0, "C1", "adaptive", continuous=True, beta_c=P0.plant.beta_e)
+    r = adaptive_run
     assert tr["K_e_hat"][-1] == pytest.approx(r.K_e_hat[-1], rel=1e-3)
     assert tr["B_e_hat"][-1] == pytest.approx(r.B_e_hat[-1], rel=1e-3)
 
@@ -394,7 +405,9 @@ def analysis():
 
 
 def test_analyse_summary_fields_and_verdicts_follow_the_parameters(analysis):
-    kw = dict(_FAST, k1_values=[100.0])   # one sweep point keeps the re-analyses fast
+    # the re-analyses check Proposition 1's verdicts: one sweep point and no Theorem 1
+    # certificates (the K_e intervals do not enter those verdicts) keep them fast
+    kw = dict(_FAST, k1_values=[100.0], theorem1=False)
     res = analysis
     s = res.summary()
     for key in ("certified_decay_rate", "paper_decay_rate", "identity_P_decay_rate",
@@ -412,8 +425,13 @@ def test_analyse_summary_fields_and_verdicts_follow_the_parameters(analysis):
     assert s["prop1"]["paper_decay_rate"] == pytest.approx(100.0, rel=1e-12)
     # k1 = 1000 1/s: the paper's min{k1, k2, k3} = 600 exceeds the true k3 + k3s2 = 350
     p2 = P0.replace("drc", k1=1000.0)
-    v2 = {c.id: c.verdict for c in lmi.analyse(p2, **kw).checks()}
+    r2 = lmi.analyse(p2, **kw)
+    v2 = {c.id: c.verdict for c in r2.checks()}
     assert v2["prop1-decay-rate"] == "erratum"
+    # theorem1=False: no Theorem 1 certificate, summary section or check
+    assert r2.robust_affine is None and r2.robust_full_common is None
+    assert "robust_K_e" not in r2.summary() and "thm1-robust-stability" not in v2
+    assert "thm1-robust-stability" in v and "prop1-robust-gain" in v2
     # a positive robust gain satisfies (14)(ii) but not (i): 250 << h^2/(4 eps3) = 2.75e8 1/s
     p3 = P0.replace("drc", k3s2=250.0)
     c3 = {c.id: c for c in lmi.analyse(p3, **kw).checks()}
@@ -442,12 +460,11 @@ def test_input_errors_name_the_argument():
         lmi.max_decay_rate(np.eye(2))
 
 
-def test_analyse_uses_simulation_runs(analysis):
+def test_analyse_uses_simulation_runs(known_run, adaptive_run):
     """The runs of a simulation analysis are picked by key; the bound uses the known run."""
-    known = simulate.simulate(P0, "C1", "known", continuous=True, beta_c=P0.plant.beta_e,
-                              drc_robust="printed", t_final=3.0)
-    adaptive = simulate.simulate(P0, "C1", "adaptive", continuous=True, t_final=3.0)
-    rigid = simulate.simulate(P0, "C1", "rigid", continuous=True, t_final=1.0)
+    known, adaptive = known_run, adaptive_run
+    # only picked by key, never analysed: a short run will do
+    rigid = simulate.simulate(P0, "C1", "rigid", continuous=True, t_final=0.2)
     # the picks are by key: a sampled run (stored first) is not used; a failed run is skipped
     sim = simulate.SimulationAnalysis(
         params=P0, sweeps={}, sign_runs={}, D_p_alt=P0.plant.D_p,
@@ -458,7 +475,8 @@ def test_analyse_uses_simulation_runs(analysis):
     sim.runs[("continuous", "known", "C1")] = dataclasses.replace(known, failed=True)
     assert _pick_run(sim, _POSITION_RUNS) is rigid
     sim.runs[("continuous", "known", "C1")] = known
-    res = lmi.analyse(P0, simulation=sim, **_FAST)
+    # the runs feed Propositions 1 and 2 only
+    res = lmi.analyse(P0, simulation=sim, **dict(_FAST, theorem1=False))
     vs = res.summary()["prop1"]["ultimate_bound"]["vs_simulation"]
     assert vs["robust_term"] == "printed k3s2" and vs["beta_matched"] and vs["continuous"]
     assert vs["max_abs_z1_whole_run_m"] <= res.bounds.cascade_printed

@@ -227,7 +227,8 @@ def _full_summary(fa, fc):
 
 
 def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | None = None,
-            K_range: tuple[float, float] | None = None, window: float = 1.0) -> LMIAnalysis:
+            K_range: tuple[float, float] | None = None, window: float = 1.0,
+            theorem1: bool = True) -> LMIAnalysis:
     """Run every certificate of this module for ``params``.
 
     Parameters
@@ -248,6 +249,10 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
         range is widened only as far as ``[K_e/10, 10 K_e]`` (the expansion centre).
     window : float
         Excitation window, s.
+    theorem1 : bool
+        False leaves out the four robust K_e certificates of Theorem 1 (``robust_*`` are
+        None, so the summary has no ``robust_K_e`` section and the checks no
+        ``thm1-robust-stability``), for a caller that needs Propositions 1 and 2 only.
     """
     g, pl, env = params.drc, params.plant, params.environment
     K_range = _K_range_for(params, K_range)
@@ -298,10 +303,12 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
     sweep = {"k1": k1s, "lmi": np.array(lam_lmi), "identity": np.array(lam_id),
              "exact": np.array(lam_ex),
              "paper": np.array([_paper_rates(params, k1=k)["lambda"] for k in k1s])}
-    rc = robust_K_e_interval(params, "common", K_range=K_range)
-    ra = robust_K_e_interval(params, "affine", K_range=K_range)
-    rfc = robust_K_e_interval(params, "common", K_range=K_range, loop="full")
-    rfa = robust_K_e_interval(params, "affine", K_range=K_range, loop="full")
+    rc = ra = rfc = rfa = None
+    if theorem1:
+        rc = robust_K_e_interval(params, "common", K_range=K_range)
+        ra = robust_K_e_interval(params, "affine", K_range=K_range)
+        rfc = robust_K_e_interval(params, "common", K_range=K_range, loop="full")
+        rfa = robust_K_e_interval(params, "affine", K_range=K_range, loop="full")
     Pe = ideal_loop_energy(params, env.K_e)
     Ai = ideal_loop_A(params, env.K_e, env.B_e)
     Lres = Ai.T @ Pe + Pe @ Ai + np.diag([0, params.impedance.B_t, 0, env.B_e])
@@ -310,11 +317,10 @@ def analyse(params: Params, simulation=None, *, k1_values: Sequence[float] | Non
     Kg = np.geomspace(K_range[0], K_range[1], 200)
     absc = np.array([spectral_abscissa(A0 + k * AK + env.B_e * AB) for k in Kg])
     marks = {"K_e": env.K_e, "K_e_final": env.K_e_final, "K_e_rigid": env.K_e_rigid}
-    if rc.interval is not None:
-        marks["step_inside_common"] = bool(rc.interval[0] <= min(env.K_e, env.K_e_final)
+    if rc is not None:
+        marks["step_inside_common"] = bool(rc.interval is not None
+                                           and rc.interval[0] <= min(env.K_e, env.K_e_final)
                                            and max(env.K_e, env.K_e_final) <= rc.interval[1])
-    else:
-        marks["step_inside_common"] = False
     if "phi" in sim_a:
         traj = sim_a
     else:
