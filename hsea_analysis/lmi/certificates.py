@@ -1,8 +1,10 @@
 """Generic Lyapunov LMI certificates (cvxpy), each re-verified independently with numpy.
 
 Every certificate is computed on a diagonally scaled, time-normalised copy of the
-system (parameters span 1e-11 to 1e9), solved with Clarabel (SCS as fallback), its
-solver status checked, and then re-verified independently with numpy eigenvalues.
+system (parameters span 1e-11 to 1e9), solved with Clarabel (again without its own
+equilibration, then SCS, see :data:`_ATTEMPTS`), its solver status checked, and then
+re-verified independently with numpy eigenvalues.  Each problem shape is one
+parametrised (DPP) cvxpy problem, compiled once per process and re-used with new data.
 A result tells "infeasible" (the solver proved no certificate of that form exists)
 apart from "solver_failed" (no answer, or only cvxpy's ``infeasible_inaccurate``, which
 is no proof) and "not_reverified" (the solver claimed a certificate that numpy rejects).
