@@ -47,8 +47,12 @@ def c1_sampled_radius(params: Params, robust: str = "corrected", stop_above: flo
 
     The points are those of the frequency analysis (``K_e`` grid x ``(F_op, x_cyl)``);
     a point without an equilibrium is skipped, as there.  ``inf`` when no point is left.
-    With ``stop_above``, returns the first radius above it (the criterion needs no more).
+    With ``stop_above``, returns the first radius above it (the criterion needs no more);
+    without, the loops are sampled in one batch (:func:`_sampled_radii`, the same numbers).
     """
+    if stop_above == math.inf:
+        loops = list(c1_study_loops(params, robust))
+        return float(np.max(_sampled_radii(loops, params.run.dt))) if loops else math.inf
     rho = []
     for fo in c1_study_loops(params, robust):
         M, _ = fo.sampled(params.run.dt)
@@ -113,8 +117,6 @@ def full_order_poles(points, controller: str = "C1") -> tuple[np.ndarray, np.nda
     re : ndarray
         Largest real part [1/s] of the continuous loops' poles (``nan`` without a loop).
     """
-    from ..linear import sample_with_reference
-
     m = len(points)
     rho, re = np.full(m, -np.inf), np.full(m, -np.inf)
     loops, owner = _study_loops(points, controller)
@@ -123,14 +125,23 @@ def full_order_poles(points, controller: str = "C1") -> tuple[np.ndarray, np.nda
         r = np.empty(len(loops))
         for dt in np.unique(dts):
             g = np.nonzero(dts == dt)[0]
-            M, _ = sample_with_reference(*(np.array([getattr(loops[i], a) for i in g])
-                                           for a in ("J_X", "J_w", "J_r", "L_X", "L_r")), dt)
-            r[g] = np.max(np.abs(np.linalg.eigvals(M)), axis=1)
+            r[g] = _sampled_radii([loops[i] for i in g], dt)
         np.maximum.at(rho, owner, r)
         np.maximum.at(re, owner, np.linalg.eigvals(np.array([fo.A for fo in loops])).real.max(1))
     none = np.bincount(owner, minlength=m) == 0
     rho[none], re[none] = np.inf, np.nan
     return rho, re
+
+
+def _sampled_radii(loops, dt: float) -> np.ndarray:
+    """Spectral radius of each loop sampled at ``dt``, in one batched
+    :func:`~hsea_analysis.linear.sample_with_reference` and eigenvalue call (each loop's
+    number is the one of the loop alone)."""
+    from ..linear import sample_with_reference
+
+    M, _ = sample_with_reference(*(np.array([getattr(fo, a) for fo in loops])
+                                   for a in ("J_X", "J_w", "J_r", "L_X", "L_r")), dt)
+    return np.max(np.abs(np.linalg.eigvals(M)), axis=1)
 
 
 def _loop_printed(params, K, B, F, x):

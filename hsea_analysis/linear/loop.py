@@ -16,11 +16,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from ..model.equilibrium import pump_speed, rest_positions, x_e_for
-from ..model.layout import idx, pack
+from ..model.layout import P_NAMES, idx, pack
 from ..params import Params
 from . import _generated as _g
 from .sampled import sample_loop, sample_with_reference
@@ -175,17 +176,35 @@ def _args(P, ks2, pid):
     Packed slots by name; the robust gain ``ks2`` [1/s] and the position PID's gains ``pid``
     (``params.pid_position``, by field name) are not slots of these names.
     """
-    extra = {"ks2": ks2, **dataclasses.asdict(pid)}
-    return [extra[n] if n in extra else P[idx(n)] for n in _g.PARAM_ARGS]
+    extra = {"ks2": ks2}
+    extra.update((n, getattr(pid, n)) for n in _field_names(type(pid)))
+    return [extra[n] if n in extra else P[i] for n, i in _PARAM_SLOTS]
 
 
-def _setup(params, controller, variant, robust, K_e, B_e, x_e, overrides):
+#: ``(name, slot)`` of every parameter argument of the generated functions; ``slot`` is None
+#: for the arguments :func:`_args` takes from elsewhere (``ks2``, the PID gains)
+_PARAM_SLOTS = tuple((n, idx(n) if n in P_NAMES else None) for n in _g.PARAM_ARGS)
+
+
+@lru_cache(maxsize=None)
+def _field_names(cls) -> tuple:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def _pack_loop(params, controller, variant, robust, K_e, B_e, overrides):
+    """The packed ``P`` of the loop (before its ``x_e`` is placed)."""
     if controller not in ("C1", "C2"):
         raise ValueError(f"controller must be 'C1' or 'C2'; got {controller!r}")
     if controller == "C1" and variant not in ("consistent", "backstepping"):
         raise ValueError(f"variant must be 'consistent' or 'backstepping'; got {variant!r}")
-    P = pack(params, K_e=K_e, B_e=B_e, drc_variant=variant if controller == "C1" else "consistent",
-             drc_robust=robust, **overrides)
+    return pack(params, K_e=K_e, B_e=B_e,
+                drc_variant=variant if controller == "C1" else "consistent", drc_robust=robust,
+                **overrides)
+
+
+def _setup(params, controller, robust, variant, P, x_e):
+    """``(P, par, fn)``: ``P`` with the loop's ``x_e`` placed, the generated function's
+    parameter arguments and the generated function."""
     if x_e is not None:
         P[idx("x_e")] = float(x_e)
     ks2 = abs(P[idx("k3s2")]) if robust == "corrected" else P[idx("k3s2")]
@@ -204,9 +223,14 @@ def operating_point(params: Params, controller: str = "C1", *, F_op: float | Non
     ``w_op = -phi_p F_op / alpha_p`` to make up the leakage; for C2 the integrator holds
     ``I = w_op / (sign k_i)``.
     """
-    F = params.reference.F_max if F_op is None else float(F_op)
     P = pack(params, K_e=K_e, B_e=B_e, **{k: v for k, v in overrides.items()
                                           if k in ("beta_p", "beta_c", "D_p")})
+    return _operating_point(params, controller, P, F_op, x_e, x_cyl)
+
+
+def _operating_point(params, controller, P, F_op, x_e, x_cyl):
+    """:func:`operating_point` on the packed ``P`` (its physics slots: the loop's)."""
+    F = params.reference.F_max if F_op is None else float(F_op)
     Ke, Ks = P[idx("K_e")], P[idx("K_s")]
     if x_cyl is not None:
         x_e = x_e_for(x_cyl, F, Ke, Ks)
@@ -274,25 +298,27 @@ def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | Non
     -------
     LinearLoop
     """
-    X, w_op, x_e = operating_point(params, controller, F_op=F_op, K_e=K_e, B_e=B_e, x_e=x_e,
-                                   x_cyl=x_cyl, **overrides)
+    # one packed vector serves the equilibrium and the Jacobians: the physics slots the
+    # equilibrium reads do not depend on the law's variant or robust reading
+    P = _pack_loop(params, controller, variant, robust, K_e, B_e, overrides)
+    X, w_op, x_e = _operating_point(params, controller, P, F_op, x_e, x_cyl)
     F = X[4]
-    P, par, fn = _setup(params, controller, variant, robust, K_e, B_e, x_e, overrides)
+    P, par, fn = _setup(params, controller, robust, variant, P, x_e)
     r = (F, 0.0, 0.0, 0.0)
     JX, Jw, Jr, LX, Lr, w_c = (np.array(v, float) if i < 5 else float(v)
                                for i, v in enumerate(fn(*X, w_op, *r, *par)))
     if not math.isclose(w_c, w_op, rel_tol=1e-6, abs_tol=1e-9 * max(1.0, abs(w_op))):
         raise RuntimeError(f"operating point is not an equilibrium of the {controller} law: "
                            f"w_c = {w_c!r} rad/s, w_op = {w_op!r} rad/s")
-    A = JX + np.outer(Jw, LX)
-    Bd = Jr + np.outer(Jw, Lr)
+    A = JX + Jw[:, None] * LX  # np.outer, without its dispatch
+    Bd = Jr + Jw[:, None] * Lr
     n = A.shape[0]
     K_s = params.plant.K_s
     C = np.zeros((2, n))
     C[0, 0], C[0, 1] = -K_s, K_s
     C[1] = -C[0]
     D0 = np.array([[0.0], [1.0]])
-    B0, B1, B2, B3 = (Bd[:, [k]] for k in range(4))
+    B0, B1, B2, B3 = (Bd[:, k:k + 1].copy() for k in range(4))
     G2 = B2 + A @ B3
     G1 = B1 + A @ G2
     G0 = B0 + A @ G1

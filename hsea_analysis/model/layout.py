@@ -124,6 +124,23 @@ def idx(name: str) -> int:
 XP, VP, INTEG, KHAT, BHAT = range(NC)
 
 
+#: ``(params, slots)`` of the last parameter set :func:`pack` read (one tuple: swapped atomically)
+_LAST_READ: tuple = (None, {})
+
+
+def _from_params(params: Params) -> dict:
+    """The slots read from ``params``, by name; remembered for the last parameter set read.
+
+    Parameter sets are frozen, and loops over operating points pack one set many times in a
+    row; the remembered set is held, so the identity test cannot match a new object.
+    """
+    global _LAST_READ
+    last = _LAST_READ
+    if last[0] is not params:
+        last = _LAST_READ = (params, {name: get(params) for name, get in _FROM_PARAMS})
+    return last[1]
+
+
 def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
          K_e_final: float | None = None, t_switch: float | None = None,
          K_e_ramp: float = 0.0, adapt: bool = False,
@@ -166,7 +183,7 @@ def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
         raise ValueError(f"drc_variant must be one of {DRC_VARIANTS}; got {drc_variant!r}")
     if drc_robust not in ("corrected", "printed"):
         raise ValueError(f"drc_robust must be 'corrected' or 'printed'; got {drc_robust!r}")
-    vals = {name: get(params) for name, get in _FROM_PARAMS}
+    vals = dict(_from_params(params))
     # physics overrides of the file's values
     for name, v in (("K_e", K_e), ("B_e", B_e), ("D_p", D_p), ("beta_p", beta_p),
                     ("beta_c", beta_c)):
