@@ -266,14 +266,15 @@ def test_interrupted_study_resumes_from_the_signed_cache(tmp_path):
 
 # --- executors -----------------------------------------------------------------------------
 
-def test_local_cluster_gives_the_local_pools_result_for_2000_samples():
+def test_local_cluster_gives_the_local_pools_result_over_several_chunks_and_workers():
+    """400 samples in 8 chunks on 2 workers (the equality, not the size, is the point)."""
     spec = _spec(MOVING)
-    pool = run_study(spec, 2000, chunk=125, executor="local", workers=2)
-    dask = run_study(spec, 2000, chunk=125, executor="dask", dask="local", workers=2)
+    pool = run_study(spec, 400, chunk=50, executor="local", workers=2)
+    dask = run_study(spec, 400, chunk=50, executor="dask", dask="local", workers=2)
     assert _js(pool) == _js(dask)
     assert pool.summary()["executor"] == "local" and dask.summary()["executor"] == "dask"
     c = pool.summary()["claims"][0]
-    assert c["judged"] == 2000 and c["quantity_range"][0] < c["quantity_range"][1]
+    assert c["judged"] == 400 and c["quantity_range"][0] < c["quantity_range"][1]
 
 
 def test_a_worker_killed_mid_study_still_gives_the_complete_identical_result():
@@ -345,13 +346,18 @@ def _per_point_loops(params, controller):
 
 
 def test_batched_full_order_poles_equal_the_per_point_criterion():
-    from hsea_analysis.envelopes.criteria import c1_sampled_radius, full_order_poles
+    from hsea_analysis.envelopes.criteria import (c1_sampled_radius, c1_study_loops,
+                                                  full_order_poles)
     from hsea_analysis.linear import sample_with_reference
 
     _, _, plist = _design_points('base = "paper"', 2)
     pts = [Point(q) for q in plist] + [Point(paper_params(), "printed")]
     rho, re = full_order_poles(pts, "C1")
-    # the sampled radius: bit-identical to the per-point criterion (one loop, one zoh at a time)
+    # the sampled radius: bit-identical to each point's loops sampled one at a time, and to
+    # the per-point criterion
+    assert rho.tolist() == [
+        max(float(np.max(np.abs(np.linalg.eigvals(fo.sampled(pt.params.run.dt)[0]))))
+            for fo in c1_study_loops(pt.params, pt.robust)) for pt in pts]
     assert rho.tolist() == [c1_sampled_radius(pt.params, pt.robust) for pt in pts]
     assert np.ptp(rho) > 0
     # C2: each loop sampled alone through LinearLoop.sampled, its eigenvalues one at a time
@@ -369,6 +375,36 @@ def test_batched_full_order_poles_equal_the_per_point_criterion():
     for i, fo in enumerate(loops):
         Mi, Ni = fo.sampled(1e-3)
         assert np.array_equal(M[i], Mi) and np.array_equal(N[i], Ni)
+
+
+def test_points_that_differ_only_where_the_loops_do_not_read_share_their_poles():
+    """full_order_poles computes equal-key points once: changing the estimator, the
+    disturbance or environment.K_e leaves every full-order loop equal (so the share is exact);
+    changing a plant value does not."""
+    from hsea_analysis.envelopes.criteria import _loop_key, full_order_poles
+
+    p = paper_params()
+    free = [p.replace(**{k: v}) for k, v in (
+        ("adaptation.K_e_hat0", 2e3), ("adaptation.B_e_hat0", 50.0), ("adaptation.gain_K", 7.0),
+        ("adaptation.gain_B", 3.0), ("disturbance.a", 123.0), ("disturbance.b", 456.0),
+        ("disturbance.c", 2.0), ("disturbance.t0", 0.5), ("disturbance.omega", 9.0),
+        ("environment.K_e", 3e5))]
+    moved = p.replace(**{"plant.beta_e": 0.7 * p.plant.beta_e})
+    assert len({_loop_key(Point(q)) for q in [p, *free]}) == 1
+    assert _loop_key(Point(moved)) != _loop_key(Point(p))
+    for ctrl in ("C1", "C2"):
+        ref = _per_point_loops(p, ctrl)
+        for q in free:
+            got = _per_point_loops(q, ctrl)
+            assert len(got) == len(ref)
+            for a, b in zip(ref, got):
+                for name in ("A", "B", "C", "D", "J_X", "J_w", "J_r", "L_X", "L_r", "x_op"):
+                    assert np.array_equal(getattr(a, name), getattr(b, name)), (q, name)
+        rho, re = full_order_poles([Point(q) for q in [p, *free, moved]], ctrl)
+        alone = [full_order_poles([Point(q)], ctrl) for q in (p, moved)]
+        assert rho.tolist() == [alone[0][0][0]] * (1 + len(free)) + [alone[1][0][0]]
+        assert re.tolist() == [alone[0][1][0]] * (1 + len(free)) + [alone[1][1][0]]
+        assert rho[-1] != rho[0]
 
 
 #: the impedance filter far from the paper's: the slowest continuous pole of C1 moves from

@@ -22,6 +22,7 @@ simulated ones run all their points in one batch (:func:`batch_metrics`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,7 +31,7 @@ import numpy as np
 
 from ..frequency.full_order import _full_order_points, study_loop
 from ..model.layout import NC
-from ..params import Params
+from ..params import Environment, Params
 from ..sim import kernel as _k
 from ..sim.claims import _TOL_EST
 from ..sim.scenarios import _ctrl_id, scenario_setup
@@ -117,6 +118,12 @@ def full_order_poles(points, controller: str = "C1") -> tuple[np.ndarray, np.nda
     re : ndarray
         Largest real part [1/s] of the continuous loops' poles (``nan`` without a loop).
     """
+    # points equal in what the loops read are computed once (in Saltelli's design, the rows
+    # that move an estimator's initial value, the disturbance or environment.K_e)
+    slot: dict = {}
+    of = np.array([slot.setdefault(_loop_key(pt), len(slot)) for pt in points], dtype=np.int64)
+    firsts = {j: pt for pt, j in zip(points, of)}
+    points = [firsts[j] for j in range(len(slot))]
     m = len(points)
     rho, re = np.full(m, -np.inf), np.full(m, -np.inf)
     loops, owner = _study_loops(points, controller)
@@ -130,7 +137,23 @@ def full_order_poles(points, controller: str = "C1") -> tuple[np.ndarray, np.nda
         np.maximum.at(re, owner, np.linalg.eigvals(np.array([fo.A for fo in loops])).real.max(1))
     none = np.bincount(owner, minlength=m) == 0
     rho[none], re[none] = np.inf, np.nan
-    return rho, re
+    return rho[of], re[of]
+
+
+#: what the full-order loops do not read: the estimator (the loops know the environment), the
+#: disturbance (linearised without it) and ``environment.K_e`` (the study's ``K_e`` grid
+#: replaces it); tests/test_envelopes.py checks that changing these leaves the loops equal
+_LOOP_FREE_SECTIONS = ("adaptation", "disturbance")
+_KEY_FIELDS = tuple(f.name for f in dataclasses.fields(Params)
+                    if f.compare and f.name not in (*_LOOP_FREE_SECTIONS, "environment"))
+_ENV_KEY_FIELDS = tuple(f.name for f in dataclasses.fields(Environment) if f.name != "K_e")
+
+
+def _loop_key(pt) -> tuple:
+    """Everything of a :class:`Point` its full-order loops read (equal keys, equal loops)."""
+    p, env = pt.params, pt.params.environment
+    return (pt.robust, *(getattr(p, n) for n in _KEY_FIELDS),
+            *(getattr(env, n) for n in _ENV_KEY_FIELDS))
 
 
 def _sampled_radii(loops, dt: float) -> np.ndarray:
