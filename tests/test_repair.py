@@ -13,17 +13,24 @@ from hsea_analysis.envelopes.criteria import CRITERIA, Point, batch_metrics, c1_
 from hsea_analysis.lmi.prop1 import ultimate_bounds
 from hsea_analysis.params import load_params, paper_params
 from hsea_analysis.repair import repair_all, write_repairs
+from hsea_analysis.repair.run import QUICK
 from hsea_analysis.repair.search import boundary_on_ray, local_multistart
 from hsea_analysis.repair.space import DesignSpace
 from hsea_analysis.sim import kernel as _k
 from hsea_analysis.sim.study import WORKS_SS_FRACTION
 
 
+#: the report's quick search effort with the full one's PID-only attempt first (its fallback
+#: to the joint search is asserted below): how hard the search looks is not what these tests
+#: check, that what it writes rebuilds and holds is
+_EFFORT = {**QUICK, "pid_alone": True}
+
+
 @pytest.fixture(scope="module")
 def repaired(tmp_path_factory):
     out = tmp_path_factory.mktemp("repairs")
     p = paper_params()
-    reps = repair_all(p)
+    reps = repair_all(p, _EFFORT)
     write_repairs(p, reps, out)
     return p, {r.claim: r for r in reps}, out
 

@@ -21,6 +21,7 @@ check and reads that check's verdict off the check function itself (no physics o
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from types import SimpleNamespace
 
 import numpy as np
@@ -49,9 +50,15 @@ def sampled_runs(pt, pairs) -> SimpleNamespace:
     """The report's sampled runs ``(scenario, controller)`` at a point, as the check functions
     of :mod:`hsea_analysis.sim.claims` read them (``an.runs[("sampled", s, c)]``)."""
     p = pt.params
-    runs = {("sampled", s, c): simulate(p, c, s, on_failure="flag", drc_robust=pt.robust)
-            for s, c in pairs}
+    runs = {("sampled", s, c): _sampled_run(p, c, s, pt.robust) for s, c in pairs}
     return SimpleNamespace(params=p, runs=runs, D_p_alt=math.nan)
+
+
+@lru_cache(maxsize=2048)
+def _sampled_run(params, controller: str, scenario: str, robust: str):
+    """One sampled run, computed once per parameter set: the check criteria of several claims
+    run the same scenarios at the same envelope points (a run's logs are a few kB)."""
+    return simulate(params, controller, scenario, on_failure="flag", drc_robust=robust)
 
 
 def _sim_check(fn, pairs, *args):
@@ -88,11 +95,18 @@ def _passivity(ctrl):
     def evaluate(points):
         out = []
         for pt in points:
-            res, point = port_passivity(pt.params, ctrl)
+            res, point = _port_passivity(pt.params, ctrl)
             s = SimpleNamespace(passivity=() if res is None else (res,), passivity_point=point)
             out.append(_check_fo_passivity(s, ctrl).verdict == "confirmed")
         return out
     return evaluate
+
+
+@lru_cache(maxsize=256)
+def _port_passivity(params, ctrl: str):
+    """:func:`~hsea_analysis.frequency.full_order.port_passivity`, once per parameter set (the
+    C1 and C2 criteria share envelope points)."""
+    return port_passivity(params, ctrl)
 
 
 def c1_continuous_stable(params, robust: str = "corrected") -> bool:
