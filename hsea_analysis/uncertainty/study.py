@@ -33,8 +33,9 @@ DEFAULT_CHUNK = 16
 REPORT_SAMPLES = 256
 """Samples of the report's study (x (D + 2) evaluations; the `uncertainty` command runs more):
 256 samples of the paper's 8 parameters (2560 evaluations of the five report claims, about
-7 ms each with the batched full-order loops and one BLAS thread) keep the stage near 18 s of
-CPU (measured; see the notes of issue 15)."""
+5 ms each with the batched full-order loops, one BLAS thread, and the rows whose loops equal
+row A's computed once) keep the stage near 13 s of CPU (measured; see the notes of issue 15
+and of round 5)."""
 REPORT_SEED = 20240615
 """Seed of the report's study."""
 REPORT_CLAIMS = ("c1-sampled", "estimates-converge", "c1-continuous", "c2-sampled",
