@@ -22,6 +22,7 @@ simulated ones run all their points in one batch (:func:`batch_metrics`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,7 +31,7 @@ import numpy as np
 
 from ..frequency.full_order import _full_order_points, study_loop
 from ..model.layout import NC
-from ..params import Params
+from ..params import Environment, Params
 from ..sim import kernel as _k
 from ..sim.claims import _TOL_EST
 from ..sim.scenarios import _ctrl_id, scenario_setup
@@ -47,8 +48,12 @@ def c1_sampled_radius(params: Params, robust: str = "corrected", stop_above: flo
 
     The points are those of the frequency analysis (``K_e`` grid x ``(F_op, x_cyl)``);
     a point without an equilibrium is skipped, as there.  ``inf`` when no point is left.
-    With ``stop_above``, returns the first radius above it (the criterion needs no more).
+    With ``stop_above``, returns the first radius above it (the criterion needs no more);
+    without, the loops are sampled in one batch (:func:`_sampled_radii`, the same numbers).
     """
+    if stop_above == math.inf:
+        loops = list(c1_study_loops(params, robust))
+        return float(np.max(_sampled_radii(loops, params.run.dt))) if loops else math.inf
     rho = []
     for fo in c1_study_loops(params, robust):
         M, _ = fo.sampled(params.run.dt)
@@ -113,8 +118,12 @@ def full_order_poles(points, controller: str = "C1") -> tuple[np.ndarray, np.nda
     re : ndarray
         Largest real part [1/s] of the continuous loops' poles (``nan`` without a loop).
     """
-    from ..linear import sample_with_reference
-
+    # points equal in what the loops read are computed once (in Saltelli's design, the rows
+    # that move an estimator's initial value, the disturbance or environment.K_e)
+    slot: dict = {}
+    of = np.array([slot.setdefault(_loop_key(pt), len(slot)) for pt in points], dtype=np.int64)
+    firsts = {j: pt for pt, j in zip(points, of)}
+    points = [firsts[j] for j in range(len(slot))]
     m = len(points)
     rho, re = np.full(m, -np.inf), np.full(m, -np.inf)
     loops, owner = _study_loops(points, controller)
@@ -123,14 +132,39 @@ def full_order_poles(points, controller: str = "C1") -> tuple[np.ndarray, np.nda
         r = np.empty(len(loops))
         for dt in np.unique(dts):
             g = np.nonzero(dts == dt)[0]
-            M, _ = sample_with_reference(*(np.array([getattr(loops[i], a) for i in g])
-                                           for a in ("J_X", "J_w", "J_r", "L_X", "L_r")), dt)
-            r[g] = np.max(np.abs(np.linalg.eigvals(M)), axis=1)
+            r[g] = _sampled_radii([loops[i] for i in g], dt)
         np.maximum.at(rho, owner, r)
         np.maximum.at(re, owner, np.linalg.eigvals(np.array([fo.A for fo in loops])).real.max(1))
     none = np.bincount(owner, minlength=m) == 0
     rho[none], re[none] = np.inf, np.nan
-    return rho, re
+    return rho[of], re[of]
+
+
+#: what the full-order loops do not read: the estimator (the loops know the environment), the
+#: disturbance (linearised without it) and ``environment.K_e`` (the study's ``K_e`` grid
+#: replaces it); tests/test_envelopes.py checks that changing these leaves the loops equal
+_LOOP_FREE_SECTIONS = ("adaptation", "disturbance")
+_KEY_FIELDS = tuple(f.name for f in dataclasses.fields(Params)
+                    if f.compare and f.name not in (*_LOOP_FREE_SECTIONS, "environment"))
+_ENV_KEY_FIELDS = tuple(f.name for f in dataclasses.fields(Environment) if f.name != "K_e")
+
+
+def _loop_key(pt) -> tuple:
+    """Everything of a :class:`Point` its full-order loops read (equal keys, equal loops)."""
+    p, env = pt.params, pt.params.environment
+    return (pt.robust, *(getattr(p, n) for n in _KEY_FIELDS),
+            *(getattr(env, n) for n in _ENV_KEY_FIELDS))
+
+
+def _sampled_radii(loops, dt: float) -> np.ndarray:
+    """Spectral radius of each loop sampled at ``dt``, in one batched
+    :func:`~hsea_analysis.linear.sample_with_reference` and eigenvalue call (each loop's
+    number is the one of the loop alone)."""
+    from ..linear import sample_with_reference
+
+    M, _ = sample_with_reference(*(np.array([getattr(fo, a) for fo in loops])
+                                   for a in ("J_X", "J_w", "J_r", "L_X", "L_r")), dt)
+    return np.max(np.abs(np.linalg.eigvals(M)), axis=1)
 
 
 def _loop_printed(params, K, B, F, x):
