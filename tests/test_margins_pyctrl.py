@@ -464,3 +464,17 @@ def test_real_loop_over_a_band_has_no_phase_crossover(K):
     assert m.gm[0] == np.inf and m.n_phase_crossovers[0] == 0
     np.testing.assert_allclose(m.wgc[0], np.sqrt(K), rtol=1e-9)
     assert abs(m.pm[0]) < 1e-7
+
+
+def test_minimum_of_one_plus_L_beside_a_pole_zero_pair_one_ulp_apart():
+    """Found by the property test above: a zero at -1 and a pole at -(1 + 4e-16) put two grid
+    points an ulp apart, and the minimum of |1 + L| just left of them was bracketed on the
+    wrong side and lost (sm = inf). Against the 60-digit reference and python-control."""
+    num = np.array([-0.6383597830945295, -0.8736457976393124, -0.3707883355576431,
+                    -0.1355023210128602])
+    den = np.array([1.0, 1.050788129549991, 1.6629344440416538, 1.6121463144916628, 0.0, 0.0])
+    m = margins(RationalBatch.stack([num], [den]))
+    exact = _mp_margins(num, den)
+    np.testing.assert_allclose([m.gm[0], m.pm[0], m.sm[0]], exact, rtol=1e-7, atol=1e-10)
+    ref = _pc(ct.stability_margins, ct.tf(num, den))
+    np.testing.assert_allclose(m.wms[0], ref[5], rtol=1e-7)

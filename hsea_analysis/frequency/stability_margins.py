@@ -25,6 +25,11 @@ _ILLINOIS_STEPS = 14
 # ============================================================================ grids and root search
 
 
+#: relative spacing below which two grid points count as one (far below the 1e-9 of the points
+#: placed beside a j-omega-axis pole or zero)
+_TWIN = 1e-12
+
+
 def _grid(batch, base_points_per_decade: int = 30) -> np.ndarray:
     """Per-row sorted frequency grid [rad/s], shape (n, m), padded on the right with ``nan``.
 
@@ -75,11 +80,13 @@ def _grid(batch, base_points_per_decade: int = 30) -> np.ndarray:
     extra = np.where((extra > lo[:, None]) & (extra < hi[:, None]), extra, np.nan)
     g = np.sort(np.concatenate([base, extra], axis=1), axis=1)  # nan sorts last
     g = g[:, :int(np.max(np.sum(np.isfinite(g), axis=1)))]
-    # move repeated points (a pole and a zero, or a conjugate pair, at one frequency) to the
-    # geometric mean of their neighbours, so that the grid is strictly increasing
+    # move repeated points (a pole and a zero, or a conjugate pair, at one frequency, equal or
+    # a few ulps apart) to the geometric mean of their neighbours, so that the grid is strictly
+    # increasing by more than rounding: a local extremum of |1 + L| at a point one ulp right
+    # of its twin would be bracketed by [twin, next], with the true extremum left of it
     for _ in range(4):
         dup = np.zeros(g.shape, bool)
-        dup[:, 1:-1] = g[:, 1:-1] <= g[:, :-2]
+        dup[:, 1:-1] = g[:, 1:-1] <= g[:, :-2] * (1.0 + _TWIN)
         if not dup.any():
             break
         mid = np.sqrt(g[:, :-2] * g[:, 2:])
