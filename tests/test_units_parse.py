@@ -14,7 +14,9 @@ from hypothesis import strategies as st
 from hsea_analysis.params import ParameterError, paper_params, parse_params, to_si
 
 TWO_PI = 2 * math.pi
-TIME_LIMIT = 0.5  # seconds per call
+# seconds of CPU per call: a guard against a parse that hangs or blows up (a huge exponent), in
+# CPU time, not wall time, so that a loaded machine (load 7 on 2 cores took 0.64 s of wall) passes
+TIME_LIMIT = 1.0
 
 # unit text -> (field unit, SI factor written out by hand, independent of pint)
 KNOWN = {
@@ -148,10 +150,10 @@ BAD = [
 
 @pytest.mark.parametrize("raw, pattern", BAD, ids=[repr(b[0][:20]) for b in BAD])
 def test_bad_strings_raise_parameter_error_quickly(raw, pattern):
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     with pytest.raises(ParameterError, match=pattern) as info:
         to_si(raw, "N/m", "f.toml: plant.K_s")
-    assert time.perf_counter() - t0 < TIME_LIMIT
+    assert time.process_time() - t0 < TIME_LIMIT
     assert str(info.value).startswith("f.toml: plant.K_s")
 
 
@@ -161,10 +163,10 @@ BASE = 'base = "paper"\n[plant]\nK_s = {}\n'
 def test_toml_integers_too_big():
     with pytest.raises(ParameterError, match=r"plant.K_s expects .*too large for a float"):
         parse_params(BASE.format("1" + "0" * 400), "big.toml")
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     with pytest.raises(ParameterError, match=r"big.toml: cannot read the file's numbers"):
         parse_params(BASE.format("1" * 5000), "big.toml")
-    assert time.perf_counter() - t0 < TIME_LIMIT
+    assert time.process_time() - t0 < TIME_LIMIT
 
 
 # ------------------------------------------------------------------ property tests
@@ -181,7 +183,7 @@ def test_property_number_and_unit_give_the_hand_si_value(x, sign, fmt, unit, spa
     target, factor = KNOWN[unit]
     number = sign + fmt.format(x)
     expected = float(number) * factor
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     try:
         got = to_si(f"{number}{space}{unit}", target, "k")
     except ParameterError as exc:
@@ -189,7 +191,7 @@ def test_property_number_and_unit_give_the_hand_si_value(x, sign, fmt, unit, spa
         assert "must be finite" in str(exc) and not math.isfinite(expected)
     else:
         assert got == pytest.approx(expected, rel=1e-12, abs=0.0)
-    assert time.perf_counter() - t0 < TIME_LIMIT
+    assert time.process_time() - t0 < TIME_LIMIT
 
 
 _PIECES = (list("0123456789.,eE+-*/^() _NmsrdaHzcvbkgPl\x1b\r\n;'\"")
@@ -201,14 +203,14 @@ _hostile = st.lists(st.sampled_from(_PIECES), max_size=40).map("".join)
 @given(text=st.one_of(_hostile, st.text(max_size=300)),
        unit=st.sampled_from(["N/m", "m^3/rad", "rad/s", "", "1/s", "m^5/(N*s)"]))
 def test_property_any_text_is_a_finite_value_or_parameter_error(text, unit):
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     try:
         value = to_si(text, unit, "k")
     except ParameterError:
         pass
     else:
         assert isinstance(value, float) and math.isfinite(value)
-    assert time.perf_counter() - t0 < TIME_LIMIT
+    assert time.process_time() - t0 < TIME_LIMIT
 
 
 def _toml_scalar(kind_value) -> str:
@@ -234,7 +236,7 @@ _toml_values = st.one_of(
 @given(value=_toml_values)
 def test_property_toml_values_load_or_raise_parameter_error(value):
     text = BASE.format(_toml_scalar(value))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     try:
         p = parse_params(text, "prop.toml")
     except ParameterError as exc:
@@ -245,4 +247,4 @@ def test_property_toml_values_load_or_raise_parameter_error(value):
         assert 1e-1 <= p.plant.K_s <= 1e10
         if kind in ("digits", "float"):
             assert p.plant.K_s == float(v)
-    assert time.perf_counter() - t0 < TIME_LIMIT
+    assert time.process_time() - t0 < TIME_LIMIT
