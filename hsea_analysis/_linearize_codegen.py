@@ -30,6 +30,7 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 from .controllers._codegen import XC_ARGS, drc_expressions
+from .model.hydraulics import coefficients_of
 from .model.layout import SLOTS
 from .params import PositionPID
 
@@ -51,15 +52,6 @@ LOOPS = ("C1_consistent", "C1_backstepping", "C2", "C1pos_consistent", "C1pos_ba
          "C1pos_printed")
 
 
-def _hyd(x2, beta, s):
-    V1 = s["V_A0"] + s["A1"] * x2
-    V2 = s["V_B0"] - s["A2"] * x2
-    alpha = beta * s["D_p"] * (s["A1"] / V1 + s["A2"] / V2)
-    bet = -beta * (s["A1"] ** 2 / V1 + s["A2"] ** 2 / V2)
-    phi = -beta * s["L_p"] * (1 / V1 + 1 / V2)
-    return alpha, bet, phi
-
-
 def loop_model(loop: str):
     """Sympy ``(X, w, r, f, w_c, symbols)`` of one closed loop (see the module docstring)."""
     if loop not in LOOPS:
@@ -78,7 +70,7 @@ def loop_model(loop: str):
         Kes = s["K_e"] * s["K_s"] / (s["K_e"] + s["K_s"])
         sub[d["Kes"]] = Kes
         z2, x5eq, xdot5eq = (e.subs(sub) for e in (z2, x5eq, xdot5eq))
-        alpha, bet, phi = _hyd(x[1], s["beta_c"], s)
+        alpha, bet, phi = coefficients_of(x[1], s["beta_c"], s)
         z3 = x[4] - x5eq
         wa = -bet * x[3] - phi * x[4] + xdot5eq
         if variant == "backstepping":
@@ -96,7 +88,7 @@ def loop_model(loop: str):
         w_c = s["sign"] * (s["kp"] * e + s["ki"] * I + s["kd"] * (x[3] - xc1))
         X = x + [xp, vp, I]
     w = sp.Symbol("w", real=True)
-    alpha_p, beta_p, phi_p = _hyd(x[1], s["beta_p"], s)
+    alpha_p, beta_p, phi_p = coefficients_of(x[1], s["beta_p"], s)
     Fs = s["K_s"] * (x[1] - x[0])
     E = r[0] - Fs
     f = [x[2], x[3],

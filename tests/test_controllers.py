@@ -120,6 +120,48 @@ def test_x5eq_never_depends_on_unmeasurable_derivatives():
         assert sp.diff(x5eq, s["x3"]) == 0 and sp.diff(x5eq, s["x5"]) == 0
 
 
+@pytest.mark.parametrize("form", ["derived", "printed"])
+def test_the_compiled_hydraulics_equal_their_sympy_form_and_the_papers(form):
+    """The one written alpha, beta, phi (model.hydraulics): numba's compiled code (on ``P`` as an
+    array: the laws; as a tuple: the fused plant rate ``_f5``) against the same text run on sympy
+    symbols and lambdified (rel 1e-13), and that sympy form against the first-principles
+    derivation (derived) or the printed (3)-(5) with the volumes printed after (5) (exactly)."""
+    from hsea_analysis import symbolic as sy
+    from hsea_analysis.model.hydraulics import coefficients_of
+    from hsea_analysis.model.plant import _f5, derived_consts
+    from hsea_analysis.symbolic import paper_eqs as pe
+    from hsea_analysis.symbolic import symbols as S
+
+    P = _layout.pack(P0, form=form)
+    sym = {n: sp.Symbol(n, real=True) for n in _layout.P_NAMES}
+    x, b = sp.symbols("x b", real=True)
+    expr = coefficients_of(x, b, sym, form)
+    names = sorted(set().union(*(e.free_symbols for e in expr)) - {x, b}, key=str)
+    fn = sp.lambdify([x, b, *names], expr, "math")
+    vals = [P[_layout.idx(str(n))] for n in names]
+    beta = P0.plant.beta_e
+    pt = derived_consts(P)
+    for x2 in np.r_[RNG.uniform(-0.04, 0.04, 20), 0.0]:
+        want = fn(x2, beta, *vals)
+        np.testing.assert_allclose(hydraulics(x2, beta, P), want, rtol=1e-13, atol=0)
+        if form == "derived":
+            w, x4, x5 = 3.0, 0.02, 400.0
+            got = _f5(0.0, x2, 0.0, x4, x5, w, 1e4, 0.0, pt)[4]
+            assert got == pytest.approx(want[0] * w + want[1] * x4 + want[2] * x5, rel=1e-13)
+    # the sympy form is the paper's physics: slots the derivation has no symbol for keep their value
+    to_paper = {"V_A0": S.V_A0, "V_B0": S.V_B0, "A1": S.A1, "A2": S.A2, "D_p": S.D_p, "L_p": S.L_p}
+    sub = {sym[n]: to_paper.get(n, P[_layout.idx(n)]) for n in _layout.P_NAMES}
+    sub.update({x: S.x_cyl, b: S.beta_e})
+    vol = {S.V1: pe.eq5_V1, S.V2: pe.eq5_V2}
+    if form == "derived":
+        H = sy.derive_hydraulics()
+        paper = (H.alpha, H.beta, H.varphi_equal_area)
+    else:
+        paper = (pe.eq3_alpha, pe.eq4_beta, pe.eq5_varphi)
+    for e, want in zip(expr, paper):
+        assert sp.simplify(e.subs(sub) - want.subs(vol)) == 0
+
+
 def test_compiled_hydraulics_and_reference_match_the_plant_module():
     for form in ("derived", "printed"):
         m = plant_model(P0, form=form)

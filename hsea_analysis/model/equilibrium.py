@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .hydraulics import series_stiffness
-from .plant import derived_consts, derived_hydraulics
+from .hydraulics import derived, series_stiffness
+from .layout import BETA_P
 
 __all__ = ["x_e_for", "rest_positions", "rest_at_x_cyl", "pump_speed"]
 
@@ -33,7 +33,7 @@ def pump_speed(x_cyl: float, F_op: float, P) -> float:
     """Pump speed ``w_op = -phi_p F_op / alpha_p`` [rad/s] that makes up the leakage at ``x_cyl``.
 
     Derived hydraulics (2) with the plant's bulk modulus ``P[beta_p]`` (packed vector ``P``):
-    the coefficients of the compiled plant rate, :func:`hsea_analysis.model.plant.derived_hydraulics`.
+    the coefficients of the compiled plant rate, :func:`hsea_analysis.model.hydraulics.derived`.
     """
-    alpha, _, phi = derived_hydraulics(float(x_cyl), derived_consts(P))
+    alpha, _, phi = derived(float(x_cyl), P[BETA_P], P)
     return -phi * F_op / alpha

@@ -3,7 +3,8 @@
 State ``x = (x_load, x_cyl, xdot_load, xdot_cyl, F_1)`` (eq. (8)), units :data:`STATE_UNITS`;
 input ``w_p`` (pump speed, rad/s).  Every function takes the packed parameter vector ``P`` of
 :func:`hsea_analysis.model.layout.pack`.  ``_f5`` is the one compiled rate of the derived
-hydraulics (constants from ``plant_consts``); every path calls it.
+hydraulics (``P``'s values as a tuple, ``plant_consts``); every path calls it.  The hydraulic
+coefficients are written once, in :mod:`hsea_analysis.model.hydraulics`.
 """
 
 from __future__ import annotations
@@ -12,11 +13,11 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
-from .hydraulics import hydraulics
+from .hydraulics import derived, hydraulics
 from .layout import (
-    A1,
-    A2,
     B_CYL,
     B_E,
     BETA_P,
@@ -26,24 +27,21 @@ from .layout import (
     D1_OMEGA,
     D1_ON,
     D1_T0,
-    D_P,
     FORM_P,
     K_E,
     K_E_FINAL,
     K_E_RAMP,
     K_S,
-    L_P,
     M_CYL,
     M_LOAD,
+    NP,
     T_SWITCH,
-    V_A0,
-    V_B0,
     X_E,
 )
 
 __all__ = ["STATE_NAMES", "STATE_UNITS", "X_LOAD", "X_CYL", "V_LOAD", "V_CYL", "F1",
            "stiffness", "ramp_stiffness", "d1", "d1_table", "plant_rhs", "plant_rhs_d", "plant_consts",
-           "derived_consts", "derived_hydraulics", "NPC", "consts_at", "rk4_plant", "measure"]
+           "derived_consts", "NPC", "consts_at", "rk4_plant", "measure"]
 
 STATE_NAMES = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1")
 STATE_UNITS = ("m", "m", "m/s", "m/s", "N")
@@ -105,14 +103,41 @@ def plant_rhs_d(t, x, w, dist, P, out):
     out[4] = a * w + b * x[3] + f * x[4] + dist
 
 
+@intrinsic
+def _fixed_tuple(typingctx, a, j, n):
+    """``(a[0], .., a[n-1])`` of a 1-D ``a`` (``j`` unused) or ``(a[0, j], .., a[n-1, j])`` of a
+    2-D ``a``, as a tuple of ``n`` (a literal) loads, no array view made.
+
+    numba's own ``to_fixed_tuple`` takes about 1 us a call (measured in a loop over the runs of
+    the struct-of-arrays kernel: 100 times slower than the loads).  No bounds check: ``n`` is
+    ``NPC`` and the arrays are ``P`` (length ``NP``) or the ``(NPC, m)`` constants.
+    """
+    if not (isinstance(a, types.Array) and a.ndim in (1, 2) and isinstance(n, types.IntegerLiteral)):
+        return None
+    size = n.literal_value
+    ret = types.UniTuple(a.dtype, size)
+
+    def codegen(context, builder, sig, args):
+        aty = sig.args[0]
+        arr = context.make_array(aty)(context, builder, args[0])
+        jv = context.cast(builder, args[1], sig.args[1], types.intp)
+        shape = cgutils.unpack_tuple(builder, arr.shape)
+        strides = cgutils.unpack_tuple(builder, arr.strides)
+        items = []
+        for i in range(size):
+            ind = [context.get_constant(types.intp, i)] + ([jv] if aty.ndim == 2 else [])
+            ptr = cgutils.get_item_pointer2(context, builder, arr.data, shape, strides, aty.layout, ind)
+            items.append(builder.load(ptr))
+        return context.make_tuple(builder, ret, items)
+
+    return ret(a, j, n), codegen
+
+
 @njit(cache=True, inline="always")
 def derived_consts(P):
-    """Scalars of the derived-hydraulics rate :func:`_f5` as a tuple (passed by value into the
-    hot loops), whatever ``P[form_p]`` says (:func:`plant_consts` checks it)."""
-    b = P[BETA_P]
-    return (1.0 / P[M_LOAD], 1.0 / P[M_CYL], P[B_CYL], P[K_S], P[B_E], P[X_E], P[V_A0], P[A1],
-            P[V_B0], P[A2], b * P[D_P] * P[A1], b * P[D_P] * P[A2], b * P[A1] * P[A1],
-            b * P[A2] * P[A2], b * P[L_P])
+    """The values of ``P`` as a tuple (passed by value into the hot loops, so the rate's constant
+    products are hoisted out of them), whatever ``P[form_p]`` says (:func:`plant_consts` checks it)."""
+    return _fixed_tuple(P, 0, NPC)
 
 
 @njit(cache=True)
@@ -123,39 +148,28 @@ def plant_consts(P):
     return derived_consts(P)
 
 
-#: number of scalars in :func:`derived_consts`
-NPC = 15
+#: number of scalars in :func:`derived_consts`: every slot of ``P``
+NPC = NP
 
 
 @njit(cache=True, inline="always")
 def consts_at(c, j):
     """The :func:`derived_consts` tuple stored as column ``j`` of ``c`` (shape ``(NPC, m)``)."""
-    return (c[0, j], c[1, j], c[2, j], c[3, j], c[4, j], c[5, j], c[6, j], c[7, j], c[8, j],
-            c[9, j], c[10, j], c[11, j], c[12, j], c[13, j], c[14, j])
-
-
-@njit(cache=True, inline="always")
-def derived_hydraulics(x2, pc):
-    """``(alpha [N/rad], beta [N/m], phi [1/s])`` of eq. (2), derived from chamber continuity,
-    at ``x_cyl = x2`` [m] with the plant's bulk modulus; ``pc`` from :func:`derived_consts`."""
-    VA0, a1, VB0, a2, ca1, ca2, cb1, cb2, cf = pc[6:]
-    iv1 = 1.0 / (VA0 + a1 * x2)
-    iv2 = 1.0 / (VB0 - a2 * x2)
-    return ca1 * iv1 + ca2 * iv2, -(cb1 * iv1 + cb2 * iv2), -(cf * (iv1 + iv2))
+    return _fixed_tuple(c, j, NPC)
 
 
 @njit(cache=True, inline="always")
 def _f5(x1, x2, x3, x4, x5, w, Ke, dist, pc):
-    """Scalar eq. (8), derived hydraulics; ``pc`` from :func:`plant_consts`.
+    """Scalar eq. (8), derived hydraulics; ``pc`` from :func:`plant_consts` (slots of ``P``).
 
     THE compiled plant rate of the derived form: :func:`plant_rhs_d`, :func:`rk4_plant`, the
     kernel's continuous loop and the struct-of-arrays batch (``sim.kernel_soa._soa_rk4``) call it.
+    The coefficients are :func:`hsea_analysis.model.hydraulics.derived`.
     """
-    iml, imc, Bc, Ks, Be, xe = pc[:6]
-    alpha, beta, phi = derived_hydraulics(x2, pc)
-    fs = Ks * (x2 - x1)
-    return (x3, x4, (-Be * x3 - Ke * (x1 - xe) + fs) * iml, (-Bc * x4 - fs + x5) * imc,
-            alpha * w + beta * x4 + phi * x5 + dist)
+    alpha, beta, phi = derived(x2, pc[BETA_P], pc)
+    fs = pc[K_S] * (x2 - x1)
+    return (x3, x4, (-pc[B_E] * x3 - Ke * (x1 - pc[X_E]) + fs) * (1.0 / pc[M_LOAD]),
+            (-pc[B_CYL] * x4 - fs + x5) * (1.0 / pc[M_CYL]), alpha * w + beta * x4 + phi * x5 + dist)
 
 
 @njit(cache=True)
