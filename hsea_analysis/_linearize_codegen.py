@@ -70,7 +70,7 @@ def loop_model(loop: str):
         Kes = s["K_e"] * s["K_s"] / (s["K_e"] + s["K_s"])
         sub[d["Kes"]] = Kes
         z2, x5eq, xdot5eq = (e.subs(sub) for e in (z2, x5eq, xdot5eq))
-        alpha, bet, phi = coefficients_of(x[1], s["beta_c"], s)
+        alpha, bet, phi = (sp.factor_terms(e) for e in coefficients_of(x[1], s["beta_c"], s))
         z3 = x[4] - x5eq
         wa = -bet * x[3] - phi * x[4] + xdot5eq
         if variant == "backstepping":
@@ -88,7 +88,7 @@ def loop_model(loop: str):
         w_c = s["sign"] * (s["kp"] * e + s["ki"] * I + s["kd"] * (x[3] - xc1))
         X = x + [xp, vp, I]
     w = sp.Symbol("w", real=True)
-    alpha_p, beta_p, phi_p = coefficients_of(x[1], s["beta_p"], s)
+    alpha_p, beta_p, phi_p = (sp.factor_terms(e) for e in coefficients_of(x[1], s["beta_p"], s))
     Fs = s["K_s"] * (x[1] - x[0])
     E = r[0] - Fs
     f = [x[2], x[3],
