@@ -395,3 +395,13 @@ def test_no_room_in_the_stroke_gives_untestable_checks_not_an_exception(p):
     assert [c.id for c in cs] == list(vc._CLAIMS)
     assert all(c.verdict == "untestable" and "stroke" in c.evidence for c in cs)
     assert a.summary()["e_ss"] == [] and pv.figures(a) == []
+
+
+def test_amplitude_dependence_at_rounding_level_is_not_printed_as_digits():
+    """A change of the fitted response below the rounding floor reads as such (its digits move
+    with the order of floating-point operations); above it, the number is printed."""
+    from hsea_analysis.validation.claims import ROUNDOFF_FLOOR, _at_most
+
+    assert _at_most(2.2e-13, "dB") == f"less than {ROUNDOFF_FLOOR:g} dB (rounding)"
+    assert _at_most(0.013, "deg") == "at most 0.013 deg"
+    assert _at_most(ROUNDOFF_FLOOR, "dB").startswith("at most")

@@ -256,8 +256,20 @@ def _amp_text(a) -> str:
     m = max(abs(x) for x in d["d_mag_db_large_vs_small"])
     ph = max(abs(x) for x in d["d_phase_deg_large_vs_small"])
     return (f"Driven at {d['amplitude_large_N']:g} N instead of {d['amplitude_small_N']:g} N the "
-            f"response changes by at most {fmt(m)} dB and {fmt(ph)} deg (fit residual up to "
-            f"{fmt(max(d['fit_rms_rel_large']))} of the amplitude). ")
+            f"response changes by {_at_most(m, 'dB')} and {_at_most(ph, 'deg')} (fit residual up "
+            f"to {fmt(max(d['fit_rms_rel_large']))} of the amplitude). ")
+
+
+#: below this, a change of the fitted response [dB or deg] is rounding, not a dependence; the
+#: text says so instead of printing digits that move with the order of the operations
+ROUNDOFF_FLOOR = 1e-9
+
+
+def _at_most(v: float, unit: str) -> str:
+    """``"at most 0.013 dB"``, or ``"less than 1e-09 dB (rounding)"`` below :data:`ROUNDOFF_FLOOR`."""
+    if v < ROUNDOFF_FLOOR:
+        return f"less than {ROUNDOFF_FLOOR:g} {unit} (rounding)"
+    return f"at most {fmt(v)} {unit}"
 
 
 def _check_freq(a) -> Check:
