@@ -420,3 +420,32 @@ def test_the_soa_rk4_step_is_classical_rk4_of_the_oracle_plant():
     KS._soa_rk4(got, w, ke, da, dm, de, c, h)
     np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-15)
     assert not np.array_equal(got, xs)
+
+
+def test_run_custom_logs_equal_the_loop_with_nan_filled_logs_failed_runs_included():
+    """run_custom allocates its logs without filling them (the loop writes the samples it
+    reaches) and writes NaN after a failed run's last sample itself: bit for bit the logs of
+    the compiled loop called with NaN-filled arrays, for runs that fail at different samples
+    (C1 at 1 kHz diverges; C2 against the rigid environment hits the end-stop) and one that
+    completes, of different lengths."""
+    from hsea_analysis.model.layout import NC
+    from hsea_analysis.sim import run_custom, scenario_setup
+
+    for ctrl, scen, tf in (("C1", "rigid", (1.0, 0.3)), ("C2", "rigid", (P0.run.t_final, 0.05))):
+        P, X0 = scenario_setup(P0, scen)
+        Ps, t_final = np.stack([P, P]), np.array(tf)
+        ts, logs, S = run_custom(P0, ctrl, Ps, X0, t_final=t_final, continuous=False)
+        ns = np.round(t_final / P0.run.dt).astype(np.int64)
+        nmax = int(ns.max()) + 1
+        T, XL, WL = (np.full((2, nmax), np.nan), np.full((2, nmax, 5 + NC), np.nan),
+                     np.full((2, nmax), np.nan))
+        M, S2, FAIL = np.empty((2, K.N_METRICS)), np.zeros(2, np.int64), np.full((2, 6 + NC),
+                                                                               np.nan)
+        X0s = np.ascontiguousarray(np.broadcast_to(X0, (2, 5 + NC)))
+        K.batch_log({"C1": 1, "C2": 2}[ctrl], Ps, X0s, P0.run.dt, ns, P0.run.substeps, False, T, XL, WL, M, S2, FAIL)
+        assert S.tolist() == S2.tolist() and S[0] != 0, (ctrl, S)
+        for j in range(2):
+            np.testing.assert_array_equal(logs[j], XL[j, :ns[j] + 1])
+            assert ts[j].shape == (ns[j] + 1,)
+        last = int(np.count_nonzero(np.isfinite(logs[0][:, 0])))
+        assert 0 < last < ns[0] + 1 and np.isnan(logs[0][last:]).all()

@@ -274,12 +274,16 @@ def run_custom(params: Params, controller: str, Ps, X0s, *, t_final, continuous:
                          f"substeps={substeps}, t_final={tf}")
     ns = np.round(tf / dt).astype(np.int64)
     nmax = int(ns.max()) + 1
+    # the loop logs the samples 0..k_end of each run and never reads the logs; only T is
+    # filled beforehand (it is 12x smaller than XL): its NaNs tell how far a failed run logged
     T = np.full((m, nmax), np.nan)
-    XL = np.full((m, nmax, 5 + NC), np.nan)
-    WL = np.full((m, nmax), np.nan)
+    XL = np.empty((m, nmax, 5 + NC))
+    WL = np.empty((m, nmax))
     M = np.empty((m, _k.N_METRICS))
     S = np.zeros(m, np.int64)
     FAIL = np.full((m, 1 + 5 + NC), np.nan)
     _k.batch_log(ctrl, Ps, X0s, dt, ns, substeps, bool(continuous), T, XL, WL, M, S, FAIL)
+    for j in np.flatnonzero(S):
+        XL[j, int(np.count_nonzero(~np.isnan(T[j]))):] = np.nan
     ts = [np.arange(n + 1) * dt for n in ns]
     return ts, [XL[j, :n + 1] for j, n in enumerate(ns)], S
