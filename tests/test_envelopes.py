@@ -138,3 +138,17 @@ def test_report_claims_carry_their_envelopes(summary):
         mixed = bool(flipping) and others_ok
         assert (cl["verdict"] == "conditional") is mixed
         assert (cl["condition"] is not None) is mixed
+
+
+def test_the_runs_the_check_criteria_share_are_released_when_the_analysis_ends(monkeypatch):
+    """The memo of sampled runs (about 1.4 MB each) lives for one envelopes analysis only."""
+    from hsea_analysis.envelopes import analysis as ea
+    from hsea_analysis.envelopes import check_criteria as cc
+
+    p = paper_params()
+    cc._sampled_run(p, "C1", "rigid", "corrected")  # the paper's DRC gains diverge at once
+    assert cc._sampled_run.cache_info().currsize == 1
+    monkeypatch.setattr(ea, "ALL_CRITERIA", ())
+    assert ea.analyse(p).results == []  # no criterion: nothing evaluated
+    assert cc._sampled_run.cache_info().currsize == 0
+    assert cc._port_passivity.cache_info().currsize == 0

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from ..params import ParameterError, Params, envelope_points
 from .bisect import bisect_batched, sig3
-from .check_criteria import CHECK_CRITERIA
+from .check_criteria import CHECK_CRITERIA, forget_runs
 from .criteria import CRITERIA, Criterion, Point
 
 __all__ = ["ALL_CRITERIA", "EnvelopeAnalysis", "analyse", "enveloped_claims", "assumption_point", "evaluate_criterion"]
@@ -163,5 +163,8 @@ def analyse(params: Params) -> EnvelopeAnalysis:
     """Evaluate every criterion of :data:`ALL_CRITERIA` across its envelopes (the report's
     ``envelopes`` stage)."""
     t0 = time.perf_counter()
-    res = [evaluate_criterion(params, c) for c in ALL_CRITERIA]
+    try:
+        res = [evaluate_criterion(params, c) for c in ALL_CRITERIA]
+    finally:
+        forget_runs()  # the runs the check criteria shared (about 0.7 GB on the paper's set)
     return EnvelopeAnalysis(params, res, time.perf_counter() - t0)

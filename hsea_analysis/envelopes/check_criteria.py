@@ -57,7 +57,9 @@ def sampled_runs(pt, pairs) -> SimpleNamespace:
 @lru_cache(maxsize=2048)
 def _sampled_run(params, controller: str, scenario: str, robust: str):
     """One sampled run, computed once per parameter set: the check criteria of several claims
-    run the same scenarios at the same envelope points (a run's logs are a few kB)."""
+    run the same scenarios at the same envelope points (518 distinct runs of 1613 on the
+    paper's set).  A completed run's logs are about 1.4 MB, so :func:`forget_runs` empties the
+    memo when an envelopes analysis ends."""
     return simulate(params, controller, scenario, on_failure="flag", drc_robust=robust)
 
 
@@ -107,6 +109,13 @@ def _port_passivity(params, ctrl: str):
     """:func:`~hsea_analysis.frequency.full_order.port_passivity`, once per parameter set (the
     C1 and C2 criteria share envelope points)."""
     return port_passivity(params, ctrl)
+
+
+def forget_runs() -> None:
+    """Empty the memos of :func:`_sampled_run` and :func:`_port_passivity` (their entries are
+    only reused within one envelopes analysis)."""
+    _sampled_run.cache_clear()
+    _port_passivity.cache_clear()
 
 
 def c1_continuous_stable(params, robust: str = "corrected") -> bool:
