@@ -338,7 +338,6 @@ def lyapunov_lmi(
     -------
     Certificate
     """
-
     if isinstance(As, np.ndarray) and As.ndim == 2:
         As = [As]
     As = [_check_square(A, "A") for A in As]
@@ -489,7 +488,6 @@ def affine_lyapunov_lmi(
     (affine).  The re-verification checks ``n_check`` points in k at every b-vertex,
     independently of the convexity argument.
     """
-
     A0 = _check_square(A0, "A0")
     Ak = _check_square(Ak, "Ak")
     k_lo, k_hi = map(float, k_range)
