@@ -146,6 +146,7 @@ def test_the_runs_the_check_criteria_share_are_released_when_the_analysis_ends(m
     from hsea_analysis.envelopes import check_criteria as cc
 
     p = paper_params()
+    cc.forget_runs()  # other tests of this process (repairs) may have filled it
     cc._sampled_run(p, "C1", "rigid", "corrected")  # the paper's DRC gains diverge at once
     assert cc._sampled_run.cache_info().currsize == 1
     monkeypatch.setattr(ea, "ALL_CRITERIA", ())
