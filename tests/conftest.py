@@ -21,11 +21,31 @@ from pathlib import Path
 
 import pytest
 
+# Under xdist with a worker per CPU, the workers already fill the CPUs: BLAS threads (in the
+# workers and the processes they start) and numba's threads (set in pytest_configure, so a test
+# may still raise them) would only compete.  The report's forked stage children divide the CPUs
+# among themselves in any case (report.stages.limit_threads).
+if int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) >= (os.cpu_count() or 1):
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
+    _ONE_THREAD = True
+else:
+    _ONE_THREAD = False
+
 _ROOT = tempfile.mkdtemp(prefix="hsea-tests-")
 os.environ.setdefault("XDG_CONFIG_HOME", os.path.join(_ROOT, "config"))
 os.environ.setdefault("XDG_CACHE_HOME", os.path.join(_ROOT, "cache"))
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+def pytest_configure(config):
+    if _ONE_THREAD:
+        import numba
+        from threadpoolctl import threadpool_limits
+
+        numba.set_num_threads(1)
+        threadpool_limits(limits=1)  # numpy may have loaded its BLAS before the variables were set
 
 
 @pytest.fixture(scope="session")

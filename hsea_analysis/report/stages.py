@@ -34,7 +34,7 @@ from .cache import Cache, module_source_hash, params_fingerprint, source_file
 from .figures import figure_to_svg
 
 __all__ = ["ANALYSES", "Context", "Outcome", "ReportError", "figures_shape", "import_optional",
-           "prefetch", "result_shape", "stage_data_shape"]
+           "limit_threads", "prefetch", "result_shape", "stage_data_shape"]
 
 
 class ReportError(RuntimeError):
@@ -395,9 +395,26 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True, name="hsea-parent-watchdog").start()
 
 
+def limit_threads(n: int) -> None:
+    """Run numba's parallel loops and the BLAS library on at most ``n`` threads in this process.
+
+    For a forked child that shares the CPUs with its siblings: ``n`` is the CPUs divided by
+    the children running at once, so that the threads of all of them do not outnumber the
+    CPUs (the paper's report on 2 CPUs, 2 children, alternated runs: CPU time 102 -> 91-97 s,
+    wall time 125-152 -> 72-101 s on a loaded machine, 56 -> 51 s on an idle one).  The
+    results do not depend on it: each parallel iteration is independent (summary.json equal).
+    """
+    import numba
+    from threadpoolctl import threadpool_limits
+
+    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
+    threadpool_limits(limits=max(1, n))
+
+
 def _child(conn, parent: int, params, cache_root: str, enabled: bool, chain: list[str],
-           keys: dict) -> None:
-    """Entry of a forked child: run ``chain``, send (written, rejected, error) to the parent.
+           keys: dict, threads: int) -> None:
+    """Entry of a forked child: run ``chain`` on ``threads`` threads, send (written, rejected,
+    error) to the parent.
 
     Errors are not raised here: the parent then runs the stage itself and reports the error
     with its full message.  SIGINT is ignored (the parent decides and kills its children);
@@ -413,6 +430,7 @@ def _child(conn, parent: int, params, cache_root: str, enabled: bool, chain: lis
     ctx._keys.update(keys)  # the parent's keys, so both agree even if a file changes meanwhile
     err = ""
     try:
+        limit_threads(threads)
         for name in chain:
             ctx.analysis(name)
     except BaseException as exc:  # noqa: BLE001 - reported by the parent's own run
@@ -443,6 +461,7 @@ def prefetch(ctx: Context, jobs: int) -> None:
     chains = sorted(_chains(todo), key=lambda c: min(_COST_ORDER.index(n) if n in _COST_ORDER
                                                     else len(_COST_ORDER) for n in c))
     n = max(1, min(jobs, len(chains)))
+    threads = max(1, (os.cpu_count() or 1) // n)  # the children's threads together fill the CPUs
     fork = mp.get_context("fork")
     bars = {name: ctx.progress.start(f"analysis: {name} (worker)") for name in todo}
     running: dict = {}  # connection -> (process, chain)
@@ -455,7 +474,8 @@ def prefetch(ctx: Context, jobs: int) -> None:
                 recv, send = fork.Pipe(duplex=False)
                 proc = fork.Process(target=_child, name=f"hsea-{'+'.join(chain)}",
                                     args=(send, me, ctx.params, str(ctx.cache.root),
-                                          ctx.cache.enabled, chain, dict(ctx._keys)))
+                                          ctx.cache.enabled, chain, dict(ctx._keys),
+                                          threads))
                 proc.start()
                 send.close()
                 running[recv] = (proc, chain)
