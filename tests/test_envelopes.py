@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -140,16 +141,38 @@ def test_report_claims_carry_their_envelopes(summary):
         assert (cl["condition"] is not None) is mixed
 
 
-def test_the_runs_the_check_criteria_share_are_released_when_the_analysis_ends(monkeypatch):
-    """The memo of sampled runs (about 1.4 MB each) lives for one envelopes analysis only."""
+def test_the_check_criteria_share_runs_only_inside_an_analysis(monkeypatch):
+    """Inside shared_runs() a sampled run is computed once per parameter set and shared;
+    outside, nothing is kept (a run's logs are about 1.4 MB), and evaluate_criterion and
+    analyse leave nothing behind."""
     from hsea_analysis.envelopes import analysis as ea
     from hsea_analysis.envelopes import check_criteria as cc
 
+    calls = []
+    real = cc.simulate
+
+    def counting(*args, **kw):
+        calls.append(args[:3])
+        return real(*args, **kw)
+
+    monkeypatch.setattr(cc, "simulate", counting)
     p = paper_params()
-    cc.forget_runs()  # other tests of this process (repairs) may have filled it
-    cc._sampled_run(p, "C1", "rigid", "corrected")  # the paper's DRC gains diverge at once
-    assert cc._sampled_run.cache_info().currsize == 1
+    q = p.replace(**{"plant.D_p": 1.1 * p.plant.D_p})
+    run = ("C1", "rigid", "corrected")  # the paper's DRC gains diverge at once: a short run
+    cc._sampled_run(p, *run)
+    cc._sampled_run(p, *run)
+    assert len(calls) == 2 and cc._SHARED is None
+    calls.clear()
+    with cc.shared_runs():
+        first = cc._sampled_run(p, *run)
+        with cc.shared_runs():  # a nested block shares the outer memo
+            assert cc._sampled_run(p, *run) is first
+        assert cc._sampled_run(p, *run) is first
+        cc._sampled_run(q, *run)  # another parameter set: its own run
+    assert len(calls) == 2 and cc._SHARED is None
+    crit = next(c for c in cc.CHECK_CRITERIA if c.name == "drc-works")
+    calls.clear()
+    ea.evaluate_criterion(p, dataclasses.replace(crit, reads=("plant.D_p",)), n=3)
+    assert calls and len(calls) == len(set(calls)) and cc._SHARED is None
     monkeypatch.setattr(ea, "ALL_CRITERIA", ())
-    assert ea.analyse(p).results == []  # no criterion: nothing evaluated
-    assert cc._sampled_run.cache_info().currsize == 0
-    assert cc._port_passivity.cache_info().currsize == 0
+    assert ea.analyse(p).results == [] and cc._SHARED is None

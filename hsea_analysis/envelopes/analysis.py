@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from ..params import ParameterError, Params, envelope_points
 from .bisect import bisect_batched, sig3
-from .check_criteria import CHECK_CRITERIA, forget_runs
+from .check_criteria import CHECK_CRITERIA, shared_runs
 from .criteria import CRITERIA, Criterion, Point
 
 __all__ = ["ALL_CRITERIA", "EnvelopeAnalysis", "analyse", "enveloped_claims", "assumption_point", "evaluate_criterion"]
@@ -71,7 +71,15 @@ def evaluate_criterion(params: Params, crit: Criterion, n: int = N_POINTS) -> di
         infeasible, all_hold, none_hold, evaluated``; ``envelope`` is a list of
         ``{assumption, unit, range | readings, points: [[value, holds]], holds_for,
         boundary}``.
+
+    The check criteria's sampled runs are shared within the call (and across the calls of
+    an enclosing :func:`~.check_criteria.shared_runs` block), and released when it ends.
     """
+    with shared_runs():
+        return _evaluate_criterion(params, crit, n)
+
+
+def _evaluate_criterion(params: Params, crit: Criterion, n: int) -> dict:
     declared = {a.key: a for a in params.assumptions()}
     group = tuple(declared.values())
     used = [declared[k] for k in crit.reads if k in declared]
@@ -163,8 +171,6 @@ def analyse(params: Params) -> EnvelopeAnalysis:
     """Evaluate every criterion of :data:`ALL_CRITERIA` across its envelopes (the report's
     ``envelopes`` stage)."""
     t0 = time.perf_counter()
-    try:
+    with shared_runs():  # the check criteria's runs, shared (about 0.7 GB on the paper's set)
         res = [evaluate_criterion(params, c) for c in ALL_CRITERIA]
-    finally:
-        forget_runs()  # the runs the check criteria shared (about 0.7 GB on the paper's set)
     return EnvelopeAnalysis(params, res, time.perf_counter() - t0)

@@ -21,7 +21,7 @@ check and reads that check's verdict off the check function itself (no physics o
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from contextlib import contextmanager
 from types import SimpleNamespace
 
 import numpy as np
@@ -34,7 +34,35 @@ from ..sim.claims import _c1_beats_c2, _c1_best, _c4_worst, _variable, drc_works
 from ..sim.claims_figs import _faster_softer, _peaking, _xp_checks
 from .criteria import Criterion, c1_sampled_radius, c1_study_loops
 
-__all__ = ["CHECK_CRITERIA", "c1_continuous_stable", "sampled_runs"]
+__all__ = ["CHECK_CRITERIA", "c1_continuous_stable", "sampled_runs", "shared_runs"]
+
+_SHARED: dict | None = None  # the memo of an open shared_runs() block, else None
+
+
+@contextmanager
+def shared_runs():
+    """Within this block the check criteria compute each sampled run and each port passivity
+    once per parameter set, and share it: they run the same scenarios at the same envelope
+    points (518 distinct runs of 1613 on the paper's set).  A completed run's logs are about
+    1.4 MB, so the memo lives only as long as the block (an envelopes analysis); outside one,
+    nothing is kept.  Nested blocks share the outer one's memo."""
+    global _SHARED
+    if _SHARED is not None:
+        yield
+        return
+    _SHARED = {}
+    try:
+        yield
+    finally:
+        _SHARED = None
+
+
+def _shared(key: tuple, compute):
+    if _SHARED is None:
+        return compute()
+    if key not in _SHARED:
+        _SHARED[key] = compute()
+    return _SHARED[key]
 
 #: the assumptions a section-4 run reads (simulation of the rigid and adaptive cases)
 _SIM_READS = ("plant.D_p", "plant.beta_e", "plant.x_lim1", "plant.x_lim2", "environment.x_e",
@@ -54,13 +82,11 @@ def sampled_runs(pt, pairs) -> SimpleNamespace:
     return SimpleNamespace(params=p, runs=runs, D_p_alt=math.nan)
 
 
-@lru_cache(maxsize=2048)
 def _sampled_run(params, controller: str, scenario: str, robust: str):
-    """One sampled run, computed once per parameter set: the check criteria of several claims
-    run the same scenarios at the same envelope points (518 distinct runs of 1613 on the
-    paper's set).  A completed run's logs are about 1.4 MB, so :func:`forget_runs` empties the
-    memo when an envelopes analysis ends."""
-    return simulate(params, controller, scenario, on_failure="flag", drc_robust=robust)
+    """One sampled run (shared within :func:`shared_runs`)."""
+    return _shared(("run", params, controller, scenario, robust),
+                   lambda: simulate(params, controller, scenario, on_failure="flag",
+                                    drc_robust=robust))
 
 
 def _sim_check(fn, pairs, *args):
@@ -104,18 +130,10 @@ def _passivity(ctrl):
     return evaluate
 
 
-@lru_cache(maxsize=256)
 def _port_passivity(params, ctrl: str):
-    """:func:`~hsea_analysis.frequency.full_order.port_passivity`, once per parameter set (the
-    C1 and C2 criteria share envelope points)."""
-    return port_passivity(params, ctrl)
-
-
-def forget_runs() -> None:
-    """Empty the memos of :func:`_sampled_run` and :func:`_port_passivity` (their entries are
-    only reused within one envelopes analysis)."""
-    _sampled_run.cache_clear()
-    _port_passivity.cache_clear()
+    """:func:`~hsea_analysis.frequency.full_order.port_passivity` (shared within
+    :func:`shared_runs`: the C1 and C2 criteria share envelope points)."""
+    return _shared(("passivity", params, ctrl), lambda: port_passivity(params, ctrl))
 
 
 def c1_continuous_stable(params, robust: str = "corrected") -> bool:
