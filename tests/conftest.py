@@ -60,12 +60,19 @@ def cache_dir(tmp_path_factory) -> Path:
     return path
 
 
+def _locked(tmp_path_factory, name: str):
+    """The run's file lock ``name``, taken (one holder across xdist workers); closing the
+    returned file releases it (use it in a ``with``)."""
+    lock = open(_run_root(tmp_path_factory) / f"{name}.lock", "w")
+    fcntl.flock(lock, fcntl.LOCK_EX)
+    return lock
+
+
 def _once(tmp_path_factory, name: str, make) -> Path:
     """``make(path)`` run once per run (once across xdist workers) under a file lock; the path."""
     root = _run_root(tmp_path_factory)
     path, done = root / name, root / f"{name}.done"
-    with open(root / f"{name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)      # released when the file closes
+    with _locked(tmp_path_factory, name):
         if not done.exists():
             make(path)
             done.touch()
@@ -90,6 +97,34 @@ def report(tmp_path_factory, cache_dir, golden_params) -> Path:
 def my_report(tmp_path_factory, cache_dir, golden_params) -> Path:
     """The report of reports/my_actuator.toml, built once per session."""
     return _build(golden_params("my_actuator"), tmp_path_factory, cache_dir, "my_actuator")
+
+
+@pytest.fixture(scope="session")
+def stage_result(tmp_path_factory, cache_dir, golden_params):
+    """``stage_result(set_name, stage)``: the result object of one report stage
+    (:data:`hsea_analysis.report.stages.ANALYSES`) of a golden set, computed once per run.
+
+    It is the report's own: read from the run's analysis cache when the report of that set
+    (or another test) has computed it, else computed here, in this process, and put in the
+    cache for the report (a test then reads the report's answer instead of running the
+    analysis again).  It runs under the report's file lock, so the report and the tests
+    never compute it twice at once.  The cache is this run's (new signing key, empty folder),
+    so the result is computed by this run's sources.  Kept per process: do not mutate it.
+    """
+    from hsea_analysis.report.cache import Cache
+    from hsea_analysis.report.progress import Progress
+    from hsea_analysis.report.stages import Context
+
+    memo: dict = {}
+
+    def get(set_name: str, stage: str):
+        if (set_name, stage) not in memo:
+            with _locked(tmp_path_factory, f"report-{set_name}"):
+                ctx = Context(golden_params(set_name), Cache(cache_dir), Progress(quiet=True))
+                memo[set_name, stage] = ctx.analysis(stage).result()
+        return memo[set_name, stage]
+
+    return get
 
 
 @pytest.fixture(scope="session")

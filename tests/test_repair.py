@@ -12,27 +12,27 @@ from hsea_analysis.cli import main
 from hsea_analysis.envelopes.criteria import CRITERIA, Point, batch_metrics, c1_sampled_radius
 from hsea_analysis.lmi.prop1 import ultimate_bounds
 from hsea_analysis.params import load_params, paper_params
-from hsea_analysis.repair import repair_all, write_repairs
-from hsea_analysis.repair.run import QUICK
+from hsea_analysis.repair import write_repairs
+from hsea_analysis.repair.run import QUICK, _repair_pid
 from hsea_analysis.repair.search import boundary_on_ray, local_multistart
 from hsea_analysis.repair.space import DesignSpace
 from hsea_analysis.sim import kernel as _k
 from hsea_analysis.sim.study import WORKS_SS_FRACTION
 
 
-#: the report's quick search effort with the full one's PID-only attempt first (its fallback
-#: to the joint search is asserted below): how hard the search looks is not what these tests
-#: check, that what it writes rebuilds and holds is
-_EFFORT = {**QUICK, "pid_alone": True}
-
-
 @pytest.fixture(scope="module")
-def repaired(tmp_path_factory):
+def repaired(tmp_path_factory, stage_result):
+    """The repairs of the paper's set as the report's repairs stage computes them in this run
+    (``repair_all(params, QUICK)``: the quick search effort, PID gains searched jointly with
+    adaptation.gain_K at once; the PID-only attempt first and its fallback are tested in
+    :func:`test_pid_alone_falls_back_to_the_joint_answer`): how hard the search looks is not
+    what these tests check, that what it writes rebuilds and holds is."""
     out = tmp_path_factory.mktemp("repairs")
     p = paper_params()
-    reps = repair_all(p, _EFFORT)
-    write_repairs(p, reps, out)
-    return p, {r.claim: r for r in reps}, out
+    analysis = stage_result("paper", "repairs")
+    assert analysis.params == p
+    write_repairs(p, analysis.repairs, out)
+    return p, {r.claim: r for r in analysis.repairs}, out
 
 
 def _plant_unchanged(p, q):
@@ -91,13 +91,37 @@ def test_robust_repair_meets_corrected_14_and_keeps_1khz_stable(repaired):
     assert not (p.drc.k3s2 >= ultimate_bounds(p, with_lmi=False).k_s2_arc)
 
 
+def test_pid_alone_falls_back_to_the_joint_answer(repaired):
+    """With the PID-only attempt first (``pid_alone``, as ``hsea-report repair``): PID gains
+    alone are not verified (C4 adaptive), so the joint search with adaptation.gain_K runs,
+    and its answer is the report's joint-at-once one (the searches are seeded), the attempt
+    kept in ``search["pid_only"]``.  Margins are left out here (``with_margins=False``):
+    they are a function of the claim, the repaired set and the changed keys compared below,
+    and the joint repair's are the report's."""
+    p, reps, _ = repaired
+    at_once = reps["pid-works"]
+    assert "pid_only" not in at_once.search
+    r = _repair_pid(p, {**QUICK, "pid_alone": True}, with_margins=False)
+    assert r.found, r.why
+    alone = r.search["pid_only"]
+    assert "C4 adaptive" in alone["why_not_verified"]
+    assert set(alone["changed"]) <= {"pid_position.kp", "pid_position.ki", "pid_position.kd",
+                                     "pid_force.kp", "pid_force.ki", "pid_force.kd"}
+    assert {k: v for k, v in r.search.items() if k != "pid_only"} == at_once.search
+    assert r.params == at_once.params
+    for f in ("claim", "check", "what", "found", "changed", "objective", "verified", "holds",
+              "why", "file", "note"):
+        assert getattr(r, f) == getattr(at_once, f), f
+    assert r.margins_to_failure == {} != at_once.margins_to_failure
+
+
 def test_pid_joint_repair_rebuilt_from_toml(repaired):
-    """PID gains alone are not verified (C4 adaptive); jointly with adaptation.gain_K the six
-    runs work: rebuilt from the TOML, each run re-run and the claim's criterion re-checked."""
+    """PID gains alone are not verified (C4 adaptive: the test above); jointly with
+    adaptation.gain_K the six runs work: rebuilt from the TOML, each run re-run and the
+    claim's criterion re-checked."""
     p, reps, out = repaired
     r = reps["pid-works"]
     assert r.found, r.why
-    assert "C4 adaptive" in r.search["pid_only"]["why_not_verified"]
     q = load_params(out / r.file)
     _plant_unchanged(p, q)
     assert q.plant.D_p == p.plant.D_p
