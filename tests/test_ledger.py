@@ -16,8 +16,10 @@ from hsea_analysis.params import paper_params
 
 
 @pytest.fixture(scope="module")
-def checks():
-    return {c.id: c for c in ledger.run_checks(paper_params())}
+def checks(stage_result):
+    """The full ledger of the paper's set: the report's ledger stage (``run_checks(params)``)
+    of this run, computed once for the report and these tests."""
+    return {c.id: c for c in stage_result("paper", "ledger")}
 
 
 def _verdict(pid):
