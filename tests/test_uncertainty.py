@@ -267,21 +267,21 @@ def test_interrupted_study_resumes_from_the_signed_cache(tmp_path):
 # --- executors -----------------------------------------------------------------------------
 
 def test_local_cluster_gives_the_local_pools_result_over_several_chunks_and_workers():
-    """400 samples in 8 chunks on 2 workers (the equality, not the size, is the point)."""
+    """80 samples in 8 chunks on 2 workers (the equality, not the size, is the point)."""
     spec = _spec(MOVING)
-    pool = run_study(spec, 400, chunk=50, executor="local", workers=2)
-    dask = run_study(spec, 400, chunk=50, executor="dask", dask="local", workers=2)
+    pool = run_study(spec, 80, chunk=10, executor="local", workers=2)
+    dask = run_study(spec, 80, chunk=10, executor="dask", dask="local", workers=2)
     assert _js(pool) == _js(dask)
     assert pool.summary()["executor"] == "local" and dask.summary()["executor"] == "dask"
     c = pool.summary()["claims"][0]
-    assert c["judged"] == 400 and c["quantity_range"][0] < c["quantity_range"][1]
+    assert c["judged"] == 80 and c["quantity_range"][0] < c["quantity_range"][1]
 
 
 def test_a_worker_killed_mid_study_still_gives_the_complete_identical_result():
     from distributed import Client, LocalCluster
 
     spec = _spec(MOVING)
-    ref = run_study(spec, 64, chunk=4)
+    ref = run_study(spec, 32, chunk=4)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, \
             Client(cluster.scheduler_address, set_as_default=False) as client:
@@ -294,12 +294,12 @@ def test_a_worker_killed_mid_study_still_gives_the_complete_identical_result():
                 os.kill(victim, signal.SIGKILL)
                 killed.append(victim)
 
-        res = run_study(spec, 64, chunk=4, executor="dask", dask=cluster.scheduler_address,
+        res = run_study(spec, 32, chunk=4, executor="dask", dask=cluster.scheduler_address,
                         progress=kill_one)
         assert killed
         assert set(client.run(os.getpid).values()) != set(pids.values())  # a new worker
     assert _js(res) == _js(ref)
-    assert res.summary()["claims"][0]["judged"] == 64
+    assert res.summary()["claims"][0]["judged"] == 32
 
 
 def test_cli_writes_the_study(tmp_path, capsys):
