@@ -94,11 +94,12 @@ def test_summary_matches_golden(name, request):
 
 
 @pytest.mark.parametrize("name", sorted(GOLDEN_SETS))
-def test_check_json_matches_golden(name, tmp_path, golden_params):
+def test_check_json_matches_golden(name, tmp_path, stage_result):
+    """``check --json`` writes ``run_checks(params)``: the report's ledger stage of this run."""
     from hsea_analysis.envelopes import enveloped_claims
-    from hsea_analysis.ledger import run_checks, write_ledger_json
+    from hsea_analysis.ledger import write_ledger_json
 
     path = tmp_path / "check.json"
-    write_ledger_json(run_checks(golden_params(name)), path, enveloped_claims())
+    write_ledger_json(stage_result(name, "ledger"), path, enveloped_claims())
     diff = differences(_load(name, "check"), json.loads(path.read_text(encoding="utf-8")))
     assert not diff, "check --json moved from tests/golden:\n" + "\n".join(map(repr, diff))
