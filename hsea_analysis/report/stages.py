@@ -439,6 +439,25 @@ def _child(conn, parent: int, params, cache_root: str, enabled: bool, chain: lis
     conn.close()
 
 
+_PRELOAD = ("sympy", "scipy.signal", "cvxpy", "control")
+"""Libraries the analyses import inside their functions, imported by :func:`prefetch` before
+it forks so that the children share them instead of each importing them again."""
+
+
+def _preload(names: list[str]) -> None:
+    """Import the modules of stages ``names`` and :data:`_PRELOAD` in this process (about 1 s
+    of CPU here; the paper's report without it took 78-92 s of CPU in all, with it 73-84 s,
+    alternated).  A stage module that fails to import is left to its child, which reports it
+    as it would without this."""
+    for name in names:
+        try:
+            import_optional(ANALYSES[name].module)
+        except ReportError:
+            pass
+    for mod in _PRELOAD:
+        importlib.import_module(mod)
+
+
 def prefetch(ctx: Context, jobs: int) -> None:
     """Compute the missing stages in up to ``jobs`` forked child processes, filling the cache.
 
@@ -456,6 +475,7 @@ def prefetch(ctx: Context, jobs: int) -> None:
     todo = ctx.missing()
     if not todo or "fork" not in mp.get_all_start_methods():
         return
+    _preload(todo)
     # longest first (typical costs on the paper's parameters: validation >> simulation + lmi
     # > frequency > ledger), so the long chain never starts last
     chains = sorted(_chains(todo), key=lambda c: min(_COST_ORDER.index(n) if n in _COST_ORDER
