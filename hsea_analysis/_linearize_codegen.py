@@ -102,6 +102,18 @@ def loop_model(loop: str):
     return X, w, r, f, w_c, s
 
 
+class _Printer(PythonCodePrinter):
+    """Python printer whose integer powers ``b**n`` (``n != -1``) are ``_pow(b, n)``, so that a
+    function evaluates on arrays as on floats: numpy's array power does not round as libm's
+    ``pow`` (Python's float power), ``_pow`` applies the latter elementwise."""
+
+    def _print_Pow(self, expr, rational=False):
+        b, e = expr.as_base_exp()
+        if e.is_Integer and e not in (-1, 0, 1):
+            return f"_pow({self._print(b)}, {self._print(e)})"
+        return super()._print_Pow(expr, rational)
+
+
 def _function_source(loop: str) -> str:
     X, w, r, f, w_c, s = loop_model(loop)
     fv = sp.Matrix(f)
@@ -113,7 +125,7 @@ def _function_source(loop: str) -> str:
     n = len(X)
     exprs = list(JX) + list(Jw) + list(Jr) + list(LX) + list(Lr) + [w_c]
     reps, red = sp.cse(exprs, symbols=sp.numbered_symbols("_t"), optimizations="basic")
-    pr = PythonCodePrinter({"standard": "python3"})
+    pr = _Printer({"standard": "python3"})
     state_args = [str(v) for v in X]
     args = state_args + ["w"] + [str(v) for v in r] + list(PARAM_ARGS)
     lines = [f"def jacobians_{loop}({', '.join(args)}):",
@@ -153,10 +165,19 @@ def generate() -> str:
             "impedance model; C1pos: the DRC position loop, r = x_c^(k)); plain Python.\n"
             "Parameter arguments, after states, w and r (F_r^(k), or x_c^(k) for C1pos):\n"
             f"{', '.join(PARAM_ARGS)}.\n"
+            "Every argument is a float or an array of shape (b,) (b points at once, elementwise,\n"
+            "rounding as on floats); an entry of the returned lists is a constant or such a value.\n"
             '"""\n\n'
+            "import numpy as np\n\n"
             f"__all__ = {['PARAM_ARGS'] + [f'jacobians_{v}' for v in LOOPS]!r}\n\n"
             "#: the parameter arguments of every function, in order\n"
-            f"PARAM_ARGS = {PARAM_ARGS!r}\n")
+            f"PARAM_ARGS = {PARAM_ARGS!r}\n\n\n"
+            "def _pow(x, n):\n"
+            '    """``x**n`` by Python\'s float power (libm ``pow``), elementwise on an array: numpy\'s\n'
+            '    array power rounds differently (its fast paths and SIMD ``pow``)."""\n'
+            "    if isinstance(x, np.ndarray):\n"
+            "        return np.array([v ** n for v in x.ravel().tolist()]).reshape(x.shape)\n"
+            "    return x ** n\n")
     return head + "\n\n" + "\n\n".join(_function_source(v) for v in LOOPS)
 
 

@@ -179,3 +179,49 @@ def test_sampled_data_stability_boundary_in_k2_matches_the_simulator():
     lam_d = np.log(z.astype(complex)) / 1e-6
     for lc in lam_c:
         assert np.min(np.abs(lam_d - lc)) < 1e-2 * abs(lc) + 1e-3
+
+
+def test_batched_study_loops_equal_the_loops_built_one_by_one():
+    """study_batch (one loop_batch over several parameter sets, both readings of k3s2, both
+    controllers) against the per-point scalar oracle (tests/oracles/loop_scalar.py) at every
+    study point: the same loops fail, and every array agrees to 1e-13 relative (the batch is
+    built to give the same floats: elementwise + - * /, powers by Python's float power)."""
+    from oracles.loop_scalar import scalar_loop
+
+    from hsea_analysis.frequency.full_order import study_batch, study_points
+    from hsea_analysis.model.equilibrium import x_e_for
+
+    sets = [P0, P0.replace(**{"plant.beta_e": 3e8}), P0.replace(**{"plant.D_p": 1.5e-6}),
+            P0.replace(**{"reference.F_max": 3 * P0.reference.F_max}),
+            P0.replace(**{"drc.k3s2": -abs(P0.drc.k3s2)}),
+            P0.replace(**{"pid_position.ki": 0.0})]
+    n_ok = n_fault = 0
+    for ctrl, robust in (("C1", "corrected"), ("C1", "printed"), ("C2", "corrected")):
+        owner, K, F, x = study_points(sets)
+        B = np.array([p.environment.B_e for p in sets])[owner]
+        batch = study_batch(sets, ctrl, owner, K, B, F, x, [robust] * len(sets))
+        for i, j in enumerate(owner):
+            p = sets[j]
+            x_e = x_e_for(x[i], F[i], K[i], p.plant.K_s)
+            outside = robust == "corrected" and not (abs(x[i]) < p.plant.x_lim1
+                                                     and abs(x_e) < p.plant.x_lim2)
+            try:
+                want = None if outside else scalar_loop(p, ctrl, F[i], K[i], B[i], x_e,
+                                                        robust=robust)
+            except (ValueError, RuntimeError):
+                want = None
+            assert (want is None) == (i in batch.faults), (ctrl, robust, i)
+            if want is None:
+                n_fault += 1
+                with pytest.raises(ValueError):
+                    batch.loop(i)
+                continue
+            n_ok += 1
+            lo = batch.loop(i)
+            got = {"X": lo.x_op, "w_op": lo.w_op, "J_X": lo.J_X, "J_w": lo.J_w, "J_r": lo.J_r,
+                   "L_X": lo.L_X, "L_r": lo.L_r, "A": lo.A, "B_derivs": lo.B_derivs,
+                   "G0": lo.B, "C": lo.C, "D": lo.D}
+            for name, v in want.items():
+                np.testing.assert_allclose(got[name], v, rtol=1e-13, atol=0,
+                                           err_msg=f"{ctrl} {robust} loop {i} {name}")
+    assert n_ok >= 200 and n_fault >= 20, (n_ok, n_fault)

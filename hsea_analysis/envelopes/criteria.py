@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..frequency.full_order import _full_order_points, study_loop
+from ..frequency.full_order import study_batch, study_points
 from ..model.layout import NC
 from ..params import Environment, Params
 from ..sim import kernel as _k
@@ -52,8 +52,10 @@ def c1_sampled_radius(params: Params, robust: str = "corrected", stop_above: flo
     without, the loops are sampled in one batch (:func:`_sampled_radii`, the same numbers).
     """
     if stop_above == math.inf:
-        loops = list(c1_study_loops(params, robust))
-        return float(np.max(_sampled_radii(loops, params.run.dt))) if loops else math.inf
+        batch, _ = _study_loops([Point(params, robust)], "C1")
+        rows = np.flatnonzero(batch.ok)
+        return float(np.max(_sampled_radii(batch, params.run.dt, rows))) if rows.size else \
+            math.inf
     rho = []
     for fo in c1_study_loops(params, robust):
         M, _ = fo.sampled(params.run.dt)
@@ -66,39 +68,23 @@ def c1_sampled_radius(params: Params, robust: str = "corrected", stop_above: flo
 def c1_study_loops(params: Params, robust: str = "corrected"):
     """The full-order C1 loops of the study's points (``K_e`` grid x ``(F_op, x_cyl)``), in
     order; a point without an equilibrium is skipped."""
-    ops, Ks = _full_order_points(params)
-    B = params.environment.B_e
-    for K in Ks:
-        for F, x in ops:
-            try:
-                yield (study_loop(params, "C1", K, B, F, x) if robust == "corrected" else
-                       _loop_printed(params, K, B, F, x))
-            except ValueError:
-                continue
+    batch, _ = _study_loops([Point(params, robust)], "C1")
+    for i in np.flatnonzero(batch.ok):
+        yield batch.loop(int(i))
 
 
 def _study_loops(points, controller: str):
-    """The full-order loops of every point at the study's points, and the index of their point.
+    """The full-order loops of every point at the study's points (one
+    :func:`~hsea_analysis.frequency.full_order.study_batch`), and the index of their point.
 
-    As :func:`c1_sampled_radius`: a study point without an equilibrium is skipped; C1 reads
-    ``Point.robust`` (C2 has no robust term).
+    As :func:`c1_sampled_radius`: a study point without an equilibrium is skipped (its loop
+    is not ``batch.ok``); C1 reads ``Point.robust`` (C2 has no robust term).
     """
-    loops, owner = [], []
-    for j, pt in enumerate(points):
-        p = pt.params
-        ops, Ks = _full_order_points(p)
-        B = p.environment.B_e
-        for K in Ks:
-            for F, x in ops:
-                try:
-                    fo = (_loop_printed(p, K, B, F, x)
-                          if controller == "C1" and pt.robust != "corrected" else
-                          study_loop(p, controller, K, B, F, x))
-                except ValueError:
-                    continue
-                loops.append(fo)
-                owner.append(j)
-    return loops, np.array(owner, dtype=np.int64)
+    params = [pt.params for pt in points]
+    owner, K, F, x = study_points(params)
+    B = np.array([p.environment.B_e for p in params])[owner]
+    robust = [pt.robust if controller == "C1" else "corrected" for pt in points]
+    return study_batch(params, controller, owner, K, B, F, x, robust), owner
 
 
 def full_order_poles(points, controller: str = "C1") -> tuple[np.ndarray, np.ndarray]:
@@ -126,15 +112,17 @@ def full_order_poles(points, controller: str = "C1") -> tuple[np.ndarray, np.nda
     points = [firsts[j] for j in range(len(slot))]
     m = len(points)
     rho, re = np.full(m, -np.inf), np.full(m, -np.inf)
-    loops, owner = _study_loops(points, controller)
-    if loops:
+    batch, owner = _study_loops(points, controller)
+    ok = batch.ok
+    owner = owner[ok]
+    if owner.size:
         dts = np.array([points[j].params.run.dt for j in owner])
-        r = np.empty(len(loops))
+        r = np.empty(owner.size)
         for dt in np.unique(dts):
-            g = np.nonzero(dts == dt)[0]
-            r[g] = _sampled_radii([loops[i] for i in g], dt)
+            g = np.flatnonzero(ok)[dts == dt]
+            r[dts == dt] = _sampled_radii(batch, dt, g)
         np.maximum.at(rho, owner, r)
-        np.maximum.at(re, owner, np.linalg.eigvals(np.array([fo.A for fo in loops])).real.max(1))
+        np.maximum.at(re, owner, np.linalg.eigvals(batch.A[ok]).real.max(1))
     none = np.bincount(owner, minlength=m) == 0
     rho[none], re[none] = np.inf, np.nan
     return rho[of], re[of]
@@ -156,26 +144,15 @@ def _loop_key(pt) -> tuple:
             *(getattr(env, n) for n in _ENV_KEY_FIELDS))
 
 
-def _sampled_radii(loops, dt: float) -> np.ndarray:
-    """Spectral radius of each loop sampled at ``dt``, in one batched
+def _sampled_radii(batch, dt: float, rows) -> np.ndarray:
+    """Spectral radius of the loops ``rows`` of ``batch`` sampled at ``dt``, in one batched
     :func:`~hsea_analysis.linear.sample_with_reference` and eigenvalue call (each loop's
     number is the one of the loop alone)."""
     from ..linear import sample_with_reference
 
-    M, _ = sample_with_reference(*(np.array([getattr(fo, a) for fo in loops])
+    M, _ = sample_with_reference(*(getattr(batch, a)[rows]
                                    for a in ("J_X", "J_w", "J_r", "L_X", "L_r")), dt)
     return np.max(np.abs(np.linalg.eigvals(M)), axis=1)
-
-
-def _loop_printed(params, K, B, F, x):
-    from ..linear import full_order_loop
-    from ..model.equilibrium import x_e_for
-
-    x_e = x_e_for(x, F, K, params.plant.K_s)
-    try:
-        return full_order_loop(params, "C1", F_op=F, K_e=K, B_e=B, x_e=x_e, robust="printed")
-    except RuntimeError as exc:
-        raise ValueError(str(exc)) from exc
 
 
 @dataclass(frozen=True)

@@ -6,15 +6,18 @@ Jacobians); the sampled ones :meth:`~hsea_analysis.linear.LinearLoop.loop_wp` at
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..checks import Check
-from ..linear import LinearLoop, full_order_loop
+from ..linear import LinearLoop
+from ..linear.loop import LoopBatch, _pack_loop, loop_batch, pid_gains
 from ..linear.fd_check import loop_max_rel_diff
 from ..linear.systems import RationalBatch, StateSpaceBatch
 from ..model.equilibrium import x_e_for
+from ..model.layout import NP, idx
 from ..params import Params
 from .claims import _check_c1_sampled, _check_c2_stability, _check_fo_passivity, _check_prop1
 from .ideal import ideal_loop
@@ -25,7 +28,7 @@ from .study import FULL_ORDER_K_E_GRID, FULL_ORDER_POINTS
 from ..checks import num
 from .sweeps import _loop_rows, _round_row
 
-__all__ = ["FullOrderStudy", "port_passivity", "study_loop"]
+__all__ = ["FullOrderStudy", "port_passivity", "study_batch", "study_loop", "study_points"]
 
 
 def study_loop(params: Params, controller: str, K_e: float, B_e: float, F_op: float = 0.0,
@@ -48,21 +51,97 @@ def study_loop(params: Params, controller: str, K_e: float, B_e: float, F_op: fl
     ValueError
         When the point has no equilibrium of the loop (its message is the skip reason).
     """
+    batch = study_batch([params], controller, np.zeros(1, dtype=np.int64), np.array([K_e]),
+                        np.array([B_e]), np.array([F_op], float), np.array([x_cyl], float))
+    return batch.loop(0)
+
+
+def study_batch(params, controller: str, owner, K_e, B_e, F_op, x_cyl, robust=None
+                ) -> LoopBatch:
+    """The loops of :func:`study_loop` at ``b`` points at once (one :func:`loop_batch`).
+
+    Parameters
+    ----------
+    params : sequence of Params
+        The parameter sets; loop ``i`` is of ``params[owner[i]]``.
+    controller : {"C1", "C2"}
+    owner : ndarray of int, shape (b,)
+    K_e, B_e, F_op, x_cyl : ndarray, shape (b,)
+        As :func:`study_loop`, per loop.
+    robust : sequence of str, optional
+        Reading of ``drc.k3s2`` per parameter set (default all ``"corrected"``).  A
+        ``"printed"`` loop is :func:`~hsea_analysis.linear.full_order_loop` with
+        ``robust="printed"`` and ``x_e`` placed, without the study's stroke checks.
+
+    Returns
+    -------
+    LoopBatch
+        ``faults[i]`` is the ``ValueError`` :func:`study_loop` raises at loop ``i``.
+    """
     if controller not in ("C1", "C2"):
         raise ValueError(f"controller must be 'C1' or 'C2'; got {controller!r}")
-    if not K_e > 0:
-        raise ValueError(f"K_e must be > 0 N/m; got {K_e!r}")
-    pl = params.plant
-    if abs(x_cyl) >= pl.x_lim1:
-        raise ValueError(f"x_cyl must lie inside the stroke |x_cyl| < {pl.x_lim1:g} m; got {x_cyl}")
-    x_e = x_e_for(x_cyl, F_op, K_e, pl.K_s)
-    if not abs(x_e) < pl.x_lim2:
-        raise ValueError(f"operating point needs x_e = {x_e:g} m outside |x_e| < x_lim2")
-    try:
-        return full_order_loop(params, controller, F_op=F_op, K_e=K_e, B_e=B_e, x_e=x_e)
-    except RuntimeError as exc:
-        raise ValueError(f"{controller}: no equilibrium at F_op = {F_op} N, x_cyl = {x_cyl} m "
-                         f"({exc})") from exc
+    robust = ["corrected"] * len(params) if robust is None else list(robust)
+    Ps, faults = [], {}
+    for j, p in enumerate(params):
+        first = np.flatnonzero(owner == j)
+        try:
+            Ps.append(_pack_loop(p, controller, "consistent", robust[j],
+                                 float(K_e[first[0]]) if first.size else None, None, {}))
+        except ValueError as exc:
+            Ps.append(np.full(NP, np.nan))
+            faults.update((int(i), exc) for i in first)
+    P = np.array(Ps)[owner]
+    P[:, idx("K_e")], P[:, idx("B_e")] = K_e, B_e
+    corrected = np.array([robust[j] == "corrected" for j in owner], dtype=bool)
+    Ks = P[:, idx("K_s")]
+    x_e = x_e_for(x_cyl, F_op, K_e, Ks)
+    gains = [pid_gains(p) for p in params]
+    pid = {n: np.array([g[n] for g in gains], float)[owner] for n in gains[0]}
+    with np.errstate(all="ignore"):
+        batch = loop_batch(P, pid, controller, F_op=F_op, x_e=x_e,
+                           robust=np.where(corrected, "corrected", "printed"))
+        bad_K = corrected & ~(K_e > 0)
+        bad_x = corrected & ~(np.abs(x_cyl) < P[:, idx("x_lim1")])
+        bad_e = corrected & ~(np.abs(x_e) < P[:, idx("x_lim2")])
+    for i in np.flatnonzero(bad_K | bad_x | bad_e):
+        if i in faults:
+            continue
+        if bad_K[i]:
+            faults[int(i)] = ValueError(f"K_e must be > 0 N/m; got {K_e.tolist()[i]!r}")
+        elif bad_x[i]:
+            faults[int(i)] = ValueError(f"x_cyl must lie inside the stroke |x_cyl| < "
+                                        f"{params[owner[i]].plant.x_lim1:g} m; got "
+                                        f"{x_cyl.tolist()[i]}")
+        else:
+            faults[int(i)] = ValueError(f"operating point needs x_e = {x_e.tolist()[i]:g} m "
+                                        "outside |x_e| < x_lim2")
+    for i, exc in batch.faults.items():
+        if i in faults:
+            continue
+        if not isinstance(exc, RuntimeError):
+            faults[i] = exc
+        elif corrected[i]:
+            faults[i] = ValueError(f"{controller}: no equilibrium at F_op = {F_op.tolist()[i]} "
+                                   f"N, x_cyl = {x_cyl.tolist()[i]} m ({exc})")
+        else:
+            faults[i] = ValueError(str(exc))
+    return dataclasses.replace(batch, faults=dict(sorted(faults.items())))
+
+
+def study_points(params_list):
+    """``(owner, K_e, F_op, x_cyl)`` of the study's loops (:func:`_full_order_points`) of
+    each parameter set, in order (``K_e`` grid outer, operating points inner)."""
+    owner, K, F, x = [], [], [], []
+    for j, p in enumerate(params_list):
+        ops, Ks = _full_order_points(p)
+        for k in Ks:
+            for f, xc in ops:
+                owner.append(j)
+                K.append(k)
+                F.append(f)
+                x.append(xc)
+    return (np.array(owner, dtype=np.int64), np.array(K), np.array(F, float),
+            np.array(x, float))
 
 
 def _full_order_points(params: Params):

@@ -4,12 +4,24 @@ Analytic Jacobians of the closed loops (plant + C1 DRC, plant + C2 PID, with the
 impedance model; C1pos: the DRC position loop, r = x_c^(k)); plain Python.
 Parameter arguments, after states, w and r (F_r^(k), or x_c^(k) for C1pos):
 m_cyl, m_load, B_cyl, K_s, K_e, B_e, x_e, A1, A2, V_A0, V_B0, L_p, D_p, beta_p, beta_c, M_t, B_t, K_t, k1, k2, k3, ks2, kp, ki, kd, sign.
+Every argument is a float or an array of shape (b,) (b points at once, elementwise,
+rounding as on floats); an entry of the returned lists is a constant or such a value.
 """
+
+import numpy as np
 
 __all__ = ['PARAM_ARGS', 'jacobians_C1_consistent', 'jacobians_C1_backstepping', 'jacobians_C2', 'jacobians_C1pos_consistent', 'jacobians_C1pos_backstepping', 'jacobians_C1pos_printed']
 
 #: the parameter arguments of every function, in order
 PARAM_ARGS = ('m_cyl', 'm_load', 'B_cyl', 'K_s', 'K_e', 'B_e', 'x_e', 'A1', 'A2', 'V_A0', 'V_B0', 'L_p', 'D_p', 'beta_p', 'beta_c', 'M_t', 'B_t', 'K_t', 'k1', 'k2', 'k3', 'ks2', 'kp', 'ki', 'kd', 'sign')
+
+
+def _pow(x, n):
+    """``x**n`` by Python's float power (libm ``pow``), elementwise on an array: numpy's
+    array power rounds differently (its fast paths and SIMD ``pow``)."""
+    if isinstance(x, np.ndarray):
+        return np.array([v ** n for v in x.ravel().tolist()]).reshape(x.shape)
+    return x ** n
 
 
 def jacobians_C1_consistent(x1, x2, x3, x4, x5, xp, vp, w, Fr0, Fr1, Fr2, Fr3, m_cyl, m_load, B_cyl, K_s, K_e, B_e, x_e, A1, A2, V_A0, V_B0, L_p, D_p, beta_p, beta_c, M_t, B_t, K_t, k1, k2, k3, ks2, kp, ki, kd, sign):
@@ -20,15 +32,15 @@ def jacobians_C1_consistent(x1, x2, x3, x4, x5, xp, vp, w, Fr0, Fr1, Fr2, Fr3, m
     _t3 = K_s*_t2
     _t4 = B_cyl*_t2
     _t5 = A1*x2 + V_A0
-    _t6 = _t5**(-2)
+    _t6 = _pow(_t5, -2)
     _t7 = A2*x2 - V_B0
-    _t8 = _t7**(-2)
+    _t8 = _pow(_t7, -2)
     _t9 = A1*_t6 - A2*_t8
     _t10 = L_p*x5
-    _t11 = A1**3*_t6 - A2**3*_t8
-    _t12 = A1**2
+    _t11 = _pow(A1, 3)*_t6 - _pow(A2, 3)*_t8
+    _t12 = _pow(A1, 2)
     _t13 = _t12*_t6
-    _t14 = A2**2
+    _t14 = _pow(A2, 2)
     _t15 = 1/_t5
     _t16 = 1/_t7
     _t17 = _t12*_t15 - _t14*_t16
@@ -78,7 +90,7 @@ def jacobians_C1_consistent(x1, x2, x3, x4, x5, xp, vp, w, Fr0, Fr1, Fr2, Fr3, m
     J_X = [[0, 0, 1, 0, 0, 0, 0], [0, 0, 0, 1, 0, 0, 0], [-_t0*_t1, K_s*_t0, -B_e*_t0, 0, 0, 0, 0], [_t3, -_t3, 0, -_t4, _t2, 0, 0], [0, beta_p*(-D_p*w*(_t13 - _t14*_t8) + _t10*_t9 + _t11*x4), 0, -_t17*beta_p, L_p*_t18*beta_p, 0, 0], [0, 0, 0, 0, 0, 0, 1], [_t20, -_t20, 0, 0, 0, -_t21, -_t22]]
     J_w = [0, 0, 0, 0, D_p*_t23*beta_p, 0, 0]
     J_r = [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [_t19, 0, 0, 0]]
-    L_X = [-K_s*_t33*(_t25*k3 + _t25*ks2 + _t28 - _t31), _t33*(-L_p*_t9*beta_c*x5 - _t11*beta_c*x4 - _t20*_t36 + _t27*_t3 + _t32*(_t13 - _t14/_t7**2)*(_t10*_t50 + _t28*_t48 - _t31*_t41 + _t49*k3 + _t49*ks2 + _t56) - _t35*k3 - _t35*ks2), -_t33*_t54, -_t33*(-_t27*_t4 + _t27*k3 + _t27*ks2 + _t35 - _t53), -_t33*(-L_p*_t50 + _t28 + k3 + ks2), -_t33*(_t21*_t30 + _t52*k3 + _t52*ks2), -_t33*(B_t*_t19*_t30 + K_t*_t19*m_cyl - _t34 - _t36*k3 - _t36*ks2)]
+    L_X = [-K_s*_t33*(_t25*k3 + _t25*ks2 + _t28 - _t31), _t33*(-L_p*_t9*beta_c*x5 - _t11*beta_c*x4 - _t20*_t36 + _t27*_t3 + _t32*(_t13 - _t14/_pow(_t7, 2))*(_t10*_t50 + _t28*_t48 - _t31*_t41 + _t49*k3 + _t49*ks2 + _t56) - _t35*k3 - _t35*ks2), -_t33*_t54, -_t33*(-_t27*_t4 + _t27*k3 + _t27*ks2 + _t35 - _t53), -_t33*(-L_p*_t50 + _t28 + k3 + ks2), -_t33*(_t21*_t30 + _t52*k3 + _t52*ks2), -_t33*(B_t*_t19*_t30 + K_t*_t19*m_cyl - _t34 - _t36*k3 - _t36*ks2)]
     L_r = [_t33*(_t31 + _t51*k3 + _t51*ks2), _t33*(_t51 + _t57*k3 + _t57*ks2), _t33*_t42*(_t26 + k3*m_cyl + ks2*m_cyl), _t33*_t55]
     w_c = _t33*(-_t10*_t18*beta_c + _t28*(B_cyl*x4 - _t58 - x5) - _t31*(_t40 + _t59) + _t56 + _t60*k3 + _t60*ks2)
     return J_X, J_w, J_r, L_X, L_r, w_c
@@ -92,15 +104,15 @@ def jacobians_C1_backstepping(x1, x2, x3, x4, x5, xp, vp, w, Fr0, Fr1, Fr2, Fr3,
     _t3 = K_s*_t2
     _t4 = B_cyl*_t2
     _t5 = A1*x2 + V_A0
-    _t6 = _t5**(-2)
+    _t6 = _pow(_t5, -2)
     _t7 = A2*x2 - V_B0
-    _t8 = _t7**(-2)
+    _t8 = _pow(_t7, -2)
     _t9 = A1*_t6 - A2*_t8
     _t10 = L_p*x5
-    _t11 = A1**3*_t6 - A2**3*_t8
-    _t12 = A1**2
+    _t11 = _pow(A1, 3)*_t6 - _pow(A2, 3)*_t8
+    _t12 = _pow(A1, 2)
     _t13 = _t12*_t6
-    _t14 = A2**2
+    _t14 = _pow(A2, 2)
     _t15 = 1/_t5
     _t16 = 1/_t7
     _t17 = _t12*_t15 - _t14*_t16
@@ -155,7 +167,7 @@ def jacobians_C1_backstepping(x1, x2, x3, x4, x5, xp, vp, w, Fr0, Fr1, Fr2, Fr3,
     J_X = [[0, 0, 1, 0, 0, 0, 0], [0, 0, 0, 1, 0, 0, 0], [-_t0*_t1, K_s*_t0, -B_e*_t0, 0, 0, 0, 0], [_t3, -_t3, 0, -_t4, _t2, 0, 0], [0, beta_p*(-D_p*w*(_t13 - _t14*_t8) + _t10*_t9 + _t11*x4), 0, -_t17*beta_p, L_p*_t18*beta_p, 0, 0], [0, 0, 0, 0, 0, 0, 1], [_t20, -_t20, 0, 0, 0, -_t21, -_t22]]
     J_w = [0, 0, 0, 0, D_p*_t23*beta_p, 0, 0]
     J_r = [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [_t19, 0, 0, 0]]
-    L_X = [-K_s*_t33*(_t25*k3 + _t25*ks2 + _t28 - _t31), _t33*(-L_p*_t9*beta_c*x5 - _t11*beta_c*x4 - _t20*_t38 + _t27*_t3 + _t32*(_t13 - _t14/_t7**2)*(_t10*_t55 + _t2*_t51 + _t28*_t53 - _t31*_t43 + _t54*k3 + _t54*ks2 + _t61) - _t34 - _t37*k3 - _t37*ks2), -_t33*_t60, -_t33*(_t2 - _t27*_t4 + _t27*k3 + _t27*ks2 + _t37 - _t59), -_t33*(-L_p*_t55 + _t28 + k3 + ks2), -_t33*(K_t*_t19*_t30 - _t34 - _t58*k3 - _t58*ks2), -_t33*(B_t*_t19*_t30 - _t2 - _t38*k3 - _t38*ks2 - _t58)]
+    L_X = [-K_s*_t33*(_t25*k3 + _t25*ks2 + _t28 - _t31), _t33*(-L_p*_t9*beta_c*x5 - _t11*beta_c*x4 - _t20*_t38 + _t27*_t3 + _t32*(_t13 - _t14/_pow(_t7, 2))*(_t10*_t55 + _t2*_t51 + _t28*_t53 - _t31*_t43 + _t54*k3 + _t54*ks2 + _t61) - _t34 - _t37*k3 - _t37*ks2), -_t33*_t60, -_t33*(_t2 - _t27*_t4 + _t27*k3 + _t27*ks2 + _t37 - _t59), -_t33*(-L_p*_t55 + _t28 + k3 + ks2), -_t33*(K_t*_t19*_t30 - _t34 - _t58*k3 - _t58*ks2), -_t33*(B_t*_t19*_t30 - _t2 - _t38*k3 - _t38*ks2 - _t58)]
     L_r = [_t33*(_t31 + _t34*_t44 + _t57*k3 + _t57*ks2), _t33*(_t2*_t44 + _t57 + _t62*k3 + _t62*ks2), _t33*_t44*(_t26 + k3*m_cyl + ks2*m_cyl), _t33*_t56]
     w_c = _t33*(-_t10*_t18*beta_c + _t2*(_t48*k1 + _t50) + _t28*(B_cyl*x4 - _t63 - x5) - _t31*(_t42 + _t64) + _t61 + _t65*k3 + _t65*ks2)
     return J_X, J_w, J_r, L_X, L_r, w_c
@@ -168,11 +180,11 @@ def jacobians_C2(x1, x2, x3, x4, x5, xp, vp, I, w, Fr0, Fr1, Fr2, Fr3, m_cyl, m_
     _t2 = 1/m_cyl
     _t3 = K_s*_t2
     _t4 = A1*x2 + V_A0
-    _t5 = _t4**(-2)
+    _t5 = _pow(_t4, -2)
     _t6 = A2*x2 - V_B0
-    _t7 = _t6**(-2)
-    _t8 = A1**2
-    _t9 = A2**2
+    _t7 = _pow(_t6, -2)
+    _t8 = _pow(A1, 2)
+    _t9 = _pow(A2, 2)
     _t10 = 1/_t4
     _t11 = 1/_t6
     _t12 = 1/M_t
@@ -180,7 +192,7 @@ def jacobians_C2(x1, x2, x3, x4, x5, xp, vp, I, w, Fr0, Fr1, Fr2, Fr3, m_cyl, m_
     _t14 = _t1/(K_e*K_s)
     _t15 = kp*sign
     _t16 = kd*sign
-    J_X = [[0, 0, 1, 0, 0, 0, 0, 0], [0, 0, 0, 1, 0, 0, 0, 0], [-_t0*_t1, K_s*_t0, -B_e*_t0, 0, 0, 0, 0, 0], [_t3, -_t3, 0, -B_cyl*_t2, _t2, 0, 0, 0], [0, beta_p*(-D_p*w*(_t5*_t8 - _t7*_t9) + L_p*x5*(A1*_t5 - A2*_t7) + x4*(A1**3*_t5 - A2**3*_t7)), 0, -beta_p*(_t10*_t8 - _t11*_t9), L_p*beta_p*(-_t10 + _t11), 0, 0, 0], [0, 0, 0, 0, 0, 0, 1, 0], [_t13, -_t13, 0, 0, 0, -K_t*_t12, -B_t*_t12, 0], [0, 1, 0, 0, 0, -1, 0, 0]]
+    J_X = [[0, 0, 1, 0, 0, 0, 0, 0], [0, 0, 0, 1, 0, 0, 0, 0], [-_t0*_t1, K_s*_t0, -B_e*_t0, 0, 0, 0, 0, 0], [_t3, -_t3, 0, -B_cyl*_t2, _t2, 0, 0, 0], [0, beta_p*(-D_p*w*(_t5*_t8 - _t7*_t9) + L_p*x5*(A1*_t5 - A2*_t7) + x4*(_pow(A1, 3)*_t5 - _pow(A2, 3)*_t7)), 0, -beta_p*(_t10*_t8 - _t11*_t9), L_p*beta_p*(-_t10 + _t11), 0, 0, 0], [0, 0, 0, 0, 0, 0, 1, 0], [_t13, -_t13, 0, 0, 0, -K_t*_t12, -B_t*_t12, 0], [0, 1, 0, 0, 0, -1, 0, 0]]
     J_w = [0, 0, 0, 0, D_p*beta_p*(A1*_t10 - A2*_t11), 0, 0, 0]
     J_r = [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [_t12, 0, 0, 0], [-_t14, 0, 0, 0]]
     L_X = [0, _t15, 0, _t16, 0, -_t15, -_t16, ki*sign]
@@ -196,15 +208,15 @@ def jacobians_C1pos_consistent(x1, x2, x3, x4, x5, w, xc0, xc1, xc2, xc3, m_cyl,
     _t2 = K_s*_t1
     _t3 = B_cyl*_t1
     _t4 = A1*x2 + V_A0
-    _t5 = _t4**(-2)
+    _t5 = _pow(_t4, -2)
     _t6 = A2*x2 - V_B0
-    _t7 = _t6**(-2)
+    _t7 = _pow(_t6, -2)
     _t8 = A1*_t5 - A2*_t7
     _t9 = L_p*x5
-    _t10 = A1**3*_t5 - A2**3*_t7
-    _t11 = A1**2
+    _t10 = _pow(A1, 3)*_t5 - _pow(A2, 3)*_t7
+    _t11 = _pow(A1, 2)
     _t12 = _t11*_t5
-    _t13 = A2**2
+    _t13 = _pow(A2, 2)
     _t14 = 1/_t4
     _t15 = 1/_t6
     _t16 = _t11*_t14 - _t13*_t15
@@ -234,7 +246,7 @@ def jacobians_C1pos_consistent(x1, x2, x3, x4, x5, w, xc0, xc1, xc2, xc3, m_cyl,
     J_X = [[0, 0, 1, 0, 0], [0, 0, 0, 1, 0], [-_t0*(K_e + K_s), K_s*_t0, -B_e*_t0, 0, 0], [_t2, -_t2, 0, -_t3, _t1], [0, beta_p*(-D_p*w*(_t12 - _t13*_t7) + _t10*x4 + _t8*_t9), 0, -_t16*beta_p, L_p*_t17*beta_p]]
     J_w = [0, 0, 0, 0, D_p*_t18*beta_p]
     J_r = [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]]
-    L_X = [-_t23*_t26, _t25*(-L_p*_t8*beta_c*x5 - _t10*beta_c*x4 + _t2*_t20 + _t24*(_t12 - _t13/_t6**2)*(_t21*_t32 + _t33*k3 + _t33*ks2 + _t34*_t9 + _t37) - _t28*k3 - _t28*ks2), -_t26, -_t25*(-_t20*_t3 + _t20*k3 + _t20*ks2 - _t27 - _t35), -_t25*(-L_p*_t34 + _t23)]
+    L_X = [-_t23*_t26, _t25*(-L_p*_t8*beta_c*x5 - _t10*beta_c*x4 + _t2*_t20 + _t24*(_t12 - _t13/_pow(_t6, 2))*(_t21*_t32 + _t33*k3 + _t33*ks2 + _t34*_t9 + _t37) - _t28*k3 - _t28*ks2), -_t26, -_t25*(-_t20*_t3 + _t20*k3 + _t20*ks2 - _t27 - _t35), -_t25*(-L_p*_t34 + _t23)]
     L_r = [_t22*_t25*_t36, _t25*(_t19*k3 + _t19*ks2 + _t36), _t25*(_t19 + k3*m_cyl + ks2*m_cyl), _t25*m_cyl]
     w_c = _t25*(-_t17*_t9*beta_c - _t21*_t38 + _t37 + _t39*k3 + _t39*ks2)
     return J_X, J_w, J_r, L_X, L_r, w_c
@@ -247,15 +259,15 @@ def jacobians_C1pos_backstepping(x1, x2, x3, x4, x5, w, xc0, xc1, xc2, xc3, m_cy
     _t2 = K_s*_t1
     _t3 = B_cyl*_t1
     _t4 = A1*x2 + V_A0
-    _t5 = _t4**(-2)
+    _t5 = _pow(_t4, -2)
     _t6 = A2*x2 - V_B0
-    _t7 = _t6**(-2)
+    _t7 = _pow(_t6, -2)
     _t8 = A1*_t5 - A2*_t7
     _t9 = L_p*x5
-    _t10 = A1**3*_t5 - A2**3*_t7
-    _t11 = A1**2
+    _t10 = _pow(A1, 3)*_t5 - _pow(A2, 3)*_t7
+    _t11 = _pow(A1, 2)
     _t12 = _t11*_t5
-    _t13 = A2**2
+    _t13 = _pow(A2, 2)
     _t14 = 1/_t4
     _t15 = 1/_t6
     _t16 = _t11*_t14 - _t13*_t15
@@ -287,7 +299,7 @@ def jacobians_C1pos_backstepping(x1, x2, x3, x4, x5, w, xc0, xc1, xc2, xc3, m_cy
     J_X = [[0, 0, 1, 0, 0], [0, 0, 0, 1, 0], [-_t0*(K_e + K_s), K_s*_t0, -B_e*_t0, 0, 0], [_t2, -_t2, 0, -_t3, _t1], [0, beta_p*(-D_p*w*(_t12 - _t13*_t7) + _t10*x4 + _t8*_t9), 0, -_t16*beta_p, L_p*_t17*beta_p]]
     J_w = [0, 0, 0, 0, D_p*_t18*beta_p]
     J_r = [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]]
-    L_X = [-_t22*_t25, _t24*(-L_p*_t8*beta_c*x5 - _t10*beta_c*x4 + _t2*_t20 + _t23*(_t12 - _t13/_t6**2)*(_t21*_t35 + _t36*k3 + _t36*ks2 + _t37*_t9 + _t39) - _t26 - _t28*k3 - _t28*ks2), -_t25, -_t24*(_t1 - _t20*_t3 + _t20*k3 + _t20*ks2 + _t28 - _t38), -_t24*(-L_p*_t37 + _t22)]
+    L_X = [-_t22*_t25, _t24*(-L_p*_t8*beta_c*x5 - _t10*beta_c*x4 + _t2*_t20 + _t23*(_t12 - _t13/_pow(_t6, 2))*(_t21*_t35 + _t36*k3 + _t36*ks2 + _t37*_t9 + _t39) - _t26 - _t28*k3 - _t28*ks2), -_t25, -_t24*(_t1 - _t20*_t3 + _t20*k3 + _t20*ks2 + _t28 - _t38), -_t24*(-L_p*_t37 + _t22)]
     L_r = [_t24*(_t26 + _t27*k3 + _t27*ks2), _t24*(_t1 + _t19*k3 + _t19*ks2 + _t27), _t24*(_t19 + k3*m_cyl + ks2*m_cyl), _t24*m_cyl]
     w_c = _t24*(-_t17*_t9*beta_c - _t21*_t40 + _t39 + _t41*k3 + _t41*ks2)
     return J_X, J_w, J_r, L_X, L_r, w_c
@@ -300,15 +312,15 @@ def jacobians_C1pos_printed(x1, x2, x3, x4, x5, w, xc0, xc1, xc2, xc3, m_cyl, m_
     _t2 = K_s*_t1
     _t3 = B_cyl*_t1
     _t4 = A1*x2 + V_A0
-    _t5 = _t4**(-2)
+    _t5 = _pow(_t4, -2)
     _t6 = A2*x2 - V_B0
-    _t7 = _t6**(-2)
+    _t7 = _pow(_t6, -2)
     _t8 = A1*_t5 - A2*_t7
     _t9 = L_p*x5
-    _t10 = A1**3*_t5 - A2**3*_t7
-    _t11 = A1**2
+    _t10 = _pow(A1, 3)*_t5 - _pow(A2, 3)*_t7
+    _t11 = _pow(A1, 2)
     _t12 = _t11*_t5
-    _t13 = A2**2
+    _t13 = _pow(A2, 2)
     _t14 = 1/_t4
     _t15 = 1/_t6
     _t16 = _t11*_t14 - _t13*_t15
@@ -334,7 +346,7 @@ def jacobians_C1pos_printed(x1, x2, x3, x4, x5, w, xc0, xc1, xc2, xc3, m_cyl, m_
     J_X = [[0, 0, 1, 0, 0], [0, 0, 0, 1, 0], [-_t0*(K_e + K_s), K_s*_t0, -B_e*_t0, 0, 0], [_t2, -_t2, 0, -_t3, _t1], [0, beta_p*(-D_p*w*(_t12 - _t13*_t7) + _t10*x4 + _t8*_t9), 0, -_t16*beta_p, L_p*_t17*beta_p]]
     J_w = [0, 0, 0, 0, D_p*_t18*beta_p]
     J_r = [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]]
-    L_X = [-K_s*_t23*(_t21 + k3*m_cyl + ks2*m_cyl), _t23*(-L_p*_t8*beta_c*x5 - _t10*beta_c*x4 + _t2*_t20 + _t22*(_t12 - _t13/_t6**2)*(_t21*(-K_s*_t28 + _t27 - x5) + _t29*_t9 + _t34) - _t26*k3 - _t26*ks2), -_t23*_t24, -_t23*(-_t20*_t3 + _t20*k3 + _t20*ks2 - _t25 - _t32), -_t23*(-L_p*_t29 + _t21 + _t35)]
+    L_X = [-K_s*_t23*(_t21 + k3*m_cyl + ks2*m_cyl), _t23*(-L_p*_t8*beta_c*x5 - _t10*beta_c*x4 + _t2*_t20 + _t22*(_t12 - _t13/_pow(_t6, 2))*(_t21*(-K_s*_t28 + _t27 - x5) + _t29*_t9 + _t34) - _t26*k3 - _t26*ks2), -_t23*_t24, -_t23*(-_t20*_t3 + _t20*k3 + _t20*ks2 - _t25 - _t32), -_t23*(-L_p*_t29 + _t21 + _t35)]
     L_r = [_t23*_t33*_t35, _t23*(_t19*k3 + _t19*ks2 + _t33), _t23*(_t19 + _t35), _t23]
     w_c = _t23*(-_t17*_t9*beta_c + _t21*(B_cyl*x4 - _t30 - x5) + _t34)
     return J_X, J_w, J_r, L_X, L_r, w_c

@@ -14,7 +14,7 @@ Stable API (consumed by the frequency analysis)::
 from __future__ import annotations
 
 import dataclasses
-import math
+from contextlib import nullcontext
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -27,8 +27,8 @@ from . import _generated as _g
 from .sampled import sample_loop, sample_with_reference
 from .systems import StateSpaceBatch
 
-__all__ = ["LinearLoop", "full_order_loop", "operating_point", "pid_integral_state",
-           "sampled_loop_eigenvalues"]
+__all__ = ["LinearLoop", "LoopBatch", "full_order_loop", "loop_batch", "operating_point",
+           "pid_gains", "pid_integral_state", "sampled_loop_eigenvalues"]
 
 OUTPUT_NAMES = ("F_s", "E")
 
@@ -170,25 +170,33 @@ def _fr(A, B, C, D, omega):
     return out
 
 
-def _args(P, ks2, pid):
-    """Parameter arguments of the generated functions (``_generated.PARAM_ARGS``), in order.
-
-    Packed slots by name; the robust gain ``ks2`` [1/s] and the position PID's gains ``pid``
-    (``params.pid_position``, by field name) are not slots of these names.
-    """
-    extra = {"ks2": ks2}
-    extra.update((n, getattr(pid, n)) for n in _field_names(type(pid)))
-    return [extra[n] if n in extra else P[i] for n, i in _PARAM_SLOTS]
-
-
 #: ``(name, slot)`` of every parameter argument of the generated functions; ``slot`` is None
-#: for the arguments :func:`_args` takes from elsewhere (``ks2``, the PID gains)
+#: for the arguments taken from elsewhere (``ks2``, the PID gains)
 _PARAM_SLOTS = tuple((n, idx(n) if n in P_NAMES else None) for n in _g.PARAM_ARGS)
+_STATES = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1", "x_p", "v_p")
 
 
 @lru_cache(maxsize=None)
 def _field_names(cls) -> tuple:
     return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def _args(P, ks2, pid):
+    """Parameter arguments of the generated functions (``_generated.PARAM_ARGS``), in order.
+
+    Packed slots by name (the columns of a ``(b, NP)`` ``P``: the arguments of ``b`` points);
+    the robust gain ``ks2`` [1/s] and the position PID's gains ``pid`` (a dict by field name,
+    or ``params.pid_position``) are not slots of these names.
+    """
+    if not isinstance(pid, dict):
+        pid = {n: getattr(pid, n) for n in _field_names(type(pid))}
+    return [ks2 if n == "ks2" else pid[n] if i is None else P.T[i] for n, i in _PARAM_SLOTS]
+
+
+def pid_gains(params: Params) -> dict:
+    """The position PID's gains ``params.pid_position`` by field name (generated arguments)."""
+    pid = params.pid_position
+    return {n: getattr(pid, n) for n in _field_names(type(pid))}
 
 
 def _pack_loop(params, controller, variant, robust, K_e, B_e, overrides):
@@ -200,17 +208,6 @@ def _pack_loop(params, controller, variant, robust, K_e, B_e, overrides):
     return pack(params, K_e=K_e, B_e=B_e,
                 drc_variant=variant if controller == "C1" else "consistent", drc_robust=robust,
                 **overrides)
-
-
-def _setup(params, controller, robust, variant, P, x_e):
-    """``(P, par, fn)``: ``P`` with the loop's ``x_e`` placed, the generated function's
-    parameter arguments and the generated function."""
-    if x_e is not None:
-        P[idx("x_e")] = float(x_e)
-    ks2 = abs(P[idx("k3s2")]) if robust == "corrected" else P[idx("k3s2")]
-    par = _args(P, ks2, params.pid_position)
-    fn = getattr(_g, f"jacobians_{controller}_{variant}" if controller == "C1" else "jacobians_C2")
-    return P, par, fn
 
 
 def operating_point(params: Params, controller: str = "C1", *, F_op: float | None = None,
@@ -225,25 +222,46 @@ def operating_point(params: Params, controller: str = "C1", *, F_op: float | Non
     """
     P = pack(params, K_e=K_e, B_e=B_e, **{k: v for k, v in overrides.items()
                                           if k in ("beta_p", "beta_c", "D_p")})
-    return _operating_point(params, controller, P, F_op, x_e, x_cyl)
+    F, x_e = _place(params, P, F_op, x_e, x_cyl)
+    X, w_op, faults = _equilibria(P, controller, pid_gains(params), F, x_e)
+    if faults:
+        raise faults[0]
+    return X[0], float(w_op[0]), x_e
 
 
-def _operating_point(params, controller, P, F_op, x_e, x_cyl):
-    """:func:`operating_point` on the packed ``P`` (its physics slots: the loop's)."""
+def _place(params, P, F_op, x_e, x_cyl):
+    """``(F_op, x_e)`` of one loop: the defaults, ``x_cyl`` placing the environment."""
     F = params.reference.F_max if F_op is None else float(F_op)
-    Ke, Ks = P[idx("K_e")], P[idx("K_s")]
     if x_cyl is not None:
-        x_e = x_e_for(x_cyl, F, Ke, Ks)
-    x_e = P[idx("x_e")] if x_e is None else float(x_e)
+        x_e = x_e_for(x_cyl, F, P[idx("K_e")], P[idx("K_s")])
+    return F, (P[idx("x_e")] if x_e is None else float(x_e))
+
+
+def _equilibria(P, controller, pid, F, x_e):
+    """``(X, w_op, faults)`` of the loops of packed ``P`` (shape (NP,), or (b, NP) for ``b``
+    loops with ``pid``, ``F``, ``x_e`` of shape (b,)): ``X`` (b, n), ``w_op`` (b,), ``faults``
+    ``{loop: ValueError}`` for the loops without an equilibrium."""
+    Ke, Ks, xl = P.T[idx("K_e")], P.T[idx("K_s")], P.T[idx("x_lim1")]
     x1, x2 = rest_positions(x_e, F, Ke, Ks)
-    if not abs(x2) < P[idx("x_lim1")]:
-        raise ValueError(f"operating point x_cyl = {x2:.4g} m is outside the stroke "
-                         f"|x_cyl| < x_lim1 = {P[idx('x_lim1')]:.4g} m; lower F_op or move x_e")
-    w_op = pump_speed(x2, F, P)
-    X = [x1, x2, 0.0, 0.0, F, 0.0, 0.0]
+    w_op = np.atleast_1d(pump_speed(x2, F, P))
+    b = w_op.size
+    n = 8 if controller == "C2" else 7
+    X = np.zeros((b, n))
+    X[:, 0], X[:, 1], X[:, 4] = x1, x2, F
+    faults = {}
+    for i in np.flatnonzero(~(np.abs(x2) < xl)):
+        x2i, xli = np.atleast_1d(x2)[i], np.atleast_1d(xl)[i]
+        faults[int(i)] = ValueError(
+            f"operating point x_cyl = {x2i:.4g} m is outside the stroke |x_cyl| < x_lim1 = "
+            f"{xli:.4g} m; lower F_op or move x_e")
     if controller == "C2":
-        X.append(pid_integral_state(w_op, params.pid_position.ki, params.pid_position.sign))
-    return np.array(X), w_op, x_e
+        gains = np.broadcast_arrays(w_op, pid["ki"], pid["sign"])
+        for i, (w, ki, sg) in enumerate(zip(*(g.tolist() for g in gains))):
+            try:
+                X[i, 7] = pid_integral_state(w, ki, sg)
+            except ValueError as exc:
+                faults.setdefault(i, exc)
+    return X, w_op, faults
 
 
 def pid_integral_state(w_op: float, ki: float, sign: float) -> float:
@@ -267,6 +285,150 @@ def pid_integral_state(w_op: float, ki: float, sign: float) -> float:
                          f"(the position error that would supply it makes the integral state "
                          f"ramp)")
     return w_op / (sign * ki)
+
+
+def _stacked(v, b):
+    """(b, ...) array of a generated list (nested once or not) whose entries are constants or
+    arrays of shape (b,); ``b = None``: one loop of floats."""
+    if b is None:
+        return np.array(v, float)[None]
+    rows = v if isinstance(v[0], list) else [v]
+    out = np.empty((len(rows), len(rows[0]), b))
+    for i, row in enumerate(rows):
+        for j, e in enumerate(row):
+            out[i, j] = e
+    out = np.ascontiguousarray(np.moveaxis(out, -1, 0))
+    return out if isinstance(v[0], list) else out[:, 0]
+
+
+@dataclass(frozen=True)
+class LoopBatch:
+    """``b`` linearised closed loops of one controller law, stacked (leading axis ``b``).
+
+    Built by :func:`loop_batch`; the arrays are those of :class:`LinearLoop` (``B`` is
+    ``G0``), one row per loop.  ``faults[i]`` is the exception of a loop without an
+    equilibrium (its row holds no meaningful numbers); :meth:`loop` gives one loop.
+    """
+
+    controller: str
+    variant: str
+    X: np.ndarray
+    w_op: np.ndarray
+    F_op: np.ndarray
+    x_e: np.ndarray
+    P: np.ndarray
+    J_X: np.ndarray
+    J_w: np.ndarray
+    J_r: np.ndarray
+    L_X: np.ndarray
+    L_r: np.ndarray
+    A: np.ndarray
+    B_derivs: np.ndarray
+    G0: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    faults: dict
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Bool (b,): the loops that have an equilibrium."""
+        ok = np.ones(len(self.w_op), dtype=bool)
+        ok[list(self.faults)] = False
+        return ok
+
+    def loop(self, i: int) -> LinearLoop:
+        """Loop ``i`` as a :class:`LinearLoop` (raises its fault, if it has one)."""
+        if i in self.faults:
+            raise self.faults[i]
+        P = self.P[i] if self.P.ndim == 2 else self.P
+        n = self.A.shape[1]
+        K_s = P[idx("K_s")]
+        return LinearLoop(
+            controller=self.controller, variant=self.variant,
+            state_names=_STATES + (("integral",) if n == 8 else ()), x_op=self.X[i],
+            w_op=float(self.w_op[i]), F_op=float(self.X[i, 4]), K_e=float(P[idx("K_e")]),
+            B_e=float(P[idx("B_e")]), x_e=float(np.atleast_1d(self.x_e)[i]),
+            A=self.A[i], B=self.G0[i], C=self.C[i], D=self.D[i], B_derivs=self.B_derivs[i],
+            loop_A=self.J_X[i], loop_B=self.J_w[i][:, None], loop_C=-self.L_X[i][None, :],
+            loop_D=np.zeros((1, 1)), J_X=self.J_X[i], J_w=self.J_w[i], J_r=self.J_r[i],
+            L_X=self.L_X[i], L_r=self.L_r[i], K_s=float(K_s), M_t=float(P[idx("M_t")]),
+            m_load=float(P[idx("m_load")]))
+
+
+def loop_batch(P: np.ndarray, pid: dict, controller: str = "C1", *, F_op, x_e,
+               variant: str = "consistent", robust="corrected") -> LoopBatch:
+    """Linearise ``b`` loops of plant + ``controller`` at once (the one implementation).
+
+    Parameters
+    ----------
+    P : ndarray, shape (b, NP), or (NP,) for one loop
+        Packed vectors of the loops (:func:`~hsea_analysis.model.layout.pack`, with the
+        loop's ``K_e``, ``B_e``); their ``x_e`` slot is set to ``x_e``.
+    pid : dict
+        Position PID gains by field name (:func:`pid_gains`), floats or arrays of shape (b,).
+    controller, variant : str
+        As :func:`full_order_loop`.
+    F_op, x_e : float or ndarray, shape (b,)
+        Force level [N] and environment position [m] of each loop.
+    robust : str or ndarray of str, shape (b,)
+        Reading of ``k3s2`` of each loop (``"corrected"`` or ``"printed"``).
+
+    Returns
+    -------
+    LoopBatch
+        The numbers of each loop are those of the loop alone: the generated functions are
+        evaluated elementwise (numpy's ``+ - * /`` round as on floats, powers go through
+        Python's float power) and the products are per-loop matrix products.
+    """
+    one = P.ndim == 1
+    b = None if one else P.shape[0]
+    P = P.copy()
+    P.T[idx("x_e")] = x_e
+    X, w_op, faults = _equilibria(P, controller, pid, F_op, x_e)
+    k3s2 = P.T[idx("k3s2")]
+    if isinstance(robust, str):
+        ks2 = abs(k3s2) if robust == "corrected" else k3s2
+    else:
+        ks2 = np.where(np.asarray(robust) == "corrected", np.abs(k3s2), k3s2)
+    par = _args(P, ks2, pid)
+    fn = getattr(_g, f"jacobians_{controller}_{variant}" if controller == "C1" else "jacobians_C2")
+    Xs = [X[0, k] if one else X[:, k] for k in range(X.shape[1])]
+    F = Xs[4]
+    # a batch also evaluates the loops that have no equilibrium (their rows are not used)
+    with np.errstate(all="ignore") if b else nullcontext():
+        out = fn(*Xs, w_op[0] if one else w_op, F, 0.0, 0.0, 0.0, *par)
+    JX, Jw, Jr, LX, Lr = (_stacked(v, b) for v in out[:5])
+    w_c = np.array([float(out[5])]) if one else np.broadcast_to(np.asarray(out[5], float), (b,))
+    diff = np.abs(w_c - w_op)
+    # math.isclose(w_c, w_op, rel_tol=1e-6, abs_tol=1e-9 * max(1, |w_op|)), elementwise
+    close = (w_c == w_op) | (np.isfinite(w_c) & np.isfinite(w_op) & (
+        (diff <= np.abs(1e-6 * w_op)) | (diff <= np.abs(1e-6 * w_c))
+        | (diff <= 1e-9 * np.maximum(1.0, np.abs(w_op)))))
+    for i in np.flatnonzero(~close):
+        faults.setdefault(int(i), RuntimeError(
+            f"operating point is not an equilibrium of the {controller} law: "
+            f"w_c = {float(w_c[i])!r} rad/s, w_op = {float(w_op[i])!r} rad/s"))
+    A = JX + Jw[:, :, None] * LX[:, None, :]
+    Bd = Jr + Jw[:, :, None] * Lr[:, None, :]
+    m, n = A.shape[:2]
+    K_s = np.atleast_1d(P.T[idx("K_s")])
+    C = np.zeros((m, 2, n))
+    C[:, 0, 0], C[:, 0, 1] = -K_s, K_s
+    C[:, 1] = -C[:, 0]
+    D0 = np.array([[0.0], [1.0]])
+    B0, B1, B2, B3 = (Bd[:, :, k:k + 1].copy() for k in range(4))
+    G2 = B2 + A @ B3
+    G1 = B1 + A @ G2
+    G0 = B0 + A @ G1
+    scale = np.abs(C).max(axis=(1, 2)) * np.maximum(np.abs(G1).max(axis=(1, 2)), 1e-300)
+    for name, M in (("C B3", C @ B3), ("C G2", C @ G2)):
+        for i in np.flatnonzero(np.abs(M).max(axis=(1, 2)) > 1e-9 * np.maximum(scale, 1.0)):
+            faults.setdefault(int(i), RuntimeError(
+                f"closed loop from F_r is improper ({name} = {M[i].ravel()}); "
+                "the F_r derivatives reach the outputs directly"))
+    return LoopBatch(controller, variant if controller == "C1" else "pid", X, w_op,
+                     np.atleast_1d(F), x_e, P, JX, Jw, Jr, LX, Lr, A, Bd, G0, C, C @ G1 + D0,
+                     dict(sorted(faults.items())))
 
 
 def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | None = None,
@@ -297,47 +459,12 @@ def full_order_loop(params: Params, controller: str = "C1", *, F_op: float | Non
     Returns
     -------
     LinearLoop
+        :func:`loop_batch` of this one loop.
     """
-    # one packed vector serves the equilibrium and the Jacobians: the physics slots the
-    # equilibrium reads do not depend on the law's variant or robust reading
     P = _pack_loop(params, controller, variant, robust, K_e, B_e, overrides)
-    X, w_op, x_e = _operating_point(params, controller, P, F_op, x_e, x_cyl)
-    F = X[4]
-    P, par, fn = _setup(params, controller, robust, variant, P, x_e)
-    r = (F, 0.0, 0.0, 0.0)
-    JX, Jw, Jr, LX, Lr, w_c = (np.array(v, float) if i < 5 else float(v)
-                               for i, v in enumerate(fn(*X, w_op, *r, *par)))
-    if not math.isclose(w_c, w_op, rel_tol=1e-6, abs_tol=1e-9 * max(1.0, abs(w_op))):
-        raise RuntimeError(f"operating point is not an equilibrium of the {controller} law: "
-                           f"w_c = {w_c!r} rad/s, w_op = {w_op!r} rad/s")
-    A = JX + Jw[:, None] * LX  # np.outer, without its dispatch
-    Bd = Jr + Jw[:, None] * Lr
-    n = A.shape[0]
-    K_s = params.plant.K_s
-    C = np.zeros((2, n))
-    C[0, 0], C[0, 1] = -K_s, K_s
-    C[1] = -C[0]
-    D0 = np.array([[0.0], [1.0]])
-    B0, B1, B2, B3 = (Bd[:, k:k + 1].copy() for k in range(4))
-    G2 = B2 + A @ B3
-    G1 = B1 + A @ G2
-    G0 = B0 + A @ G1
-    scale = np.abs(C).max() * max(np.abs(G1).max(), 1e-300)
-    for name, M in (("C B3", C @ B3), ("C G2", C @ G2)):
-        if np.abs(M).max() > 1e-9 * max(scale, 1.0):
-            raise RuntimeError(f"closed loop from F_r is improper ({name} = {M.ravel()}); "
-                               "the F_r derivatives reach the outputs directly")
-    Dp = C @ G1 + D0
-    names = ("x_load", "x_cyl", "xdot_load", "xdot_cyl", "F_1", "x_p", "v_p") + (
-        ("integral",) if controller == "C2" else ())
-    return LinearLoop(
-        controller=controller, variant=variant if controller == "C1" else "pid",
-        state_names=names, x_op=X, w_op=float(w_op), F_op=float(F),
-        K_e=float(P[idx("K_e")]), B_e=float(P[idx("B_e")]), x_e=float(x_e),
-        A=A, B=G0, C=C, D=Dp, B_derivs=Bd,
-        loop_A=JX, loop_B=Jw[:, None], loop_C=-LX[None, :], loop_D=np.zeros((1, 1)),
-        J_X=JX, J_w=Jw, J_r=Jr, L_X=LX, L_r=Lr, K_s=float(K_s), M_t=float(params.impedance.M_t),
-        m_load=float(params.plant.m_load))
+    F, x_e = _place(params, P, F_op, x_e, x_cyl)
+    return loop_batch(P, pid_gains(params), controller, F_op=F, x_e=x_e, variant=variant,
+                      robust=robust).loop(0)
 
 
 def sampled_loop_eigenvalues(params: Params, controller: str = "C1", *, dt: float | None = None,

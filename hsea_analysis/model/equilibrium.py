@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from .hydraulics import derived, series_stiffness
 from .layout import BETA_P
 
@@ -9,8 +11,11 @@ __all__ = ["x_e_for", "rest_positions", "rest_at_x_cyl", "pump_speed"]
 
 
 def x_e_for(x_cyl: float, F_op: float, K_e: float, K_s: float) -> float:
-    """Environment position ``x_e = x_cyl - F_op / K_es`` [m] that puts the piston at ``x_cyl`` [m]."""
-    return float(x_cyl) - F_op / series_stiffness(K_e, K_s)
+    """Environment position ``x_e = x_cyl - F_op / K_es`` [m] that puts the piston at ``x_cyl`` [m].
+
+    Elementwise on arrays of points."""
+    x = x_cyl if isinstance(x_cyl, np.ndarray) else float(x_cyl)
+    return x - F_op / series_stiffness(K_e, K_s)
 
 
 def rest_positions(x_e: float, F_op: float, K_e: float, K_s: float) -> tuple[float, float]:
@@ -34,6 +39,12 @@ def pump_speed(x_cyl: float, F_op: float, P) -> float:
 
     Derived hydraulics (2) with the plant's bulk modulus ``P[beta_p]`` (packed vector ``P``):
     the coefficients of the compiled plant rate, :func:`hsea_analysis.model.hydraulics.derived`.
+    With an array ``x_cyl`` of shape (b,) and ``P`` of shape (b, NP), elementwise (the same
+    formulas in Python on the columns; numba's compiled code rounds as they do, no fast-math).
     """
+    if isinstance(x_cyl, np.ndarray):
+        Pt = P.T  # slot -> the points' values
+        alpha, _, phi = derived.py_func(x_cyl, Pt[BETA_P], Pt)
+        return -phi * F_op / alpha
     alpha, _, phi = derived(float(x_cyl), P[BETA_P], P)
     return -phi * F_op / alpha
