@@ -97,9 +97,13 @@ def study_batch(params, controller: str, owner, K_e, B_e, F_op, x_cyl, robust=No
     x_e = x_e_for(x_cyl, F_op, K_e, Ks)
     gains = [pid_gains(p) for p in params]
     pid = {n: np.array([g[n] for g in gains], float)[owner] for n in gains[0]}
+    rob = np.where(corrected, "corrected", "printed")
     with np.errstate(all="ignore"):
-        batch = loop_batch(P, pid, controller, F_op=F_op, x_e=x_e,
-                           robust=np.where(corrected, "corrected", "printed"))
+        if len(owner) == 1:  # one loop: on floats (the same numbers, faster than arrays of one)
+            batch = loop_batch(P[0], {n: v[0] for n, v in pid.items()}, controller,
+                               F_op=F_op[0], x_e=x_e[0], robust=str(rob[0]))
+        else:
+            batch = loop_batch(P, pid, controller, F_op=F_op, x_e=x_e, robust=rob)
         bad_K = corrected & ~(K_e > 0)
         bad_x = corrected & ~(np.abs(x_cyl) < P[:, idx("x_lim1")])
         bad_e = corrected & ~(np.abs(x_e) < P[:, idx("x_lim2")])

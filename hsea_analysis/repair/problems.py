@@ -26,8 +26,13 @@ import numpy as np
 
 from ..envelopes.analysis import assumption_point, evaluate_criterion
 from ..envelopes.bisect import bisect_batched
-from ..envelopes.criteria import CRITERIA, Point, batch_metrics, c1_sampled_radius
-from ..frequency.full_order import _full_order_points, study_loop
+from ..envelopes.criteria import (
+    CRITERIA,
+    Point,
+    batch_metrics,
+    c1_sampled_radius,
+    full_order_poles,
+)
 from ..lmi.prop1 import disturbance_sup
 from ..params import ParameterError, Params
 from ..sim import kernel as _k
@@ -89,17 +94,9 @@ def works(params_list, runs) -> tuple[np.ndarray, np.ndarray]:
 
 def c2_sampled_radius(params: Params) -> float:
     """Largest spectral radius of the sampled full-order C2 loop over the study's points
-    (the loop of :func:`~hsea_analysis.envelopes.criteria.c1_sampled_radius` with C2)."""
-    ops, Ks = _full_order_points(params)
-    rho = []
-    for K in Ks:
-        for F, x in ops:
-            try:
-                fo = study_loop(params, "C2", K, params.environment.B_e, F, x)
-            except ValueError:
-                continue
-            rho.append(float(np.max(np.abs(np.linalg.eigvals(fo.sampled(params.run.dt)[0])))))
-    return max(rho) if rho else math.inf
+    (the loop of :func:`~hsea_analysis.envelopes.criteria.c1_sampled_radius` with C2;
+    :func:`~hsea_analysis.envelopes.criteria.full_order_poles`); ``inf`` without a loop."""
+    return float(full_order_poles([Point(params)], "C2")[0][0])
 
 
 def _replace_all(base: Params, vals: dict) -> Params | None:
@@ -218,7 +215,7 @@ def repair_pid(params: Params, popsize: int = 5, maxiter: int = 12, joint: tuple
             if ok:
                 _, vv = works(ok, runs)
                 if space.keys[0] == PID_KEYS["position"][0]:  # the sampled C2 loop at 1 kHz
-                    vv = vv + 10.0 * np.array([c2_sampled_radius(q) >= 1.0 for q in ok])
+                    vv = vv + 10.0 * (full_order_poles([Point(q) for q in ok], "C2")[0] >= 1.0)
                 v[[i for i, q in enumerate(ps) if q is not None]] = vv
             return v
 
