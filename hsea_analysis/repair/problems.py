@@ -195,15 +195,25 @@ def _obj(space: DesignSpace, x) -> dict:
             "kind": "log distance sqrt(sum ln(new/old)^2) over the changed gains"}
 
 
-def repair_pid(params: Params, popsize: int = 5, maxiter: int = 12, joint: tuple = ()
-               ) -> Candidate:
+def repair_pid(params: Params, popsize: int = 5, maxiter: int = 12, joint: tuple = (),
+               reuse: Candidate | None = None) -> Candidate:
     """Nearest PID gains of C2/C4 (position) and C3 (force) for which the six runs work.
 
     ``joint``: further keys searched with the position gains (the adaptation gains: the
     C4 adaptive run's x_r (28) uses K_e_hat), so the answer is the nearest joint change.
+    ``reuse``: an earlier answer of this function for the same ``params``, ``popsize`` and
+    ``maxiter``; the parts whose keys ``joint`` does not extend (the force gains) are taken
+    from it instead of searched again (the searches are seeded: they would find the same).
     """
-    x_all, search, feasible = {}, {}, True
+    x_all, search, feasible, parts = {}, {}, True, {}
     for part, keys in PID_KEYS.items():
+        if reuse is not None and not (joint and part == "position"):
+            values, entry, ok = reuse.extra["parts"][part]
+            search[part] = dict(entry)
+            x_all.update(values)
+            parts[part] = (values, entry, ok)
+            feasible &= ok
+            continue
         keys = keys + (joint if part == "position" else ())
         space = DesignSpace(params, keys, span=1e3)
         runs = _PID_RUNS[part]
@@ -230,6 +240,7 @@ def repair_pid(params: Params, popsize: int = 5, maxiter: int = 12, joint: tuple
         else:
             x, feasible = f.x, False
         x_all.update(space.values(x))
+        parts[part] = (space.values(x), search[part], bool(f.feasible))
     keys = PID_KEYS["position"] + PID_KEYS["force"] + joint
     space = DesignSpace(params, keys)
     x = np.array([math.log(x_all[k]) for k in keys])
@@ -237,7 +248,8 @@ def repair_pid(params: Params, popsize: int = 5, maxiter: int = 12, joint: tuple
     return Candidate("pid-works", keys, p, _changed(space, x), {
         **_obj(space, x), "performance": "mean |E| over the last second of each run < "
         f"{100 * WORKS_SS_FRACTION:.0f} % F_max (the claim's criterion), as a penalty"},
-        search, why="" if feasible else "differential evolution found no gains that work")
+        search, why="" if feasible else "differential evolution found no gains that work",
+        extra={"parts": parts})
 
 
 def robust_required(params: Params) -> float:

@@ -133,13 +133,14 @@ def repair_all(params: Params, effort: dict = FULL, with_margins: bool = True) -
 def _repair_pid(params: Params, effort: dict, with_margins: bool) -> Repair:
     """PID gains alone (when ``effort["pid_alone"]``); if not verified, jointly with
     ``adaptation.gain_K``."""
-    alone = None
+    alone = first = None
     if effort.get("pid_alone", True):
-        alone = _finish(params, repair_pid(params, effort["popsize"], effort["maxiter"]),
-                        with_margins)
+        first = repair_pid(params, effort["popsize"], effort["maxiter"])
+        alone = _finish(params, first, with_margins)
         if alone.found:
             return alone
-    joint = repair_pid(params, effort["popsize"], effort["maxiter"], joint=_JOINT)
+    # the force gains' search is the same in both: the joint one reuses it
+    joint = repair_pid(params, effort["popsize"], effort["maxiter"], joint=_JOINT, reuse=first)
     if alone is not None:
         joint.search["pid_only"] = {"changed": {k: [o, n] for k, (o, n) in alone.changed.items()},
                                     "distance": alone.objective.get("distance"),
