@@ -10,7 +10,8 @@ check and reads that check's verdict off the check function itself (no physics o
   and :func:`~hsea_analysis.sim.claims.drc_works`, judged on ``reading.force_error`` of
   the point (so the force-error reading is an assumption like any other);
 * the ideal loop's stiffness margins (Remark 3): :func:`~hsea_analysis.frequency.sweeps.
-  ideal_sweep` into ``_low_margins``, the verdict function of ``_check_margins``;
+  ideal_margin_rows` (the margin columns of ``ideal_sweep``) into ``_margins_hold``, the
+  verdict function of ``_check_margins``;
 * the port passivity of the full-order loops (title, Remark 3):
   :func:`~hsea_analysis.frequency.full_order.port_passivity` into ``_check_fo_passivity``;
 * Proposition 1's inner loop (``freq-prop1-inner-loop``): the C1 loop is stable sampled at
@@ -26,9 +27,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..frequency.claims import _check_fo_passivity, _low_margins
+from ..frequency.claims import _check_fo_passivity, _margins_hold
 from ..frequency.full_order import port_passivity
-from ..frequency.sweeps import _extremes, ideal_sweep
+from ..frequency.sweeps import ideal_margin_rows
 from ..sim import simulate
 from ..sim.claims import _c1_beats_c2, _c1_best, _c4_worst, _variable, drc_works
 from ..sim.claims_figs import _faster_softer, _peaking, _xp_checks
@@ -116,8 +117,10 @@ def _drc(points):
 
 def _margins(points):
     # the verdict function of _check_margins, without the check's symbolic text (a sympy
-    # derivation of about 3 s that only its Check needs)
-    return [not any(_low_margins(_extremes(ideal_sweep(pt.params).rows))) for pt in points]
+    # derivation of about 3 s that only its Check needs); every point's default sweep in one
+    # batch (ideal_margin_rows: the margin columns of ideal_sweep's rows)
+    return [_margins_hold(rows)
+            for rows in ideal_margin_rows((pt.params, None, None) for pt in points)]
 
 
 def _passivity(ctrl):

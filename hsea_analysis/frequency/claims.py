@@ -24,7 +24,7 @@ from .study import (
     GM_LIMIT_DB,
     PM_LIMIT_DEG,
 )
-from .sweeps import _extremes
+from .sweeps import _extremes, _margin_extremes
 
 __all__ = [
 ]
@@ -261,6 +261,12 @@ def _low_margins(ex: dict) -> tuple[bool, bool]:
     pm, gm = ex["min_phase_margin_deg"], ex["min_gain_margin"]
     return (pm is not None and pm["value"] < PM_LIMIT_DEG,
             gm is not None and 20 * math.log10(gm["value"]) < GM_LIMIT_DB)
+
+
+def _margins_hold(rows: list[dict]) -> bool:
+    """The verdict of ``_check_margins`` on a sweep's rows (their margin columns suffice, e.g.
+    :func:`~.sweeps.ideal_margin_rows`): ``True`` when it would confirm."""
+    return not any(_low_margins(_margin_extremes(rows)))
 
 
 def _check_margins(a) -> Check:

@@ -91,30 +91,40 @@ def ideal_loop(params: Params, K_e, B_e, K_es_hat=None) -> IdealLoop:
     ``x_c`` instead gives the same ``L``.  ``x_r`` is a feedforward and does not
     enter ``L``.
     """
+    pl, imp = params.plant, params.impedance
+    return _ideal_loop_rows(pl.m_load, pl.K_s, imp.M_t, imp.B_t, imp.K_t, K_e, B_e, K_es_hat)
+
+
+def _ideal_loop_rows(m, Ks, M_t, B_t, K_t, K_e, B_e, K_es_hat=None) -> IdealLoop:
+    """:func:`ideal_loop` with ``plant.m_load``, ``plant.K_s`` and the impedance ``M_t, B_t,
+    K_t`` given per row (arrays broadcast against ``K_e``, ``B_e``) or as numbers: the loops of
+    many parameter sets in one batch, each row computed as :func:`ideal_loop` computes it alone
+    (every operation is elementwise per row)."""
     K_e, B_e = np.broadcast_arrays(np.asarray(K_e, float).ravel(), np.asarray(B_e, float).ravel())
     K_e = K_e.copy()
     B_e = B_e.copy()
     if np.any(K_e <= 0) or np.any(B_e < 0):
         raise ValueError("K_e must be > 0 N/m and B_e >= 0 N*s/m; got "
                          f"min K_e = {K_e.min():.3g}, min B_e = {B_e.min():.3g}")
-    m, Ks = params.plant.m_load, params.plant.K_s
-    imp = params.impedance
     n = K_e.size
+    m, Ks, M_t, B_t, K_t = (np.broadcast_to(np.asarray(v, float).ravel(), (n,))
+                            for v in (m, Ks, M_t, B_t, K_t))
+    zero = np.zeros(n)
     K_es = series_stiffness(K_e, Ks)
     Kh = K_es if K_es_hat is None else np.broadcast_to(np.asarray(K_es_hat, float), (n,)).copy()
-    Ze = np.stack([np.full(n, m), B_e, K_e], axis=1)
-    ZeKs = Ze + np.array([0.0, 0.0, Ks])
-    Zt = np.broadcast_to(np.array([imp.M_t, imp.B_t, imp.K_t]), (n, 3))
-    num_G = Ks * Ze
-    char = _polyadd(_polymul(Zt, ZeKs), Ks * Ze)
+    Ze = np.stack([m, B_e, K_e], axis=1)
+    ZeKs = Ze + np.stack([zero, zero, Ks], axis=1)
+    Zt = np.stack([M_t, B_t, K_t], axis=1)
+    num_G = Ks[:, None] * Ze
+    char = _polyadd(_polymul(Zt, ZeKs), Ks[:, None] * Ze)
     num_S = _polymul(Zt, ZeKs)
-    ZtK = Zt + np.stack([np.zeros(n), np.zeros(n), Kh], axis=1)
+    ZtK = Zt + np.stack([zero, zero, Kh], axis=1)
     num_F = _polymul(num_G, ZtK)
     den_F = Kh[:, None] * char
     # E/F_r = 1 - F_s/F_r = Z_t (K_h K_s + Z_e (K_h - K_s)) / (K_h char), written factored so
     # that the DC term K_h K_s + K_e (K_h - K_s) (zero when K_h = K_es, eq. (29)) is not the
     # difference of two large numbers
-    bracket = (Kh - Ks)[:, None] * Ze + np.stack([np.zeros(n), np.zeros(n), Kh * Ks], axis=1)
+    bracket = (Kh - Ks)[:, None] * Ze + np.stack([zero, zero, Kh * Ks], axis=1)
     num_E = _polymul(Zt, bracket)
     return IdealLoop(
         K_e=K_e, B_e=B_e, K_es_hat=Kh,

@@ -11,7 +11,7 @@ from ..checks import num
 from ..linear.sampled import zoh
 from ..linear.systems import StateSpaceBatch
 from ..params import Params
-from .ideal import IdealLoop, _load_spring_ss, ideal_loop
+from .ideal import IdealLoop, _ideal_loop_rows, _load_spring_ss, ideal_loop
 from .polys import _asymptotically_stable, _dominant, bandwidth, closed_loop_poles, routh_stable
 from .stability_margins import Margins, margins
 from .study import (
@@ -29,10 +29,32 @@ __all__ = [
     "IdealSweep",
     "SampledLoop",
     "SampledSweep",
+    "ideal_margin_rows",
     "ideal_sweep",
     "sampled_loop",
     "sampled_sweep",
 ]
+
+
+def _margin_fields(K_e, B_e, mg: Margins, i: int) -> dict:
+    """The margin columns of row ``i`` of a sweep table (unrounded)."""
+    gm = float(mg.gm[i])
+    return {
+        "K_e": float(K_e[i]), "B_e": float(B_e[i]),
+        "gain_margin": None if not math.isfinite(gm) else gm,
+        "gain_margin_db": None if not math.isfinite(gm) else 20 * math.log10(gm),
+        "phase_crossover_rad_s": num(mg.wpc[i]),
+        "phase_margin_deg": num(mg.pm[i]),
+        "crossover_rad_s": num(mg.wgc[i]),
+        "n_gain_crossovers": int(mg.n_gain_crossovers[i]),
+        "stability_margin": num(mg.sm[i]),
+        "sensitivity_peak": num(mg.sensitivity_peak[i]),
+        "disk_margin": num(mg.disk_margin[i]),
+        "disk_gain_margin_db": num(mg.disk_gain_margin_db[i]),
+        "disk_phase_margin_deg": num(mg.disk_phase_margin_deg[i]),
+        "disk_margin_rad_s": num(mg.w_disk[i]),
+        "delay_margin_s": num(mg.delay_margin[i]),
+    }
 
 
 def _loop_rows(K_e, B_e, mg: Margins, bw, poles, routh, dt=None) -> list[dict]:
@@ -41,35 +63,60 @@ def _loop_rows(K_e, B_e, mg: Margins, bw, poles, routh, dt=None) -> list[dict]:
     stable = _asymptotically_stable(poles, dt)
     rows = []
     for i in range(len(K_e)):
-        gm = float(mg.gm[i])
-        row = {
-            "K_e": float(K_e[i]), "B_e": float(B_e[i]),
-            "gain_margin": None if not math.isfinite(gm) else gm,
-            "gain_margin_db": None if not math.isfinite(gm) else 20 * math.log10(gm),
-            "phase_crossover_rad_s": num(mg.wpc[i]),
-            "phase_margin_deg": num(mg.pm[i]),
-            "crossover_rad_s": num(mg.wgc[i]),
-            "n_gain_crossovers": int(mg.n_gain_crossovers[i]),
-            "stability_margin": num(mg.sm[i]),
-            "sensitivity_peak": num(mg.sensitivity_peak[i]),
-            "disk_margin": num(mg.disk_margin[i]),
-            "disk_gain_margin_db": num(mg.disk_gain_margin_db[i]),
-            "disk_phase_margin_deg": num(mg.disk_phase_margin_deg[i]),
-            "disk_margin_rad_s": num(mg.w_disk[i]),
-            "delay_margin_s": num(mg.delay_margin[i]),
+        row = _margin_fields(K_e, B_e, mg, i)
+        row.update({
             "bandwidth_rad_s": num(bw[i]),
             "max_real_pole": float(maxre[i]),
             "dominant_damping": float(zeta[i]),
             "dominant_wn_rad_s": float(wn[i]),
             "min_damping": float(zmin[i]),
             "stable": bool(stable[i]),
-        }
+        })
         if routh is not None:
             row["routh_stable"] = bool(routh[i])
         if dt is not None:
             row["max_abs_z_pole"] = float(np.max(np.abs(poles[i])))
         rows.append(_round_row(row))
     return rows
+
+
+#: rows per margins() call of :func:`ideal_margin_rows` (bounds the frequency grids' memory)
+_MARGIN_BATCH_ROWS = 2048
+
+
+def ideal_margin_rows(sweeps) -> list[list[dict]]:
+    """The margin columns of :func:`ideal_sweep`'s rows for many sweeps, in batched calls.
+
+    Parameters
+    ----------
+    sweeps : iterable of (Params, K_e, B_e_values)
+        One :func:`ideal_sweep` each (``None`` for its default grid).
+
+    Returns
+    -------
+    list of list of dict
+        Per sweep, its rows' margin columns (the first columns of ``ideal_sweep(...).rows``,
+        rounded as there: equal to them).  The loops of all sweeps are built and their margins
+        found together; each row's loop, grid and root search depend on that row only.
+    """
+    cols, sizes = [], []
+    for params, K_e, B_e_values in sweeps:
+        Kv, Bv = _sweep_points(params, K_e, B_e_values)
+        pl, imp = params.plant, params.impedance
+        cols.append(np.stack(np.broadcast_arrays(pl.m_load, pl.K_s, imp.M_t, imp.B_t, imp.K_t,
+                                                 Kv, Bv), axis=1))
+        sizes.append(Kv.size)
+    if not cols:
+        return []
+    X = np.concatenate(cols)
+    rows: list = []
+    for a in range(0, X.shape[0], _MARGIN_BATCH_ROWS):
+        x = X[a:a + _MARGIN_BATCH_ROWS]
+        loop = _ideal_loop_rows(*x.T)
+        mg = margins(loop.L)
+        rows += [_round_row(_margin_fields(loop.K_e, loop.B_e, mg, i)) for i in range(len(x))]
+    ends = np.cumsum(sizes)
+    return [rows[e - k:e] for e, k in zip(ends, sizes)]
 
 
 def _round_row(row: dict, digits: int = 9) -> dict:
@@ -291,21 +338,27 @@ class BodeData:
     dt: float
 
 
+def _arg_extreme(rows: list[dict], key: str, pick=min):
+    vals = [(r[key], r) for r in rows if r.get(key) is not None]
+    if not vals:
+        return None
+    v, r = pick(vals, key=lambda t: t[0])
+    return {"value": v, "K_e": r["K_e"], "B_e": r["B_e"]}
+
+
+def _margin_extremes(rows: list[dict]) -> dict:
+    """Smallest margins over a sweep's rows (their margin columns suffice) and where they occur."""
+    return {"min_phase_margin_deg": _arg_extreme(rows, "phase_margin_deg"),
+            "min_gain_margin": _arg_extreme(rows, "gain_margin"),
+            "min_disk_margin": _arg_extreme(rows, "disk_margin"),
+            "min_delay_margin_s": _arg_extreme(rows, "delay_margin_s")}
+
+
 def _extremes(rows: list[dict]) -> dict:
     """Smallest margins over a sweep and where they occur."""
-    def arg(key, pick=min):
-        vals = [(r[key], r) for r in rows if r.get(key) is not None]
-        if not vals:
-            return None
-        v, r = pick(vals, key=lambda t: t[0])
-        return {"value": v, "K_e": r["K_e"], "B_e": r["B_e"]}
-
-    return {"min_phase_margin_deg": arg("phase_margin_deg"),
-            "min_gain_margin": arg("gain_margin"),
-            "min_disk_margin": arg("disk_margin"),
-            "min_delay_margin_s": arg("delay_margin_s"),
-            "max_real_pole": arg("max_real_pole", max),
-            "min_dominant_damping": arg("dominant_damping"),
+    return {**_margin_extremes(rows),
+            "max_real_pole": _arg_extreme(rows, "max_real_pole", max),
+            "min_dominant_damping": _arg_extreme(rows, "dominant_damping"),
             "all_stable": all(r["stable"] for r in rows),
             "n_points": len(rows)}
 

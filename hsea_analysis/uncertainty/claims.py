@@ -45,9 +45,9 @@ from ..envelopes.criteria import (
     full_order_poles,
     pid_runs,
 )
-from ..frequency.claims import _low_margins
+from ..frequency.claims import _margins_hold
 from ..frequency.study import GM_LIMIT_DB, PM_LIMIT_DEG
-from ..frequency.sweeps import _extremes, ideal_sweep
+from ..frequency.sweeps import ideal_margin_rows
 from ..sim.claims import _TOL_EST
 
 __all__ = ["STUDY_CLAIMS", "StudyClaim", "judge_rows", "study_claims"]
@@ -120,17 +120,20 @@ def _ideal_inputs(p) -> tuple:
 
 
 def _margins(points, memo):
+    # one one-point sweep per distinct ideal input, all in one batch (ideal_margin_rows)
+    index: dict = {}
+    for pt in points:
+        index.setdefault(_ideal_inputs(pt.params), pt.params)
+    sweeps = [(p, np.array([p.environment.K_e]), np.array([p.environment.B_e]))
+              for p in index.values()]
+    seen = {}
+    for key, rows in zip(index, ideal_margin_rows(sweeps)):
+        pm = rows[0]["phase_margin_deg"]
+        # no gain crossover: no phase limit (the quantity's cap)
+        seen[key] = (_margins_hold(rows), np.inf if pm is None else pm)
     holds, q = np.zeros(len(points), dtype=bool), np.empty(len(points))
-    seen: dict = {}
     for j, pt in enumerate(points):
-        key = _ideal_inputs(pt.params)
-        if key not in seen:
-            env = pt.params.environment
-            sw = ideal_sweep(pt.params, K_e=np.array([env.K_e]), B_e_values=np.array([env.B_e]))
-            pm = sw.rows[0]["phase_margin_deg"]
-            # no gain crossover: no phase limit (the quantity's cap)
-            seen[key] = (not any(_low_margins(_extremes(sw.rows))), np.inf if pm is None else pm)
-        holds[j], q[j] = seen[key]
+        holds[j], q[j] = seen[_ideal_inputs(pt.params)]
     return holds, q
 
 
