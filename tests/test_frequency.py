@@ -147,6 +147,36 @@ def test_poles_and_routh_agree(sweep, params):
             ct.poles(ct.feedback(sweep.loop.L.to_control(i)))), rtol=1e-7)
 
 
+def test_batched_margin_rows_equal_each_sweep_alone(params):
+    """ideal_margin_rows builds the loops of many parameter sets in one batch; each row's margin
+    columns must be bitwise those of its own ideal_sweep (one-point sweeps and a default grid),
+    and the batched verdict must be the sweep's _check_margins verdict."""
+    from hsea_analysis.frequency.claims import _low_margins, _margins_hold
+    from hsea_analysis.frequency.sweeps import _extremes, ideal_margin_rows
+
+    rng = np.random.default_rng(3)
+    sweeps = [(params, None, None)]
+    for _ in range(40):
+        f = np.exp(rng.normal(0.0, 0.6, 7))
+        q = params.replace("plant", m_load=params.plant.m_load * f[0],
+                           K_s=params.plant.K_s * f[1])
+        q = q.replace("impedance", M_t=params.impedance.M_t * f[2],
+                      B_t=params.impedance.B_t * f[3], K_t=params.impedance.K_t * f[4])
+        K, B = params.environment.K_e * f[5], params.environment.B_e * f[6] * (rng.random() > 0.2)
+        sweeps.append((q, np.array([K]), np.array([B])))
+    batched = ideal_margin_rows(sweeps)
+    assert len(batched) == len(sweeps)
+    verdicts = set()
+    for (p, K, B), rows in zip(sweeps, batched):
+        alone = fr.ideal_sweep(p, K_e=K, B_e_values=B).rows
+        assert len(rows) == len(alone) >= 1
+        for r, a in zip(rows, alone):
+            assert r == {k: a[k] for k in r}          # same values, bit for bit (None for None)
+        verdicts.add(_margins_hold(rows))
+        assert _margins_hold(rows) == (not any(_low_margins(_extremes(alone))))
+    assert verdicts == {True, False}                    # both verdicts exercised
+
+
 def test_routh_detects_instability():
     # s^4 + s^3 + s^2 + 2 s + 1 has roots in the right half plane; (s+1)^4 does not
     bad = np.array([[1.0, 1.0, 1.0, 2.0, 1.0]])
