@@ -20,7 +20,7 @@ from ._common import (
     run_logged,
     sampled_response,
 )
-from .fit import fit_sine
+from .fit import fit_sines
 from .study import (
     DENSE_N_FREQUENCY,
     DRIVE_OF_F_MAX,
@@ -196,11 +196,9 @@ def empirical_frequency_response(params: Params, controller: str = "C1", *,
             continue
         t, L = ts[i], logs[i]
         sel = (t >= t_tr - 1e-12) & (t < t_tr + win[i] - 1e-9)
-        p, _, res = fit_sine(t[sel], L[sel, 0], w[i])
+        (p, _, res), (pc, _, _), (pxc, _, _) = fit_sines(t[sel], L[sel], w[i])
         H[i] = p / a
         rms[i] = res / abs(p)
-        pc, _, _ = fit_sine(t[sel], L[sel, 1], w[i])
-        pxc, _, _ = fit_sine(t[sel], L[sel, 2], w[i])
         inner[i] = pc / pxc
     il = ideal_loop(params, P[idx("K_e")], P[idx("B_e")])
     H_ideal = il.Fs_Fr.response(w[None, :])[0]
