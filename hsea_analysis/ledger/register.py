@@ -11,6 +11,7 @@ from __future__ import annotations
 import re
 import tomllib
 from dataclasses import dataclass, fields
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -282,6 +283,13 @@ def parse_register(text: str, label: str) -> Register:
     return Register(claims, tools)
 
 
+@lru_cache(maxsize=8)
+def _parsed(text: str, label: str) -> Register:
+    """:func:`parse_register`, once per text in a process (a report loads the register four
+    times, about 0.07 s of CPU each); a :class:`Register` is frozen, errors are not kept."""
+    return parse_register(text, label)
+
+
 def load_register(path: str | Path | None = None) -> Register:
     """Load and validate the claims register.
 
@@ -308,11 +316,11 @@ def load_register(path: str | Path | None = None) -> Register:
     if path is None:
         text = resources.files("hsea_analysis.ledger").joinpath("claims.toml").read_text(
             encoding="utf-8")
-        return parse_register(text, REGISTER_PATH)
+        return _parsed(text, REGISTER_PATH)
     try:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ParameterError(f"{path}: claims register not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ParameterError(f"{path}: cannot read the claims register: {exc}") from None
-    return parse_register(text, str(path))
+    return _parsed(text, str(path))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from functools import lru_cache
 from importlib import resources
 
 import numpy as np
@@ -49,15 +50,36 @@ def dumps_summary(summary: dict) -> str:
                       allow_nan=False) + "\n"
 
 
+def _schema_text() -> str:
+    return resources.files("hsea_analysis.report").joinpath("summary.schema.json").read_text(
+        encoding="utf-8")
+
+
 def load_schema() -> dict:
     """The project's schema of summary.json (hsea_analysis/report/summary.schema.json)."""
-    text = resources.files("hsea_analysis.report").joinpath("summary.schema.json").read_text(
-        encoding="utf-8")
-    return json.loads(text)
+    return json.loads(_schema_text())
+
+
+@lru_cache(maxsize=4)
+def _validator(schema_text: str):
+    """The checked schema's validator; the schema itself is checked once per text (about
+    0.16 s of CPU, which ``jsonschema.validate`` spent again on every report)."""
+    import jsonschema
+
+    schema = json.loads(schema_text)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    return jsonschema.Draft202012Validator(schema)
 
 
 def validate_summary(data: dict) -> None:
-    """Raise ``jsonschema.ValidationError`` when ``data`` does not match the schema."""
+    """Raise ``jsonschema.ValidationError`` when ``data`` does not match the schema.
+
+    The same check and error as ``jsonschema.validate(data, load_schema(),
+    cls=jsonschema.Draft202012Validator)`` (``SchemaError`` for a bad schema, else the best
+    matching violation), with the schema's own check done once per schema text.
+    """
     import jsonschema
 
-    jsonschema.validate(data, load_schema(), cls=jsonschema.Draft202012Validator)
+    error = jsonschema.exceptions.best_match(_validator(_schema_text()).iter_errors(data))
+    if error is not None:
+        raise error

@@ -74,23 +74,25 @@ class MathImages:
 
         from .texmath import UnsupportedLatex, latex_to_typst
 
+        if self._converter is None:
+            self._converter = _converter_hash()
+        parts = ("formula", latex, matplotlib.__version__, typst.__version__, self._converter)
         key = None
         if self.cache is not None:
-            if self._converter is None:
-                self._converter = _converter_hash()
-            key = self.cache.key("formula", latex, matplotlib.__version__, typst.__version__,
-                                 self._converter)
+            key = self.cache.key(*parts)
             hit, value = self.cache.get(key, kind="math")
             if hit:
                 return value
-        value: tuple[str, str | None]
-        try:
-            src = latex_to_typst(latex)
-            typst.compile(f"$ {src} $".encode(), ignore_system_fonts=True)
-            value = ("typst", src)
-        except (UnsupportedLatex, RuntimeError, ValueError, Exception):
-            svg = latex_to_svg(latex)
-            value = ("svg", svg) if svg is not None else ("raw", None)
+        value: tuple[str, str | None] | None = _DECIDED.get(parts)
+        if value is None:
+            try:
+                src = latex_to_typst(latex)
+                typst.compile(f"$ {src} $".encode(), ignore_system_fonts=True)
+                value = ("typst", src)
+            except (UnsupportedLatex, RuntimeError, ValueError, Exception):
+                svg = latex_to_svg(latex)
+                value = ("svg", svg) if svg is not None else ("raw", None)
+            _DECIDED[parts] = value
         if self.cache is not None:
             self.cache.put(key, value, kind="math")
         return value
@@ -105,6 +107,13 @@ class MathImages:
                 payload = name
             self.done[latex] = (kind, payload)
         return self.done[latex]
+
+
+_DECIDED: dict[tuple, tuple[str, str | None]] = {}
+"""The decisions made in this process, by everything the cache key is made of: a second
+report in the same process (``hsea-report compare`` builds two; a test run builds many, each
+with its own cache) decides each formula once.  The analysis cache is still read first and
+written after, as without it; a decision is a pure function of these parts."""
 
 
 def _converter_hash() -> str:
