@@ -50,19 +50,16 @@ def dumps_summary(summary: dict) -> str:
                       allow_nan=False) + "\n"
 
 
-def _schema_text() -> str:
-    return resources.files("hsea_analysis.report").joinpath("summary.schema.json").read_text(
-        encoding="utf-8")
-
-
 def load_schema() -> dict:
     """The project's schema of summary.json (hsea_analysis/report/summary.schema.json)."""
-    return json.loads(_schema_text())
+    text = resources.files("hsea_analysis.report").joinpath("summary.schema.json").read_text(
+        encoding="utf-8")
+    return json.loads(text)
 
 
 @lru_cache(maxsize=4)
 def _validator(schema_text: str):
-    """The checked schema's validator; the schema itself is checked once per text (about
+    """The validator of the schema ``schema_text`` (JSON), checked once per text (about
     0.16 s of CPU, which ``jsonschema.validate`` spent again on every report)."""
     import jsonschema
 
@@ -78,8 +75,9 @@ def validate_summary(data: dict) -> None:
     cls=jsonschema.Draft202012Validator)`` (``SchemaError`` for a bad schema, else the best
     matching violation), with the schema's own check done once per schema text.
     """
-    import jsonschema
+    from jsonschema.exceptions import best_match
 
-    error = jsonschema.exceptions.best_match(_validator(_schema_text()).iter_errors(data))
+    validator = _validator(json.dumps(load_schema()))  # key order kept: the same best match
+    error = best_match(validator.iter_errors(data))
     if error is not None:
         raise error
