@@ -55,6 +55,13 @@ def ledger_only(monkeypatch):
                 name, f"hsea_analysis._absent_{name}_for_test", "analyse", ""))
 
 
+@pytest.fixture(scope="module")
+def ledger_truth():
+    """The paper's checks (``to_json``) from :func:`run_checks` itself, outside any analysis
+    cache: the truth a recomputed ledger stage is compared with, computed once per module."""
+    return [c.to_json() for c in run_checks(paper_params())]
+
+
 def test_evil_payload_is_live(tmp_path):
     """The planted payload really runs code when unpickled (so its absence below means something)."""
     marker = tmp_path / "ran"
@@ -145,7 +152,7 @@ def _stage_keys(params, root: Path):
     return ctx.stage_key("ledger")
 
 
-def test_malicious_pickle_is_never_loaded_context(private_dirs, ledger_only):
+def test_malicious_pickle_is_never_loaded_context(private_dirs, ledger_only, ledger_truth):
     """A planted pickle under the exact key of the ledger stage: not run, recomputed right."""
     params = paper_params()
     root = private_dirs / "cache"
@@ -161,16 +168,15 @@ def test_malicious_pickle_is_never_loaded_context(private_dirs, ledger_only):
     assert not marker.exists()
     assert not got.cached
     assert sorted(r[0] for r in cache.rejected) == ["data", "object"]
-    truth = [c.to_json() for c in run_checks(params)]
-    assert [c.to_json() for c in got.checks] == truth
+    assert [c.to_json() for c in got.checks] == ledger_truth
 
 
-def test_wrong_shape_with_valid_mac_is_a_miss(private_dirs, ledger_only):
+def test_wrong_shape_with_valid_mac_is_a_miss(private_dirs, ledger_only, ledger_truth):
     """Entries signed with this user's key but of the wrong shape: recomputed, no crash."""
     params = paper_params()
     root = private_dirs / "cache"
     key = _stage_keys(params, root)
-    truth = [c.to_json() for c in run_checks(params)]
+    truth = ledger_truth
     for bad in (3, {"summary": None}, {"summary": None, "checks": "x"},
                 {"summary": {"a": 1}, "checks": []}, {"summary": None, "checks": [1.5]}):
         signer = Cache(root)
@@ -198,7 +204,7 @@ def _recording_get(monkeypatch, seen: set):
 
 
 def test_malicious_pickle_everywhere_the_cache_looks(private_dirs, ledger_only, monkeypatch,
-                                                     capsys):
+                                                     capsys, ledger_truth):
     """Plant a code-running pickle under every key a build reads, in the old
     ``.hsea_cache`` next to --out, in the default cache folder and in --cache-dir: no code
     runs, each is recomputed, and summary.json equals that of a clean build."""
@@ -231,7 +237,7 @@ def test_malicious_pickle_everywhere_the_cache_looks(private_dirs, ledger_only, 
     # the old folder next to --out is never read: its planted files are all still there
     assert all((places[0] / k / f"{v}.pkl").read_bytes() == evil for k, v in seen)
     summary = json.loads((out / "summary.json").read_text())
-    assert [c["id"] for c in summary["checks"]] == [c.id for c in run_checks(params)]
+    assert [c["id"] for c in summary["checks"]] == [c["id"] for c in ledger_truth]
 
 
 def test_unsafe_cache_folder_is_not_used(private_dirs, capsys):
