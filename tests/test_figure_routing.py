@@ -148,15 +148,25 @@ def test_a_stale_figures_entry_is_recomputed_not_a_crash(report, cache_dir, gold
     from hsea_analysis.report.progress import Progress
     from hsea_analysis.report.stages import Context
 
+    class Reads(Cache):
+        """A cache that lists the (kind, key) of each read."""
+
+        def get(self, key, kind="stage", expect=None):
+            self.reads.append((kind, key))
+            return super().get(key, kind, expect)
+
     params = golden_params("paper")
-    stage_key = Context(params, Cache(cache_dir), Progress(quiet=True)).stage_key("frequency")
+    session = Reads(cache_dir)
+    session.reads = []
+    ctx = Context(params, session, Progress(quiet=True))
+    stage_key = ctx.stage_key("frequency")
+    fresh = ctx.analysis("frequency").figures  # drawn by the session's build (its cache)
+    (written,) = [k for kind, k in session.reads if kind == "data" and k != stage_key]
     for kind in ("data", "object"):  # the frequency stage from the session's build, no recompute
         (tmp_path / kind).mkdir(parents=True)
         shutil.copy(cache_dir / kind / f"{stage_key}.pkl", tmp_path / kind)
     first = Cache(tmp_path)
-    fresh = Context(params, first, Progress(quiet=True)).analysis("frequency").figures
-    (written,) = [k for kind, k in first.written if kind == "data"]  # the figures entry
-    assert first.put(written, [tuple(f[:3]) for f in fresh], kind="data")
+    assert first.put(written, [tuple(f[:3]) for f in fresh], kind="data")  # the old shape
     cache = Cache(tmp_path)
     again = Context(params, cache, Progress(quiet=True)).analysis("frequency").figures
     assert again == fresh and all(isinstance(f, PlotFigure) for f in again)
