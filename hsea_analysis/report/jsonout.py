@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from functools import lru_cache
 from importlib import resources
 
 import numpy as np
@@ -56,8 +57,27 @@ def load_schema() -> dict:
     return json.loads(text)
 
 
-def validate_summary(data: dict) -> None:
-    """Raise ``jsonschema.ValidationError`` when ``data`` does not match the schema."""
+@lru_cache(maxsize=4)
+def _validator(schema_text: str):
+    """The validator of the schema ``schema_text`` (JSON), checked once per text (about
+    0.16 s of CPU, which ``jsonschema.validate`` spent again on every report)."""
     import jsonschema
 
-    jsonschema.validate(data, load_schema(), cls=jsonschema.Draft202012Validator)
+    schema = json.loads(schema_text)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    return jsonschema.Draft202012Validator(schema)
+
+
+def validate_summary(data: dict) -> None:
+    """Raise ``jsonschema.ValidationError`` when ``data`` does not match the schema.
+
+    The same check and error as ``jsonschema.validate(data, load_schema(),
+    cls=jsonschema.Draft202012Validator)`` (``SchemaError`` for a bad schema, else the best
+    matching violation), with the schema's own check done once per schema text.
+    """
+    from jsonschema.exceptions import best_match
+
+    validator = _validator(json.dumps(load_schema()))  # key order kept: the same best match
+    error = best_match(validator.iter_errors(data))
+    if error is not None:
+        raise error
