@@ -475,11 +475,12 @@ def prefetch(ctx: Context, jobs: int) -> None:
     todo = ctx.missing()
     if not todo or "fork" not in mp.get_all_start_methods():
         return
-    _preload(todo)
     # longest first (typical costs on the paper's parameters: validation >> simulation + lmi
     # > frequency > ledger), so the long chain never starts last
     chains = sorted(_chains(todo), key=lambda c: min(_COST_ORDER.index(n) if n in _COST_ORDER
                                                     else len(_COST_ORDER) for n in c))
+    if len(chains) > 1:  # shared by several children (one child imports what it needs itself)
+        _preload(todo)
     n = max(1, min(jobs, len(chains)))
     threads = max(1, (os.cpu_count() or 1) // n)  # the children's threads together fill the CPUs
     fork = mp.get_context("fork")
