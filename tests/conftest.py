@@ -99,6 +99,59 @@ def _once(tmp_path_factory, name: str, make) -> Path:
     return path
 
 
+#: the fixtures that read each golden set's full report
+_REPORT_FIXTURES = {"paper": {"report", "report_pages"}, "my_actuator": {"my_report"}}
+_BUILDERS: list = []
+
+
+def pytest_collection_finish(session):
+    """Start the build of each report the selected tests read in a background process at once,
+    holding its file lock, so that the tests that do not read it run meanwhile instead of a
+    worker waiting at the first one that does (the report fixtures then find it built, or wait
+    for it; if the background build fails, the fixture builds it and the test shows why)."""
+    import subprocess
+    import sys
+
+    factory = getattr(session.config, "_tmp_path_factory", None)
+    if factory is None or session.config.option.collectonly:
+        return
+    used = set().union(*(getattr(it, "fixturenames", ()) for it in session.items))
+    root = _run_root(factory)
+    cache = root / "hsea_cache"
+    for name, fixtures in _REPORT_FIXTURES.items():
+        if not fixtures & used:
+            continue
+        done = root / f"report-{name}.done"
+        fd = os.open(root / f"report-{name}.lock", os.O_WRONLY | os.O_CREAT, 0o600)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:  # another worker started it (or a test is building it)
+            os.close(fd)
+            continue
+        try:
+            if done.exists():
+                continue
+            cache.mkdir(exist_ok=True)
+            with open(root / f"report-{name}.log", "w", encoding="utf-8") as log:
+                _BUILDERS.append(subprocess.Popen(
+                    [sys.executable, str(REPO / "tests" / "_build_report.py"), name,
+                     str(root / f"report-{name}" / "out"), str(cache), str(done)],
+                    pass_fds=(fd,), stdin=subprocess.DEVNULL, stdout=log, stderr=log))
+        finally:
+            os.close(fd)  # the lock stays held by the builder's copy of the descriptor
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Wait for the background builds (another worker's tests may still be reading them),
+    or kill them when the run was stopped early (``-x``, Ctrl-C)."""
+    stopped = session.shouldstop or session.shouldfail or \
+        exitstatus == pytest.ExitCode.INTERRUPTED
+    for proc in _BUILDERS:
+        if stopped and proc.poll() is None:
+            proc.kill()
+        proc.wait()
+
+
 def _build(params, tmp_path_factory, cache_dir, name: str) -> Path:
     """Build the report of ``params`` once per run."""
     from hsea_analysis.report import build_report
@@ -127,9 +180,12 @@ def stage_result(tmp_path_factory, cache_dir, golden_params):
     It is the report's own: read from the run's analysis cache when the report of that set
     (or another test) has computed it, else computed here, in this process, and put in the
     cache for the report (a test then reads the report's answer instead of running the
-    analysis again).  It runs under the report's file lock, so the report and the tests
-    never compute it twice at once.  The cache is this run's (new signing key, empty folder),
-    so the result is computed by this run's sources.  Kept per process: do not mutate it.
+    analysis again).  It takes the report's file lock when it is free, so that a report build
+    waits for it; while the report is being built (the lock taken), it does not wait for the
+    whole build but computes the stage here: the build's own stage, if it has not started yet,
+    then reads this entry (at most one stage computed twice, instead of a worker idle for a
+    whole build).  The cache is this run's (new signing key, empty folder), so the result is
+    computed by this run's sources.  Kept per process: do not mutate it.
     """
     from hsea_analysis.report.cache import Cache
     from hsea_analysis.report.progress import Progress
@@ -139,7 +195,11 @@ def stage_result(tmp_path_factory, cache_dir, golden_params):
 
     def get(set_name: str, stage: str):
         if (set_name, stage) not in memo:
-            with _locked(tmp_path_factory, f"report-{set_name}"):
+            with open(_run_root(tmp_path_factory) / f"report-{set_name}.lock", "w") as lock:
+                try:
+                    fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    pass  # the report is being built (see above)
                 ctx = Context(golden_params(set_name), Cache(cache_dir), Progress(quiet=True))
                 memo[set_name, stage] = ctx.analysis(stage).result()
         return memo[set_name, stage]
