@@ -5,7 +5,8 @@
 It inherits, as file descriptor 3 onwards, the run's file lock of that report (taken by the
 process that started it), so the tests that need the report wait for it exactly as for a
 build by another xdist worker; ``DONE`` is touched only when the build succeeded (else a test
-builds the report itself and reports the error).
+builds the report itself and reports the error).  It runs in the test process's folder, as
+the fixture's own build would (the provenance of the report reads it).
 """
 
 from __future__ import annotations
@@ -24,8 +25,13 @@ def main(name: str, out: str, cache: str, done: str) -> None:
     from hsea_analysis.params import load_params
     from hsea_analysis.report import build_report
 
+    cwd = os.getcwd()  # the test process's: the report's provenance reads it
     os.chdir(TESTS.parent)  # the sets are named relative to the repository root
-    build_report(load_params(GOLDEN_SETS[name]), Path(out), quiet=True, cache_dir=Path(cache))
+    try:
+        params = load_params(GOLDEN_SETS[name])
+    finally:
+        os.chdir(cwd)
+    build_report(params, Path(out), quiet=True, cache_dir=Path(cache))
     Path(done).touch()
 
 

@@ -118,6 +118,9 @@ def pytest_collection_finish(session):
     used = set().union(*(getattr(it, "fixturenames", ()) for it in session.items))
     root = _run_root(factory)
     cache = root / "hsea_cache"
+    # the builder imports what this process imports (``python -m pytest`` puts the working
+    # folder first: the checkout's package, whose provenance then names its commit)
+    path = os.pathsep.join(p or os.getcwd() for p in sys.path)
     for name, fixtures in _REPORT_FIXTURES.items():
         if not fixtures & used:
             continue
@@ -136,7 +139,8 @@ def pytest_collection_finish(session):
                 _BUILDERS.append(subprocess.Popen(
                     [sys.executable, str(REPO / "tests" / "_build_report.py"), name,
                      str(root / f"report-{name}" / "out"), str(cache), str(done)],
-                    pass_fds=(fd,), stdin=subprocess.DEVNULL, stdout=log, stderr=log))
+                    pass_fds=(fd,), stdin=subprocess.DEVNULL, stdout=log, stderr=log,
+                    env={**os.environ, "PYTHONPATH": path}))
         finally:
             os.close(fd)  # the lock stays held by the builder's copy of the descriptor
 
