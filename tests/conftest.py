@@ -105,10 +105,13 @@ _BUILDERS: list = []
 
 
 def pytest_collection_finish(session):
-    """Start the build of each report the selected tests read in a background process at once,
-    holding its file lock, so that the tests that do not read it run meanwhile instead of a
-    worker waiting at the first one that does (the report fixtures then find it built, or wait
-    for it; if the background build fails, the fixture builds it and the test shows why)."""
+    """Start the builds of the reports the selected tests read in one background process at
+    once, holding their file locks, so that the tests that do not read them run meanwhile
+    instead of a worker waiting at the first one that does (the report fixtures then find
+    them built, or wait for them; if a background build fails, the fixture builds it and the
+    test shows why).  One process builds them one after the other: the second finds numba's
+    kernels compiled by the first (on a fresh checkout they are compiled once, not by every
+    process at the same time)."""
     import subprocess
     import sys
 
@@ -118,31 +121,34 @@ def pytest_collection_finish(session):
     used = set().union(*(getattr(it, "fixturenames", ()) for it in session.items))
     root = _run_root(factory)
     cache = root / "hsea_cache"
-    # the builder imports what this process imports (``python -m pytest`` puts the working
-    # folder first: the checkout's package, whose provenance then names its commit)
-    path = os.pathsep.join(p or os.getcwd() for p in sys.path)
-    for name, fixtures in _REPORT_FIXTURES.items():
-        if not fixtures & used:
-            continue
-        done = root / f"report-{name}.done"
-        fd = os.open(root / f"report-{name}.lock", os.O_WRONLY | os.O_CREAT, 0o600)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:  # another worker started it (or a test is building it)
-            os.close(fd)
-            continue
-        try:
-            if done.exists():
+    args, fds = [], []
+    try:
+        for name, fixtures in _REPORT_FIXTURES.items():
+            if not fixtures & used:
                 continue
+            done = root / f"report-{name}.done"
+            fd = os.open(root / f"report-{name}.lock", os.O_WRONLY | os.O_CREAT, 0o600)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:  # another worker started it (or a test is building it)
+                os.close(fd)
+                continue
+            fds.append(fd)
+            if not done.exists():
+                args += [name, str(root / f"report-{name}" / "out"), str(done), str(fd)]
+        if args:
             cache.mkdir(exist_ok=True)
-            with open(root / f"report-{name}.log", "w", encoding="utf-8") as log:
+            # the builder imports what this process imports (``python -m pytest`` puts the
+            # working folder first: the checkout's package, whose provenance names its commit)
+            path = os.pathsep.join(p or os.getcwd() for p in sys.path)
+            with open(root / "report-builds.log", "w", encoding="utf-8") as log:
                 _BUILDERS.append(subprocess.Popen(
-                    [sys.executable, str(REPO / "tests" / "_build_report.py"), name,
-                     str(root / f"report-{name}" / "out"), str(cache), str(done)],
-                    pass_fds=(fd,), stdin=subprocess.DEVNULL, stdout=log, stderr=log,
-                    env={**os.environ, "PYTHONPATH": path}))
-        finally:
-            os.close(fd)  # the lock stays held by the builder's copy of the descriptor
+                    [sys.executable, str(REPO / "tests" / "_build_report.py"), str(cache),
+                     *args], pass_fds=tuple(fds), stdin=subprocess.DEVNULL, stdout=log,
+                    stderr=log, env={**os.environ, "PYTHONPATH": path}))
+    finally:
+        for fd in fds:
+            os.close(fd)  # each lock stays held by the builder's copy until its build ends
 
 
 def pytest_sessionfinish(session, exitstatus):
