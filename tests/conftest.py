@@ -40,12 +40,10 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def pytest_configure(config):
-    if _ONE_THREAD:
-        import numba
-        from threadpoolctl import threadpool_limits
+    if _ONE_THREAD:  # numba's and BLAS's (numpy may have loaded BLAS before the variables)
+        from hsea_analysis.report.stages import limit_threads
 
-        numba.set_num_threads(1)
-        threadpool_limits(limits=1)  # numpy may have loaded its BLAS before the variables were set
+        limit_threads(1)
 
 
 @pytest.fixture(scope="session")
