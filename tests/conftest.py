@@ -44,6 +44,26 @@ def pytest_configure(config):
         from hsea_analysis.report.stages import limit_threads
 
         limit_threads(1)
+    if (getattr(config.option, "numprocesses", None) and not os.environ.get("PYTEST_XDIST_WORKER")
+            and not config.option.collectonly):
+        _warm_kernels()
+
+
+def _warm_kernels() -> None:
+    """In the xdist controller, before its workers start: compile (or load) numba's kernels in
+    two processes at once (tests/_warm_kernels.py), so that the workers and the background
+    report build load them from the disk cache instead of each compiling them at the same time
+    (a fresh checkout).  A failure is left to the tests that use the kernels to show."""
+    import subprocess
+    import sys
+
+    path = os.pathsep.join(p or os.getcwd() for p in sys.path)  # the builder's rule, below
+    env = {**os.environ, "PYTHONPATH": path, "NUMBA_NUM_THREADS": "1"}
+    procs = [subprocess.Popen([sys.executable, str(REPO / "tests" / "_warm_kernels.py"), str(i)],
+                              env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL) for i in (0, 1)]
+    for proc in procs:
+        proc.wait()
 
 
 @pytest.fixture(scope="session")

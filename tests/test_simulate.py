@@ -449,3 +449,26 @@ def test_run_custom_logs_equal_the_loop_with_nan_filled_logs_failed_runs_include
             assert ts[j].shape == (ns[j] + 1,)
         last = int(np.count_nonzero(np.isfinite(logs[0][:, 0])))
         assert 0 < last < ns[0] + 1 and np.isnan(logs[0][last:]).all()
+
+
+def test_read_only_inputs_reuse_the_compiled_loop_signature():
+    """run_custom and simulate hand the compiled loop fresh writeable C arrays whatever they
+    are given (a read-only broadcast view of the initial state would be another signature of
+    the kernel, compiled again in each process that meets it): the loop's overloads after such
+    calls have no read-only or non-C array argument, and the runs equal those of writeable input."""
+    from hsea_analysis.model.layout import NC
+    from hsea_analysis.sim import run_custom, scenario_setup
+
+    P, X0 = scenario_setup(P0, "rigid")
+    ro = np.broadcast_to(X0, (2, 5 + NC))  # read-only, already C-contiguous
+    Ps = np.broadcast_to(P, (2, P.size))
+    _, logs_ro, _ = run_custom(P0, "C2", Ps, ro, t_final=0.02, continuous=False)
+    _, logs, _ = run_custom(P0, "C2", np.stack([P, P]), X0.copy(), t_final=0.02,
+                            continuous=False)
+    assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(logs_ro, logs))
+    from numba import types
+
+    for disp in (K.batch_log, K.run):
+        for sig in disp.signatures:
+            arrays = [a for a in sig if isinstance(a, types.Array)]
+            assert all(a.mutable and a.layout == "C" for a in arrays), (disp.__name__, sig)

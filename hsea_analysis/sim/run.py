@@ -99,6 +99,9 @@ def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
     WL = np.full(n + 1, np.nan)
     M = np.empty(_k.N_METRICS)
     fail = np.full(1 + 5 + NC, np.nan)
+    # fresh writeable arrays: a read-only one (a broadcast view) is another signature of the
+    # kernel, compiled again
+    P, X0 = np.array(P, float, order="C"), np.array(X0, float, order="C")
     status, k_end = _k.run(ctrl, P, X0, dt, n, substeps, bool(continuous), T, XL, WL, M, fail)
     m = k_end + 1
     T, XL, WL = T[:m], XL[:m], WL[:m]
@@ -265,9 +268,9 @@ def run_custom(params: Params, controller: str, Ps, X0s, *, t_final, continuous:
     ctrl = _ctrl_id(controller)
     dt = params.run.dt if dt is None else float(dt)
     substeps = params.run.substeps if substeps is None else int(substeps)
-    Ps = np.atleast_2d(np.asarray(Ps, float))
+    Ps = np.array(Ps, float, order="C", ndmin=2)
     m = Ps.shape[0]
-    X0s = np.ascontiguousarray(np.broadcast_to(np.asarray(X0s, float), (m, 5 + NC)))
+    X0s = np.array(np.broadcast_to(np.asarray(X0s, float), (m, 5 + NC)), order="C")  # writeable
     tf = np.broadcast_to(np.asarray(t_final, float), (m,))
     if not dt > 0 or substeps < 1 or np.any(~(tf > 0)):
         raise ValueError(f"need dt > 0, substeps >= 1 and t_final > 0; got dt={dt}, "

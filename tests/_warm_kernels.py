@@ -1,0 +1,53 @@
+"""Compile (or load) the package's numba kernels once, before a parallel test session starts.
+
+    python tests/_warm_kernels.py PART      (PART = 0 or 1; the two parts share no kernel)
+
+conftest.py runs both parts at once, in two processes, before the xdist workers start.  On a
+fresh checkout numba's disk cache (the in-tree ``__pycache__``) is empty, and every process that
+reaches a kernel first compiles it: the workers, the background report builder's stage children,
+all at the same time (the continuous loop alone takes ~15 s of CPU to compile, the sampled batch
+~11 s).  After this every process loads them from the cache.  With a warm cache each part only
+loads its kernels (about a second).  The calls are the package's own entry points with tiny
+runs, so the kernels compiled are exactly those (and with the types) the analyses use.
+"""
+
+from __future__ import annotations
+
+import sys
+
+
+def _continuous() -> None:
+    """The single-run loop, its parallel batch and the logged batch (one shared ``_run_loop``)."""
+    import numpy as np
+
+    from hsea_analysis.params import paper_params
+    from hsea_analysis.sim import run_custom, scenario_setup, simulate_batch
+
+    p = paper_params()
+    simulate_batch(p, "C1", "rigid", values={"D_p": np.array([1e-8, 2e-8])}, continuous=True,
+                   t_final=0.01)
+    P, X0 = scenario_setup(p, "rigid")
+    run_custom(p, "C2", np.stack([P, P]), X0, t_final=np.array([0.01, 0.02]), continuous=False)
+
+
+def _sampled() -> None:
+    """The sampled-data batch (structure of arrays), the reference samples and the rational
+    frequency-response kernel."""
+    import numpy as np
+
+    from hsea_analysis.linear.systems import _rational_jw
+    from hsea_analysis.model.reference import reference_samples
+    from hsea_analysis.params import paper_params
+    from hsea_analysis.sim import scenario_setup, simulate_batch
+
+    p = paper_params()
+    simulate_batch(p, "C2", "adaptive", values={"D_p": np.array([1e-8, 2e-8])}, t_final=0.01)
+    P, _ = scenario_setup(p, "rigid")
+    reference_samples(np.linspace(0.0, 0.01, 3), P)
+    _rational_jw(np.ones((1, 2)), np.ones((1, 3)), np.ones((1, 2)), np.zeros(1), True)
+
+
+PARTS = (_continuous, _sampled)
+
+if __name__ == "__main__":
+    PARTS[int(sys.argv[1])]()
