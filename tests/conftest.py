@@ -24,7 +24,7 @@ import pytest
 # Under xdist with a worker per CPU, the workers already fill the CPUs: BLAS threads (in the
 # workers and the processes they start) and numba's threads (set in pytest_configure, so a test
 # may still raise them) would only compete.  The report's forked stage children divide the CPUs
-# among themselves in any case (report.stages.limit_threads).
+# among themselves in any case (hsea_analysis._threads.limit_threads).
 if int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) >= (os.cpu_count() or 1):
     for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(_var, "1")
@@ -41,7 +41,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def pytest_configure(config):
     if _ONE_THREAD:  # numba's and BLAS's (numpy may have loaded BLAS before the variables)
-        from hsea_analysis.report.stages import limit_threads
+        from hsea_analysis._threads import limit_threads
 
         limit_threads(1)
     if (getattr(config.option, "numprocesses", None) and not os.environ.get("PYTEST_XDIST_WORKER")

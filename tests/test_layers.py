@@ -18,7 +18,7 @@ MAX_LINES = 600
 #: rank of each module by its dotted name below ``hsea_analysis`` (longest prefix wins); a
 #: module may import modules of its own or a lower rank only
 RANKS = {
-    "": 0, "params": 0, "checks": 0, "_sources": 0, "_jitcache": 0,
+    "": 0, "params": 0, "checks": 0, "_sources": 0, "_jitcache": 0, "_threads": 0,
     "symbolic": 1, "_linearize_codegen": 1,
     "controllers._codegen": 1,
     "model": 1,

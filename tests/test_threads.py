@@ -10,23 +10,30 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_info
 
+from hsea_analysis._threads import limit_threads
 from hsea_analysis.params import paper_params
 from hsea_analysis.report import stages
+from hsea_analysis.uncertainty.executors import one_thread
 from hsea_analysis.report.cache import Cache
 from hsea_analysis.report.progress import Progress
 from hsea_analysis.sim import simulate_batch
 
 
 def _limits_in_child(conn, n):
-    stages.limit_threads(n)
+    if n is None:
+        one_thread()  # the uncertainty study's worker initialiser
+    else:
+        limit_threads(n)
     conn.send((numba.get_num_threads(),
                sorted({p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"})))
 
 
-def test_limit_threads_sets_numba_and_blas():
-    """In a fresh child (so that this process keeps its own settings): one thread each."""
+@pytest.mark.parametrize("n", [1, None], ids=["limit_threads(1)", "uncertainty-one_thread"])
+def test_limit_threads_sets_numba_and_blas(n):
+    """In a fresh child (so that this process keeps its own settings): one thread each, from
+    the report's limit and from the uncertainty workers' initialiser alike."""
     recv, send = mp.get_context("fork").Pipe(duplex=False)
-    proc = mp.get_context("fork").Process(target=_limits_in_child, args=(send, 1))
+    proc = mp.get_context("fork").Process(target=_limits_in_child, args=(send, n))
     proc.start()
     numba_threads, blas = recv.recv()
     proc.join(timeout=60)

@@ -28,13 +28,14 @@ from pathlib import Path
 
 import matplotlib
 
+from .._threads import limit_threads
 from ..checks import Check
 from ..plots import PlotFigure
 from .cache import Cache, module_source_hash, params_fingerprint, source_file
 from .figures import figure_to_svg
 
 __all__ = ["ANALYSES", "Context", "Outcome", "ReportError", "figures_shape", "import_optional",
-           "limit_threads", "prefetch", "result_shape", "stage_data_shape"]
+           "prefetch", "result_shape", "stage_data_shape"]
 
 
 class ReportError(RuntimeError):
@@ -393,22 +394,6 @@ def _die_with_parent(parent: int) -> None:
             threading.Event().wait(0.5)
 
     threading.Thread(target=watch, daemon=True, name="hsea-parent-watchdog").start()
-
-
-def limit_threads(n: int) -> None:
-    """Run numba's parallel loops and the BLAS library on at most ``n`` threads in this process.
-
-    For a forked child that shares the CPUs with its siblings: ``n`` is the CPUs divided by
-    the children running at once, so that the threads of all of them do not outnumber the
-    CPUs (the paper's report on 2 CPUs, 2 children, alternated runs: CPU time 102 -> 91-97 s,
-    wall time 125-152 -> 72-101 s on a loaded machine, 56 -> 51 s on an idle one).  The
-    results do not depend on it: each parallel iteration is independent (summary.json equal).
-    """
-    import numba
-    from threadpoolctl import threadpool_limits
-
-    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
-    threadpool_limits(limits=max(1, n))
 
 
 def _child(conn, parent: int, params, cache_root: str, enabled: bool, chain: list[str],

@@ -13,6 +13,8 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 
+from .._threads import limit_threads
+
 __all__ = ["EXECUTORS", "ONE_THREAD_ENV", "one_thread", "run_chunks"]
 
 EXECUTORS = ("serial", "local", "dask")
@@ -24,10 +26,9 @@ _RETRIES = 3
 
 
 def one_thread() -> None:
-    """Limit numba to one thread in this process (worker initialiser)."""
-    import numba
-
-    numba.set_num_threads(1)
+    """One numba and one BLAS thread in this process (the workers' initialiser):
+    :func:`hsea_analysis._threads.limit_threads` with 1."""
+    limit_threads(1)
 
 
 def _pool(fn, spec, chunks, workers, on_result):
