@@ -533,15 +533,6 @@ def test_agrees_with_linearize(params):
                                        np.sort_complex(np.linalg.eigvals(Ad[0])), rtol=1e-7)
 
 
-def test_doctests():
-    import doctest
-
-    from hsea_analysis.frequency import ideal
-
-    res = doctest.testmod(ideal)  # ideal_loop's examples
-    assert res.attempted >= 2 and res.failed == 0
-
-
 def test_robustness_dependencies(small_analysis):
     """Computed, not assumed: the ideal loop ignores the bulk moduli and D_p but not m_load;
     the DRC divides D_p out; the PID loop depends on D_p."""

@@ -33,11 +33,6 @@ def test_package_docstring_names_the_readme_entry_points():
     assert "simulate(params, controller" in doc
 
 
-def test_package_doctest_runs():
-    failed, attempted = doctest.testmod(hsea_analysis, verbose=False)
-    assert attempted >= 1 and failed == 0
-
-
 def test_ci_runs_both_readme_commands():
     """.ci/run holds README's two commands to the letter, the report one first."""
     text = README.read_text(encoding="utf-8")

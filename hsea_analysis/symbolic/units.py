@@ -274,7 +274,7 @@ def check_equation(lhs, rhs=None, units: dict | None = None) -> DimensionCheck:
 
     Examples
     --------
-    >>> from hsea_analysis import symbols as S
+    >>> from hsea_analysis.symbolic import symbols as S
     >>> check_equation(S.F_1, S.P1 * S.A1 - S.P2 * S.A2).ok
     True
     >>> r = check_equation(S.F_1, S.P1 * S.A1 - S.P2)
