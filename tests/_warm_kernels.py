@@ -21,11 +21,12 @@ def _continuous() -> None:
     import numpy as np
 
     from hsea_analysis.params import paper_params
-    from hsea_analysis.sim import run_custom, scenario_setup, simulate_batch
+    from hsea_analysis.sim import run_custom, scenario_setup, simulate, simulate_batch
 
     p = paper_params()
     simulate_batch(p, "C1", "rigid", values={"D_p": np.array([1e-8, 2e-8])}, continuous=True,
                    t_final=0.01)
+    simulate(p, "C2", "rigid", t_final=0.01, on_failure="flag")
     P, X0 = scenario_setup(p, "rigid")
     run_custom(p, "C2", np.stack([P, P]), X0, t_final=np.array([0.01, 0.02]), continuous=False)
 
@@ -48,6 +49,21 @@ def _sampled() -> None:
 
 
 PARTS = (_continuous, _sampled)
+#: the kernels each part compiles or loads (tests/test_warm_kernels.py checks them)
+KERNELS = (("hsea_analysis.sim.kernel", ("run", "batch", "batch_log")),
+           ("hsea_analysis.sim.kernel_soa", ("batch_soa",)),
+           ("hsea_analysis.model.reference", ("reference_samples",)),
+           ("hsea_analysis.linear.systems", ("_rational_jw_kernel",)))
+
+
+def compiled() -> list[str]:
+    """``module.function`` of each kernel of :data:`KERNELS` with a signature in this process."""
+    import importlib
+
+    return [f"{mod}.{fn}" for mod, fns in KERNELS for fn in fns
+            if getattr(importlib.import_module(mod), fn).signatures]
+
 
 if __name__ == "__main__":
     PARTS[int(sys.argv[1])]()
+    print("\n".join(compiled()))
