@@ -126,3 +126,16 @@ def test_every_slot_read_is_declared_and_every_slot_is_read():
     read = {c for c, _ in subs} | {n.upper() for n in idx_names}
     assert len(subs) > 50  # the scan sees the compiled plant and laws
     assert constants <= read, f"slots nothing reads: {sorted(constants - read)}"
+
+
+@pytest.mark.parametrize("kw, pattern", [
+    (dict(F_div=math.nan), r"F_div must be > 0; got nan"),
+    (dict(B_e=math.nan), r"B_e must be finite and >= 0; got nan"),
+    (dict(B_e=-1.0), r"B_e must be finite and >= 0; got -1.0"),
+    (dict(K_e_ramp=math.inf), r"K_e_ramp must be finite and >= 0; got inf"),
+    (dict(t_switch=math.nan), r"t_switch must be a time"),
+])
+def test_pack_rejects_nan_knobs(kw, pattern):
+    # round 7 (fuzz): a NaN F_div switched the divergence check off without a word
+    with pytest.raises(ValueError, match=pattern):
+        layout.pack(paper_params(), **kw)

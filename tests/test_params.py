@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+import os
 import re
 import subprocess
 import sys
+import time
 import tomllib
 from pathlib import Path
 
@@ -13,6 +15,7 @@ import pytest
 
 from hsea_analysis.cli import main
 from hsea_analysis.params import (
+    MAX_FILE_BYTES,
     ParameterError,
     Plant,
     load_params,
@@ -143,6 +146,10 @@ MALFORMED = [
     ("bad-sign", _mutate("sign = { value = -1, assumed = \"eq. (37)", "sign = { value = 3, assumed = \"eq. (37)"), r"pid_position.sign must be \+1 or -1"),
     ("title-not-text", _mutate('title = "Nie', 'title = 3\n#"Nie'), r"'title' must be text"),
     ("x_e-outside", _mutate('x_e       = { value = "0 m"', 'x_e       = { value = "0.5 m"'), r"environment.x_e .* outside the load travel"),
+    # round 7 (fuzz): a RecursionError traceback; a run without a sample; a ramp past the end
+    ("nested-too-deep", _mutate('title = "Nie', "title = " + "[" * 3000 + "]" * 3000 + '\n#"Nie'), r"not valid TOML here: arrays or inline tables nested too deeply"),
+    ("t_final-below-dt", _mutate('t_final  = { value = "10 s"', 't_final  = { value = "10 ms"').replace('dt       = { value = "1 ms"', 'dt       = { value = "20 ms"'), r"run.t_final = 0.01 s is shorter than one control period run.dt = 0.02 s"),
+    ("ramp-after-end", _mutate('t_final  = { value = "10 s"', 't_final  = { value = "2 s"'), r"reference.t_start \+ reference.t_rise = 0.5 s \+ 2 s = 2.5 s, after the end of the run run.t_final = 2 s"),
 ]
 
 
@@ -168,6 +175,58 @@ def test_every_malformed_case_is_distinct():
 def test_missing_file_is_a_user_error(capsys):
     assert main(["params", "--params", "/nonexistent/hsea.toml"]) == 2
     assert "parameter file not found" in capsys.readouterr().err
+
+
+def _fifo(tmp_path):
+    f = tmp_path / "pipe.toml"
+    os.mkfifo(f)
+    return f
+
+
+@pytest.mark.parametrize("make", [lambda tmp: Path("/dev/zero"), _fifo],
+                         ids=["dev-zero", "named-pipe"])
+def test_device_or_pipe_is_refused_without_reading(tmp_path, capsys, make):
+    # round 7 (fuzz): /dev/zero was read for ever (the command never ended), a pipe blocked
+    f = make(tmp_path)
+    t0 = time.monotonic()
+    with pytest.raises(ParameterError, match=rf"^{re.escape(str(f))}: not a regular file"):
+        load_params(f)
+    base = tmp_path / "uses_it.toml"
+    base.write_text(f'base = "{f}"\n')
+    with pytest.raises(ParameterError, match=rf"^{re.escape(str(f))}: not a regular file"):
+        load_params(base)
+    assert main(["params", "--params", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "not a regular file" in err and "Traceback" not in err
+    assert time.monotonic() - t0 < 5.0
+
+
+def test_oversized_file_is_refused(tmp_path):
+    f = tmp_path / "huge.toml"
+    f.write_bytes(b'base = "paper"\n#' + b"x" * MAX_FILE_BYTES + b"\n")
+    with pytest.raises(ParameterError, match=rf"{re.escape(str(f))}: larger than 10 MB"):
+        load_params(f)
+    # one just under the bound loads (the bound is on the file, not on its comments)
+    f.write_bytes(b'base = "paper"\n#' + b"x" * (MAX_FILE_BYTES - 100) + b"\n")
+    assert load_params(f).plant.K_s == paper_params().plant.K_s
+
+
+def test_crlf_file_reads_as_its_text(tmp_path):
+    # the bounded reader translates newlines as Path.read_text did: same values, same digest
+    f = tmp_path / "crlf.toml"
+    f.write_bytes(b'base = "paper"\r\n[plant]\r\nK_s = "20 N/mm"\r\n')
+    g = tmp_path / "lf.toml"
+    g.write_bytes(b'base = "paper"\n[plant]\nK_s = "20 N/mm"\n')
+    a, b = load_params(f), load_params(g)
+    assert a.plant.K_s == 2e4 and a.source_sha256 == b.source_sha256
+
+
+def test_empty_params_path_is_named(capsys):
+    # round 7 (fuzz): --params "" said ".: is a folder, not a parameter file"
+    with pytest.raises(ParameterError, match=r"parameter file '': the path is empty"):
+        load_params("")
+    assert main(["params", "--params", ""]) == 2
+    assert "the path is empty" in capsys.readouterr().err
 
 
 def test_params_command_prints_sources_and_assumptions(capsys):

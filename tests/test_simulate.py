@@ -472,3 +472,49 @@ def test_read_only_inputs_reuse_the_compiled_loop_signature():
         for sig in disp.signatures:
             arrays = [a for a in sig if isinstance(a, types.Array)]
             assert all(a.mutable and a.layout == "C" for a in arrays), (disp.__name__, sig)
+
+
+# round 7 (fuzz): bad keyword values of simulate() raised OverflowError / MemoryError / a
+# TypeError of pack(), ran a run of zero steps, truncated substeps=1.5 to 1, or returned a NaN
+# metric; each is now a ValueError naming the argument, raised before the kernel runs
+BAD_SIMULATE = [
+    (dict(dt=float("inf")), r"need finite dt > 0 s.*got dt=inf"),
+    (dict(t_final=float("inf")), r"need finite dt > 0 s.*t_final=inf"),
+    (dict(t_final=1e9), r"t_final / dt \* substeps = 1e\+09 s / 0.001 s \* 10 = 1e\+13 plant "
+                        r"steps; at most 5e\+06"),
+    (dict(dt=1e-12, t_final=0.01), r"= 1e\+11 plant steps; at most 5e\+06"),
+    (dict(substeps=2 ** 70), r"plant steps; at most 5e\+06"),
+    (dict(t_final=0.0004), r"t_final = 0.0004 s is shorter than one control period dt = 0.001 s"),
+    (dict(substeps=1.5), r"substeps must be a whole number >= 1; got 1.5"),
+    (dict(substeps=True), r"substeps must be a number; got bool True"),
+    (dict(dt="abc"), r"dt must be a number; got str 'abc'"),
+    (dict(settle_band=float("nan")), r"settle_band must be a finite band > 0 N; got nan"),
+    (dict(settle_band=-1.0), r"settle_band must be a finite band > 0 N; got -1.0"),
+    (dict(foo=1), r"unknown scenario override 'foo'; did you mean 'form'\?"),
+    (dict(x0=[1.0, 2.0]), r"x0 must be 5 numbers, the plant state .*got \[1.0, 2.0\]"),
+    (dict(F_div=float("nan")), r"F_div must be > 0; got nan"),
+]
+
+
+@pytest.mark.parametrize("kw, pattern", BAD_SIMULATE, ids=[str(k) for k, _ in BAD_SIMULATE])
+def test_bad_simulate_arguments_are_value_errors_naming_them(kw, pattern, monkeypatch):
+    def no_kernel(*a, **k):  # the checks come first: the kernel must not be reached
+        raise AssertionError("the kernel ran")
+
+    monkeypatch.setattr(K, "run", no_kernel)
+    kw = {"t_final": 0.01, **kw}
+    with pytest.raises(ValueError, match=pattern):
+        simulate(P0, "C1", "rigid", **kw)
+
+
+def test_bad_batch_and_custom_run_lengths_are_value_errors():
+    from hsea_analysis.sim import run_custom
+
+    with pytest.raises(ValueError, match=r"= 1e\+13 plant steps; at most 5e\+06"):
+        simulate_batch(P0, "C1", "known", values={"K_e": [1e4]}, t_final=1e9)
+    with pytest.raises(ValueError, match=r"substeps must be a whole number >= 1; got 2.5"):
+        simulate_batch(P0, "C1", "known", values={"K_e": [1e4]}, substeps=2.5)
+    P, X0 = pack(P0), np.zeros(10)
+    with pytest.raises(ValueError, match=r"need finite dt > 0, substeps >= 1 and finite "
+                                         r"t_final > 0"):
+        run_custom(P0, "C2", P, X0, t_final=float("inf"), continuous=False)

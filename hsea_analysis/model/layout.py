@@ -199,7 +199,12 @@ def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
         ref_kind=2.0, ref_F0=0.0, ref_a=0.0, ref_w_or_t0=0.0, ref_T=0.0,  # the paper's ramp
         K_e_ramp=float(K_e_ramp),
     )
-    for name in ("K_e", "K_e_final", "D_p", "beta_p", "beta_c"):
+    for name in ("K_e", "K_e_final", "D_p", "beta_p", "beta_c", "F_div"):
         if not vals[name] > 0:
             raise ValueError(f"{name} must be > 0; got {vals[name]!r}")
+    for name in ("B_e", "K_e_ramp"):
+        if not 0 <= vals[name] < math.inf:
+            raise ValueError(f"{name} must be finite and >= 0; got {vals[name]!r}")
+    if math.isnan(vals["t_switch"]):
+        raise ValueError("t_switch must be a time [s] (or None for no step); got nan")
     return np.array([vals[n] for n in P_NAMES], dtype=float)

@@ -27,6 +27,7 @@ from functools import lru_cache
 from .envelope import STROKE_FRACTION, Assumption, envelope_points, stroke_force_bound
 from .files import (
     MAX_BASE_DEPTH,
+    MAX_FILE_BYTES,
     PAPER_BASE,
     PAPER_PARAMS_PATH,
     load_params,
@@ -62,6 +63,7 @@ from .quantity import ParameterError, angle_registry, describe_unit, parse_unit,
 __all__ = [
     "ALL_SECTIONS",
     "MAX_BASE_DEPTH",
+    "MAX_FILE_BYTES",
     "MAX_PLANT_STEPS",
     "PAPER_BASE",
     "PAPER_PARAMS_PATH",

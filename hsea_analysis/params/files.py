@@ -14,6 +14,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
+import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -38,6 +40,7 @@ from .uncertainty import parse_uncertainty
 
 __all__ = [
     "MAX_BASE_DEPTH",
+    "MAX_FILE_BYTES",
     "PAPER_BASE",
     "PAPER_PARAMS_PATH",
     "load_params",
@@ -52,6 +55,8 @@ PAPER_BASE = "paper"
 """``base = "paper"`` names the paper's set shipped with the package."""
 MAX_BASE_DEPTH = 16
 """Longest chain of ``base`` files followed."""
+MAX_FILE_BYTES = 10_000_000
+"""Largest parameter file read, in bytes (the paper's is 13 kB)."""
 _TOP_KEYS = {"title", "base", "uncertainty"} | set(ALL_SECTIONS)
 _ENTRY_FIELDS = ("value", "source", "assumed", *ENVELOPE_FIELDS)
 _DEFAULT_READING = "not in the file: the reading the analyses implement"
@@ -85,12 +90,32 @@ def _paper_text() -> str:
 
 
 def _read(p: Path, label: str) -> str:
+    """The text of the parameter file ``p``: a regular file of at most MAX_FILE_BYTES, UTF-8.
+
+    A device, a pipe or a socket is refused before it is opened (``/dev/zero`` never ends,
+    a pipe blocks until someone writes to it).
+    """
     try:
-        return p.read_text(encoding="utf-8")
+        mode = os.stat(p).st_mode
+        if stat.S_ISDIR(mode):
+            raise ParameterError(f"{label}: is a folder, not a parameter file")
+        if not stat.S_ISREG(mode):
+            raise ParameterError(f"{label}: not a regular file (a device, a pipe or a socket); "
+                                 "give the path of a TOML parameter file")
+        with open(p, "rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise ParameterError(f"{label}: parameter file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except OSError as exc:
         raise ParameterError(f"{label}: cannot read parameter file ({exc})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ParameterError(f"{label}: larger than {MAX_FILE_BYTES // 1_000_000} MB; a "
+                             "parameter file is a few kB of TOML")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{label}: cannot read parameter file ({exc})") from None
+    return text.replace("\r\n", "\n").replace("\r", "\n")  # as Path.read_text reads it
 
 
 def _loads(text: str, path: str) -> dict:
@@ -100,6 +125,9 @@ def _loads(text: str, path: str) -> dict:
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
     except ValueError as exc:  # e.g. an integer over the interpreter's digit limit
         raise ParameterError(f"{path}: cannot read the file's numbers: {exc}") from None
+    except RecursionError:  # tomllib recurses once per level of nested arrays / tables
+        raise ParameterError(f"{path}: not valid TOML here: arrays or inline tables nested "
+                             "too deeply") from None
 
 
 def _entry_parts(raw: Any, where: str, path: str
@@ -371,6 +399,9 @@ def load_params(path: str | Path | None = None,
         if not overrides:
             return paper_params()
         return parse_params(_paper_text(), PAPER_PARAMS_PATH, overrides)
+    if not str(path).strip():
+        raise ParameterError(f"parameter file {str(path)!r}: the path is empty; give the path "
+                             "of a TOML file (or leave --params out for the paper's set)")
     p = Path(path)
     try:
         is_dir = p.is_dir()

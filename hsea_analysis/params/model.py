@@ -477,7 +477,8 @@ def _check_volumes(plant: Plant, path: str) -> None:
 
 
 def check_params(p: Params, path: str) -> None:
-    """The checks across fields: volumes, x_e in the load travel, work per simulation.
+    """The checks across fields: volumes, x_e in the load travel, the run's length against
+    its control period and the reference ramp, work per simulation.
 
     Raises
     ------
@@ -490,7 +491,18 @@ def check_params(p: Params, path: str) -> None:
         raise ParameterError(
             f"{path}: environment.x_e = {env.x_e:.4g} m lies outside the load travel "
             f"|x_load| <= plant.x_lim2 = {p.plant.x_lim2:.4g} m")
-    run = p.run
+    run, ref = p.run, p.reference
+    if run.t_final < run.dt:
+        raise ParameterError(
+            f"{path}: run.t_final = {run.t_final:g} s is shorter than one control period "
+            f"run.dt = {run.dt:g} s; a run needs at least one sample (lengthen run.t_final or "
+            "shorten run.dt)")
+    if ref.t_start + ref.t_rise > run.t_final:
+        raise ParameterError(
+            f"{path}: the force reference ramp ends at reference.t_start + reference.t_rise = "
+            f"{ref.t_start:g} s + {ref.t_rise:g} s = {ref.t_start + ref.t_rise:g} s, after the "
+            f"end of the run run.t_final = {run.t_final:g} s; the tracking and steady-state "
+            "errors would be read during the ramp (lengthen run.t_final or shorten the ramp)")
     steps = run.t_final / run.dt * run.substeps
     if steps > MAX_PLANT_STEPS:
         raise ParameterError(

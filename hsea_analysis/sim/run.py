@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..model.layout import CTRL_STATE_NAMES, NC, P_NAMES, idx
-from ..params import Params
+from ..params import MAX_PLANT_STEPS, Params
 from . import kernel as _k
 from . import kernel_soa as _ks
 from .results import AUG_STATE_NAMES, BatchResult, SimulationError, SimulationResult
@@ -37,6 +37,46 @@ def _fail_message(status: int, fail: np.ndarray, controller: str, scenario: str,
     elif status == 4:
         lim = f" (F_div = {P[idx('F_div')]:.4g} N)"
     return f"{controller}/{scenario}: {what}{lim} at t = {t:.6g} s; state: {st}"
+
+
+def _real(name: str, value, *, whole: bool = False) -> float:
+    """``value`` as a float (``whole``: an int), else a ValueError naming ``name``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{name} must be a number; got {type(value).__name__} {value!r}")
+    v = float(value)
+    if whole and not (math.isfinite(v) and v == int(v)):
+        raise ValueError(f"{name} must be a whole number >= 1; got {value!r}")
+    return int(v) if whole else v
+
+
+def _run_grid(params: Params, dt, t_final, substeps) -> tuple[float, float, int, int]:
+    """``(dt, t_final, substeps, n)`` of a run, defaults from ``params.run``, checked.
+
+    The bound of a parameter file applies: at least one control period, at most
+    :data:`~hsea_analysis.params.MAX_PLANT_STEPS` plant steps (a longer run would fill the
+    memory with its log or not end).
+
+    Raises
+    ------
+    ValueError
+        Naming the argument, what was expected and what was found.
+    """
+    dt = params.run.dt if dt is None else _real("dt", dt)
+    t_final = params.run.t_final if t_final is None else _real("t_final", t_final)
+    substeps = params.run.substeps if substeps is None else _real("substeps", substeps,
+                                                                    whole=True)
+    if not (0 < dt < math.inf and 0 < t_final < math.inf and substeps >= 1):
+        raise ValueError(f"need finite dt > 0 s, finite t_final > 0 s and substeps >= 1; got "
+                         f"dt={dt!r}, t_final={t_final!r}, substeps={substeps!r}")
+    if t_final < dt:
+        raise ValueError(f"t_final = {t_final:g} s is shorter than one control period "
+                         f"dt = {dt:g} s")
+    n = int(round(t_final / dt))
+    if n * substeps > MAX_PLANT_STEPS:
+        raise ValueError(f"t_final / dt * substeps = {t_final:g} s / {dt:g} s * {substeps} = "
+                         f"{n * substeps:.3g} plant steps; at most {MAX_PLANT_STEPS:.0e} (as "
+                         "for a parameter file: shorten t_final, raise dt or lower substeps)")
+    return dt, t_final, substeps, n
 
 
 def stiffness_trace(T, P) -> np.ndarray:
@@ -85,13 +125,9 @@ def simulate(params: Params, controller: str = "C1", scenario: str = "rigid", *,
     if on_failure not in ("raise", "flag"):
         raise ValueError(f"on_failure must be 'raise' or 'flag'; got {on_failure!r}")
     ctrl = _ctrl_id(controller)
-    dt = params.run.dt if dt is None else float(dt)
-    t_final = params.run.t_final if t_final is None else float(t_final)
-    substeps = params.run.substeps if substeps is None else int(substeps)
-    if not dt > 0 or not t_final > 0 or substeps < 1:
-        raise ValueError(f"need dt > 0 s, t_final > 0 s and substeps >= 1; got dt={dt!r}, "
-                         f"t_final={t_final!r}, substeps={substeps!r}")
-    n = int(round(t_final / dt))
+    dt, t_final, substeps, n = _run_grid(params, dt, t_final, substeps)
+    if settle_band is not None and not 0 < _real("settle_band", settle_band) < math.inf:
+        raise ValueError(f"settle_band must be a finite band > 0 N; got {settle_band!r}")
     P, X0 = scenario_setup(params, scenario, **overrides)
     rk = rk4_stability(P, X0, dt, substeps, t_final)
     T = np.empty(n + 1)
@@ -194,10 +230,7 @@ def simulate_batch(params: Params, controller: str = "C1", scenario: str = "adap
     if not values:
         raise ValueError("values must map at least one parameter slot to an array of run values")
     ctrl = _ctrl_id(controller)
-    dt = params.run.dt if dt is None else float(dt)
-    t_final = params.run.t_final if t_final is None else float(t_final)
-    substeps = params.run.substeps if substeps is None else int(substeps)
-    n = int(round(t_final / dt))
+    dt, t_final, substeps, n = _run_grid(params, dt, t_final, substeps)
     P, X0 = scenario_setup(params, scenario, **overrides)
     arrays = {k: np.asarray(v, dtype=float).ravel() for k, v in values.items()}
     lens = {len(a) for a in arrays.values()}
@@ -272,8 +305,8 @@ def run_custom(params: Params, controller: str, Ps, X0s, *, t_final, continuous:
     m = Ps.shape[0]
     X0s = np.array(np.broadcast_to(np.asarray(X0s, float), (m, 5 + NC)), order="C")  # writeable
     tf = np.broadcast_to(np.asarray(t_final, float), (m,))
-    if not dt > 0 or substeps < 1 or np.any(~(tf > 0)):
-        raise ValueError(f"need dt > 0, substeps >= 1 and t_final > 0; got dt={dt}, "
+    if not 0 < dt < math.inf or substeps < 1 or np.any(~((tf > 0) & (tf < math.inf))):
+        raise ValueError(f"need finite dt > 0, substeps >= 1 and finite t_final > 0; got dt={dt}, "
                          f"substeps={substeps}, t_final={tf}")
     ns = np.round(tf / dt).astype(np.int64)
     nmax = int(ns.max()) + 1

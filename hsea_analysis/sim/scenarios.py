@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 
 from ..controllers import CONTROLLERS
 from ..model.layout import CTRL_STATE_NAMES, NC, idx, pack
+from ..model.plant import STATE_NAMES
 from ..params import Params
+from ..params.model import suggest
 
 __all__ = ["SCENARIOS", "scenario_setup"]
 
 
 SCENARIOS = ("rigid", "adaptive", "variable", "known")
+_OVERRIDES = (set(inspect.signature(pack).parameters) - {"params"}) | {"K_e_hat0", "B_e_hat0",
+                                                                        "x0"}
 
 
 def _ctrl_id(controller: str) -> int:
@@ -47,6 +53,10 @@ def scenario_setup(params: Params, scenario: str = "rigid", **overrides):
     """
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario must be one of {SCENARIOS}; got {scenario!r}")
+    unknown = set(overrides) - _OVERRIDES
+    if unknown:
+        bad = min(unknown)
+        raise ValueError(f"unknown scenario override {bad!r}{suggest(bad, _OVERRIDES)}")
     env, ad = params.environment, params.adaptation
     ov = dict(overrides)
     K_hat0 = ov.pop("K_e_hat0", None)
@@ -71,7 +81,11 @@ def scenario_setup(params: Params, scenario: str = "rigid", **overrides):
         B_hat0 = ad.B_e_hat0 if kw["adapt"] else P[idx("B_e")]
     X0 = np.zeros(5 + NC)
     if x0 is not None:
-        X0[:5] = np.asarray(x0, dtype=float)
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (5,):  # a NaN in it is the kernel's to report (non-finite state)
+            raise ValueError(f"x0 must be 5 numbers, the plant state {STATE_NAMES}; got "
+                             f"{x0.tolist()!r}")
+        X0[:5] = x0
     X0[5 + CTRL_STATE_NAMES.index("K_e_hat")] = K_hat0
     X0[5 + CTRL_STATE_NAMES.index("B_e_hat")] = B_hat0
     return P, X0
