@@ -32,6 +32,29 @@ def _load(args: argparse.Namespace) -> Params:
     return load_params(args.params, overrides=overrides or None)
 
 
+def _output(path: str, option: str, *, file: bool = False, write: bool = True) -> Path:
+    """The output folder (or the file, ``file``) ``path`` checked writable before any work.
+
+    ``write=False``: only the checks that need no writing (the report's own staging
+    creates and probes its folder).
+
+    Raises
+    ------
+    UserError
+        Naming ``option``, the path and why it cannot be written.
+    """
+    from .report.publish import OutputError, check_output_path, writable_folder
+
+    try:
+        if file:
+            target = check_output_path(path, option, folder=False)
+            writable_folder(target.parent, option)
+            return target
+        return writable_folder(path, option) if write else check_output_path(path, option)
+    except OutputError as exc:
+        raise UserError(str(exc)) from None
+
+
 def _printable(text: str) -> str:
     """``text`` with control and other non-printable characters escaped (``\\x1b``, ``\\r``)."""
     return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in str(text))
@@ -128,8 +151,8 @@ def _cmd_params(argv: list[str]) -> int:
 def _cmd_check(argv: list[str]) -> int:
     args = _parser_check().parse_args(argv)
     params = _load(args)
-    if args.json and Path(args.json).is_dir():
-        raise UserError(f"check --json {args.json}: is a folder; give the name of a file")
+    if args.json is not None:  # before the checks run: a bad path costs no time
+        _output(args.json, "check --json", file=True)
     from .ledger import run_checks, format_ledger, write_ledger_json
 
     checks = run_checks(params)
@@ -150,6 +173,7 @@ def _cmd_report(argv: list[str]) -> int:
     args = _parser_report().parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs must be a whole number >= 1; got {args.jobs}")
+    _output(args.out, "--out", write=False)  # an empty --out is not the current folder
     params = _load(args)
     from .report import OutputError, ReportError, build_report
 
@@ -172,6 +196,7 @@ def _cmd_compare(argv: list[str]) -> int:
     args = _parser_compare().parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs must be a whole number >= 1; got {args.jobs}")
+    _output(args.out, "--out", write=False)
     # both files are checked before anything is built: a mistake in B costs no time
     sets = [load_params(None if f == "paper" and not Path(f).exists() else f)
             for f in (args.a, args.b)]
@@ -208,6 +233,7 @@ def _cmd_repair(argv: list[str]) -> int:
     _params_arg(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
     args = p.parse_args(argv)
+    _output(args.out, "repair --out")  # a repair run takes minutes: fail before it
     from .repair.run import main as repair_main
 
     return repair_main(args.params, dict(parse_set(t) for t in args.overrides), Path(args.out))

@@ -12,6 +12,7 @@ import errno
 import io
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -448,5 +449,69 @@ def test_compare_into_read_only_out(env, tmp_path, capsys, no_compute):
             err = capsys.readouterr().err
             assert "read-only" in err and str(mnt) in err and "Traceback" not in err, err
         assert _tree(mnt / "out") == before
+    finally:
+        _umount(mnt)
+
+
+# ------------------------------------------------------- the other commands' output paths
+# round 7 (fuzz): repair --out and uncertainty --out in a read-only place, under a file or on
+# /proc failed only after the computation (23 s for repair, the whole study for uncertainty)
+# with "Not a directory" and no option named; check --json under a file failed after the
+# checks with "File exists"; check --json "" wrote nothing and exited 0; --out "" built the
+# report into the current folder
+
+
+@pytest.fixture
+def no_command_work(monkeypatch):
+    """Fail the test if check's ledger, repair's search or the study starts."""
+    import hsea_analysis.ledger as ledger
+    import hsea_analysis.repair.run as repair_run
+    import hsea_analysis.uncertainty.command as unc_cmd
+
+    def boom(*a, **k):
+        raise AssertionError("the command computed although its output path is bad")
+
+    monkeypatch.setattr(ledger, "run_checks", boom)
+    monkeypatch.setattr(repair_run, "repair_all", boom)
+    monkeypatch.setattr(unc_cmd, "run_study", boom)
+    monkeypatch.setattr(rep, "build_report", boom)
+
+
+_COMMANDS = {
+    "check": lambda p: ["check", "--json", str(p) if p == "" else str(p / "ledger.json")],
+    "repair": lambda p: ["repair", "--out", str(p)],
+    "uncertainty": lambda p: ["uncertainty", "--out", str(p), "--samples", "2", "--no-cache"],
+    "report": lambda p: ["--out", str(p), "--quiet"],
+}
+
+
+@pytest.mark.parametrize("command", sorted(_COMMANDS))
+@pytest.mark.parametrize("where, expect", [
+    ("under-a-file", r"a part of the path is a file, not a folder \(.*afile\)"),
+    ("proc", r"is on the proc pseudo-filesystem"),
+    ("empty", r"the path is empty"),
+])
+def test_bad_output_path_fails_before_the_work(tmp_path, capsys, no_command_work, command,
+                                               where, expect):
+    (tmp_path / "afile").write_text("x")
+    path = {"under-a-file": tmp_path / "afile" / "sub", "proc": Path("/proc/hsea-out"),
+            "empty": ""}[where]
+    argv = _COMMANDS[command](path)
+    option = {"check": "check --json", "repair": "repair --out"}.get(command, "--out")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert re.search(rf"error: {re.escape(option)}\b.*{expect}", err), err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["check", "repair", "uncertainty"])
+def test_read_only_output_fails_before_the_work(tmp_path, capsys, no_command_work, command):
+    mnt = tmp_path / "ro"
+    _mount_tmpfs(mnt, "1m")
+    try:
+        subprocess.run(["mount", "-o", "remount,ro", str(mnt)], check=True)
+        assert main(_COMMANDS[command](mnt / "out")) == 2
+        err = capsys.readouterr().err
+        assert "read-only" in err and str(mnt) in err and "Traceback" not in err, err
     finally:
         _umount(mnt)

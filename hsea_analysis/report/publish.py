@@ -41,8 +41,8 @@ from pathlib import Path
 from .cache import pid_alive
 from .stages import ReportError
 
-__all__ = ["MANIFEST", "OUTPUT_FILES", "OutputError", "Staging", "exchange", "fs_type",
-           "read_manifest"]
+__all__ = ["MANIFEST", "OUTPUT_FILES", "OutputError", "Staging", "check_output_path",
+           "exchange", "fs_type", "read_manifest", "writable_folder"]
 
 OUTPUT_FILES = ("report.html", "report.pdf", "summary.json")
 MANIFEST = ".hsea-report.json"
@@ -58,13 +58,19 @@ class OutputError(ReportError):
     """``--out`` cannot take the report; the message names the path and the reason."""
 
 
-def _fault(path: Path, exc: OSError, doing: str) -> OutputError:
+def _why(exc: OSError) -> tuple[str, str]:
+    """(plain words, the system's reason) of an OSError of writing."""
     reason = exc.strerror or str(exc)
     hint = {errno.ENOSPC: "the filesystem is full", errno.EDQUOT: "the disk quota is used up",
             errno.EROFS: "the filesystem is read-only",
             errno.ENOTDIR: "a part of the path is a file, not a folder",
             errno.EACCES: "permission denied", errno.EPERM: "operation not permitted"}.get(
                 exc.errno, reason)
+    return hint, reason
+
+
+def _fault(path: Path, exc: OSError, doing: str) -> OutputError:
+    hint, reason = _why(exc)
     where = exc.filename or path
     return OutputError(f"cannot {doing} {where}: {hint} ({reason}); the previous report "
                        f"(if any) was left unchanged")
@@ -135,6 +141,72 @@ def read_manifest(out_dir: Path) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
+def check_output_path(path, option: str = "--out", *, folder: bool = True) -> Path:
+    """The resolved output ``path`` after the checks that need no writing.
+
+    Parameters
+    ----------
+    path : str or Path
+        What the user gave.
+    option : str
+        The option that named it, for the messages (``"--out"``, ``"check --json"``).
+    folder : bool
+        ``path`` is a folder to write into (else a file to write).
+
+    Raises
+    ------
+    OutputError
+        For an empty path, one that cannot be resolved (a symlink loop), one on a pseudo
+        filesystem (/proc), a file where a folder is wanted (or the reverse), a file among
+        the folders above it.
+    """
+    if not str(path).strip():
+        raise OutputError(f"{option}: the path is empty; give the "
+                          f"{'folder' if folder else 'file'} to write")
+    try:
+        out = Path(os.path.abspath(path)).resolve()
+    except (OSError, RuntimeError) as exc:
+        raise OutputError(f"{option} {path} cannot be resolved ({exc})") from exc
+    kind = fs_type(out)
+    if kind in PSEUDO_FS:
+        raise OutputError(f"{option} {path} is on the {kind} pseudo-filesystem, which "
+                          f"cannot hold files; choose a folder on a disk")
+    if folder and out.exists() and not out.is_dir():
+        raise OutputError(f"{option} {path} exists and is not a folder")
+    if not folder and out.is_dir():
+        raise OutputError(f"{option} {path}: is a folder; give the name of a file")
+    above = out.parent
+    while not os.path.lexists(above) and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        raise OutputError(f"{option} {path}: a part of the path is a file, not a folder "
+                          f"({above})")
+    return out
+
+
+def writable_folder(path, option: str = "--out") -> Path:
+    """:func:`check_output_path`, then the folder created and a file written in it and removed.
+
+    For the commands that write their files directly (``repair``, ``uncertainty``,
+    ``check --json``'s folder): a read-only place fails before the computation, not after.
+
+    Raises
+    ------
+    OutputError
+        As :func:`check_output_path`, or naming the folder and why it cannot be written.
+    """
+    out = check_output_path(path, option)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out, prefix=".hsea-probe-"):
+            pass
+    except OSError as exc:
+        hint, reason = _why(exc)
+        raise OutputError(f"{option} {path}: cannot write into {exc.filename or out}: "
+                          f"{hint} ({reason})") from exc
+    return out
+
+
 class Staging:
     """The temporary folder of one build and the checks and moves around it."""
 
@@ -143,28 +215,12 @@ class Staging:
         self.folders = tuple(folders)
         self.tool = frozenset((*self.files, MANIFEST, *self.folders))
         self.requested = Path(out_dir)
-        self.out = Path(os.path.abspath(out_dir))
-        try:
-            self.out = self.out.resolve()  # a symlinked --out: work where it points
-        except (OSError, RuntimeError) as exc:
-            raise OutputError(f"--out {out_dir} cannot be resolved ({exc})") from exc
+        self.out = check_output_path(out_dir)  # a symlinked --out: work where it points
         self.quiet = quiet
         self.path: Path | None = None
         self.inplace = False
         self.notes: list[str] = []
         self._keep = False
-        kind = fs_type(self.out)
-        if kind in PSEUDO_FS:
-            raise OutputError(f"--out {out_dir} is on the {kind} pseudo-filesystem, which "
-                              f"cannot hold files; choose a folder on a disk")
-        if self.out.exists() and not self.out.is_dir():
-            raise OutputError(f"--out {out_dir} exists and is not a folder")
-        above = self.out.parent
-        while not os.path.lexists(above) and above != above.parent:
-            above = above.parent
-        if not above.is_dir():
-            raise OutputError(f"--out {out_dir}: a part of the path is a file, not a folder "
-                              f"({above})")
         try:
             self.out.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:

@@ -133,8 +133,12 @@ def run(args: argparse.Namespace, params, user_error) -> int:
     except ValueError as exc:
         raise user_error(f"--claims: {exc}") from None
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise user_error(f"--out {out}: is a file; give a folder")
+    from ..report.publish import OutputError, writable_folder
+
+    try:  # before the study: a bad folder costs no time
+        writable_folder(args.out)
+    except OutputError as exc:
+        raise user_error(str(exc)) from None
     spec = Spec(params, uncertain, args.seed, tuple(c.criterion for c in claims))
     executor = "local" if args.dask is None else "dask"
     try:
