@@ -99,14 +99,19 @@ def _umount(where: Path) -> None:
     subprocess.run(["umount", "-l", str(where)], check=False)
 
 
+def _forbid(monkeypatch, *targets) -> None:
+    """Make each ``(module, name)`` raise: the work must not start."""
+    def boom(*a, **k):
+        raise AssertionError("the work ran although the output fault is known up front")
+
+    for module, name in targets:
+        monkeypatch.setattr(module, name, boom)
+
+
 @pytest.fixture
 def no_compute(monkeypatch):
     """Fail the test if the analyses start (a fault must be found before computing)."""
-    def boom(*a, **k):
-        raise AssertionError("the analyses ran although the output fault is known up front")
-
-    monkeypatch.setattr(rep, "prefetch", boom)
-    monkeypatch.setattr(rep, "build_sections", boom)
+    _forbid(monkeypatch, (rep, "prefetch"), (rep, "build_sections"))
 
 
 # ----------------------------------------------------------------------------- publishing
@@ -468,13 +473,8 @@ def no_command_work(monkeypatch):
     import hsea_analysis.repair.run as repair_run
     import hsea_analysis.uncertainty.command as unc_cmd
 
-    def boom(*a, **k):
-        raise AssertionError("the command computed although its output path is bad")
-
-    monkeypatch.setattr(ledger, "run_checks", boom)
-    monkeypatch.setattr(repair_run, "repair_all", boom)
-    monkeypatch.setattr(unc_cmd, "run_study", boom)
-    monkeypatch.setattr(rep, "build_report", boom)
+    _forbid(monkeypatch, (ledger, "run_checks"), (repair_run, "repair_all"),
+            (unc_cmd, "run_study"), (rep, "build_report"))
 
 
 _COMMANDS = {
