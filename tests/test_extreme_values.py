@@ -100,3 +100,30 @@ def test_tiny_displacement_validation_operating_point(D_p):
     _, X1 = validation.operating_point(p, "C2", F)
     assert math.isfinite(X1[5 + 2])
     assert X1[5 + 2] == pytest.approx(X0[5 + 2] * p0.plant.D_p / D_p, rel=1e-12)
+
+
+def test_stiffness_change_after_the_run_is_untestable_not_nan():
+    """Round 7 (fuzz): with the paper's t_switch = 5 s and a 3 s run (a file may shorten the
+    run for studies that do not need the change), the variable-stiffness checks read 'peak
+    ... nan N', 'settling C1 0 s' and said not-reproduced; now a check whose runs completed
+    without reaching the change is untestable with the reason (a failed run is still the
+    finding it was)."""
+    p = paper_params().replace("run", t_final=3.0)
+    an = simulate.analyse(p)
+    checks = {c.id: c for c in an.checks()}
+    pairs = {"sim-variable-stiffness": ("C1",), "sim-peaking": ("C1", "C4"),
+             "sim-c1-faster-softer": ("C1", "C2")}
+    untestable = 0
+    for mode in simulate.MODES:
+        for name, ctrls in pairs.items():
+            c = checks[f"{name}-{mode}"]
+            runs = [an.runs[(mode, "variable", k)] for k in ctrls]
+            if any(r.failed for r in runs):
+                assert c.verdict == "not-reproduced" and not c.error
+                continue
+            assert all(r.t[-1] < p.environment.t_switch for r in runs)  # the runs end first
+            assert c.verdict == "untestable", c
+            assert "t_switch = 5 s comes after the end of the run (3 s)" in c.error
+            assert "nan" not in c.evidence and "n/a" not in c.evidence
+            untestable += 1
+    assert untestable >= 3  # the continuous runs complete

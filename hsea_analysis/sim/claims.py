@@ -29,6 +29,24 @@ def _m(run, key):
     return run.metrics[key]
 
 
+def _change_outside(r, t_switch: float, before: bool = False) -> str:
+    """Why the completed run ``r`` cannot show the stiffness change at ``t_switch`` ('' when
+    it can): the change comes after the run's end (or, ``before``, with no time before it).
+
+    A failed run is judged as such by the checks (its failure is the finding).
+    """
+    if r.failed:
+        return ""
+    if not np.any(r.t >= t_switch):
+        return (f"the stiffness change at environment.t_switch = {t_switch:g} s comes after "
+                f"the end of the run ({r.t[-1]:g} s): there is no response to the change to "
+                "judge; make run.t_final at least t_switch + 1 s")
+    if before and not np.any(r.t < t_switch):
+        return (f"the stiffness change at environment.t_switch = {t_switch:g} s comes at the "
+                "start of the run: there is no time before it to compare with")
+    return ""
+
+
 def _other(d: str) -> str:
     return "F_e" if d == "F_s" else "F_s"
 
@@ -298,6 +316,15 @@ def _variable(an, mode, d="F_s"):
     fk, fo = FORCE_ERRORS[d], FORCE_ERRORS[_other(d)]
     ss = _m(r, fk["ss"])
     ok = (not r.failed) and dK < _TOL_EST and ss < 0.01 * ref.F_max
+    outside = _change_outside(r, env.t_switch)
+    if outside:
+        return Check(
+            id=f"sim-variable-stiffness-{mode}", equations=(22, 27, 28), section="simulation",
+            claim=f"with K_e stepping {env.K_e:.4g} -> {env.K_e_final:.4g} N/m at "
+                  f"{env.t_switch:.3g} s the estimate follows and the force tracking recovers "
+                  "(Figs. 9-10)",
+            verdict="untestable", evidence=f"[{_mode_label(mode, an)}] {outside}",
+            error=outside, extra={"mode": mode})
     if r.failed:
         ev = f"[{_mode_label(mode, an)}] C1 variable run failed: {r.message}"
     else:

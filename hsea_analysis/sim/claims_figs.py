@@ -19,6 +19,7 @@ from ..checks import Check, fmt
 from .claims import (
     FORCE_ERRORS,
     MARGIN,
+    _change_outside,
     _clearly_lower,
     _compare,
     _estimates,
@@ -137,7 +138,10 @@ def _peaking(an, mode, d="F_s"):
     r1, r4 = an.runs[(mode, "variable", "C1")], an.runs[(mode, "variable", "C4")]
     lab = FORCE_ERRORS[d]["label"]
     ok, ev, cons = _failed_pair(r1, r4, "no peaking to read")
-    if ev is None:
+    outside = "" if ev is not None else _change_outside(r1, env.t_switch, before=True)
+    if outside:
+        ev, cons = outside, ""
+    elif ev is None:
         pa1, pb1 = _after_step(r1, env.t_switch, d)
         pa4, _ = _after_step(r4, env.t_switch, d)
         peak = pa1 >= PEAK_FACTOR * pb1
@@ -155,8 +159,8 @@ def _peaking(an, mode, d="F_s"):
         claim=f"the error peaks at the stiffness change (>= {PEAK_FACTOR:g}x the second before) "
               f"and the impedance model absorbs it (C1's peak {100 * MARGIN:.0f} % below C4's) "
               "(4.3)",
-        verdict="confirmed" if ok else "not-reproduced",
-        evidence=f"[{_mode_label(mode, an)}] " + ev, consequence=cons)
+        verdict="untestable" if outside else "confirmed" if ok else "not-reproduced",
+        evidence=f"[{_mode_label(mode, an)}] " + ev, consequence=cons, error=outside)
 
 
 def _faster_softer(an, mode, d="F_s"):
@@ -164,7 +168,10 @@ def _faster_softer(an, mode, d="F_s"):
     r1, r2 = an.runs[(mode, "variable", "C1")], an.runs[(mode, "variable", "C2")]
     lab = FORCE_ERRORS[d]["label"]
     ok, ev, cons = _failed_pair(r1, r2, "no comparison of two working controllers")
-    if ev is None:
+    outside = "" if ev is not None else _change_outside(r1, env.t_switch)
+    if outside:
+        ev, cons = outside, ""
+    elif ev is None:
         band = 0.01 * ref.F_max
         tr = FORCE_ERRORS[d]["trace"]
         st = [settling_time(r.t, getattr(r, tr), band, env.t_switch) for r in (r1, r2)]
@@ -184,8 +191,8 @@ def _faster_softer(an, mode, d="F_s"):
         id=f"sim-c1-faster-softer-{mode}", equations=(26, 27, 36, 37), section="simulation",
         claim="after the stiffness change C1 settles faster and peaks lower per unit change "
               f"than C2 (each {100 * MARGIN:.0f} % lower) (Fig. 9)",
-        verdict="confirmed" if ok else "not-reproduced",
-        evidence=f"[{_mode_label(mode, an)}] " + ev, consequence=cons)
+        verdict="untestable" if outside else "confirmed" if ok else "not-reproduced",
+        evidence=f"[{_mode_label(mode, an)}] " + ev, consequence=cons, error=outside)
 
 
 def _best_gains(an, d="F_s"):
@@ -263,7 +270,7 @@ def _stiffness_reading(an):
     criterion) on the sampled run."""
     p = an.params
     d = p.reading.force_error
-    rows, shows = [], {}
+    rows, shows, errors = [], {}, []
     for rd in ("step", "ramp"):
         q = p.replace(**{"reading.stiffness_change": rd})
         for mode in ("sampled", "continuous"):
@@ -272,17 +279,22 @@ def _stiffness_reading(an):
                     for c in ("C1", "C4")}
             c = _peaking(SimpleNamespace(params=q, runs=runs, D_p_alt=math.nan), mode, d)
             rows.append(f"{rd}, {mode}: {c.verdict}"
-                        + (f" ({c.consequence})" if c.consequence else ""))
+                        + (f" ({c.consequence or c.error})" if c.consequence or c.error
+                           else ""))
             if mode == "sampled":
                 shows[rd] = c.verdict == "confirmed"
+                if c.error:
+                    errors.append(c.error)
     ok = any(shows.values())
+    # untestable when a sampled run cannot show the change and none shows the peaking
+    error = errors[0] if errors and not ok else ""
     dur = p.reading.stiffness_change_duration
     return Check(
         id="sim-stiffness-change-reading", equations=(26, 27), section="simulation",
         claim=f"'changes ... in 5 s' as a step at t_switch = {p.environment.t_switch:g} s or a "
               f"ramp over {dur:g} s: one reading shows 4.3's peaking on the sampled run",
-        verdict="confirmed" if ok else "not-reproduced",
-        evidence=f"[force error {FORCE_ERRORS[d]['label']}] " + " | ".join(rows),
+        verdict="untestable" if error else "confirmed" if ok else "not-reproduced",
+        evidence=f"[force error {FORCE_ERRORS[d]['label']}] " + " | ".join(rows), error=error,
         consequence=("the reading(s) " + ", ".join(k for k, v in shows.items() if v)
                      + " show the peaking" if ok else
                      "neither reading shows the peaking on the sampled run at the paper's rate"),
