@@ -138,7 +138,11 @@ def test_bad_uncertainty_entry_exits_2_naming_file_and_key(tmp_path, capsys, lin
                                          (["--seed", "-3"], "--seed"),
                                          (["--dask", "nohost"], "--dask"),
                                          (["--claims", "c1,bogus"], "--claims"),
-                                         (["--chunk", "0"], "--chunk")])
+                                         (["--chunk", "0"], "--chunk"),
+                                         # round 7 (fuzz): a MemoryError traceback, exit 1
+                                         (["--samples", "1000000000000"],
+                                          "--samples must be a whole number from 2 to 1048576; "
+                                          "got 1000000000000")])
 def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, opts, word):
     code = main(["uncertainty", "--out", str(tmp_path / "o"), "--no-cache", *opts])
     err = capsys.readouterr().err

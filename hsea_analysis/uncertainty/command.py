@@ -17,10 +17,13 @@ from pathlib import Path
 from .claims import STUDY_CLAIMS
 from .study import DEFAULT_CHUNK, REPORT_SEED, ChunkStore, Spec, run_study
 
-__all__ = ["DEFAULT_SAMPLES", "Progress", "parser", "run"]
+__all__ = ["DEFAULT_SAMPLES", "MAX_SAMPLES", "Progress", "parser", "run"]
 
 DEFAULT_SAMPLES = 1024
 """Samples of ``hsea-report uncertainty`` without ``--samples``."""
+MAX_SAMPLES = 2 ** 20
+"""Most samples of one study: ~10 evaluations each of ~5 ms, so about 14 h on one core; the
+study's bookkeeping grows with the count (1e12 samples asked for 931 GB at the start)."""
 
 
 class Progress:
@@ -112,8 +115,9 @@ def run(args: argparse.Namespace, params, user_error) -> int:
     """Run the command on loaded ``params``; ``user_error`` is the CLI's exit-2 exception."""
     from . import claims as _claims
 
-    if args.samples is None or args.samples < 2:
-        raise user_error(f"--samples must be a whole number >= 2; got {args.samples}")
+    if args.samples is None or not 2 <= args.samples <= MAX_SAMPLES:
+        raise user_error(f"--samples must be a whole number from 2 to {MAX_SAMPLES}; got "
+                         f"{args.samples}")
     for opt in ("workers", "chunk"):
         v = getattr(args, opt)
         if v is not None and v < 1:
