@@ -518,3 +518,29 @@ def test_bad_batch_and_custom_run_lengths_are_value_errors():
     with pytest.raises(ValueError, match=r"need finite dt > 0, substeps >= 1 and finite "
                                          r"t_final > 0"):
         run_custom(P0, "C2", P, X0, t_final=float("inf"), continuous=False)
+
+
+@pytest.mark.parametrize("values, pattern", [
+    ({"K_e": [1e4, -1e4]}, r"K_e must be > 0; got -10000.0 \(run 1\)"),  # was a numba
+    ({"K_e": [0.0]}, r"K_e must be > 0; got 0.0 \(run 0\)"),  # SystemError (ZeroDivisionError)
+    ({"K_e": [np.nan]}, r"K_e must be > 0; got nan \(run 0\)"),
+    ({"B_e": [200.0, np.inf]}, r"B_e must be finite and >= 0; got inf \(run 1\)"),
+    ({"m_cyl": [np.nan]}, r"m_cyl must be finite; got nan \(run 0\)"),
+    ({"K_e": []}, r"values must give at least one run"),  # was an IndexError
+])
+def test_bad_batch_values_are_value_errors(values, pattern):
+    # round 7 (fuzz): simulate_batch's values bypassed pack's checks
+    with pytest.raises(ValueError, match=pattern):
+        simulate_batch(P0, "C1", "known", values=values, t_final=0.01)
+
+
+def test_bad_custom_run_shapes_are_value_errors():
+    from hsea_analysis.model.layout import NP
+    from hsea_analysis.sim import run_custom
+
+    P = pack(P0)
+    with pytest.raises(ValueError, match=rf"Ps must have shape \(m, {NP}\).*got shape \(1, 5\)"):
+        run_custom(P0, "C2", P[:5], np.zeros(10), t_final=0.01, continuous=False)  # SystemError
+    with pytest.raises(ValueError, match=r"t_final must be at least one control period dt = "
+                                         r"0.001 s; got 1e-05 s"):
+        run_custom(P0, "C2", P, np.zeros(10), t_final=1e-5, continuous=False)  # SystemError

@@ -27,7 +27,7 @@ import numpy as np
 from ..params import SECTIONS, Params
 
 __all__ = ["PACKED", "KNOBS", "SLOTS", "P_NAMES", "NP", "CTRL_STATE_NAMES", "CTRL_STATE_UNITS", "NC", "DRC_VARIANTS",
-           "pack", "idx"]
+           "check_slot", "pack", "idx"]
 
 #: the Params sections packed into ``P``: (section, slot name of a field -- ``{}`` is the field's
 #: name --, fields renamed, fields the compiled code does not read).  Every other numeric field
@@ -199,12 +199,39 @@ def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
         ref_kind=2.0, ref_F0=0.0, ref_a=0.0, ref_w_or_t0=0.0, ref_T=0.0,  # the paper's ramp
         K_e_ramp=float(K_e_ramp),
     )
-    for name in ("K_e", "K_e_final", "D_p", "beta_p", "beta_c", "F_div"):
-        if not vals[name] > 0:
-            raise ValueError(f"{name} must be > 0; got {vals[name]!r}")
-    for name in ("B_e", "K_e_ramp"):
-        if not 0 <= vals[name] < math.inf:
-            raise ValueError(f"{name} must be finite and >= 0; got {vals[name]!r}")
-    if math.isnan(vals["t_switch"]):
-        raise ValueError("t_switch must be a time [s] (or None for no step); got nan")
+    for name in (*_POSITIVE, *_NONNEG, "t_switch"):
+        check_slot(name, vals[name])
     return np.array([vals[n] for n in P_NAMES], dtype=float)
+
+
+#: slots that must be > 0 (a stiffness, a displacement, a bulk modulus, the divergence bound:
+#: the compiled loop divides by them) and finite ones that must be >= 0
+_POSITIVE = ("K_e", "K_e_final", "D_p", "beta_p", "beta_c", "F_div")
+_NONNEG = ("B_e", "K_e_ramp")
+
+
+def check_slot(name: str, value) -> None:
+    """The rule of slot ``name`` on a value or an array of values (one per run).
+
+    ``K_e``, ``K_e_final``, ``D_p``, ``beta_p``, ``beta_c``, ``F_div``: > 0 (``F_div`` may be
+    inf: no divergence check); ``B_e``, ``K_e_ramp``: finite and >= 0; ``t_switch``: not NaN
+    (inf: no step); every other slot: finite.
+
+    Raises
+    ------
+    ValueError
+        Naming the slot, the rule and the first value (and run) that breaks it.
+    """
+    a = np.asarray(value, dtype=float)
+    if name in _POSITIVE:
+        bad, rule = ~(a > 0), "must be > 0"
+    elif name in _NONNEG:
+        bad, rule = ~((a >= 0) & (a < math.inf)), "must be finite and >= 0"
+    elif name == "t_switch":
+        bad, rule = np.isnan(a), "must be a time [s] (or None for no step)"
+    else:
+        bad, rule = ~np.isfinite(a), "must be finite"
+    if np.any(bad):
+        i = int(np.flatnonzero(bad.ravel())[0])
+        where = "" if a.ndim == 0 else f" (run {i})"
+        raise ValueError(f"{name} {rule}; got {float(a.ravel()[i])!r}{where}")

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..model.layout import CTRL_STATE_NAMES, NC, P_NAMES, idx
+from ..model.layout import CTRL_STATE_NAMES, NC, NP, P_NAMES, check_slot, idx
 from ..params import MAX_PLANT_STEPS, Params
 from . import kernel as _k
 from . import kernel_soa as _ks
@@ -237,6 +237,11 @@ def simulate_batch(params: Params, controller: str = "C1", scenario: str = "adap
     if len(lens) != 1:
         raise ValueError(f"all value arrays must have the same length; got {sorted(lens)}")
     nrun = lens.pop()
+    if nrun == 0:
+        raise ValueError("values must give at least one run; got empty arrays")
+    for k, a in arrays.items():
+        idx(k)  # an unknown slot is named first
+        check_slot(k, a)  # pack's rules: the compiled loop divides by some of them
     Ps = np.tile(P, (nrun, 1))
     X0s = np.tile(X0, (nrun, 1))
     adapt = P[idx("adapt")] != 0.0
@@ -302,12 +307,18 @@ def run_custom(params: Params, controller: str, Ps, X0s, *, t_final, continuous:
     dt = params.run.dt if dt is None else float(dt)
     substeps = params.run.substeps if substeps is None else int(substeps)
     Ps = np.array(Ps, float, order="C", ndmin=2)
+    if Ps.ndim != 2 or Ps.shape[1] != NP:
+        raise ValueError(f"Ps must have shape (m, {NP}) or ({NP},) (the packed parameters of "
+                         f"hsea_analysis.model.layout.pack); got shape {Ps.shape}")
     m = Ps.shape[0]
     X0s = np.array(np.broadcast_to(np.asarray(X0s, float), (m, 5 + NC)), order="C")  # writeable
     tf = np.broadcast_to(np.asarray(t_final, float), (m,))
     if not 0 < dt < math.inf or substeps < 1 or np.any(~((tf > 0) & (tf < math.inf))):
         raise ValueError(f"need finite dt > 0, substeps >= 1 and finite t_final > 0; got dt={dt}, "
                          f"substeps={substeps}, t_final={tf}")
+    if np.any(tf < dt):
+        raise ValueError(f"t_final must be at least one control period dt = {dt:g} s; got "
+                         f"{tf.min():g} s")
     ns = np.round(tf / dt).astype(np.int64)
     nmax = int(ns.max()) + 1
     # the loop logs the samples 0..k_end of each run and never reads the logs; only T is
