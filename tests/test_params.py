@@ -149,6 +149,8 @@ MALFORMED = [
     # round 7 (fuzz): a RecursionError traceback; a run without a sample; a ramp past the end
     ("nested-too-deep", _mutate('title = "Nie', "title = " + "[" * 3000 + "]" * 3000 + '\n#"Nie'), r"not valid TOML here: arrays or inline tables nested too deeply"),
     ("t_final-below-dt", _mutate('t_final  = { value = "10 s"', 't_final  = { value = "10 ms"').replace('dt       = { value = "1 ms"', 'dt       = { value = "20 ms"'), r"run.t_final = 0.01 s is shorter than one control period run.dt = 0.02 s"),
+    # run_checks: eq39-d1 "OverflowError: math range error" (check exited 1), nan in prop1
+    ("disturbance-overflows", _mutate('c     = { value = "0.1 1/s"', 'c     = { value = "1e6 1/s"'), r"the decaying disturbance term of \(39\).* = 1000 \* exp\(1e\+06\) N/s at t = 0 .*beyond the plausible range of an amplitude \(1e\+09 N/s\)"),
     ("ramp-after-end", _mutate('t_final  = { value = "10 s"', 't_final  = { value = "2 s"'), r"reference.t_start \+ reference.t_rise = 0.5 s \+ 2 s = 2.5 s, after the end of the run run.t_final = 2 s"),
 ]
 

@@ -477,8 +477,8 @@ def _check_volumes(plant: Plant, path: str) -> None:
 
 
 def check_params(p: Params, path: str) -> None:
-    """The checks across fields: volumes, x_e in the load travel, the run's length against
-    its control period and the reference ramp, work per simulation.
+    """The checks across fields: volumes, x_e in the load travel, the disturbance (39) at t = 0,
+    the run's length against its control period and the reference ramp, work per simulation.
 
     Raises
     ------
@@ -491,6 +491,15 @@ def check_params(p: Params, path: str) -> None:
         raise ParameterError(
             f"{path}: environment.x_e = {env.x_e:.4g} m lies outside the load travel "
             f"|x_load| <= plant.x_lim2 = {p.plant.x_lim2:.4g} m")
+    d = p.disturbance
+    hi = next(f for f in fields(Disturbance) if f.name == "b").metadata["hi"]
+    if d.b != 0 and math.log(abs(d.b)) + d.c * max(d.t0, 0.0) > math.log(hi):
+        raise ParameterError(
+            f"{path}: the decaying disturbance term of (39), b exp(-c (t - t0)), is "
+            f"|b| exp(c t0) = {abs(d.b):g} * exp({d.c * d.t0:.4g}) N/s at t = 0 "
+            f"(disturbance.b = {d.b:g} N/s, disturbance.c = {d.c:g} 1/s, disturbance.t0 = "
+            f"{d.t0:g} s), beyond the plausible range of an amplitude ({hi:g} N/s); lower "
+            "disturbance.c or disturbance.t0")
     run, ref = p.run, p.reference
     if run.t_final < run.dt:
         raise ParameterError(
