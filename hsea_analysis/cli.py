@@ -55,9 +55,16 @@ def _output(path: str, option: str, *, file: bool = False, write: bool = True) -
         raise UserError(str(exc)) from None
 
 
-def _printable(text: str) -> str:
-    """``text`` with control and other non-printable characters escaped (``\\x1b``, ``\\r``)."""
-    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in str(text))
+def _printable(text: str, keep: str = "") -> str:
+    """``text`` with control and other non-printable characters escaped (``\\x1b``, ``\\r``),
+    except those in ``keep``."""
+    return "".join(ch if ch.isprintable() or ch in keep else repr(ch)[1:-1] for ch in str(text))
+
+
+def _error(text) -> None:
+    """Print ``hsea-report: error: text`` on stderr, the file's characters escaped (a key or
+    value of a parameter file can hold an ESC sequence that would reach the terminal)."""
+    print(f"hsea-report: error: {_printable(text, keep=chr(10))}", file=sys.stderr)
 
 
 def _parser_report() -> argparse.ArgumentParser:
@@ -182,11 +189,11 @@ def _cmd_report(argv: list[str]) -> int:
         out = build_report(params, Path(args.out), quiet=args.quiet,
                            use_cache=not args.no_cache, jobs=args.jobs, **extra)
     except OutputError as exc:
-        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        _error(exc)
         return 2
     except ReportError as exc:
-        print(f"hsea-report: error: {exc}\nhsea-report: the previous report in {args.out} "
-              f"(if any) was left unchanged", file=sys.stderr)
+        _error(f"{exc}\nhsea-report: the previous report in {args.out} (if any) was left "
+               "unchanged")
         return 1
     print(finished_message(out))
     return 0
@@ -210,10 +217,10 @@ def _cmd_compare(argv: list[str]) -> int:
                             out, quiet=args.quiet, use_cache=not args.no_cache, jobs=args.jobs,
                             **extra)
     except OutputError as exc:
-        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        _error(exc)
         return 2
     except ReportError as exc:
-        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        _error(exc)
         return 1
     n = len(cmp.claims)
     print(f"wrote {out}/compare.html, compare.pdf, compare.json (reports in {out}/A, {out}/B)\n"
@@ -288,11 +295,10 @@ def main(argv: list[str] | None = None) -> int:
             return commands[argv[0]](argv[1:])
         return _cmd_report(argv)
     except (ParameterError, UserError) as exc:
-        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        _error(exc)
         return 2
     except OSError as exc:  # reading --params (a symlink loop, a folder, no permission)
-        print(f"hsea-report: error: {exc.filename or ''}: {exc.strerror or exc}",
-              file=sys.stderr)
+        _error(f"{exc.filename or ''}: {exc.strerror or exc}")
         return 2
     except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (report.Interrupted)
         print("hsea-report: interrupted; the previous report (if any) was left unchanged",

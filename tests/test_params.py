@@ -339,3 +339,18 @@ def test_params_command_escapes_control_characters(tmp_path, capsys):
     assert "\x1b" not in out and "\r" not in out and "\x07" not in out
     assert "\\x1b]0;pwned\\x07\\x1b[31mNie" in out
     assert re.search(r"plant\.m_cyl\s+20\s+kg\s+source: Table 1\\r\\x1b\[2K99999 N/m", out)
+
+
+@pytest.mark.parametrize("text, shown", [
+    ('base = "paper"\n[plant]\n"\\u001b[31mK_s\\u0007" = 1\n',
+     r"unknown key 'plant.\x1b[31mK_s\x07'; did you mean 'K_s'?"),
+    ('base = "\\u001b]0;pwned\\u0007.toml"\n', r"base '\x1b]0;pwned\x07.toml' not found"),
+])
+def test_error_messages_escape_control_characters(tmp_path, capsys, text, shown):
+    # round 7 (fuzz): an error quoting a key or a base of the file sent its ESC/BEL
+    # characters to the terminal raw (the parameter table already escaped them)
+    f = tmp_path / "esc.toml"
+    f.write_text(text)
+    assert main(["params", "--params", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and "\x07" not in err and shown in err, err
