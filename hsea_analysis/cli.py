@@ -32,9 +32,39 @@ def _load(args: argparse.Namespace) -> Params:
     return load_params(args.params, overrides=overrides or None)
 
 
-def _printable(text: str) -> str:
-    """``text`` with control and other non-printable characters escaped (``\\x1b``, ``\\r``)."""
-    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in str(text))
+def _output(path: str, option: str, *, file: bool = False, write: bool = True) -> Path:
+    """The output folder (or the file, ``file``) ``path`` checked writable before any work.
+
+    ``write=False``: only the checks that need no writing (the report's own staging
+    creates and probes its folder).
+
+    Raises
+    ------
+    UserError
+        Naming ``option``, the path and why it cannot be written.
+    """
+    from .report.publish import OutputError, check_output_path, writable_folder
+
+    try:
+        if file:
+            target = check_output_path(path, option, folder=False)
+            writable_folder(target.parent, option)
+            return target
+        return writable_folder(path, option) if write else check_output_path(path, option)
+    except OutputError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _printable(text: str, keep: str = "") -> str:
+    """``text`` with control and other non-printable characters escaped (``\\x1b``, ``\\r``),
+    except those in ``keep``."""
+    return "".join(ch if ch.isprintable() or ch in keep else repr(ch)[1:-1] for ch in str(text))
+
+
+def _error(text) -> None:
+    """Print ``hsea-report: error: text`` on stderr, the file's characters escaped (a key or
+    value of a parameter file can hold an ESC sequence that would reach the terminal)."""
+    print(f"hsea-report: error: {_printable(text, keep=chr(10))}", file=sys.stderr)
 
 
 def _parser_report() -> argparse.ArgumentParser:
@@ -128,8 +158,8 @@ def _cmd_params(argv: list[str]) -> int:
 def _cmd_check(argv: list[str]) -> int:
     args = _parser_check().parse_args(argv)
     params = _load(args)
-    if args.json and Path(args.json).is_dir():
-        raise UserError(f"check --json {args.json}: is a folder; give the name of a file")
+    if args.json is not None:  # before the checks run: a bad path costs no time
+        _output(args.json, "check --json", file=True)
     from .ledger import run_checks, format_ledger, write_ledger_json
 
     checks = run_checks(params)
@@ -150,6 +180,7 @@ def _cmd_report(argv: list[str]) -> int:
     args = _parser_report().parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs must be a whole number >= 1; got {args.jobs}")
+    _output(args.out, "--out", write=False)  # an empty --out is not the current folder
     params = _load(args)
     from .report import OutputError, ReportError, build_report
 
@@ -158,11 +189,11 @@ def _cmd_report(argv: list[str]) -> int:
         out = build_report(params, Path(args.out), quiet=args.quiet,
                            use_cache=not args.no_cache, jobs=args.jobs, **extra)
     except OutputError as exc:
-        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        _error(exc)
         return 2
     except ReportError as exc:
-        print(f"hsea-report: error: {exc}\nhsea-report: the previous report in {args.out} "
-              f"(if any) was left unchanged", file=sys.stderr)
+        _error(f"{exc}\nhsea-report: the previous report in {args.out} (if any) was left "
+               "unchanged")
         return 1
     print(finished_message(out))
     return 0
@@ -172,6 +203,7 @@ def _cmd_compare(argv: list[str]) -> int:
     args = _parser_compare().parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs must be a whole number >= 1; got {args.jobs}")
+    _output(args.out, "--out", write=False)
     # both files are checked before anything is built: a mistake in B costs no time
     sets = [load_params(None if f == "paper" and not Path(f).exists() else f)
             for f in (args.a, args.b)]
@@ -185,10 +217,10 @@ def _cmd_compare(argv: list[str]) -> int:
                             out, quiet=args.quiet, use_cache=not args.no_cache, jobs=args.jobs,
                             **extra)
     except OutputError as exc:
-        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        _error(exc)
         return 2
     except ReportError as exc:
-        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        _error(exc)
         return 1
     n = len(cmp.claims)
     print(f"wrote {out}/compare.html, compare.pdf, compare.json (reports in {out}/A, {out}/B)\n"
@@ -208,6 +240,7 @@ def _cmd_repair(argv: list[str]) -> int:
     _params_arg(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
     args = p.parse_args(argv)
+    _output(args.out, "repair --out")  # a repair run takes minutes: fail before it
     from .repair.run import main as repair_main
 
     return repair_main(args.params, dict(parse_set(t) for t in args.overrides), Path(args.out))
@@ -262,11 +295,10 @@ def main(argv: list[str] | None = None) -> int:
             return commands[argv[0]](argv[1:])
         return _cmd_report(argv)
     except (ParameterError, UserError) as exc:
-        print(f"hsea-report: error: {exc}", file=sys.stderr)
+        _error(exc)
         return 2
     except OSError as exc:  # reading --params (a symlink loop, a folder, no permission)
-        print(f"hsea-report: error: {exc.filename or ''}: {exc.strerror or exc}",
-              file=sys.stderr)
+        _error(f"{exc.filename or ''}: {exc.strerror or exc}")
         return 2
     except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (report.Interrupted)
         print("hsea-report: interrupted; the previous report (if any) was left unchanged",
