@@ -141,6 +141,8 @@ MALFORMED = [
     ("wrong-type", _mutate('"10 kg"', "[10]"), r"impedance.M_t expects a mass.*got list"),
     ("boolean", _mutate('"1e4 N/m"', "true"), r"environment.K_e expects a stiffness.*boolean"),
     ("unknown-entry-field", _mutate('source = "eq. (35)" }', 'sorce = "eq. (35)" }'), r"unknown field 'impedance.M_t.sorce'.*did you mean 'source'"),
+    ("empty-assumed", _mutate('x_lim2 = { value = "100 mm", assumed = "never stated; load travel larger', 'x_lim2 = { value = "100 mm", assumed = " ", zzz = "never stated; load travel larger').replace(', zzz = "never stated; load travel larger than the piston stroke so that the piston end-stop is the binding limit"', ''), r"'plant.x_lim2.assumed' is empty; say why the value was chosen"),
+    ("empty-source", _mutate('{ value = "10 kg", source = "eq. (35)" }', '{ value = "10 kg", source = "" }'), r"'impedance.M_t.source' is empty; say where the value comes from"),
     ("entry-without-value", _mutate('{ value = "10 kg", source = "eq. (35)" }', '{ source = "eq. (35)" }'), r"'impedance.M_t' is a table without 'value'"),
     ("bad-substeps", _mutate("substeps = { value = 10", "substeps = { value = 2.5"), r"run.substeps must be a whole number"),
     ("bad-sign", _mutate("sign = { value = -1, assumed = \"eq. (37)", "sign = { value = 3, assumed = \"eq. (37)"), r"pid_position.sign must be \+1 or -1"),

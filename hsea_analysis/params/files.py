@@ -145,6 +145,12 @@ def _entry_parts(raw: Any, where: str, path: str
     for label, text in (("source", source), ("assumed", assumed)):
         if text is not None and not isinstance(text, str):
             raise ParameterError(f"{path}: '{where}.{label}' must be text; got {text!r}")
+        if text is not None and not text.strip():
+            raise ParameterError(
+                f"{path}: '{where}.{label}' is empty; say "
+                + ("where the value comes from" if label == "source" else
+                   "why the value was chosen (an assumption is recorded with its reason)")
+                + f", or leave '{label}' out")
     envelope = {k: raw[k] for k in ENVELOPE_FIELDS if k in raw}
     return raw["value"], source, assumed, envelope or None
 
