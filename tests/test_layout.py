@@ -139,3 +139,21 @@ def test_pack_rejects_nan_knobs(kw, pattern):
     # round 7 (fuzz): a NaN F_div switched the divergence check off without a word
     with pytest.raises(ValueError, match=pattern):
         layout.pack(paper_params(), **kw)
+
+
+def test_mode_slots_take_only_their_codes():
+    """A per-run value of a mode slot in ``simulate_batch(values=)`` must be one of its codes:
+    ``adapt = 5`` or ``ref_kind = 99`` ran as some other mode without a word (fuzz notes).
+    Every code pack() writes passes; ref_kind's codes are model.reference.REF_KINDS'."""
+    from hsea_analysis.model.reference import REF_KINDS
+    from hsea_analysis.sim import simulate_batch
+
+    assert layout._CODES["ref_kind"] == tuple(float(i) for i in range(len(REF_KINDS)))
+    P = layout.pack(paper_params())
+    for name, codes in layout._CODES.items():
+        assert P[layout.idx(name)] in codes, name
+        layout.check_slot(name, np.array(codes))  # every code is accepted
+        with pytest.raises(ValueError, match=rf"{name} is a mode's code, one of .*got 0\.5"):
+            layout.check_slot(name, np.array([codes[0], 0.5]))
+    with pytest.raises(ValueError, match=r"adapt is a mode's code, one of 0, 1; got 5\.0 \(run 1\)"):
+        simulate_batch(paper_params(), "C2", "rigid", values={"adapt": [0.0, 5.0]}, t_final=0.01)

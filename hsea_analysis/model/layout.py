@@ -208,6 +208,12 @@ def pack(params: Params, *, K_e: float | None = None, B_e: float | None = None,
 #: the compiled loop divides by them) and finite ones that must be >= 0
 _POSITIVE = ("K_e", "K_e_final", "D_p", "beta_p", "beta_c", "F_div")
 _NONNEG = ("B_e", "K_e_ramp")
+#: slots holding a mode's code: the compiled loop branches on the exact value (``ref_kind``
+#: numbers model.reference.REF_KINDS, which imports this module; tests/test_layout.py checks
+#: that the two agree)
+_CODES = {"form_p": (0.0, 1.0), "d1_on": (0.0, 1.0), "drc_robust": (0.0, 1.0),
+          "adapt": (0.0, 1.0), "drc_variant": tuple(float(i) for i in range(len(DRC_VARIANTS))),
+          "ref_kind": (0.0, 1.0, 2.0), "sign2": (-1.0, 1.0), "sign3": (-1.0, 1.0)}
 
 
 def check_slot(name: str, value) -> None:
@@ -215,7 +221,9 @@ def check_slot(name: str, value) -> None:
 
     ``K_e``, ``K_e_final``, ``D_p``, ``beta_p``, ``beta_c``, ``F_div``: > 0 (``F_div`` may be
     inf: no divergence check); ``B_e``, ``K_e_ramp``: finite and >= 0; ``t_switch``: not NaN
-    (inf: no step); every other slot: finite.
+    (inf: no step); the mode slots (``form_p``, ``d1_on``, ``drc_variant``, ``drc_robust``,
+    ``adapt``, ``ref_kind``, the PID signs ``sign2``, ``sign3``): one of their codes; every
+    other slot: finite.
 
     Raises
     ------
@@ -229,6 +237,10 @@ def check_slot(name: str, value) -> None:
         bad, rule = ~((a >= 0) & (a < math.inf)), "must be finite and >= 0"
     elif name == "t_switch":
         bad, rule = np.isnan(a), "must be a time [s] (or None for no step)"
+    elif name in _CODES:
+        codes = _CODES[name]
+        bad = ~np.isin(a, codes)
+        rule = "is a mode's code, one of " + ", ".join(f"{c:g}" for c in codes)
     else:
         bad, rule = ~np.isfinite(a), "must be finite"
     if np.any(bad):
