@@ -57,8 +57,9 @@ def _warm_kernels() -> None:
     import subprocess
     import sys
 
-    path = os.pathsep.join(p or os.getcwd() for p in sys.path)  # the builder's rule, below
-    env = {**os.environ, "PYTHONPATH": path, "NUMBA_NUM_THREADS": "1"}
+    from _child import child_env
+
+    env = child_env(NUMBA_NUM_THREADS="1")
     procs = [subprocess.Popen([sys.executable, str(REPO / "tests" / "_warm_kernels.py"), str(i)],
                               env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL) for i in (0, 1)]
@@ -156,14 +157,13 @@ def pytest_collection_finish(session):
                 args += [name, str(root / f"report-{name}" / "out"), str(done), str(fd)]
         if args:
             cache.mkdir(exist_ok=True)
-            # the builder imports what this process imports (``python -m pytest`` puts the
-            # working folder first: the checkout's package, whose provenance names its commit)
-            path = os.pathsep.join(p or os.getcwd() for p in sys.path)
+            from _child import child_env  # the builder imports what this process imports
+
             with open(root / "report-builds.log", "w", encoding="utf-8") as log:
                 _BUILDERS.append(subprocess.Popen(
                     [sys.executable, str(REPO / "tests" / "_build_report.py"), str(cache),
                      *args], pass_fds=tuple(fds), stdin=subprocess.DEVNULL, stdout=log,
-                    stderr=log, env={**os.environ, "PYTHONPATH": path}))
+                    stderr=log, env=child_env()))
     finally:
         for fd in fds:
             os.close(fd)  # each lock stays held by the builder's copy until its build ends

@@ -3,18 +3,18 @@ loads every kernel it names, and its two parts together cover them all."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
 
+from _child import child_env
 from _warm_kernels import KERNELS
 
 HERE = Path(__file__).resolve().parent
 
 
 def test_both_parts_run_and_together_reach_every_kernel():
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p or os.getcwd() for p in sys.path)}
+    env = child_env()
     reached = set()
     for part in (0, 1):
         r = subprocess.run([sys.executable, str(HERE / "_warm_kernels.py"), str(part)], env=env,
