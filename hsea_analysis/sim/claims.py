@@ -316,15 +316,15 @@ def _variable(an, mode, d="F_s"):
     fk, fo = FORCE_ERRORS[d], FORCE_ERRORS[_other(d)]
     ss = _m(r, fk["ss"])
     ok = (not r.failed) and dK < _TOL_EST and ss < 0.01 * ref.F_max
+    claim = dict(
+        id=f"sim-variable-stiffness-{mode}", equations=(22, 27, 28), section="simulation",
+        claim=f"with K_e stepping {env.K_e:.4g} -> {env.K_e_final:.4g} N/m at {env.t_switch:.3g} s "
+              "the estimate follows and the force tracking recovers (Figs. 9-10)")
     outside = _change_outside(r, env.t_switch)
     if outside:
-        return Check(
-            id=f"sim-variable-stiffness-{mode}", equations=(22, 27, 28), section="simulation",
-            claim=f"with K_e stepping {env.K_e:.4g} -> {env.K_e_final:.4g} N/m at "
-                  f"{env.t_switch:.3g} s the estimate follows and the force tracking recovers "
-                  "(Figs. 9-10)",
-            verdict="untestable", evidence=f"[{_mode_label(mode, an)}] {outside}",
-            error=outside, extra={"mode": mode})
+        return Check(**claim, verdict="untestable",
+                     evidence=f"[{_mode_label(mode, an)}] {outside}", error=outside,
+                     extra={"mode": mode})
     if r.failed:
         ev = f"[{_mode_label(mode, an)}] C1 variable run failed: {r.message}"
     else:
@@ -342,9 +342,7 @@ def _variable(an, mode, d="F_s"):
               f"{_m(r, fo['ss']):.3g} N]; "
               + "; ".join(_row(an.runs[(mode, 'variable', c)], d) for c in ("C2", "C3", "C4")))
     return Check(
-        id=f"sim-variable-stiffness-{mode}", equations=(22, 27, 28), section="simulation",
-        claim=f"with K_e stepping {env.K_e:.4g} -> {env.K_e_final:.4g} N/m at {env.t_switch:.3g} s "
-              "the estimate follows and the force tracking recovers (Figs. 9-10)",
+        **claim,
         verdict="confirmed" if ok else "not-reproduced",
         evidence=ev,
         consequence="" if ok else (
