@@ -515,9 +515,33 @@ def test_bad_batch_and_custom_run_lengths_are_value_errors():
     with pytest.raises(ValueError, match=r"substeps must be a whole number >= 1; got 2.5"):
         simulate_batch(P0, "C1", "known", values={"K_e": [1e4]}, substeps=2.5)
     P, X0 = pack(P0), np.zeros(10)
-    with pytest.raises(ValueError, match=r"need finite dt > 0, substeps >= 1 and finite "
-                                         r"t_final > 0"):
+    with pytest.raises(ValueError, match=r"t_final must be finite and > 0 s; got \[inf\]"):
         run_custom(P0, "C2", P, X0, t_final=float("inf"), continuous=False)
+
+
+@pytest.mark.parametrize("kw, pattern", [
+    # round 8: run_custom truncated substeps=1.5 to 1 and took dt=inf; it now checks dt and
+    # substeps as simulate does (one function, sim.run._step)
+    (dict(substeps=1.5), r"substeps must be a whole number >= 1; got 1.5"),
+    (dict(substeps=0), r"need finite dt > 0 s and substeps >= 1; got dt=0.001, substeps=0"),
+    (dict(dt=float("inf")), r"need finite dt > 0 s and substeps >= 1; got dt=inf"),
+    (dict(dt="abc"), r"dt must be a number; got str 'abc'"),
+    # t_final = 1e9 s was a MemoryError from numpy: the logs' size is named first
+    # (2 runs x 1e12 samples x 12 logged values x 8 bytes)
+    (dict(t_final=1e9), r"the logs of 2 run\(s\) of up to t_final / dt = 1e\+09 s / 0.001 s "
+                        r"= 1e\+12 control periods need 1.79e\+05 GiB; this machine has"),
+])
+def test_bad_custom_run_steps_are_value_errors_before_the_kernel(kw, pattern, monkeypatch):
+    from hsea_analysis.sim import run_custom
+
+    def no_kernel(*a, **k):
+        raise AssertionError("the kernel ran")
+
+    monkeypatch.setattr(K, "batch_log", no_kernel)
+    P = pack(P0)
+    kw = {"t_final": 0.01, **kw}
+    with pytest.raises(ValueError, match=pattern):
+        run_custom(P0, "C2", np.stack([P, P]), np.zeros(10), continuous=False, **kw)
 
 
 @pytest.mark.parametrize("values, pattern", [

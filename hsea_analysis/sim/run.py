@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -49,6 +50,18 @@ def _real(name: str, value, *, whole: bool = False) -> float:
     return int(v) if whole else v
 
 
+def _step(params: Params, dt, substeps) -> tuple[float, int]:
+    """``(dt, substeps)`` of a run, defaults from ``params.run``, checked: a finite control
+    period ``dt > 0`` [s] and a whole number of RK4 substeps ``>= 1`` (ValueError naming them)."""
+    dt = params.run.dt if dt is None else _real("dt", dt)
+    substeps = params.run.substeps if substeps is None else _real("substeps", substeps,
+                                                                    whole=True)
+    if not (0 < dt < math.inf and substeps >= 1):
+        raise ValueError(f"need finite dt > 0 s and substeps >= 1; got dt={dt!r}, "
+                         f"substeps={substeps!r}")
+    return dt, substeps
+
+
 def _run_grid(params: Params, dt, t_final, substeps) -> tuple[float, float, int, int]:
     """``(dt, t_final, substeps, n)`` of a run, defaults from ``params.run``, checked.
 
@@ -61,11 +74,9 @@ def _run_grid(params: Params, dt, t_final, substeps) -> tuple[float, float, int,
     ValueError
         Naming the argument, what was expected and what was found.
     """
-    dt = params.run.dt if dt is None else _real("dt", dt)
+    dt, substeps = _step(params, dt, substeps)
     t_final = params.run.t_final if t_final is None else _real("t_final", t_final)
-    substeps = params.run.substeps if substeps is None else _real("substeps", substeps,
-                                                                    whole=True)
-    if not (0 < dt < math.inf and 0 < t_final < math.inf and substeps >= 1):
+    if not 0 < t_final < math.inf:
         raise ValueError(f"need finite dt > 0 s, finite t_final > 0 s and substeps >= 1; got "
                          f"dt={dt!r}, t_final={t_final!r}, substeps={substeps!r}")
     if t_final < dt:
@@ -272,6 +283,14 @@ def simulate_batch(params: Params, controller: str = "C1", scenario: str = "adap
                        status=S, fail_time=FAIL[:, 0])
 
 
+def _physical_memory() -> float:
+    """This machine's physical memory [bytes] (inf where the OS does not say)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return math.inf
+
+
 def run_custom(params: Params, controller: str, Ps, X0s, *, t_final, continuous: bool,
                dt: float | None = None, substeps: int | None = None):
     """Runs from given packed parameters and initial states, each with its own length.
@@ -304,8 +323,7 @@ def run_custom(params: Params, controller: str, Ps, X0s, *, t_final, continuous:
         0 for success, else an index into :data:`hsea_analysis.sim.kernel.STATUS_MESSAGES`.
     """
     ctrl = _ctrl_id(controller)
-    dt = params.run.dt if dt is None else float(dt)
-    substeps = params.run.substeps if substeps is None else int(substeps)
+    dt, substeps = _step(params, dt, substeps)
     Ps = np.array(Ps, float, order="C", ndmin=2)
     if Ps.ndim != 2 or Ps.shape[1] != NP:
         raise ValueError(f"Ps must have shape (m, {NP}) or ({NP},) (the packed parameters of "
@@ -313,14 +331,19 @@ def run_custom(params: Params, controller: str, Ps, X0s, *, t_final, continuous:
     m = Ps.shape[0]
     X0s = np.array(np.broadcast_to(np.asarray(X0s, float), (m, 5 + NC)), order="C")  # writeable
     tf = np.broadcast_to(np.asarray(t_final, float), (m,))
-    if not 0 < dt < math.inf or substeps < 1 or np.any(~((tf > 0) & (tf < math.inf))):
-        raise ValueError(f"need finite dt > 0, substeps >= 1 and finite t_final > 0; got dt={dt}, "
-                         f"substeps={substeps}, t_final={tf}")
+    if np.any(~((tf > 0) & (tf < math.inf))):
+        raise ValueError(f"t_final must be finite and > 0 s; got {tf}")
     if np.any(tf < dt):
         raise ValueError(f"t_final must be at least one control period dt = {dt:g} s; got "
                          f"{tf.min():g} s")
+    nmax = int(round(float(tf.max()) / dt)) + 1
+    need = m * nmax * (5 + NC + 2) * 8  # the logs T, XL and WL [bytes]
+    if need > _physical_memory():
+        raise ValueError(
+            f"the logs of {m} run(s) of up to t_final / dt = {float(tf.max()):g} s / {dt:g} s "
+            f"= {nmax - 1:.3g} control periods need {need / 2**30:.3g} GiB; this machine has "
+            f"{_physical_memory() / 2**30:.3g} GiB (shorten t_final or raise dt)")
     ns = np.round(tf / dt).astype(np.int64)
-    nmax = int(ns.max()) + 1
     # the loop logs the samples 0..k_end of each run and never reads the logs; only T is
     # filled beforehand (it is 12x smaller than XL): its NaNs tell how far a failed run logged
     T = np.full((m, nmax), np.nan)
