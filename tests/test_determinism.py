@@ -1,5 +1,7 @@
 """Same bits whether numba compiles the kernels in this process or loads them from its disk cache."""
 
+import contextlib
+import io
 import os
 import subprocess
 import sys
@@ -42,14 +44,33 @@ def _run(cache_dir: Path) -> str:
     return r.stdout
 
 
+def _run_here() -> tuple[str, bool]:
+    """The script in this process, and whether both batch kernels were loaded from numba's
+    disk cache (the session's: written by the kernel warm-up, an earlier run or this one)
+    rather than compiled here."""
+    before = {k: sum(k.stats.cache_misses.values()) for k in (K.batch, KS.batch_soa)}
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(_SCRIPT, "<determinism script>", "exec"), {})
+    loaded = all(sum(k.stats.cache_hits.values()) > 0 and
+                 sum(k.stats.cache_misses.values()) == before[k] == 0 for k in before)
+    return out.getvalue(), loaded
+
+
 @pytest.mark.slow
 def test_first_run_compiling_equals_run_from_numba_cache(tmp_path):
-    """The first run (empty numba cache: every kernel compiled in-process) and a second run
-    (kernels loaded from the cache it wrote) give bit-identical sweep metrics."""
+    """The first run (a fresh process with an empty numba cache: every kernel compiled
+    in-process) and a run from a disk cache (this process's kernels, when numba loaded them
+    from the session's cache; otherwise a second process loading the cache the first one
+    wrote) give bit-identical sweep metrics.  This process runs numba on one thread under
+    xdist, the first run on every CPU: the sampled batch's blocks of runs differ, its metrics
+    may not."""
     cache = tmp_path / "numba_cache"
     first = _run(cache)
     assert any(cache.rglob("*.nbi")), "the first run wrote no numba cache; nothing was tested"
-    second = _run(cache)
+    second, loaded = _run_here()
+    if not loaded:  # compiled here (no usable cache in this session): load the first's cache
+        second = _run(cache)
     lines = first.splitlines()
     assert len(lines) == 3 * (len(K.METRIC_NAMES) + 1)
     diff = [(a.split()[:3], i) for i, (a, b) in enumerate(zip(lines, second.splitlines()))
