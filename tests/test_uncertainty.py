@@ -306,6 +306,28 @@ def test_a_worker_killed_mid_study_still_gives_the_complete_identical_result():
     assert res.summary()["claims"][0]["judged"] == 32
 
 
+def test_a_worker_judges_its_chunk_without_loading_sympy():
+    """A study's worker process (pool or Dask) imports the study and evaluates its criteria,
+    all numeric: sympy (the derived formulas of the checks' text, ~0.4 s per process) is not
+    loaded.  In a fresh interpreter, a serial study of two samples."""
+    import subprocess
+    import sys
+
+    from _child import child_env
+
+    code = ("import sys\n"
+            "from hsea_analysis.params import parse_params\n"
+            "from hsea_analysis.uncertainty import Spec, run_study\n"
+            f"p = parse_params({MOVING!r})\n"
+            "r = run_study(Spec(p, p.uncertainties(), 11, ('estimates-converge',)), 2, chunk=2)\n"
+            "assert r.summary()['claims'][0]['judged'] == 2\n"
+            "print('sympy' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], env=child_env(), capture_output=True,
+                         text=True, timeout=300, check=False)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "False", "a study worker loads sympy again"
+
+
 def test_cli_writes_the_study(tmp_path, capsys):
     f = tmp_path / "moving.toml"
     f.write_text(MOVING)

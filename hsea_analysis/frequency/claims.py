@@ -13,7 +13,6 @@ import math
 import numpy as np
 
 from ..checks import Check, fmt, fmt_list, yes_no
-from .derived import char_poly_latex, dc_error_latex, loop_gain_latex, port_impedance_latex
 from .ideal import _static_force_error
 from .passivity import _colgate_hogan_text
 from .study import (
@@ -25,6 +24,14 @@ from .study import (
     PM_LIMIT_DEG,
 )
 from .sweeps import _extremes, _margin_extremes
+
+
+def _latex(name: str) -> str:
+    """A derived formula of :mod:`.derived` (imported here: it loads sympy, which the
+    numeric criteria of these checks do not need)."""
+    from . import derived
+
+    return getattr(derived, name)()
 
 __all__ = [
 ]
@@ -240,7 +247,7 @@ def _check_stability(a) -> Check:
         claim="Theorem 1: with x_c = x_r + x_p and the impedance filter (26), the force error "
               "converges for any environment (implicitly: the ideal loop is stable for every K_e).",
         verdict="confirmed" if ok else "gap",
-        derived=char_poly_latex(),
+        derived=_latex("char_poly_latex"),
         evidence=(f"{ex['n_points']} points, K_e in [{min(r['K_e'] for r in rows):.3g}, "
                   f"{max(r['K_e'] for r in rows):.3g}] N/m, B_e in "
                   f"{fmt_list(sorted({r['B_e'] for r in rows}))} N s/m: all stable = "
@@ -284,7 +291,7 @@ def _check_margins(a) -> Check:
         claim="Introduction and Remark 3: the method is robust with respect to uncertainty in "
               "the environment stiffness.",
         verdict="gap" if (low_pm or low_gm) else "confirmed",
-        derived=loop_gain_latex(),
+        derived=_latex("loop_gain_latex"),
         evidence=(f"smallest phase margin {fmt(pm and pm['value'], '.4g', 'deg', nonfinite=None)} at K_e = "
                   f"{fmt(pm and pm['K_e'], '.4g', nonfinite=None)} N/m, B_e = {fmt(pm and pm['B_e'], '.4g', nonfinite=None)} N s/m; "
                   f"{n_low} of {len(a.ideal.rows)} points below {PM_LIMIT_DEG:g} deg; gain "
@@ -319,7 +326,7 @@ def _check_ess(a) -> Check:
               "x_r = x_e + F_r/K_es (28) and the true K_es (29), has no static error "
               "(the printed (34) is checked by the ledger's eq34-ess).",
         verdict="confirmed" if ok else "not-reproduced",
-        derived=dc_error_latex(),
+        derived=_latex("dc_error_latex"),
         evidence=(f"max |E/F_r(0)| of the derived transfer function over {n} points (x_e = 0) = "
                   f"{float(e0.max()):.3g}; static equations of the derived loop solved with "
                   f"x_e = {x_e:g} m, F_r = {F_r:g} N at {Ku.size} stiffnesses: max |e_ss|/F_r = "
@@ -380,7 +387,7 @@ def _check_passivity(a) -> Check:
         claim="The controller interacts safely with an unknown environment (title, Remark 3), "
               "read for the ideal inner loop (x_cyl = x_c) of Theorem 1.",
         verdict="confirmed" if p.verdict == "passive" else "gap",
-        derived=port_impedance_latex(),
+        derived=_latex("port_impedance_latex"),
         evidence=(f"port admittance Y = 1/Z: stable = {yes_no(p.stable)}; min Re Y/max|Y| = "
                   f"{p.min_re:.3g}; bands with Re Y < 0: {_bands(p.bands)}; "
                   f"control.ispassive: {yes_no(p.ispassive)}."),
