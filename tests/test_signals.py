@@ -59,12 +59,23 @@ def start(tmp_path: Path, out: Path) -> subprocess.Popen:
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def wait_for_workers(proc: subprocess.Popen, n: int = 1, timeout: float = 60) -> dict:
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of ``pid`` so far [s] (0 when it is gone)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_bytes().rpartition(b")")[2].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def wait_for_workers(proc: subprocess.Popen, n: int = 1, timeout: float = 60,
+                     busy: float = 0.5) -> dict:
+    """The workers of ``proc`` once ``n`` of them run and one has computed ``busy`` CPU
+    seconds (it is in the numeric work, past the fork)."""
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
         kids = children(proc.pid)
-        if len(kids) >= n:
-            time.sleep(2.0)  # let them get into the numeric work
+        if len(kids) >= n and max(map(cpu_seconds, kids)) >= busy:
             return children(proc.pid)
         if proc.poll() is not None:
             pytest.fail(f"hsea-report ended early: {proc.communicate()[1]}")
