@@ -2,8 +2,8 @@
 
 Builds here run the ledger only (the other analyses are made 'not part of this version'),
 so each takes seconds.  Read-only and full filesystems are real tmpfs mounts (the tests
-skip, saying why, where mounting is not permitted).  The user's config and cache folders
-point into a temporary folder.
+skip, saying why, where mounting is not permitted).  The analysis cache is the run's
+(tests/conftest.py: the user's config and cache folders point into a temporary folder).
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from pathlib import Path
 import pytest
 
 import hsea_analysis.report as rep
-import hsea_analysis.report.cache as cache_mod
 from hsea_analysis.cli import main
 from hsea_analysis.params import parse_params
 from hsea_analysis.report import (
@@ -36,14 +35,14 @@ PAPER_TOML = (Path(__file__).parents[1] / "hsea_analysis" / "paper.toml").read_t
 
 
 @pytest.fixture(scope="module")
-def env(tmp_path_factory):
-    """Private config/cache folders and a ledger-only report, for the whole module."""
+def env(tmp_path_factory, cache_dir):
+    """A private cache home and a ledger-only report, for the whole module.  The analysis
+    cache is the run's (conftest: new signing key, this run's sources), so the ledger's
+    sympy derivations are read from it instead of derived again for this module."""
     base = tmp_path_factory.mktemp("faults-env")
     with pytest.MonkeyPatch.context() as m:
-        m.setenv("XDG_CONFIG_HOME", str(base / "config"))
         m.setenv("XDG_CACHE_HOME", str(base / "xdg-cache"))
-        m.setenv("HSEA_CACHE_DIR", str(base / "cache"))
-        m.setattr(cache_mod, "_KEYS", {})
+        m.setenv("HSEA_CACHE_DIR", str(cache_dir))
         for name in stages.ANALYSES:
             if name != "ledger":
                 m.setitem(stages.ANALYSES, name, stages._Analysis(
