@@ -178,7 +178,7 @@ def test_bad_input_exits_2_naming_file_and_key(tmp_path, capsys):
     assert exc.value.code == 2
 
 
-def test_cli_end_to_end(tmp_path, cache_dir, pair, capsys):
+def test_cli_end_to_end(tmp_path, cache_dir, pair, capsys, monkeypatch):
     out = tmp_path / "cmp"
     assert main(["compare", PAPER, MINE, "--out", str(out), "--quiet",
                  "--cache-dir", str(cache_dir)]) == 0
@@ -197,10 +197,19 @@ def test_cli_end_to_end(tmp_path, cache_dir, pair, capsys):
     assert lead in html
     assert f"{n} of 80 claims change verdict" in capsys.readouterr().out
     assert (out / "compare.pdf").read_bytes().startswith(b"%PDF-")
-    # the same file twice: nothing differs
+    # the same file twice: nothing differs, and B is A's report, built once
     same = tmp_path / "same"
+    import hsea_analysis.report as rep
+
+    built, real = [], rep.build_report
+    monkeypatch.setattr(rep, "build_report", lambda p, where, **k: built.append(where) or
+                        real(p, where, **k))
     assert main(["compare", PAPER, PAPER, "--out", str(same), "--quiet",
                  "--cache-dir", str(cache_dir)]) == 0
+    assert len(built) == 1
+    files = sorted(p.name for p in (same / "A").iterdir())
+    assert "summary.json" in files and files == sorted(p.name for p in (same / "B").iterdir())
+    assert all((same / "A" / f).read_bytes() == (same / "B" / f).read_bytes() for f in files)
     data = json.loads((same / "compare.json").read_text(encoding="utf-8"))
     assert data["counts"]["claims_changed"] == 0 and data["parameters"] == []
     assert data["counts"]["checks_changed"] == 0

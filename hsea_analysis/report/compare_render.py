@@ -248,7 +248,13 @@ def build_compare(sets, labels, out_dir, **build) -> Comparison:
             summaries = []
             for name, params in zip("AB", sets):
                 where = staging.folder(name)
-                build_report(params, where, **build)
+                if name == "B" and params == sets[0] and where.parent == staging.path:
+                    # the same set: a report is a function of its set (the same bytes on
+                    # every build), so B is a copy of A, not a second build (in the staging
+                    # folder only: a set built in place publishes each report itself)
+                    shutil.copytree(staging.folder("A"), where)
+                else:
+                    build_report(params, where, **build)
                 summaries.append(json.loads((where / "summary.json").read_text("utf-8")))
             cmp = compare_summaries(*summaries, label_a=labels[0], label_b=labels[1])
             cid = write_compare(cmp, staging.path)
