@@ -9,6 +9,8 @@ all at the same time (the continuous loop alone takes ~15 s of CPU to compile, t
 ~11 s).  After this every process loads them from the cache.  With a warm cache each part only
 loads its kernels (about a second).  The calls are the package's own entry points with tiny
 runs, so the kernels compiled are exactly those (and with the types) the analyses use.
+When a part compiled its kernels (not loaded them), it also runs its sweeps of the determinism
+check (tests/_determinism.py), whose first run must be a process that compiled them.
 """
 
 from __future__ import annotations
@@ -65,5 +67,9 @@ def compiled() -> list[str]:
 
 
 if __name__ == "__main__":
-    PARTS[int(sys.argv[1])]()
+    part = int(sys.argv[1])
+    PARTS[part]()
     print("\n".join(compiled()))
+    from _determinism import record
+
+    record(part)  # the determinism check's first run, when this part compiled its kernels

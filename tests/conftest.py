@@ -53,12 +53,18 @@ def _warm_kernels() -> None:
     """In the xdist controller, before its workers start: compile (or load) numba's kernels in
     two processes at once (tests/_warm_kernels.py), so that the workers and the background
     report build load them from the disk cache instead of each compiling them at the same time
-    (a fresh checkout).  A failure is left to the tests that use the kernels to show."""
+    (a fresh checkout).  A failure is left to the tests that use the kernels to show.  A part
+    that compiled its kernels records the determinism check's first run
+    (tests/_determinism.py)."""
     import subprocess
     import sys
 
     from _child import child_env
 
+    from _determinism import RECORD_ENV
+
+    # the workers (started after this) inherit the folder of the determinism check's first run
+    os.environ[RECORD_ENV] = tempfile.mkdtemp(prefix="compiled-run-", dir=_ROOT)
     env = child_env(NUMBA_NUM_THREADS="1")
     procs = [subprocess.Popen([sys.executable, str(REPO / "tests" / "_warm_kernels.py"), str(i)],
                               env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,

@@ -1,7 +1,5 @@
 """Same bits whether numba compiles the kernels in this process or loads them from its disk cache."""
 
-import contextlib
-import io
 import os
 import subprocess
 import sys
@@ -15,25 +13,14 @@ import hsea_analysis
 from hsea_analysis.sim import kernel as K
 from hsea_analysis.sim import kernel_soa as KS
 
+from _determinism import lines, recorded
+
 ROOT = Path(hsea_analysis.__file__).resolve().parent.parent
 
-# The simulator paths of the report's sweeps: sampled batches go through batch_soa (the kernel
-# whose fastmath made the first build differ), continuous ones through batch; every metric is
-# printed as the hex of its float64 bits, so that any difference in the last bit shows.
-_SCRIPT = r"""
-import numpy as np
-from hsea_analysis.params import paper_params
-from hsea_analysis.sim import simulate_batch
-p = paper_params()
-D = np.logspace(-9, -4, 41)
-for ctrl, scen, kw in (("C2", "adaptive", {}), ("C4", "rigid", {}),
-                       ("C1", "rigid", {"continuous": True, "t_final": 0.5})):
-    b = simulate_batch(p, ctrl, scen, values={"D_p": D[::4] if kw else D}, **kw)
-    assert np.isfinite(b.metrics["rms_E"]).all()
-    for name in sorted(b.metrics):
-        print(ctrl, scen, name, b.metrics[name].tobytes().hex())
-    print(ctrl, scen, "status", b.status.tolist())
-"""
+TESTS = Path(__file__).resolve().parent
+# the sweeps (tests/_determinism.py) in a fresh process, one metric per line
+_SCRIPT = (f"import sys; sys.path.insert(0, {str(TESTS)!r}); from _determinism import lines; "
+           "print(chr(10).join(lines()))")
 
 
 def _run(cache_dir: Path) -> str:
@@ -45,35 +32,40 @@ def _run(cache_dir: Path) -> str:
 
 
 def _run_here() -> tuple[str, bool]:
-    """The script in this process, and whether both batch kernels were loaded from numba's
-    disk cache (the session's: written by the kernel warm-up, an earlier run or this one)
-    rather than compiled here."""
+    """The sweeps in this process, and whether their kernels were loaded from numba's disk
+    cache (the session's: written by the kernel warm-up, an earlier run or this one) rather
+    than compiled here."""
     before = {k: sum(k.stats.cache_misses.values()) for k in (K.batch, KS.batch_soa)}
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        exec(compile(_SCRIPT, "<determinism script>", "exec"), {})
+    out = "".join(line + "\n" for line in lines())
     loaded = all(sum(k.stats.cache_hits.values()) > 0 and
                  sum(k.stats.cache_misses.values()) == before[k] == 0 for k in before)
-    return out.getvalue(), loaded
+    return out, loaded
 
 
 @pytest.mark.slow
 def test_first_run_compiling_equals_run_from_numba_cache(tmp_path):
-    """The first run (a fresh process with an empty numba cache: every kernel compiled
-    in-process) and a run from a disk cache (this process's kernels, when numba loaded them
-    from the session's cache; otherwise a second process loading the cache the first one
-    wrote) give bit-identical sweep metrics.  This process runs numba on one thread under
-    xdist, the first run on every CPU: the sampled batch's blocks of runs differ, its metrics
-    may not."""
+    """The first run (a process that compiled every kernel itself: numba's cache was empty)
+    and a run from a disk cache give bit-identical sweep metrics.
+
+    The first run is the kernel warm-up's when it compiled them (a fresh checkout under
+    xdist: tests/_determinism.py), else a fresh process with an empty private cache.  The
+    run from a cache is this process's, when numba loaded its kernels from the session's
+    cache, else a second process loading the cache the first one wrote.  This process runs
+    numba on one thread under xdist, a fresh process on every CPU: the sampled batch's blocks
+    of runs differ, its metrics may not."""
     cache = tmp_path / "numba_cache"
-    first = _run(cache)
-    assert any(cache.rglob("*.nbi")), "the first run wrote no numba cache; nothing was tested"
+    first = recorded()
+    if first is None:
+        first = _run(cache)
+        assert any(cache.rglob("*.nbi")), "the first run wrote no numba cache; nothing tested"
     second, loaded = _run_here()
-    if not loaded:  # compiled here (no usable cache in this session): load the first's cache
+    if not loaded:  # compiled here (no usable cache in this session): load a written cache
+        if not any(cache.rglob("*.nbi")):
+            _run(cache)
         second = _run(cache)
-    lines = first.splitlines()
-    assert len(lines) == 3 * (len(K.METRIC_NAMES) + 1)
-    diff = [(a.split()[:3], i) for i, (a, b) in enumerate(zip(lines, second.splitlines()))
+    lines_ = first.splitlines()
+    assert len(lines_) == 3 * (len(K.METRIC_NAMES) + 1)
+    diff = [(a.split()[:3], i) for i, (a, b) in enumerate(zip(lines_, second.splitlines()))
             if a != b]
     assert first == second, f"metrics differ between compiled and cached kernels: {diff}"
 

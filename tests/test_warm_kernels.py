@@ -8,13 +8,16 @@ import sys
 from pathlib import Path
 
 from _child import child_env
+from _determinism import RECORD_ENV
 from _warm_kernels import KERNELS
 
 HERE = Path(__file__).resolve().parent
 
 
-def test_both_parts_run_and_together_reach_every_kernel():
-    env = child_env()
+def test_both_parts_run_and_together_reach_every_kernel(tmp_path):
+    """... and, with the kernels in numba's cache by now (this session's warm-up or workers
+    wrote them), neither part records a determinism first run: they loaded, not compiled."""
+    env = child_env(**{RECORD_ENV: str(tmp_path)})
     reached = set()
     for part in (0, 1):
         r = subprocess.run([sys.executable, str(HERE / "_warm_kernels.py"), str(part)], env=env,
@@ -22,3 +25,4 @@ def test_both_parts_run_and_together_reach_every_kernel():
         assert r.returncode == 0, r.stderr[-3000:]
         reached |= set(r.stdout.split())
     assert reached == {f"{m}.{f}" for m, fns in KERNELS for f in fns}
+    assert list(tmp_path.iterdir()) == [], "a part compiled kernels the session had cached"
