@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hsea_analysis.model import layout
 from hsea_analysis.params import SECTIONS, load_params, paper_params
@@ -157,3 +159,21 @@ def test_mode_slots_take_only_their_codes():
             layout.check_slot(name, np.array([codes[0], 0.5]))
     with pytest.raises(ValueError, match=r"adapt is a mode's code, one of 0, 1; got 5\.0 \(run 1\)"):
         simulate_batch(paper_params(), "C2", "rigid", values={"adapt": [0.0, 5.0]}, t_final=0.01)
+
+
+@settings(max_examples=300, deadline=None)
+@given(name=st.sampled_from(layout.P_NAMES),
+       value=st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                       st.sampled_from([0.0, -0.0, 1.0, -1.0, 2.0, 0.5, math.inf, -math.inf,
+                                        math.nan])))
+def test_check_slot_scalar_path_agrees_with_the_array_rules(name, value):
+    """check_slot's fast path for a float (every pack) accepts exactly what its array rules
+    accept for the same value as a one-run array."""
+    def accepted(v) -> bool:
+        try:
+            layout.check_slot(name, v)
+        except ValueError:
+            return False
+        return True
+
+    assert accepted(value) == accepted(np.array([value]))

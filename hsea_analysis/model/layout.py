@@ -230,6 +230,19 @@ def check_slot(name: str, value) -> None:
     ValueError
         Naming the slot, the rule and the first value (and run) that breaks it.
     """
+    if type(value) is float:  # pack's case, ~20 times faster than the array rules below
+        if name in _POSITIVE:
+            ok = value > 0
+        elif name in _NONNEG:
+            ok = 0 <= value < math.inf
+        elif name == "t_switch":
+            ok = value == value
+        elif name in _CODES:
+            ok = value in _CODES[name]
+        else:
+            ok = math.isfinite(value)
+        if ok:
+            return
     a = np.asarray(value, dtype=float)
     if name in _POSITIVE:
         bad, rule = ~(a > 0), "must be > 0"
