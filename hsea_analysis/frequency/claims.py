@@ -25,6 +25,9 @@ from .study import (
 )
 from .sweeps import _extremes, _margin_extremes
 
+__all__ = [
+]
+
 
 def _latex(name: str) -> str:
     """A derived formula of :mod:`.derived` (imported here: it loads sympy, which the
@@ -32,9 +35,6 @@ def _latex(name: str) -> str:
     from . import derived
 
     return getattr(derived, name)()
-
-__all__ = [
-]
 
 
 def _check_prop1(a, s) -> Check:
