@@ -85,6 +85,9 @@ def _parser_report() -> argparse.ArgumentParser:
                         "e.g. ~/.cache/hsea_analysis)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="processes for the uncached analyses (default: number of CPUs)")
+    p.add_argument("--summary-only", action="store_true",
+                   help="write summary.json only (every analysis and verdict; no figures, "
+                        "HTML or PDF); an older report.html/.pdf in --out is removed")
     return p
 
 
@@ -187,7 +190,8 @@ def _cmd_report(argv: list[str]) -> int:
     extra = {"cache_dir": Path(args.cache_dir)} if args.cache_dir else {}
     try:
         out = build_report(params, Path(args.out), quiet=args.quiet,
-                           use_cache=not args.no_cache, jobs=args.jobs, **extra)
+                           use_cache=not args.no_cache, jobs=args.jobs,
+                           summary_only=args.summary_only, **extra)
     except OutputError as exc:
         _error(exc)
         return 2
@@ -263,7 +267,8 @@ def finished_message(out: Path) -> str:
 
     lines = [f"wrote {out}/"]
     for name in OUTPUT_FILES:
-        lines.append(f"  {name:<13} {_size((out / name).stat().st_size):>9}")
+        if (out / name).exists():  # summary.json alone after --summary-only
+            lines.append(f"  {name:<13} {_size((out / name).stat().st_size):>9}")
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     claims = summary.get("claims", [])
     counts: dict[str, int] = {}

@@ -9,6 +9,7 @@ skip, saying why, where mounting is not permitted).  The analysis cache is the r
 from __future__ import annotations
 
 import errno
+import hashlib
 import io
 import json
 import os
@@ -184,6 +185,69 @@ def test_user_files_survive_and_inplace_failure_is_repaired(env, tmp_path, monke
     assert _consistent(out) == man["build_id"] and publish.read_manifest(out)["state"] == "complete"
     assert any("completed the report set" in n for n in st.notes)
     assert _leftovers(tmp_path) == [] and (out / "notes.txt").read_text() == "mine"
+
+
+def _no_views(monkeypatch):
+    """Fail if a figure, report.html or report.pdf is made (a summary-only build)."""
+    _forbid(monkeypatch, (stages, "figure_to_svg"), (rep, "render_html"), (rep, "render_typst"))
+
+
+@pytest.mark.parametrize("user_file", [False, True], ids=["swap", "in-place"])
+def test_summary_only_publishes_summary_json_alone(env, tmp_path, monkeypatch, user_file):
+    """--summary-only after a full build: summary.json (the full build's bytes) and the
+    manifest are all the tool leaves; the older report.html/.pdf go with the publication
+    (folder swap, or in place beside a file of the user's), never a mixed folder."""
+    out = tmp_path / "out"
+    build_report(_params("A"), out, quiet=True)
+    full = (out / "summary.json").read_bytes()
+    if user_file:
+        (out / "notes.txt").write_text("mine")
+    with monkeypatch.context() as m:
+        _no_views(m)
+        build_report(_params("A"), out, quiet=True, summary_only=True)
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted([publish.MANIFEST, "summary.json", *(["notes.txt"] * user_file)])
+    assert (out / "summary.json").read_bytes() == full
+    man = publish.read_manifest(out)
+    assert man["state"] == "complete" and man["build_id"] == json.loads(full)["report"]["build_id"]
+    assert man["files"] == {"summary.json": hashlib.sha256(full).hexdigest(),
+                            "report.html": None, "report.pdf": None}
+    assert _leftovers(tmp_path) == [] and _leftovers(out) == []
+    build_report(_params("B"), out, quiet=True)  # and a full build brings the three back
+    assert _consistent(out) and (not user_file or (out / "notes.txt").read_text() == "mine")
+
+
+def test_a_summary_only_run_dying_in_place_is_completed_without_the_older_files(
+        env, tmp_path, monkeypatch):
+    """Killed (here: an I/O error) after replacing summary.json in place but before removing
+    the older report.pdf: the manifest says 'replacing' and lists the views as absent; the
+    next run completes the set by removing them, not by keeping a mixed folder."""
+    out = tmp_path / "out"
+    build_report(_params("A"), out, quiet=True)
+    (out / "notes.txt").write_text("mine")
+    real = os.unlink
+
+    def flaky(path, *a, **k):
+        if Path(path).parent == out and Path(path).name == "report.pdf":
+            raise OSError(errno.EIO, "Input/output error (injected)", str(path))
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(publish.os, "unlink", flaky)
+    with pytest.raises(OutputError, match="injected"):
+        build_report(_params("B"), out, quiet=True, summary_only=True)
+    monkeypatch.setattr(publish.os, "unlink", real)
+    assert (out / "report.pdf").exists() and not (out / "report.html").exists()
+    man = publish.read_manifest(out)
+    assert man["state"] == "replacing" and man["files"]["report.pdf"] is None
+    monkeypatch.setattr(publish, "pid_alive", lambda pid: pid != os.getpid())
+    st = publish.Staging(out, quiet=True)
+    st.create()
+    st.discard()
+    assert sorted(p.name for p in out.iterdir()) == [publish.MANIFEST, "notes.txt",
+                                                     "summary.json"]
+    assert publish.read_manifest(out)["state"] == "complete"
+    assert json.loads((out / "summary.json").read_text())["report"]["build_id"] == \
+        man["build_id"]
 
 
 def test_dead_runs_are_cleaned_and_a_lost_folder_restored(env, tmp_path):

@@ -222,6 +222,29 @@ def test_two_runs_byte_identical(report, tmp_path, cache_dir):
         assert (out / name).read_bytes() == (report / name).read_bytes(), name
 
 
+def test_summary_only_writes_the_full_builds_summary_json_and_no_view(report, tmp_path,
+                                                                      cache_dir, monkeypatch,
+                                                                      capsys):
+    """``hsea-report --summary-only``: every stage, summary.json byte-identical to the full
+    build's, and no figure, report.html or report.pdf made."""
+    import hsea_analysis.report as rep
+    from hsea_analysis.report import publish
+
+    def boom(*a, **k):
+        raise AssertionError("a summary-only build made a figure or a view")
+
+    for module, name in ((stages, "figure_to_svg"), (rep, "render_html"),
+                         (rep, "render_typst")):
+        monkeypatch.setattr(module, name, boom)
+    out = tmp_path / "only"
+    assert main(["--summary-only", "--out", str(out), "--quiet", "--cache-dir",
+                 str(cache_dir)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [publish.MANIFEST, "summary.json"]
+    assert (out / "summary.json").read_bytes() == (report / "summary.json").read_bytes()
+    printed = capsys.readouterr().out
+    assert "summary.json" in printed and "report.html" not in printed
+
+
 def test_hostile_title_escaped(tmp_path, cache_dir, report):
     # ``report`` first: the title and the reworded assumption are not part of any stage key
     # but the uncertainty study's, so the other stages come from the session's cache
@@ -388,7 +411,9 @@ def test_cli_reports_failure_cleanly(report, tmp_path, cache_dir, monkeypatch, c
     seen = {}
     monkeypatch.setattr(rep, "build_report", lambda params, out, **kw: seen.update(kw) or out)
     assert main(["--out", str(out), "--quiet", "--no-cache", "--jobs", "1"]) == 0
-    assert seen == {"quiet": True, "use_cache": False, "jobs": 1}
+    assert seen == {"quiet": True, "use_cache": False, "jobs": 1, "summary_only": False}
+    assert main(["--out", str(out), "--quiet", "--summary-only"]) == 0
+    assert seen["summary_only"] is True
     assert main(["--out", str(out), "--jobs", "0"]) == 2
     assert "--jobs must be" in capsys.readouterr().err
 

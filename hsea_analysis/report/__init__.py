@@ -185,7 +185,7 @@ def _report_rejected(cache: Cache, quiet: bool) -> None:
 
 
 def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True,
-                 cache_dir=None, jobs: int | None = None) -> Path:
+                 cache_dir=None, jobs: int | None = None, summary_only: bool = False) -> Path:
     """Build the full report of ``params`` into ``out_dir``.
 
     Parameters
@@ -209,6 +209,11 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
         Processes for the analyses that are not cached (default: the number of CPUs; 1 runs
         everything in this process).  Independent analyses run side by side; the output is
         the same for any value.
+    summary_only : bool
+        Write summary.json alone: every analysis and verdict, no figures, report.html or
+        report.pdf (about a fifth less CPU).  Its summary.json is the one the full build
+        writes, byte for byte; a report.html and report.pdf an earlier build left in
+        ``out_dir`` are removed with the publication, so the folder never mixes two builds.
 
     Returns
     -------
@@ -228,7 +233,10 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
         report is left in place.
     """
     out_dir = Path(out_dir)
-    staging = Staging(out_dir, quiet=quiet)  # every output fault found here raises OutputError
+    # every output fault found here raises OutputError
+    staging = Staging(out_dir, quiet=quiet, **(
+        {"files": ("summary.json",), "drops": ("report.html", "report.pdf")}
+        if summary_only else {}))
     private = None
     try:
         with _signals_raise():
@@ -236,7 +244,7 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
             cache, private = _open_cache(cache_dir, use_cache, quiet)
             tmp = staging.path
             with staging.writing(), Progress(quiet) as progress:
-                ctx = Context(params, cache, progress)
+                ctx = Context(params, cache, progress, figures=not summary_only)
                 prefetch(ctx, (os.cpu_count() or 1) if jobs is None else jobs)
                 sections = build_sections(ctx)
                 with progress.stage("summary.json"):
@@ -248,32 +256,33 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
                     summary["report"]["build_id"] = build_id
                     _validated(summary)
                     (tmp / "summary.json").write_text(dumps_summary(summary), encoding="utf-8")
-                info = summary["reproducibility"]
-                title = params.title or "HSEA analysis report"
-                subtitle = (f"Verification report of Nie et al., force-tracking impedance "
-                            f"control of hydraulic SEAs; parameters from {params.source_path}")
-                footer = _footer(info, build_id)
-                with progress.stage("report.html"):
-                    (tmp / "report.html").write_text(
-                        render_html(title, subtitle, sections, footer), encoding="utf-8")
-                with progress.stage("report.pdf"):
-                    build = staging.scratch("typst")
-                    source = render_typst(title, subtitle, sections, build, footer, cache=cache)
-                    import typst
+                if not summary_only:  # the HTML and PDF views of the same sections
+                    info = summary["reproducibility"]
+                    title = params.title or "HSEA analysis report"
+                    subtitle = (f"Verification report of Nie et al., force-tracking impedance "
+                                f"control of hydraulic SEAs; parameters from {params.source_path}")
+                    footer = _footer(info, build_id)
+                    with progress.stage("report.html"):
+                        (tmp / "report.html").write_text(
+                            render_html(title, subtitle, sections, footer), encoding="utf-8")
+                    with progress.stage("report.pdf"):
+                        build = staging.scratch("typst")
+                        source = render_typst(title, subtitle, sections, build, footer, cache=cache)
+                        import typst
 
-                    pdf_key = cache.key("pdf", _tree_digest(build, source), typst.__version__)
-                    hit, pdf = cache.get(pdf_key, kind="data",
-                                         expect=lambda v: None if isinstance(v, bytes) and
-                                         v.startswith(b"%PDF-") else "not PDF bytes")
-                    if not hit:
-                        try:
-                            pdf = compile_pdf(source, build)
-                        except Exception as exc:
-                            raise ReportError(
-                                f"typst could not compile the report: {exc}") from exc
-                        cache.put(pdf_key, pdf, kind="data")
-                    (tmp / "report.pdf").write_bytes(pdf)
-                    shutil.rmtree(build)
+                        pdf_key = cache.key("pdf", _tree_digest(build, source), typst.__version__)
+                        hit, pdf = cache.get(pdf_key, kind="data",
+                                             expect=lambda v: None if isinstance(v, bytes) and
+                                             v.startswith(b"%PDF-") else "not PDF bytes")
+                        if not hit:
+                            try:
+                                pdf = compile_pdf(source, build)
+                            except Exception as exc:
+                                raise ReportError(
+                                    f"typst could not compile the report: {exc}") from exc
+                            cache.put(pdf_key, pdf, kind="data")
+                        (tmp / "report.pdf").write_bytes(pdf)
+                        shutil.rmtree(build)
             _report_rejected(cache, quiet)
             with _signals_held():
                 staging.publish(build_id)

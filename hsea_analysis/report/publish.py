@@ -210,10 +210,14 @@ def writable_folder(path, option: str = "--out") -> Path:
 class Staging:
     """The temporary folder of one build and the checks and moves around it."""
 
-    def __init__(self, out_dir, quiet: bool = False, *, files=OUTPUT_FILES, folders=()):
+    def __init__(self, out_dir, quiet: bool = False, *, files=OUTPUT_FILES, folders=(),
+                 drops=()):
         self.files = tuple(files)
         self.folders = tuple(folders)
-        self.tool = frozenset((*self.files, MANIFEST, *self.folders))
+        #: tool files an earlier build may have left that this set does not have: removed
+        #: when it is published (a summary-only build removes an older report.html/.pdf)
+        self.drops = tuple(drops)
+        self.tool = frozenset((*self.files, *self.drops, MANIFEST, *self.folders))
         self.requested = Path(out_dir)
         self.out = check_output_path(out_dir)  # a symlinked --out: work where it points
         self.quiet = quiet
@@ -279,6 +283,12 @@ class Staging:
         files = man.get("files", {})
         missing = []
         for fname, digest in files.items():
+            if digest is None and fname in self.tool:  # not part of that set: remove it
+                try:
+                    os.unlink(self.out / fname)
+                except FileNotFoundError:
+                    pass
+                continue
             if fname not in self.files or _sha256(self.out / fname) == digest:
                 continue
             src = stage / fname
@@ -411,6 +421,7 @@ class Staging:
     def publish(self, build_id: str) -> None:
         """Put the staged files in place together (see the module docstring)."""
         files = {n: _sha256(self.path / n) for n in self.files}
+        files.update({n: None for n in self.drops})  # absent from this set
         man = {"build_id": build_id, "files": files, "pid": os.getpid(),
                "stage": str(self.path), "state": "complete",
                "written_by": "hsea_analysis (only the files listed here)"}
@@ -476,8 +487,8 @@ class Staging:
 
     def _drop_old(self, old: Path) -> None:
         """Remove the tool's files of the swapped-out folder; move anything else back."""
-        for n in (*self.files, MANIFEST, *(f"{d}/{n}" for d in self.folders
-                                           for n in TOOL_FILES)):
+        for n in (*self.files, *self.drops, MANIFEST, *(f"{d}/{n}" for d in self.folders
+                                                        for n in TOOL_FILES)):
             try:
                 os.unlink(old / n)
             except OSError:
@@ -508,6 +519,11 @@ class Staging:
             for n in self.files:
                 self._move(self.path / n, self.out / n)
                 done.append(n)
+            for n in self.drops:
+                try:
+                    os.unlink(self.out / n)
+                except FileNotFoundError:
+                    pass
             for d in self.folders:  # staged before files of the user's appeared in --out
                 if (self.path / d).is_dir():
                     sub = Staging(self.out / d, quiet=self.quiet)

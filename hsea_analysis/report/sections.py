@@ -309,7 +309,8 @@ def section_simulation(ctx: Context) -> Section:
     title = "Nonlinear simulations (Figs. 3–10)"
     figs = _figs_for(ctx, "simulation")
     blocks: list = []
-    if not o.figures:  # its figures draw Fig. 3's reference; without them, drawn from params
+    if not o.figures and ctx.figures:  # its figures draw Fig. 3's reference; without them,
+        # drawn from params (none at all in a summary-only build)
         with ctx.progress.stage("figures: reference (Fig. 3)"):
             blocks.append(_reference_block(ctx))
     if not o.available:

@@ -169,10 +169,11 @@ def _exists(modname: str) -> bool:
 class Context:
     """Parameters, cache and progress shared by the section functions; runs each stage once."""
 
-    def __init__(self, params, cache: Cache, progress):
+    def __init__(self, params, cache: Cache, progress, *, figures: bool = True):
         self.params = params
         self.cache = cache
         self.progress = progress
+        self.figures = figures  # False: the stages' numbers and checks only (summary.json)
         self._outcomes: dict[str, Outcome] = {}
         self._keys: dict[str, str | None] = {}
         self._pfp = {False: params_fingerprint(params),
@@ -238,7 +239,7 @@ class Context:
                               summary=summary, checks=checks)
                 out._result = result
                 st.note("computed")
-        if spec.plots:
+        if spec.plots and self.figures:
             self._figures(spec, out)
         return out
 
@@ -397,7 +398,7 @@ def _die_with_parent(parent: int) -> None:
 
 
 def _child(conn, parent: int, params, cache_root: str, enabled: bool, chain: list[str],
-           keys: dict, threads: int) -> None:
+           keys: dict, threads: int, figures: bool = True) -> None:
     """Entry of a forked child: run ``chain`` on ``threads`` threads, send (written, rejected,
     error) to the parent.
 
@@ -411,7 +412,7 @@ def _child(conn, parent: int, params, cache_root: str, enabled: bool, chain: lis
     cache = Cache(Path(cache_root), enabled=enabled)
     from .progress import Progress
 
-    ctx = Context(params, cache, Progress(quiet=True))
+    ctx = Context(params, cache, Progress(quiet=True), figures=figures)
     ctx._keys.update(keys)  # the parent's keys, so both agree even if a file changes meanwhile
     err = ""
     try:
@@ -481,7 +482,7 @@ def prefetch(ctx: Context, jobs: int) -> None:
                 proc = fork.Process(target=_child, name=f"hsea-{'+'.join(chain)}",
                                     args=(send, me, ctx.params, str(ctx.cache.root),
                                           ctx.cache.enabled, chain, dict(ctx._keys),
-                                          threads))
+                                          threads, ctx.figures))
                 proc.start()
                 send.close()
                 running[recv] = (proc, chain)
