@@ -20,6 +20,10 @@ three files and ``folders`` its two report folders (A/, B/), built inside the st
 and swapped with it as one; a report folder holding a file the tool did not write makes the
 set go in place (the sub-report is then published into it by its own :class:`Staging`).
 
+A summary-only build publishes summary.json alone; ``drops`` names the files of a full build
+(report.html, report.pdf) that its set does not have: they leave ``--out`` with the publication
+(the manifest lists them with no digest, so a dead run's set is completed by removing them).
+
 Temporary folders of dead runs (their PID in the name, no longer alive) are removed by the
 next run; a folder ``.<name>.old-<pid>-*`` left by a run killed between its two renames is
 renamed back first when ``--out`` is missing.
