@@ -189,7 +189,10 @@ def test_user_files_survive_and_inplace_failure_is_repaired(env, tmp_path, monke
 
 def _no_views(monkeypatch):
     """Fail if a figure, report.html or report.pdf is made (a summary-only build)."""
-    _forbid(monkeypatch, (stages, "figure_to_svg"), (rep, "render_html"), (rep, "render_typst"))
+    import hsea_analysis.report.sections as sections
+
+    _forbid(monkeypatch, (stages, "figure_to_svg"), (sections, "figure_to_svg"),
+            (rep, "render_html"), (rep, "render_typst"))
 
 
 @pytest.mark.parametrize("user_file", [False, True], ids=["swap", "in-place"])

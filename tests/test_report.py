@@ -233,8 +233,10 @@ def test_summary_only_writes_the_full_builds_summary_json_and_no_view(report, tm
     def boom(*a, **k):
         raise AssertionError("a summary-only build made a figure or a view")
 
-    for module, name in ((stages, "figure_to_svg"), (rep, "render_html"),
-                         (rep, "render_typst")):
+    import hsea_analysis.report.sections as sections
+
+    for module, name in ((stages, "figure_to_svg"), (sections, "figure_to_svg"),
+                         (rep, "render_html"), (rep, "render_typst")):
         monkeypatch.setattr(module, name, boom)
     out = tmp_path / "only"
     assert main(["--summary-only", "--out", str(out), "--quiet", "--cache-dir",
