@@ -213,3 +213,24 @@ def test_cli_end_to_end(tmp_path, cache_dir, pair, capsys, monkeypatch):
     data = json.loads((same / "compare.json").read_text(encoding="utf-8"))
     assert data["counts"]["claims_changed"] == 0 and data["parameters"] == []
     assert data["counts"]["checks_changed"] == 0
+
+
+def test_same_set_counts_what_params_equality_leaves_out(tmp_path):
+    """compare copies A's report for B only for the same set: a file that differs in its
+    [uncertainty] section alone (or names another file) is another report, although
+    ``Params.__eq__`` (the values) calls the two equal."""
+    from hsea_analysis.report.compare_render import _same_set
+
+    text = Path(MINE).read_text(encoding="utf-8")
+    assert 'plusminus = "5 %"' in text
+    f = tmp_path / "mine.toml"
+    f.write_text(text, encoding="utf-8")
+    a = load_params(f)
+    assert _same_set(a, load_params(f))
+    f.write_text(text.replace('plusminus = "5 %"', 'plusminus = "20 %"', 1), encoding="utf-8")
+    b = load_params(f)
+    assert a == b and a.uncertain != b.uncertain  # what made compare copy A for B
+    assert not _same_set(a, b)
+    g = tmp_path / "copy.toml"
+    g.write_text(text, encoding="utf-8")
+    assert not _same_set(a, load_params(g))  # B's report names its own file

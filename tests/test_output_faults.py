@@ -253,6 +253,63 @@ def test_a_summary_only_run_dying_in_place_is_completed_without_the_older_files(
         man["build_id"]
 
 
+def _dead_set(tmp_path, out_files: dict, staged: dict, manifest_files: dict) -> Path:
+    """--out as a run that died replacing it in place left it: ``out_files`` in --out, a
+    'replacing' manifest of a dead pid listing ``manifest_files`` (name: bytes, or None for
+    a file absent from that set), and its staging folder holding ``staged`` (none: gone)."""
+    out = tmp_path / "out"
+    out.mkdir()
+    for n, data in out_files.items():
+        (out / n).write_bytes(data)
+    stage = tmp_path / ".out.tmp-999999999-dead"
+    if staged:
+        stage.mkdir()
+        for n, data in staged.items():
+            (stage / n).write_bytes(data)
+    man = {"build_id": "dead", "pid": 999999999, "stage": str(stage), "state": "replacing",
+           "files": {n: None if d is None else hashlib.sha256(d).hexdigest()
+                     for n, d in manifest_files.items()}}
+    (out / publish.MANIFEST).write_text(json.dumps(man), encoding="utf-8")
+    return out
+
+
+def test_a_summary_only_run_completes_a_dead_full_set_with_all_its_files(env, tmp_path):
+    """A summary-only run that finds a dead full build's half-replaced set completes all
+    three of its files (not summary.json alone, calling a mixed html/pdf pair complete)."""
+    new = {n: f"new {n}".encode() for n in OUTPUT_FILES}
+    out = _dead_set(tmp_path, {"report.html": new["report.html"], "report.pdf": b"old pdf",
+                               "summary.json": b"old summary", "notes.txt": b"mine"},
+                    {"report.pdf": new["report.pdf"], "summary.json": new["summary.json"]},
+                    new)
+    st = publish.Staging(out, quiet=True, files=("summary.json",),
+                         drops=("report.html", "report.pdf"))
+    st.recover()
+    assert {n: (out / n).read_bytes() for n in OUTPUT_FILES} == new
+    assert publish.read_manifest(out)["state"] == "complete"
+    assert (out / "notes.txt").read_bytes() == b"mine"
+
+
+def test_a_dead_summary_only_set_that_cannot_be_completed_keeps_the_older_files(env, tmp_path):
+    """A dead summary-only run whose summary.json never reached --out and whose staging
+    folder is gone: the older report.html/.pdf are kept (the run replaces the set), not
+    removed before the set is known to be completable."""
+    out = _dead_set(tmp_path, {"report.html": b"old html", "report.pdf": b"old pdf",
+                               "summary.json": b"old summary"}, {},
+                    {"summary.json": b"new summary", "report.html": None, "report.pdf": None})
+    st = publish.Staging(out, quiet=True)
+    st.recover()
+    assert (out / "report.html").read_bytes() == b"old html"
+    assert (out / "report.pdf").read_bytes() == b"old pdf"
+    assert any("mixed set" in n for n in st.notes), st.notes
+    # a folder where a dropped file was: a mixed set too, not a raw OSError at start-up
+    (out / "report.pdf").unlink()
+    (out / "report.pdf").mkdir()
+    (out / "summary.json").write_bytes(b"new summary")
+    st = publish.Staging(out, quiet=True)
+    st.recover()
+    assert any("mixed set" in n for n in st.notes), st.notes
+
+
 def test_dead_runs_are_cleaned_and_a_lost_folder_restored(env, tmp_path):
     out = tmp_path / "out"
     build_report(_params("A"), out, quiet=True)

@@ -221,6 +221,16 @@ def write_compare(cmp: Comparison, out_dir, *, title: str = "", cache=None) -> s
     return cid
 
 
+def _same_set(a, b) -> bool:
+    """Whether two parameter sets give the same report: every field equal, also those that
+    ``Params.__eq__`` leaves out (the file's path and sha256, its entries, envelopes and
+    uncertainties, which the report shows or studies)."""
+    import dataclasses
+
+    return type(a) is type(b) and all(getattr(a, f.name) == getattr(b, f.name)
+                                      for f in dataclasses.fields(a))
+
+
 def build_compare(sets, labels, out_dir, **build) -> Comparison:
     """Build the reports of two parameter sets and their comparison into ``out_dir``.
 
@@ -245,16 +255,18 @@ def build_compare(sets, labels, out_dir, **build) -> Comparison:
     try:
         staging.create()
         with staging.writing():
-            summaries = []
+            summaries, built = [], {}
             for name, params in zip("AB", sets):
                 where = staging.folder(name)
-                if name == "B" and params == sets[0] and where.parent == staging.path:
+                if name == "B" and _same_set(params, sets[0]) and \
+                        where.parent == staging.path == built["A"].parent:
                     # the same set: a report is a function of its set (the same bytes on
                     # every build), so B is a copy of A, not a second build (in the staging
                     # folder only: a set built in place publishes each report itself)
-                    shutil.copytree(staging.folder("A"), where)
+                    shutil.copytree(built["A"], where)
                 else:
                     build_report(params, where, **build)
+                built[name] = where
                 summaries.append(json.loads((where / "summary.json").read_text("utf-8")))
             cmp = compare_summaries(*summaries, label_a=labels[0], label_b=labels[1])
             cid = write_compare(cmp, staging.path)

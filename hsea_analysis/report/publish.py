@@ -285,15 +285,14 @@ class Staging:
         if candidate is not None and candidate != stage:
             return False
         files = man.get("files", {})
-        missing = []
+        missing, absent = [], []
         for fname, digest in files.items():
-            if digest is None and fname in self.tool:  # not part of that set: remove it
-                try:
-                    os.unlink(self.out / fname)
-                except FileNotFoundError:
-                    pass
+            if fname == MANIFEST or fname not in self.tool:
                 continue
-            if fname not in self.files or _sha256(self.out / fname) == digest:
+            if digest is None:  # not part of that set: removed once the rest is in place
+                absent.append(fname)
+                continue
+            if _sha256(self.out / fname) == digest:
                 continue
             src = stage / fname
             if stage.name and _sha256(src) == digest:
@@ -303,6 +302,13 @@ class Staging:
                 except OSError:
                     pass
             missing.append(fname)
+        for fname in absent if not missing else ():
+            try:
+                os.unlink(self.out / fname)
+            except FileNotFoundError:
+                pass
+            except OSError:  # a folder of that name, a read-only file: not a complete set
+                missing.append(fname)
         if missing:
             self._say(f"the report files in {self.out} are a mixed set from an interrupted "
                       f"run (not from build {man.get('build_id')}: {', '.join(missing)}); "
