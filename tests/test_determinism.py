@@ -62,6 +62,7 @@ def test_first_run_compiling_equals_run_from_numba_cache(tmp_path):
     if not loaded:  # compiled here (no usable cache in this session): load a written cache
         if not any(cache.rglob("*.nbi")):
             _run(cache)
+        assert any(cache.rglob("*.nbi")), "no numba cache was written; nothing was tested"
         second = _run(cache)
     lines_ = first.splitlines()
     assert len(lines_) == 3 * (len(K.METRIC_NAMES) + 1)

@@ -220,6 +220,23 @@ def test_summary_only_publishes_summary_json_alone(env, tmp_path, monkeypatch, u
     assert _consistent(out) and (not user_file or (out / "notes.txt").read_text() == "mine")
 
 
+def test_summary_only_reaches_the_forked_workers(env, tmp_path, monkeypatch):
+    """The stage a summary-only build computes runs in a forked worker told to draw no
+    figures (``stages._child``'s last argument)."""
+    seen = tmp_path / "figures-arg"
+    real = stages._child
+
+    def spy(*args):  # runs in the forked child
+        seen.write_text(repr(args[-1]))
+        return real(*args)
+
+    monkeypatch.setattr(stages, "_child", spy)
+    p = _params("worker flag")
+    p = p.replace(**{"plant.K_s": p.plant.K_s * 1.0123})  # a ledger stage no build cached
+    build_report(p, tmp_path / "out", quiet=True, summary_only=True)
+    assert seen.read_text() == "False"
+
+
 def test_a_summary_only_run_dying_in_place_is_completed_without_the_older_files(
         env, tmp_path, monkeypatch):
     """Killed (here: an I/O error) after replacing summary.json in place but before removing

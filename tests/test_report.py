@@ -235,8 +235,9 @@ def test_summary_only_writes_the_full_builds_summary_json_and_no_view(report, tm
 
     import hsea_analysis.report.sections as sections
 
-    for module, name in ((stages, "figure_to_svg"), (sections, "figure_to_svg"),
-                         (rep, "render_html"), (rep, "render_typst")):
+    for module, name in ((stages.Context, "_figures"), (stages, "figure_to_svg"),
+                         (sections, "figure_to_svg"), (rep, "render_html"),
+                         (rep, "render_typst")):
         monkeypatch.setattr(module, name, boom)
     out = tmp_path / "only"
     assert main(["--summary-only", "--out", str(out), "--quiet", "--cache-dir",
@@ -245,6 +246,25 @@ def test_summary_only_writes_the_full_builds_summary_json_and_no_view(report, tm
     assert (out / "summary.json").read_bytes() == (report / "summary.json").read_bytes()
     printed = capsys.readouterr().out
     assert "summary.json" in printed and "report.html" not in printed
+
+
+def test_missing_counts_undrawn_figures_only_when_the_build_draws_them(report, cache_dir):
+    """After a summary-only build (stage results cached, figures not drawn) a full build
+    computes the figures in its worker processes: ``Context.missing`` lists the stages whose
+    figures are not cached, and a summary-only build does not."""
+    cache = Cache(cache_dir)
+    full = stages.Context(paper_params(), cache, Progress(quiet=True))
+    assert full.missing() == []  # the session's report drew everything
+    keys = {full._figures_key(spec, full.stage_key(name))
+            for name, spec in stages.ANALYSES.items()} - {None}
+    assert keys
+    real = cache.has
+    cache.has = lambda key, kind="stage": key not in keys and real(key, kind)  # figures gone
+    with_plots = {name for name, spec in stages.ANALYSES.items() if spec.plots}
+    assert set(stages.Context(paper_params(), cache, Progress(quiet=True)).missing()) == \
+        with_plots
+    assert stages.Context(paper_params(), cache, Progress(quiet=True),
+                          figures=False).missing() == []
 
 
 def test_hostile_title_escaped(tmp_path, cache_dir, report):

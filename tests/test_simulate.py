@@ -483,7 +483,8 @@ BAD_SIMULATE = [
     (dict(t_final=1e9), r"t_final / dt \* substeps = 1e\+09 s / 0.001 s \* 10 = 1e\+13 plant "
                         r"steps; at most 5e\+06"),
     (dict(dt=1e-12, t_final=0.01), r"= 1e\+11 plant steps; at most 5e\+06"),
-    (dict(substeps=2 ** 70), r"plant steps; at most 5e\+06"),
+    (dict(substeps=2 ** 70), r"substeps = 1.18e\+21 plant steps per control period; at most "
+                             r"5e\+06"),
     (dict(t_final=0.0004), r"t_final = 0.0004 s is shorter than one control period dt = 0.001 s"),
     (dict(substeps=1.5), r"substeps must be a whole number >= 1; got 1.5"),
     (dict(substeps=True), r"substeps must be a number; got bool True"),
@@ -530,6 +531,11 @@ def test_bad_batch_and_custom_run_lengths_are_value_errors():
     # (2 runs x 1e12 samples x 12 logged values x 8 bytes)
     (dict(t_final=1e9), r"the logs of 2 run\(s\) of up to t_final / dt = 1e\+09 s / 0.001 s "
                         r"= 1e\+12 control periods need 1.79e\+05 GiB; this machine has"),
+    # t_final / dt beyond any float (an OverflowError) and a substeps beyond any int64 (a
+    # numba TypingError)
+    (dict(t_final=1e300, dt=1e-10), r"= inf control periods need inf GiB; this machine has"),
+    (dict(substeps=1e300), r"substeps = 1e\+300 plant steps per control period; at most "
+                           r"5e\+06 plant steps in all"),
 ])
 def test_bad_custom_run_steps_are_value_errors_before_the_kernel(kw, pattern, monkeypatch):
     from hsea_analysis.sim import run_custom

@@ -3,6 +3,7 @@ loads every kernel it names, and its two parts together cover them all."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -15,8 +16,9 @@ HERE = Path(__file__).resolve().parent
 
 
 def test_both_parts_run_and_together_reach_every_kernel(tmp_path):
-    """... and, with the kernels in numba's cache by now (this session's warm-up or workers
-    wrote them), neither part records a determinism first run: they loaded, not compiled."""
+    """... and, after this session's kernel warm-up (an xdist session), neither part records
+    a determinism first run: they loaded the kernels, not compiled them."""
+    warmed = RECORD_ENV in os.environ  # set by conftest's warm-up, inherited by the workers
     env = child_env(**{RECORD_ENV: str(tmp_path)})
     reached = set()
     for part in (0, 1):
@@ -25,4 +27,5 @@ def test_both_parts_run_and_together_reach_every_kernel(tmp_path):
         assert r.returncode == 0, r.stderr[-3000:]
         reached |= set(r.stdout.split())
     assert reached == {f"{m}.{f}" for m, fns in KERNELS for f in fns}
-    assert list(tmp_path.iterdir()) == [], "a part compiled kernels the session had cached"
+    if warmed:  # this session's warm-up filled numba's cache (not so with -n 0, say)
+        assert list(tmp_path.iterdir()) == [], "a part compiled kernels the warm-up cached"

@@ -203,9 +203,23 @@ class Context:
         return self._keys[name]
 
     def missing(self) -> list[str]:
-        """Stages whose results are not in the cache (they will be computed)."""
+        """Stages whose results, or (when this build draws them) figures, are not in the
+        cache: they will be computed (a summary-only build leaves the figures undrawn)."""
+        def cached(name: str, key: str) -> bool:
+            if not self.cache.has(key, kind="data"):
+                return False
+            fig = self._figures_key(ANALYSES[name], key) if self.figures else None
+            return fig is None or self.cache.has(fig, kind="data")
+
         return [n for n in ANALYSES
-                if (k := self.stage_key(n)) is not None and not self.cache.has(k, kind="data")]
+                if (k := self.stage_key(n)) is not None and not cached(n, k)]
+
+    def _figures_key(self, spec: _Analysis, stage_key: str) -> str | None:
+        """Cache key of the figures of stage ``spec`` (None when it has no plots module)."""
+        if not spec.plots or not _exists(spec.plots):
+            return None
+        return self.cache.key("figures:" + spec.name, stage_key, module_source_hash(spec.plots),
+                              matplotlib.__version__)
 
     def _absent(self, spec: _Analysis, reason: str) -> Outcome:
         return Outcome(spec.name, False, module=spec.module, reason=reason)
@@ -297,8 +311,7 @@ class Context:
             out.figures_note = (f"Figures: the module {spec.plots} is not part of this version; "
                                 f"this section shows its numbers only.")
             return
-        key = self.cache.key("figures:" + spec.name, out.key, module_source_hash(spec.plots),
-                             matplotlib.__version__)
+        key = self._figures_key(spec, out.key)
         with self.progress.stage(f"figures: {spec.name}") as st:
             hit, svgs = self.cache.get(key, kind="data", expect=figures_shape)
             if not hit:

@@ -59,6 +59,9 @@ def _step(params: Params, dt, substeps) -> tuple[float, int]:
     if not (0 < dt < math.inf and substeps >= 1):
         raise ValueError(f"need finite dt > 0 s and substeps >= 1; got dt={dt!r}, "
                          f"substeps={substeps!r}")
+    if substeps > MAX_PLANT_STEPS:
+        raise ValueError(f"substeps = {substeps:.3g} plant steps per control period; at most "
+                         f"{MAX_PLANT_STEPS:.0e} plant steps in all")
     return dt, substeps
 
 
@@ -336,13 +339,14 @@ def run_custom(params: Params, controller: str, Ps, X0s, *, t_final, continuous:
     if np.any(tf < dt):
         raise ValueError(f"t_final must be at least one control period dt = {dt:g} s; got "
                          f"{tf.min():g} s")
-    nmax = int(round(float(tf.max()) / dt)) + 1
-    need = m * nmax * (5 + NC + 2) * 8  # the logs T, XL and WL [bytes]
-    if need > _physical_memory():
+    periods = float(np.round(float(tf.max()) / dt))  # a float: t_final / dt may be inf
+    need = m * (periods + 1) * (5 + NC + 2) * 8.0  # the logs T, XL and WL [bytes]
+    if not need <= _physical_memory():
         raise ValueError(
             f"the logs of {m} run(s) of up to t_final / dt = {float(tf.max()):g} s / {dt:g} s "
-            f"= {nmax - 1:.3g} control periods need {need / 2**30:.3g} GiB; this machine has "
+            f"= {periods:.3g} control periods need {need / 2**30:.3g} GiB; this machine has "
             f"{_physical_memory() / 2**30:.3g} GiB (shorten t_final or raise dt)")
+    nmax = int(periods) + 1
     ns = np.round(tf / dt).astype(np.int64)
     # the loop logs the samples 0..k_end of each run and never reads the logs; only T is
     # filled beforehand (it is 12x smaller than XL): its NaNs tell how far a failed run logged
