@@ -17,9 +17,6 @@ import sys
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parent
-#: the sets whose tests read only summary.json (test_golden, test_compare): built with
-#: ``summary_only`` (its summary.json is the full build's, byte for byte: test_report)
-SUMMARY_ONLY = frozenset({"my_actuator"})
 
 
 def main(cache: str, *jobs: str) -> int:
@@ -39,8 +36,7 @@ def main(cache: str, *jobs: str) -> int:
                 params = load_params(GOLDEN_SETS[name])
             finally:
                 os.chdir(cwd)
-            build_report(params, Path(out), quiet=True, cache_dir=Path(cache),
-                         summary_only=name in SUMMARY_ONLY)
+            build_report(params, Path(out), quiet=True, cache_dir=Path(cache))
             Path(done).touch()
         except Exception as exc:  # noqa: BLE001 - the fixture rebuilds it and shows the error
             print(f"{name}: {type(exc).__name__}: {exc}", file=sys.stderr)

@@ -2,10 +2,10 @@
 
 * The analysis cache and its signing key live in a private temporary folder, so no test reads
   or writes the user's real cache or config folders.
-* The report of each parameter set is built once per session (fixtures ``report``, the full
-  report of the paper's set, and ``my_report``, the summary.json of reports/my_actuator.toml,
-  the only file its tests read) and shared by every test that reads a built report; the
-  text of the paper report's PDF pages is extracted once (``report_pages``).
+* The full report of each parameter set is built once per session (fixtures ``report`` for
+  the paper's set and ``my_report`` for reports/my_actuator.toml) and shared by every test
+  that reads a built report; the text of the paper report's PDF pages is extracted once
+  (``report_pages``).
 * Under pytest-xdist (``-n 2``) the workers share these: the first worker that needs a report
   builds it under a file lock in the run's common temporary folder, with one analysis cache
   for the run, and the others read the same folder (the signing key is shared because the
@@ -187,15 +187,13 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def _build(params, tmp_path_factory, cache_dir, name: str) -> Path:
-    """Build the report of ``params`` once per run (summary.json alone for the sets of
-    ``_build_report.SUMMARY_ONLY``, as the background build does)."""
-    from _build_report import SUMMARY_ONLY
-
+    """Build the report of ``params`` once per run.  (my_actuator's full report, although
+    its tests read summary.json only: test_compare's end-to-end ``compare`` draws its figures
+    and views from the cache; a summary-only build here would move that work, not save it.)"""
     from hsea_analysis.report import build_report
 
     return _once(tmp_path_factory, f"report-{name}",
-                 lambda d: build_report(params, d / "out", quiet=True, cache_dir=cache_dir,
-                                        summary_only=name in SUMMARY_ONLY)) / "out"
+                 lambda d: build_report(params, d / "out", quiet=True, cache_dir=cache_dir)) / "out"
 
 
 @pytest.fixture(scope="session")
@@ -206,8 +204,7 @@ def report(tmp_path_factory, cache_dir, golden_params) -> Path:
 
 @pytest.fixture(scope="session")
 def my_report(tmp_path_factory, cache_dir, golden_params) -> Path:
-    """The summary.json of reports/my_actuator.toml (a summary-only build: no figures, HTML
-    or PDF, which no test reads), built once per session."""
+    """The report of reports/my_actuator.toml, built once per session."""
     return _build(golden_params("my_actuator"), tmp_path_factory, cache_dir, "my_actuator")
 
 
