@@ -23,13 +23,19 @@ pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(),
                                 reason="process checks read /proc (Linux)")
 
 
-def _stat(pid: int) -> tuple[int, str, int] | None:
-    """(ppid, state, start time) of ``pid`` from /proc, None when it is gone."""
+def _fields(pid: int) -> list[bytes] | None:
+    """The fields of /proc/``pid``/stat after the command name, None when it is gone."""
     try:
-        raw = Path(f"/proc/{pid}/stat").read_bytes()
+        return Path(f"/proc/{pid}/stat").read_bytes().rpartition(b")")[2].split()
     except OSError:
         return None
-    fields = raw.rpartition(b")")[2].split()
+
+
+def _stat(pid: int) -> tuple[int, str, int] | None:
+    """(ppid, state, start time) of ``pid`` from /proc, None when it is gone."""
+    fields = _fields(pid)
+    if fields is None:
+        return None
     return int(fields[1]), fields[0].decode(), int(fields[19])
 
 
@@ -61,9 +67,8 @@ def start(tmp_path: Path, out: Path) -> subprocess.Popen:
 
 def cpu_seconds(pid: int) -> float:
     """User + system CPU time of ``pid`` so far [s] (0 when it is gone)."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_bytes().rpartition(b")")[2].split()
-    except OSError:
+    fields = _fields(pid)
+    if fields is None:
         return 0.0
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 

@@ -233,10 +233,10 @@ def build_report(params, out_dir, *, quiet: bool = False, use_cache: bool = True
         report is left in place.
     """
     out_dir = Path(out_dir)
-    # every output fault found here raises OutputError
-    staging = Staging(out_dir, quiet=quiet, **(
-        {"files": ("summary.json",), "drops": ("report.html", "report.pdf")}
-        if summary_only else {}))
+    files = ("summary.json",) if summary_only else OUTPUT_FILES
+    # every output fault found here raises OutputError; a full build's other files go
+    staging = Staging(out_dir, quiet=quiet, files=files,
+                      drops=tuple(f for f in OUTPUT_FILES if f not in files))
     private = None
     try:
         with _signals_raise():

@@ -304,9 +304,7 @@ class Staging:
             missing.append(fname)
         for fname in absent if not missing else ():
             try:
-                os.unlink(self.out / fname)
-            except FileNotFoundError:
-                pass
+                (self.out / fname).unlink(missing_ok=True)
             except OSError:  # a folder of that name, a read-only file: not a complete set
                 missing.append(fname)
         if missing:
@@ -530,10 +528,7 @@ class Staging:
                 self._move(self.path / n, self.out / n)
                 done.append(n)
             for n in self.drops:
-                try:
-                    os.unlink(self.out / n)
-                except FileNotFoundError:
-                    pass
+                (self.out / n).unlink(missing_ok=True)
             for d in self.folders:  # staged before files of the user's appeared in --out
                 if (self.path / d).is_dir():
                     sub = Staging(self.out / d, quiet=self.quiet)
