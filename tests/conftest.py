@@ -5,7 +5,7 @@
 * The full report of each parameter set is built once per session (fixtures ``report`` for
   the paper's set and ``my_report`` for reports/my_actuator.toml) and shared by every test
   that reads a built report; the text of the paper report's PDF pages is extracted once
-  (``report_pages``).
+  (``report_pages``, by poppler's pdftotext).
 * Under pytest-xdist (``-n 2``) the workers share these: the first worker that needs a report
   builds it under a file lock in the run's common temporary folder, with one analysis cache
   for the run, and the others read the same folder (the signing key is shared because the
@@ -245,13 +245,12 @@ def stage_result(tmp_path_factory, cache_dir, golden_params):
 
 @pytest.fixture(scope="session")
 def report_pages(report, tmp_path_factory) -> list[str]:
-    """Text of every page of the paper's report.pdf (pypdf), extracted once per run."""
+    """Text of every page of the paper's report.pdf (:func:`pdf_pages`), read once per run."""
     import json
 
-    from pypdf import PdfReader
+    from _pdf import pdf_pages
 
     def extract(path: Path) -> None:
-        pages = [p.extract_text() for p in PdfReader(str(report / "report.pdf")).pages]
-        path.write_text(json.dumps(pages), encoding="utf-8")
+        path.write_text(json.dumps(pdf_pages(report / "report.pdf")), encoding="utf-8")
 
     return json.loads(_once(tmp_path_factory, "report-pages.json", extract).read_text("utf-8"))

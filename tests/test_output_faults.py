@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import errno
 import hashlib
-import io
 import json
 import os
 import re
@@ -31,6 +30,8 @@ from hsea_analysis.report import (
     publish,
     stages,
 )
+
+from _pdf import pdf_pages
 
 PAPER_TOML = (Path(__file__).parents[1] / "hsea_analysis" / "paper.toml").read_text()
 
@@ -57,12 +58,9 @@ def _params(title: str):
 
 def _ids(out: Path) -> dict:
     """The build id each of the three files carries."""
-    from pypdf import PdfReader
-
     summary = json.loads((out / "summary.json").read_text())
     html = (out / "report.html").read_text()
-    pdf = PdfReader(io.BytesIO((out / "report.pdf").read_bytes()))
-    text = pdf.pages[0].extract_text()
+    text = pdf_pages(out / "report.pdf", stop=1)[0]
     import re
 
     hid = re.search(r"build ([0-9a-f]{16})", html)
@@ -496,10 +494,7 @@ def _compare_consistent(out: Path) -> str:
     """The compare id the three files carry (asserted equal), and A/ and B/ are whole sets."""
     import re
 
-    from pypdf import PdfReader
-
-    pdf = PdfReader(io.BytesIO((out / "compare.pdf").read_bytes()))
-    text = "\n".join(p.extract_text() for p in pdf.pages)
+    text = "\n".join(pdf_pages(out / "compare.pdf"))
     hid = re.search(r"compare ([0-9a-f]{16})", (out / "compare.html").read_text())
     pid = re.search(r"compare ([0-9a-f]{16})", text)
     ids = {"compare.json": json.loads((out / "compare.json").read_text())["compare_id"],

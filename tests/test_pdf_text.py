@@ -1,4 +1,4 @@
-"""The PDF read as text (pypdf): body <= 30 pages, every claim id findable, no control characters."""
+"""The PDF read as text (pdftotext, tests/conftest.py): body <= 30 pages, every claim id findable, no control characters."""
 
 from __future__ import annotations
 
@@ -15,6 +15,9 @@ MAX_BODY_PAGES = 30
 APPENDIX = "Appendix: the data behind the claims"
 # a control character other than newline and tab
 CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u200b-\u200d\u2060\ufeff]")
+#: the word joiner typst's outline puts between an entry's leader dots and its page number
+#: (pdftotext shows it; it keeps the number on the dots' line): the one allowed
+OUTLINE_JOINER = re.compile(r"(?<=\. )\u2060(?=\d+$)", re.M)
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +46,7 @@ def test_every_claim_id_is_found(pages, report):
 
 def test_no_control_characters_in_outputs(pages, report):
     for i, t in enumerate(pages):
+        t = OUTLINE_JOINER.sub("", t)
         assert not CONTROL.search(t), (i + 1, CONTROL.search(t))
     for name in ("summary.json", "report.html"):
         raw = (report / name).read_text(encoding="utf-8")

@@ -29,6 +29,8 @@ from hsea_analysis.report.progress import Progress
 from hsea_analysis.report.sections import SECTION_ORDER
 from hsea_analysis.report.typst import typst_string
 
+from _pdf import pdf_pages
+
 PAPER_TOML = (Path(__file__).parents[1] / "hsea_analysis" / "paper.toml").read_text()
 HOSTILE = 'Evil </h1><script>alert(1)</script> #set page(width: 1cm) $x^2$ *b* _i_ `r` @ref <l> [c] \\ "q" & end'
 
@@ -80,10 +82,6 @@ def _parse(path: Path) -> _Collector:
     p.feed(path.read_text(encoding="utf-8"))
     p.close()
     return p
-
-
-def _pdf_text(path: Path) -> str:
-    return "\n".join(page.extract_text() or "" for page in PdfReader(str(path)).pages)
 
 
 def _section_list(summary: dict) -> list[dict]:
@@ -292,7 +290,8 @@ def test_hostile_title_escaped(tmp_path, cache_dir, report):
     assert not any(t in ("script", "img") for t, _ in p.tags)
     # Typst: the title is shown literally (no #set took effect, no math from $...$)
     reader = PdfReader(str(out / "report.pdf"))
-    first = re.sub(r"\s+", " ", reader.pages[0].extract_text())
+    text = pdf_pages(out / "report.pdf")
+    first = re.sub(r"\s+", " ", text[0])
     for piece in ("</h1><script>alert(1)</script>", "#set page(width: 1cm)", "$x^2$",
                   "*b* _i_", "@ref <l> [c]", '"q" & end'):
         assert piece in first, piece
@@ -303,7 +302,7 @@ def test_hostile_title_escaped(tmp_path, cache_dir, report):
     top = [(o.title, reader.get_destination_page_number(o)) for o in reader.outline
            if not isinstance(o, list)]
     i = next(k for k, (t, _) in enumerate(top) if t.endswith(" Parameters and assumptions"))
-    table = " ".join(reader.pages[k].extract_text() for k in range(top[i][1], top[i + 1][1] + 1))
+    table = " ".join(text[top[i][1]:top[i + 1][1] + 1])
     assert "#pagebreak() $" in re.sub(r"\s+", " ", table)
     assert json.loads((out / "summary.json").read_text())["report"]["title"] == HOSTILE
 
