@@ -7,13 +7,19 @@ shows.
 
 The kernel warm-up (tests/_warm_kernels.py) writes the lines of its part's sweeps to
 ``$HSEA_TEST_COMPILED_RUN/part<N>.txt`` when it compiled that part's kernels itself (a fresh
-checkout: numba's cache was empty): that is the determinism check's first run, compiled
-in-process, so the test does not compile every kernel a second time.
+checkout, or an edit that made numba recompile them): that is the determinism check's first
+run, compiled in-process, so the test does not compile every kernel a second time.  The folder
+is pytest's cache (``.pytest_cache``), so a record outlives its session: it holds the
+:func:`part_key` of the cache files the compiling process wrote, and is read only while numba's
+cache still holds exactly those files (and the sweeps' inputs are unchanged): a later
+session's run loads the code whose compiling run was recorded.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import sys
 from pathlib import Path
 
 #: (controller, scenario, simulate_batch keywords) of each sweep
@@ -46,14 +52,16 @@ def lines(which=range(len(SWEEPS))) -> list[str]:
     return out
 
 
-def _dispatchers(modules):
+def _dispatchers(modules, own: bool = False):
+    """The numba kernels in the namespaces of ``modules`` (``own``: defined there, not
+    imported)."""
     import importlib
 
     from numba.core.registry import CPUDispatcher
 
     for mod in modules:
         for obj in vars(importlib.import_module(mod)).values():
-            if isinstance(obj, CPUDispatcher):
+            if isinstance(obj, CPUDispatcher) and (not own or obj.py_func.__module__ == mod):
                 yield obj
 
 
@@ -67,23 +75,76 @@ def compiled_here(modules) -> bool:
     return hits == 0 and misses > 0
 
 
+def part_key(part: int) -> str | None:
+    """sha256 of what part ``part``'s sweep lines depend on: numba's cache files (index and
+    code) of every kernel defined in its modules, the sources of what :func:`lines` calls (the
+    import closure of ``sim.run`` and ``params``, paper.toml, this file) and the versions of
+    Python, numpy and numba.  None while no kernel of the part has a cache file."""
+    import numba
+    import numpy as np
+
+    from hsea_analysis._sources import module_source_hash, source_file
+
+    h = hashlib.sha256()
+    n = 0
+    for d in sorted(_dispatchers(PART_MODULES[part], own=True),
+                    key=lambda d: d.py_func.__qualname__):
+        cache_file = getattr(d._cache, "_cache_file", None)  # numba's internals
+        index = None if cache_file is None else Path(cache_file._index_path)
+        if index is None or not index.exists():  # never compiled on its own (inlined only)
+            continue
+        for path in sorted(index.parent.glob(index.stem + ".*")):
+            h.update(path.name.encode() + b"\0" + path.read_bytes())
+            n += 1
+    if n == 0:
+        return None
+    h.update(module_source_hash("hsea_analysis.sim.run", "hsea_analysis.params",
+                                parents=False).encode())
+    h.update((source_file("hsea_analysis.params").parent.parent / "paper.toml").read_bytes())
+    h.update(Path(__file__).read_bytes())
+    h.update(f"{sys.version} {np.__version__} {numba.__version__}".encode())
+    return h.hexdigest()
+
+
+def _write(part: int, key: str, text: str) -> None:
+    path = Path(os.environ[RECORD_ENV]) / f"part{part}.txt"
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.write_text(f"{key}\n{text}", encoding="utf-8")
+    tmp.replace(path)
+
+
+def store(first: str) -> None:
+    """Keep ``first``, the sweeps' lines of a process that compiled the kernels (the
+    determinism test's own first run, in a fresh process), as each part's record for the
+    kernels now in numba's cache, which this process has just been shown to reproduce it."""
+    if not os.environ.get(RECORD_ENV):
+        return
+    got = first.splitlines()
+    per = len(got) // len(SWEEPS)
+    for part, which in enumerate(PART_SWEEPS):
+        key = part_key(part)
+        if key is not None:
+            _write(part, key, "".join(line + "\n" for i in which
+                                      for line in got[i * per:(i + 1) * per]))
+
+
 def record(part: int) -> None:
-    """In a warm-up part: write its sweeps' lines when it compiled its kernels itself."""
+    """In a warm-up part: write its sweeps' lines, after the key of the cache files it wrote,
+    when it compiled its kernels itself."""
     folder = os.environ.get(RECORD_ENV)
     if not folder or not compiled_here(PART_MODULES[part]):
         return
     text = "\n".join(lines(PART_SWEEPS[part])) + "\n"
-    if not compiled_here(PART_MODULES[part]):  # the sweeps loaded another kernel
+    key = part_key(part)
+    if key is None or not compiled_here(PART_MODULES[part]):  # the sweeps loaded a kernel
         return
-    path = Path(folder) / f"part{part}.txt"
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    _write(part, key, text)
 
 
 def recorded() -> str | None:
-    """The warm-up's first run of every sweep, in :data:`SWEEPS` order, when both parts
-    compiled their kernels; else None."""
+    """The first run of every sweep, in :data:`SWEEPS` order, when a warm-up part (of this
+    session or an earlier one) recorded each part's sweeps from exactly the kernels now in
+    numba's cache (:func:`part_key`); else None."""
     folder = os.environ.get(RECORD_ENV)
     if not folder:
         return None
@@ -91,8 +152,10 @@ def recorded() -> str | None:
     if not all(p.exists() for p in parts):
         return None
     by_sweep = {}
-    for which, path in zip(PART_SWEEPS, parts):
-        got = path.read_text(encoding="utf-8").splitlines()
+    for part, (which, path) in enumerate(zip(PART_SWEEPS, parts)):
+        key, *got = path.read_text(encoding="utf-8").splitlines()
+        if key != part_key(part):  # recompiled since, or the sweeps' inputs changed
+            return None
         per = len(got) // len(which)
         for k, i in enumerate(which):
             by_sweep[i] = got[k * per:(k + 1) * per]

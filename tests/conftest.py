@@ -46,10 +46,10 @@ def pytest_configure(config):
         limit_threads(1)
     if (getattr(config.option, "numprocesses", None) and not os.environ.get("PYTEST_XDIST_WORKER")
             and not config.option.collectonly):
-        _warm_kernels()
+        _warm_kernels(config)
 
 
-def _warm_kernels() -> None:
+def _warm_kernels(config) -> None:
     """In the xdist controller, before its workers start: compile (or load) numba's kernels in
     two processes at once (tests/_warm_kernels.py), so that the workers and the background
     report build load them from the disk cache instead of each compiling them at the same time
@@ -63,8 +63,12 @@ def _warm_kernels() -> None:
 
     from _determinism import RECORD_ENV
 
-    # the workers (started after this) inherit the folder of the determinism check's first run
-    os.environ[RECORD_ENV] = tempfile.mkdtemp(prefix="compiled-run-", dir=_ROOT)
+    # the workers (started after this) inherit the folder of the determinism check's first run:
+    # pytest's cache, where a record outlives the session (it is read only while numba's cache
+    # holds the kernels it recorded), else this run's own folder
+    cache = getattr(config, "cache", None)
+    os.environ[RECORD_ENV] = (str(cache.mkdir("hsea_compiled_run")) if cache is not None else
+                              tempfile.mkdtemp(prefix="compiled-run-", dir=_ROOT))
     env = child_env(NUMBA_NUM_THREADS="1")
     procs = [subprocess.Popen([sys.executable, str(REPO / "tests" / "_warm_kernels.py"), str(i)],
                               env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,

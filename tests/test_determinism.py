@@ -13,7 +13,7 @@ import hsea_analysis
 from hsea_analysis.sim import kernel as K
 from hsea_analysis.sim import kernel_soa as KS
 
-from _determinism import lines, recorded
+from _determinism import lines, recorded, store
 
 ROOT = Path(hsea_analysis.__file__).resolve().parent.parent
 
@@ -48,7 +48,9 @@ def test_first_run_compiling_equals_run_from_numba_cache(tmp_path):
     and a run from a disk cache give bit-identical sweep metrics.
 
     The first run is the kernel warm-up's when it compiled them (a fresh checkout under
-    xdist: tests/_determinism.py), else a fresh process with an empty private cache.  The
+    xdist), or the record of an earlier session's first run made for exactly the kernels now
+    in numba's cache (tests/_determinism.py), else a fresh process with an empty private
+    cache (which is then recorded for the next session).  The
     run from a cache is this process's, when numba loaded its kernels from the session's
     cache, else a second process loading the cache the first one wrote.  This process runs
     numba on one thread under xdist, a fresh process on every CPU: the sampled batch's blocks
@@ -69,6 +71,8 @@ def test_first_run_compiling_equals_run_from_numba_cache(tmp_path):
     diff = [(a.split()[:3], i) for i, (a, b) in enumerate(zip(lines_, second.splitlines()))
             if a != b]
     assert first == second, f"metrics differ between compiled and cached kernels: {diff}"
+    if loaded:  # the kernels this process loaded reproduce a compiling process's run
+        store(first)
 
 
 def _refcount_ops(dispatcher) -> int:
