@@ -14,7 +14,7 @@ from oracles.fd_linearize import numeric_full_order, pid_full_order, sample_full
 from hsea_analysis import frequency as fr
 from hsea_analysis import paper_params
 from hsea_analysis.frequency.ideal import _static_force_error
-from hsea_analysis.frequency.polys import _asymptotically_stable
+from hsea_analysis.frequency.polys import _asymptotically_stable, _dominant
 from hsea_analysis.frequency.stability_margins import _grid
 from hsea_analysis.frequency.sweeps import _tustin_filter
 
@@ -749,3 +749,21 @@ def test_marginal_stability_is_not_asymptotic():
     assert _asymptotically_stable(np.array([[-1e-3 + 5j, -1e-3 - 5j, -2.0]]))[0]
     assert not _asymptotically_stable(np.array([[1.0 + 0j, 0.5]]), dt=1e-3)[0]
     assert _asymptotically_stable(np.array([[0.999, 0.5j]]), dt=1e-3)[0]
+
+
+def test_dominant_pole_damping_at_the_origin_and_at_z_zero():
+    """Damping of the dominant pole and the least damped one against the closed form
+    ``zeta = -Re s / |s|``; a pole at s = 0 (zero integral gain) and a discrete pole at z = 0
+    (s = -inf) have damping 1, without a NaN or a warning (numpy's 0/0 and inf/inf)."""
+    pair = -1.0 + 2.0j
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        re, zeta, wn, zmin = _dominant(np.array([[-3.0 + 0j, pair, pair.conjugate()],
+                                                 [0.0 + 0j, pair, pair.conjugate()]]))
+        z_re, z_zeta, _, z_min = _dominant(np.array([[0.0 + 0j, 0.5 + 0j]]), dt=1e-3)
+    assert re.tolist() == [-1.0, 0.0] and wn[0] == pytest.approx(math.sqrt(5.0), rel=1e-15)
+    assert zeta == pytest.approx([1 / math.sqrt(5.0), 1.0], rel=1e-15)
+    assert zmin == pytest.approx([1 / math.sqrt(5.0)] * 2, rel=1e-15)
+    # z = 0.5 is s = ln(0.5) / dt, real: damping 1; z = 0 is s = -inf: damping 1, not NaN
+    assert z_re[0] == pytest.approx(math.log(0.5) / 1e-3, rel=1e-15)
+    assert z_zeta.tolist() == [1.0] and z_min.tolist() == [1.0]

@@ -93,14 +93,20 @@ def _asymptotically_stable(poles: np.ndarray, dt: float | None = None) -> np.nda
 
 def _dominant(poles: np.ndarray, dt: float | None = None):
     """Max real part (s-plane), damping and natural frequency of the dominant pole or pair."""
-    s = poles if dt is None else np.log(poles.astype(complex)) / dt
-    i = np.argmax(s.real, axis=1)
-    p = s[np.arange(s.shape[0]), i]
-    wn = np.abs(p)
-    with np.errstate(all="ignore"):
-        zeta = np.where(wn > 0, -p.real / wn, 1.0)
-    zmin = np.min(np.where(np.abs(s) > 0, -s.real / np.abs(s), 1.0), axis=1)
+    with np.errstate(all="ignore"):  # z = 0 maps to s = -inf; s = 0 and s = -inf are handled
+        s = poles if dt is None else np.log(poles.astype(complex)) / dt
+        i = np.argmax(s.real, axis=1)
+        p = s[np.arange(s.shape[0]), i]
+        wn = np.abs(p)
+        zeta = _damping(p)
+        zmin = np.min(_damping(s), axis=1)
     return s.real.max(axis=1), zeta, wn, zmin
+
+
+def _damping(s: np.ndarray) -> np.ndarray:
+    """Damping ratio ``-Re s / |s|`` of each pole: 1 at ``s = 0`` and at ``Re s = -inf`` (a
+    discrete pole at z = 0), where the ratio is 0/0 or inf/inf."""
+    return np.where((np.abs(s) > 0) & ~np.isneginf(s.real), -s.real / np.abs(s), 1.0)
 
 
 def routh_first_column(char: np.ndarray) -> np.ndarray:
