@@ -96,6 +96,12 @@ def test_a_file_section_replaces_the_base_set_and_set_defers_problems():
     p = load_params(None, overrides={"plant.D_p": "4 cm^3/rev"})
     with pytest.raises(ParameterError, match="uncertainty.plant.D_p"):
         p.uncertainties()
+    # ... and so of a value moved out of a distribution's own range (K_e: 10 to 1000 N/mm)
+    p = load_params(None, overrides={"environment.K_e": "2000 N/mm"})
+    with pytest.raises(ParameterError, match=r"'uncertainty.environment.K_e': the range "
+                       r"\[10000, 1e\+06\] N/m does not include environment.K_e's value 2e\+06"):
+        p.uncertainties()
+    assert load_params(None, overrides={"environment.K_e": "100 N/mm"}).uncertainties()
 
 
 BAD = [
@@ -118,6 +124,13 @@ BAD = [
      "uncertainty.environment.B_e.plusminus"),
     ("environment.B_e = { distribution = \"uniform\", range = [100, 300], reason = \"r\", "
      "spread = 2 }", "uncertainty.environment.B_e.spread"),
+    # a range that leaves out the file's value (environment.B_e = 200 N*s/m), as an
+    # envelope's range may not (fuzz, round 7)
+    ("environment.B_e = { distribution = \"uniform\", range = [300, 400], reason = \"r\" }",
+     "'uncertainty.environment.B_e': the range [300, 400] N*s/m does not include "
+     "environment.B_e's value 200 N*s/m"),
+    ("environment.B_e = { distribution = \"normal\", mean = 150, sd = 10, "
+     "range = [100, 180], reason = \"r\" }", "does not include environment.B_e's value 200"),
 ]
 
 

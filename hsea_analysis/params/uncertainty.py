@@ -181,6 +181,11 @@ def _entry(entry: Any, f, key: str, path: str, value: float, envelope) -> Uncert
             read_value(end, f, f"{where} ({name} end {end:g})", path)
         return Uncertain(key, unit, dist, "uniform", lo, hi, None, None, reason, path)
     lo, hi = _bounds(entry, f, where, path)
+    if not lo <= value <= hi:  # as an envelope's range must hold its value
+        raise ParameterError(f"{path}: '{where}': the range [{lo:g}, {hi:g}] {unit} does not "
+                             f"include {key}'s value {value:g} {unit}; the study samples "
+                             "around the chosen value: widen the range or change the value"
+                             .replace("  ", " "))
     if dist == "loguniform" and not lo > 0:
         raise ParameterError(f"{path}: '{where}': a loguniform range must lie above zero; got "
                              f"[{lo:g}, {hi:g}] {unit}".rstrip())
