@@ -70,12 +70,16 @@ def control(ctrl, t, x, c, r, fe, P, cdot):
 
 
 @njit(cache=True, inline="always")
-def _aug_rhs2(ctrl, t, x, c, dist, P, pc, out, r, fe, cdot, xd):
-    """Continuous control: rates of the augmented state ``(x, c)`` (views) into ``out``; returns
-    ``w_p``.  ``dist`` is the tabulated d1; the derived hydraulics use the scalar plant."""
+def _aug_rhs2(ctrl, t, x, c, dist, P, pc, out, r, fe, cdot, xd, rates):
+    """The law at ``(t, x, c)``, and with ``rates`` the rates of the augmented state ``(x, c)``
+    (views) into ``out``; returns ``w_p``.  ``r`` and ``fe`` are left holding the reference
+    and the measured force at ``t``.  ``dist`` is the tabulated d1; the derived hydraulics use
+    the scalar plant."""
     reference(t, P, r)
     measure(t, x, P, fe)
     w = control(ctrl, t, x, c, r, fe, P, cdot)
+    if not rates:
+        return w
     if P[FORM_P] == 0.0:
         f1, f2, f3, f4, f5 = _f5(x[0], x[1], x[2], x[3], x[4], w, stiffness(t, P), dist, pc)
         out[0] = f1
@@ -165,70 +169,83 @@ def _run_loop(ctrl, P, X, dt, n, substeps, continuous, T, XL, WL, M, fail, k1, k
     sum_last_c = 0.0
     status = 0
     k_end = n
+    done = False
     for k in range(n + 1):
         t = k * dt
-        # sample: law, logging, metrics
-        reference(t, P, r)
-        measure(t, X[:5], P, fe)
-        Ec = r[0] - fe[0]  # contact-force error, before the law reads fe
-        w = control(ctrl, t, X[:5], X[5:], r, fe, P, cdot)
-        E = r[0] - P[K_S] * (X[1] - X[0])
-        ae = abs(E)
-        sum_e2 += E * E
-        if ae > max_e:
-            max_e = ae
-        ac = abs(Ec)
-        sum_c2 += Ec * Ec
-        if ac > max_c:
-            max_c = ac
-        if t >= t_last - 1e-12:
-            sum_last += ae
-            sum_last_c += ac
-            n_last += 1
-        if X[5 + XP] < xp_min:
-            xp_min = X[5 + XP]
-        if X[5 + XP] > xp_max:
-            xp_max = X[5 + XP]
-        if not math.isfinite(w):
-            status = 3
-        elif abs(w) > max_w:
-            max_w = abs(w)
-        if log:
-            T[k] = t
-            WL[k] = w
-            for i in range(nx):
-                XL[k, i] = X[i]
-        if status != 0 or k == n:
-            k_end = k
-            break
-        # period [t_k, t_k + dt)
-        if continuous:
-            for j in range(substeps):
-                ts = t + j * h
-                base = 2 * (k * substeps + j)
-                for i in range(nx):
-                    Xs[i] = X[i]
-                # one call site for the (inlined) law: the four RK4 stages in a loop
-                for st in range(4):
-                    if st == 0:
-                        tt, dd, kk = ts, dtab[base], k1
-                    elif st == 1:
-                        tt, dd, kk = ts + 0.5 * h, dtab[base + 1], k2
-                    elif st == 2:
-                        tt, dd, kk = ts + 0.5 * h, dtab[base + 1], k3
-                    else:
-                        tt, dd, kk = ts + h, dtab[base + 2], k4
-                    _aug_rhs2(ctrl, tt, Xsv, Csv, dd, P, pc, kk, r, fe, cdot, xd)
-                    a = h if st == 2 else 0.5 * h
-                    if st < 3:
-                        for i in range(nx):
-                            Xs[i] = X[i] + a * kk[i]
-                for i in range(nx):
-                    X[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-                status = _status(X, P)
-                if status != 0:
+        for i in range(nx):
+            Xs[i] = X[i]
+        # the law's one call site (numba inlines it, and every law, where it is called): the
+        # sample (stage 0 of the first substep, Xs = X) and, under continuous control, the
+        # four RK4 stages of every substep of the period [t_k, t_k + dt)
+        j = 0
+        st = 0
+        while True:
+            ts = t + j * h
+            base = 2 * (k * substeps + j)
+            if st == 0:
+                tt, dd, kk = ts, dtab[base], k1
+            elif st == 1:
+                tt, dd, kk = ts + 0.5 * h, dtab[base + 1], k2
+            elif st == 2:
+                tt, dd, kk = ts + 0.5 * h, dtab[base + 1], k3
+            else:
+                tt, dd, kk = ts + h, dtab[base + 2], k4
+            w_st = _aug_rhs2(ctrl, tt, Xsv, Csv, dd, P, pc, kk, r, fe, cdot, xd, continuous)
+            if j == 0 and st == 0:
+                # sample: the law's w_p, logging, metrics (r and fe are those at t_k)
+                w = w_st
+                Ec = r[0] - fe[0]  # contact-force error
+                E = r[0] - P[K_S] * (X[1] - X[0])
+                ae = abs(E)
+                sum_e2 += E * E
+                if ae > max_e:
+                    max_e = ae
+                ac = abs(Ec)
+                sum_c2 += Ec * Ec
+                if ac > max_c:
+                    max_c = ac
+                if t >= t_last - 1e-12:
+                    sum_last += ae
+                    sum_last_c += ac
+                    n_last += 1
+                if X[5 + XP] < xp_min:
+                    xp_min = X[5 + XP]
+                if X[5 + XP] > xp_max:
+                    xp_max = X[5 + XP]
+                if not math.isfinite(w):
+                    status = 3
+                elif abs(w) > max_w:
+                    max_w = abs(w)
+                if log:
+                    T[k] = t
+                    WL[k] = w
+                    for i in range(nx):
+                        XL[k, i] = X[i]
+                if status != 0 or k == n:
+                    k_end = k
+                    done = True
                     break
-        else:
+                if not continuous:
+                    break
+            a = h if st == 2 else 0.5 * h
+            if st < 3:
+                for i in range(nx):
+                    Xs[i] = X[i] + a * kk[i]
+                st += 1
+                continue
+            for i in range(nx):
+                X[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            status = _status(X, P)
+            j += 1
+            if status != 0 or j == substeps:
+                break
+            for i in range(nx):
+                Xs[i] = X[i]
+            st = 0
+        if done:
+            break
+        if not continuous:
+            # period [t_k, t_k + dt): w_p held, the plant by RK4 substeps, c by forward Euler
             for i in range(NC):
                 X[5 + i] += dt * cdot[i]
             x = X[:5]
