@@ -10,14 +10,15 @@ The kernel warm-up (tests/_warm_kernels.py) writes the lines of its part's sweep
 checkout, or an edit that made numba recompile them): that is the determinism check's first
 run, compiled in-process, so the test does not compile every kernel a second time.  The folder
 is pytest's cache (``.pytest_cache``), so a record outlives its session: it holds the
-:func:`part_key` of the cache files the compiling process wrote, and is read only while numba's
-cache still holds exactly those files (and the sweeps' inputs are unchanged): a later
+:func:`part_key` of the code files the compiling process wrote, and is read only while numba's
+cache still holds those files unchanged (and the sweeps' inputs are unchanged): a later
 session's run loads the code whose compiling run was recorded.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import sys
 from pathlib import Path
@@ -75,41 +76,49 @@ def compiled_here(modules) -> bool:
     return hits == 0 and misses > 0
 
 
-def part_key(part: int) -> str | None:
-    """sha256 of what part ``part``'s sweep lines depend on: numba's cache files (index and
-    code) of every kernel defined in its modules, the sources of what :func:`lines` calls (the
-    import closure of ``sim.run`` and ``params``, paper.toml, this file) and the versions of
-    Python, numpy and numba.  None while no kernel of the part has a cache file."""
+def part_key(part: int) -> dict | None:
+    """What part ``part``'s sweep lines depend on: the sha256 of numba's code files (``.nbc``,
+    one per compiled signature) of every kernel defined in its modules, and one sha256 of the
+    sources of what :func:`lines` calls (the import closure of ``sim.run`` and ``params``,
+    paper.toml, this file) and the versions of Python, numpy and numba.  None while no kernel
+    of the part has a cache file."""
     import numba
     import numpy as np
 
     from hsea_analysis._sources import module_source_hash, source_file
 
-    h = hashlib.sha256()
-    n = 0
-    for d in sorted(_dispatchers(PART_MODULES[part], own=True),
-                    key=lambda d: d.py_func.__qualname__):
+    code = {}
+    for d in _dispatchers(PART_MODULES[part], own=True):
         cache_file = getattr(d._cache, "_cache_file", None)  # numba's internals
         index = None if cache_file is None else Path(cache_file._index_path)
         if index is None or not index.exists():  # never compiled on its own (inlined only)
             continue
-        for path in sorted(index.parent.glob(index.stem + ".*")):
-            h.update(path.name.encode() + b"\0" + path.read_bytes())
-            n += 1
-    if n == 0:
+        for path in index.parent.glob(index.stem + ".*.nbc"):
+            code[path.name] = hashlib.sha256(path.read_bytes()).hexdigest()
+    if not code:
         return None
+    h = hashlib.sha256()
     h.update(module_source_hash("hsea_analysis.sim.run", "hsea_analysis.params",
                                 parents=False).encode())
     h.update((source_file("hsea_analysis.params").parent.parent / "paper.toml").read_bytes())
     h.update(Path(__file__).read_bytes())
     h.update(f"{sys.version} {np.__version__} {numba.__version__}".encode())
-    return h.hexdigest()
+    return {"sources": h.hexdigest(), "code": dict(sorted(code.items()))}
 
 
-def _write(part: int, key: str, text: str) -> None:
+def _holds(key: dict, part: int) -> bool:
+    """Whether the kernels a record was made with are still those in numba's cache: the same
+    sources, and every code file it names unchanged (code compiled since for other signatures,
+    by other tests of the session, is added beside them and does not matter)."""
+    now = part_key(part)
+    return (now is not None and key.get("sources") == now["sources"] and
+            all(now["code"].get(name) == digest for name, digest in key["code"].items()))
+
+
+def _write(part: int, key: dict, text: str) -> None:
     path = Path(os.environ[RECORD_ENV]) / f"part{part}.txt"
     tmp = path.with_suffix(f".tmp{os.getpid()}")
-    tmp.write_text(f"{key}\n{text}", encoding="utf-8")
+    tmp.write_text(f"{json.dumps(key)}\n{text}", encoding="utf-8")
     tmp.replace(path)
 
 
@@ -154,8 +163,12 @@ def recorded() -> str | None:
     by_sweep = {}
     for part, (which, path) in enumerate(zip(PART_SWEEPS, parts)):
         key, *got = path.read_text(encoding="utf-8").splitlines()
-        if key != part_key(part):  # recompiled since, or the sweeps' inputs changed
+        try:
+            key = json.loads(key)
+        except ValueError:  # a record of an older format
             return None
+        if not isinstance(key, dict) or not _holds(key, part):  # recompiled since, or the
+            return None  # sweeps' inputs changed
         per = len(got) // len(which)
         for k, i in enumerate(which):
             by_sweep[i] = got[k * per:(k + 1) * per]

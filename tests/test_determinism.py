@@ -57,7 +57,8 @@ def test_first_run_compiling_equals_run_from_numba_cache(tmp_path):
     of runs differ, its metrics may not."""
     cache = tmp_path / "numba_cache"
     first = recorded()
-    if first is None:
+    compiled_now = first is None
+    if compiled_now:
         first = _run(cache)
         assert any(cache.rglob("*.nbi")), "the first run wrote no numba cache; nothing tested"
     second, loaded = _run_here()
@@ -71,8 +72,8 @@ def test_first_run_compiling_equals_run_from_numba_cache(tmp_path):
     diff = [(a.split()[:3], i) for i, (a, b) in enumerate(zip(lines_, second.splitlines()))
             if a != b]
     assert first == second, f"metrics differ between compiled and cached kernels: {diff}"
-    if loaded:  # the kernels this process loaded reproduce a compiling process's run
-        store(first)
+    if loaded and compiled_now:  # the kernels this process loaded reproduce a compiling
+        store(first)  # process's run: the record of the next session
 
 
 def _refcount_ops(dispatcher) -> int:
