@@ -134,17 +134,12 @@ _BUILDERS: list = []
 
 
 def pytest_collection_modifyitems(session, config, items):
-    """The test files that read a session report run after the others, those that read the
-    second report built (:data:`_REPORT_FIXTURES` order) last (each file's tests in their
-    order), so that the workers run the others while the background process builds the
+    """The test files that read a session report run after the others (each file's tests in
+    their order), so that the workers run those while the background process builds the
     reports, instead of waiting for a report at the first file that reads one."""
-    rank: dict = {}
-    for it in items:
-        used = set(getattr(it, "fixturenames", ()))
-        for i, fixtures in enumerate(_REPORT_FIXTURES.values(), 1):
-            if fixtures & used:
-                rank[it.path] = max(rank.get(it.path, 0), i)
-    items.sort(key=lambda it: rank.get(it.path, 0))  # stable: each group keeps its order
+    reads = set().union(*_REPORT_FIXTURES.values())
+    late = {it.path for it in items if reads & set(getattr(it, "fixturenames", ()))}
+    items.sort(key=lambda it: it.path in late)  # stable: the order within each group is kept
 
 
 def pytest_collection_finish(session):
