@@ -133,15 +133,6 @@ _REPORT_FIXTURES = {"paper": {"report", "report_pages"}, "my_actuator": {"my_rep
 _BUILDERS: list = []
 
 
-def pytest_collection_modifyitems(session, config, items):
-    """The test files that read a session report run after the others (each file's tests in
-    their order), so that the workers run those while the background process builds the
-    reports, instead of waiting for a report at the first file that reads one."""
-    reads = set().union(*_REPORT_FIXTURES.values())
-    late = {it.path for it in items if reads & set(getattr(it, "fixturenames", ()))}
-    items.sort(key=lambda it: it.path in late)  # stable: the order within each group is kept
-
-
 def pytest_collection_finish(session):
     """Start the builds of the reports the selected tests read in one background process at
     once, holding their file locks, so that the tests that do not read them run meanwhile
