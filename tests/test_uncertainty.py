@@ -99,8 +99,11 @@ def test_a_file_section_replaces_the_base_set_and_set_defers_problems():
     # ... and so of a value moved out of a distribution's own range (K_e: 10 to 1000 N/mm)
     p = load_params(None, overrides={"environment.K_e": "2000 N/mm"})
     with pytest.raises(ParameterError, match=r"'uncertainty.environment.K_e': the range "
-                       r"\[10000, 1e\+06\] N/m does not include environment.K_e's value 2e\+06"):
+                       r"\[10000, 1e\+06\] N/m does not include environment.K_e's value 2e\+06"
+                       ) as err:
         p.uncertainties()
+    assert "(environment.K_e was changed by --set: choose a value" in str(err.value)
+    assert "inherited" not in str(err.value)  # the paper's own entry, not a base's
     assert load_params(None, overrides={"environment.K_e": "100 N/mm"}).uncertainties()
 
 
@@ -132,6 +135,24 @@ BAD = [
     ("environment.B_e = { distribution = \"normal\", mean = 150, sd = 10, "
      "range = [100, 180], reason = \"r\" }", "does not include environment.B_e's value 200"),
 ]
+
+
+def test_a_value_at_a_range_end_written_in_another_unit_is_inside():
+    """0.3 cm^3/rev and 3e-7 m^3/rev are the same displacement, one last digit apart in SI:
+    a value at the end of its range is inside it (envelopes and the study's ranges share
+    ``in_range``); a value 1e-9 beyond the end is not."""
+    from hsea_analysis.params.envelope import in_range
+    from hsea_analysis.params.quantity import to_si
+
+    v, end = to_si("0.3 cm^3/rev", "m^3/rad", "v"), to_si("3e-7 m^3/rev", "m^3/rad", "end")
+    assert v != end and v == pytest.approx(end, rel=1e-15)  # the premise: an ulp apart
+    assert in_range(v, 0.5 * end, end) and in_range(end, 0.5 * end, v)
+    assert not in_range(end * (1 + 1e-9), 0.5 * end, end)
+    assert not in_range(0.5 * end * (1 - 1e-9), 0.5 * end, end)
+    p = parse_params('base = "paper"\n[plant]\nD_p = { value = "0.3 cm^3/rev", assumed = "t", '
+                     'range = ["0.2 cm^3/rev", "3e-7 m^3/rev"], range_reason = "the value at '
+                     'the upper end, in another unit" }\n')
+    assert p.plant.D_p == v
 
 
 @pytest.mark.parametrize("line, key", BAD)

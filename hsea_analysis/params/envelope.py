@@ -29,6 +29,7 @@ __all__ = [
     "check_envelopes",
     "envelope_points",
     "parse_envelope",
+    "in_range",
     "read_range",
     "stroke_force_bound",
 ]
@@ -156,7 +157,7 @@ def parse_envelope(raw: dict, f, where: str, path: str, value: Any,
         raise ParameterError(f"{path}: '{where}' is a {md['kind']} key: declare its "
                              "alternatives as readings = [...], not a range")
     lo, hi = read_range(rng, f, where, path)
-    if not lo <= value <= hi:
+    if not in_range(value, lo, hi):
         raise ParameterError(f"{path}: '{where}' = {value:g}{u} lies outside its own range "
                              f"[{lo:g}, {hi:g}]{u}")
     if scale is None:
@@ -188,6 +189,18 @@ def read_range(rng: Any, f, where: str, path: str) -> tuple[float, float]:
         raise ParameterError(f"{path}: '{where}.range' must have lo < hi; got "
                              f"[{lo:g}, {hi:g}]{u}")
     return lo, hi
+
+
+#: relative slack of :func:`in_range` (of the range's larger end)
+IN_RANGE_RTOL = 1e-12
+
+
+def in_range(value: float, lo: float, hi: float) -> bool:
+    """Whether a declared range ``[lo, hi]`` holds the chosen ``value``, to
+    :data:`IN_RANGE_RTOL` of its larger end: a value written at an end of the range in
+    another unit converts to SI a last digit apart (``"0.3 cm^3/rev"`` and ``"3e-7 m^3/rev"``)."""
+    tol = IN_RANGE_RTOL * max(abs(lo), abs(hi))
+    return lo - tol <= value <= hi + tol
 
 
 def stroke_force_bound(p: Params) -> float:

@@ -290,8 +290,8 @@ def _build(layer: _Layer, path: str, digest: str) -> Params:
         "range_reason = \"...\") or set its value here" for k, msg in stale.items())
     # an entry of a key that --set changed is judged like an inherited one (its envelope
     # may be gone): a problem raised when the study is asked for, not at load
-    items = {k: (e, p, inh or getattr(layer.items.get(tuple(k.split(".", 1))), "set_by",
-                                       None) is Origin.SET)
+    items = {k: (e, p, "inherited" if inh else "set" if getattr(
+        layer.items.get(tuple(k.split(".", 1))), "set_by", None) is Origin.SET else None)
              for k, (e, p, inh) in layer.uncertainty.items()}
     uncertain, problems = parse_uncertainty(items, params, tuple(declared), set(stale))
     return dataclasses.replace(params, envelopes=tuple(declared), envelope_problems=stale_msgs,

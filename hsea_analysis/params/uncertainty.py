@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .envelope import read_range
+from .envelope import in_range, read_range
 from .model import SECTIONS, read_value, suggest
 from .quantity import ParameterError
 
@@ -181,10 +181,10 @@ def _entry(entry: Any, f, key: str, path: str, value: float, envelope) -> Uncert
             read_value(end, f, f"{where} ({name} end {end:g})", path)
         return Uncertain(key, unit, dist, "uniform", lo, hi, None, None, reason, path)
     lo, hi = _bounds(entry, f, where, path)
-    if not lo <= value <= hi:  # as an envelope's range must hold its value
+    if not in_range(value, lo, hi):  # as an envelope's range must hold its value
         raise ParameterError(f"{path}: '{where}': the range [{lo:g}, {hi:g}] {unit} does not "
-                             f"include {key}'s value {value:g} {unit}; the study samples "
-                             "around the chosen value: widen the range or change the value"
+                             f"include {key}'s value {value:g} {unit}; the study's range must "
+                             "hold the chosen design: widen the range or change the value"
                              .replace("  ", " "))
     if dist == "loguniform" and not lo > 0:
         raise ParameterError(f"{path}: '{where}': a loguniform range must lie above zero; got "
@@ -211,14 +211,24 @@ def _entry(entry: Any, f, key: str, path: str, value: float, envelope) -> Uncert
     return Uncertain(key, unit, dist, "normal", lo, hi, mean, sd, reason, path)
 
 
-def parse_uncertainty(items: dict[str, tuple[Any, str, bool]], params, envelopes,
+#: how a problem of an entry judged at the study says where to fix it, by why it was deferred
+_DEFERRED = {
+    "inherited": "inherited; declare 'uncertainty.{key}' in this file",
+    "set": "{key} was changed by --set: choose a value the entry admits, or write the entry "
+           "for the new value in a parameter file",
+}
+
+
+def parse_uncertainty(items: dict[str, tuple[Any, str, str | None]], params, envelopes,
                       stale: set[str]) -> tuple[tuple[Uncertain, ...], tuple[str, ...]]:
     """Parse the merged ``[uncertainty]`` entries of a file and its bases.
 
     Parameters
     ----------
     items : dict
-        ``{"section.name": (entry, path, inherited)}`` in the order written.
+        ``{"section.name": (entry, path, deferred)}`` in the order written; ``deferred`` is
+        ``"inherited"`` (from a base), ``"set"`` (its value changed by ``--set``) or None
+        (the file's own entry, whose problems are raised at once).
     params : Params
         The file's parameters (chosen values).
     envelopes : tuple of Assumption
@@ -242,7 +252,7 @@ def parse_uncertainty(items: dict[str, tuple[Any, str, bool]], params, envelopes
     """
     env = {a.key: a for a in envelopes}
     out, problems = [], []
-    for key, (entry, path, inherited) in items.items():
+    for key, (entry, path, deferred) in items.items():
         section, _, name = key.partition(".")
         if section not in SECTIONS:
             raise ParameterError(f"{path}: unknown section 'uncertainty.{section}'"
@@ -256,7 +266,7 @@ def parse_uncertainty(items: dict[str, tuple[Any, str, bool]], params, envelopes
             out.append(_entry(entry, known[name], key, path, getattr(
                 getattr(params, section), name), envelope))
         except ParameterError as exc:
-            if not inherited:
+            if not deferred:
                 raise
-            problems.append(f"{exc} (inherited; declare 'uncertainty.{key}' in this file)")
+            problems.append(f"{exc} ({_DEFERRED[deferred].format(key=key)})")
     return tuple(out), tuple(problems)
