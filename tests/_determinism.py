@@ -6,9 +6,11 @@ every metric is written as the hex of its float64 bits, so that any difference i
 shows.
 
 The kernel warm-up (tests/_warm_kernels.py) writes the lines of its part's sweeps to
-``$HSEA_TEST_COMPILED_RUN/part<N>.txt`` when it compiled that part's kernels itself (a fresh
-checkout, or an edit that made numba recompile them): that is the determinism check's first
-run, compiled in-process, so the test does not compile every kernel a second time.  The folder
+``$HSEA_TEST_COMPILED_RUN/part<N>.txt`` when it compiled every kernel of that part's module and
+the helpers they call itself (a fresh checkout, or an edit of a module they all import, such as
+model/plant.py; after an edit of sim/kernel.py alone its helpers load from the cache and the
+part records nothing): that is the determinism check's first run, compiled in-process, so the
+test does not compile every kernel a second time.  The folder
 is pytest's cache (``.pytest_cache``), so a record outlives its session: it holds the
 :func:`part_key` of the code files the compiling process wrote, and is read only while numba's
 cache still holds those files unchanged (and the sweeps' inputs are unchanged): a later
@@ -80,8 +82,8 @@ def part_key(part: int) -> dict | None:
     """What part ``part``'s sweep lines depend on: the sha256 of numba's code files (``.nbc``,
     one per compiled signature) of every kernel defined in its modules, and one sha256 of the
     sources of what :func:`lines` calls (the import closure of ``sim.run`` and ``params``,
-    paper.toml, this file) and the versions of Python, numpy and numba.  None while no kernel
-    of the part has a cache file."""
+    paper.toml, this file), the versions of Python, numpy, numba and llvmlite and the host
+    CPU (name and features).  None while no kernel of the part has a cache file."""
     import numba
     import numpy as np
 
@@ -102,7 +104,14 @@ def part_key(part: int) -> dict | None:
                                 parents=False).encode())
     h.update((source_file("hsea_analysis.params").parent.parent / "paper.toml").read_bytes())
     h.update(Path(__file__).read_bytes())
-    h.update(f"{sys.version} {np.__version__} {numba.__version__}".encode())
+    import llvmlite
+    from llvmlite import binding
+
+    # numba keeps its cache across an llvmlite upgrade, and a folder copied to another CPU
+    # loads the code of another file: both would make a record of other code
+    h.update(f"{sys.version} {np.__version__} {numba.__version__} {llvmlite.__version__} "
+             f"{binding.get_host_cpu_name()} {binding.get_host_cpu_features().flatten()}"
+             .encode())
     return {"sources": h.hexdigest(), "code": dict(sorted(code.items()))}
 
 

@@ -13,7 +13,7 @@ import hsea_analysis
 from hsea_analysis.sim import kernel as K
 from hsea_analysis.sim import kernel_soa as KS
 
-from _determinism import lines, recorded, store
+from _determinism import RECORD_ENV, lines, recorded, store
 
 ROOT = Path(hsea_analysis.__file__).resolve().parent.parent
 
@@ -71,7 +71,9 @@ def test_first_run_compiling_equals_run_from_numba_cache(tmp_path):
     assert len(lines_) == 3 * (len(K.METRIC_NAMES) + 1)
     diff = [(a.split()[:3], i) for i, (a, b) in enumerate(zip(lines_, second.splitlines()))
             if a != b]
-    assert first == second, f"metrics differ between compiled and cached kernels: {diff}"
+    where = ("" if compiled_now else f" (the first run is the record in {os.environ[RECORD_ENV]}"
+             ": if that record is wrong, `pytest --cache-clear` drops it)")
+    assert first == second, f"metrics differ between compiled and cached kernels{where}: {diff}"
     if loaded and compiled_now:  # the kernels this process loaded reproduce a compiling
         store(first)  # process's run: the record of the next session
 

@@ -16,7 +16,8 @@ APPENDIX = "Appendix: the data behind the claims"
 # a control character other than newline and tab
 CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u200b-\u200d\u2060\ufeff]")
 #: the word joiner typst's outline puts between an entry's leader dots and its page number
-#: (pdftotext shows it; it keeps the number on the dots' line): the one allowed
+#: (pdftotext shows it; it keeps the number on the dots' line): the one allowed, on the
+#: outline's pages
 OUTLINE_JOINER = re.compile(r"(?<=\. )\u2060(?=\d+$)", re.M)
 
 
@@ -45,8 +46,14 @@ def test_every_claim_id_is_found(pages, report):
 
 
 def test_no_control_characters_in_outputs(pages, report):
+    from pypdf import PdfReader
+
+    reader = PdfReader(str(report / "report.pdf"))
+    body = min(reader.get_destination_page_number(o) for o in reader.outline
+               if not isinstance(o, list))  # the outline ends on the body's first page
     for i, t in enumerate(pages):
-        t = OUTLINE_JOINER.sub("", t)
+        if i <= body:
+            t = OUTLINE_JOINER.sub("", t)
         assert not CONTROL.search(t), (i + 1, CONTROL.search(t))
     for name in ("summary.json", "report.html"):
         raw = (report / name).read_text(encoding="utf-8")
