@@ -23,6 +23,8 @@ ONE_THREAD_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NU
                   "MKL_NUM_THREADS": "1"}
 """Environment of the worker processes started here: one thread each."""
 _RETRIES = 3
+#: imported by the local pool's fork server before it forks the workers
+_STUDY_MODULE = "hsea_analysis.uncertainty.study"
 
 
 def one_thread() -> None:
@@ -36,9 +38,14 @@ def _pool(fn, spec, chunks, workers, on_result):
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     saved = {k: os.environ.get(k) for k in ONE_THREAD_ENV}
-    os.environ.update(ONE_THREAD_ENV)  # inherited by the spawned workers
+    os.environ.update(ONE_THREAD_ENV)  # inherited by the server the workers are forked from
+    # a fork server (a fresh single-threaded process, started once, that has imported the
+    # study's modules) forks each worker: they share its imports instead of each spawning an
+    # interpreter and importing them again; fork-safe, unlike forking this process
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload([_STUDY_MODULE])
     try:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                  initializer=one_thread) as ex:
             futs = [ex.submit(fn, spec, a, b) for a, b in chunks]
             try:
