@@ -32,6 +32,9 @@ SWEEPS = (("C2", "adaptive", {}), ("C4", "rigid", {}),
 PART_SWEEPS = ((2,), (0, 1))
 #: the numba modules each part's sweeps run (all their kernels compiled in the part's process)
 PART_MODULES = (("hsea_analysis.sim.kernel",), ("hsea_analysis.sim.kernel_soa",))
+#: the kernel each part's sweeps call (numba caches a kernel with the code of every function
+#: it calls: the loop, the laws, the plant, the d1 table)
+PART_ENTRIES = (("hsea_analysis.sim.kernel", "batch"), ("hsea_analysis.sim.kernel_soa", "batch_soa"))
 RECORD_ENV = "HSEA_TEST_COMPILED_RUN"
 
 
@@ -55,16 +58,14 @@ def lines(which=range(len(SWEEPS))) -> list[str]:
     return out
 
 
-def _dispatchers(modules, own: bool = False):
-    """The numba kernels in the namespaces of ``modules`` (``own``: defined there, not
-    imported)."""
+def _dispatchers(modules):
     import importlib
 
     from numba.core.registry import CPUDispatcher
 
     for mod in modules:
         for obj in vars(importlib.import_module(mod)).values():
-            if isinstance(obj, CPUDispatcher) and (not own or obj.py_func.__module__ == mod):
+            if isinstance(obj, CPUDispatcher):
                 yield obj
 
 
@@ -80,7 +81,8 @@ def compiled_here(modules) -> bool:
 
 def part_key(part: int) -> dict | None:
     """What part ``part``'s sweep lines depend on: the sha256 of numba's code files (``.nbc``,
-    one per compiled signature) of every kernel defined in its modules, and one sha256 of the
+    one per compiled signature) of the kernel its sweeps call (:data:`PART_ENTRIES`; another
+    kernel compiled on its own, say by a test of a law, does not matter), and one sha256 of the
     sources of what :func:`lines` calls (the import closure of ``sim.run`` and ``params``,
     paper.toml, this file), the versions of Python, numpy, numba and llvmlite and the host
     CPU (name and features).  None while no kernel of the part has a cache file."""
@@ -89,14 +91,16 @@ def part_key(part: int) -> dict | None:
 
     from hsea_analysis._sources import module_source_hash, source_file
 
-    code = {}
-    for d in _dispatchers(PART_MODULES[part], own=True):
-        cache_file = getattr(d._cache, "_cache_file", None)  # numba's internals
-        index = None if cache_file is None else Path(cache_file._index_path)
-        if index is None or not index.exists():  # never compiled on its own (inlined only)
-            continue
-        for path in index.parent.glob(index.stem + ".*.nbc"):
-            code[path.name] = hashlib.sha256(path.read_bytes()).hexdigest()
+    import importlib
+
+    mod, name = PART_ENTRIES[part]
+    cache_file = getattr(getattr(importlib.import_module(mod), name)._cache, "_cache_file",
+                         None)  # numba's internals
+    index = None if cache_file is None else Path(cache_file._index_path)
+    if index is None or not index.exists():
+        return None
+    code = {path.name: hashlib.sha256(path.read_bytes()).hexdigest()
+            for path in index.parent.glob(index.stem + ".*.nbc")}
     if not code:
         return None
     h = hashlib.sha256()
