@@ -6,11 +6,10 @@ every metric is written as the hex of its float64 bits, so that any difference i
 shows.
 
 The kernel warm-up (tests/_warm_kernels.py) writes the lines of its part's sweeps to
-``$HSEA_TEST_COMPILED_RUN/part<N>.txt`` when it compiled every kernel of that part's module and
-the helpers they call itself (a fresh checkout, or an edit of a module they all import, such as
-model/plant.py; after an edit of sim/kernel.py alone its helpers load from the cache and the
-part records nothing): that is the determinism check's first run, compiled in-process, so the
-test does not compile every kernel a second time.  The folder
+``$HSEA_TEST_COMPILED_RUN/part<N>.txt`` when it compiled every kernel of that part's module itself
+(a fresh checkout, or an edit that made numba recompile them; :func:`compiled_here`): that is
+the determinism check's first run, compiled in-process, so the test does not compile every
+kernel a second time.  The folder
 is pytest's cache (``.pytest_cache``), so a record outlives its session: it holds the
 :func:`part_key` of the code files the compiling process wrote, and is read only while numba's
 cache still holds those files unchanged (and the sweeps' inputs are unchanged): a later
@@ -70,10 +69,18 @@ def _dispatchers(modules):
 
 
 def compiled_here(modules) -> bool:
-    """Whether every kernel of ``modules`` this process ran was compiled here: none loaded
-    from numba's disk cache, at least one compiled."""
+    """Whether every kernel defined in ``modules`` that this process ran was compiled here:
+    none loaded from numba's disk cache, at least one compiled.
+
+    Helpers of other modules that they call without inlining (model/plant.py's d1 table and
+    plant constants) are not counted: the two warm-up parts share them, and whichever part
+    reaches one second loads the first one's (seen on a fresh clone in CI: the continuous
+    part loaded the sampled part's d1 table and recorded nothing).  The part that compiled a
+    helper runs it in its own first run (both parts' sweeps call the d1 table)."""
     hits = misses = 0
     for d in _dispatchers(modules):
+        if d.py_func.__module__ not in modules:
+            continue
         hits += sum(d.stats.cache_hits.values())
         misses += sum(d.stats.cache_misses.values())
     return hits == 0 and misses > 0
