@@ -22,6 +22,7 @@ import hashlib
 import json
 import os
 import sys
+from functools import lru_cache
 from pathlib import Path
 
 #: (controller, scenario, simulate_batch keywords) of each sweep
@@ -58,13 +59,14 @@ def lines(which=range(len(SWEEPS))) -> list[str]:
 
 
 def _dispatchers(modules):
+    """The numba kernels defined in ``modules`` (not those they import)."""
     import importlib
 
     from numba.core.registry import CPUDispatcher
 
     for mod in modules:
         for obj in vars(importlib.import_module(mod)).values():
-            if isinstance(obj, CPUDispatcher):
+            if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ in modules:
                 yield obj
 
 
@@ -79,25 +81,41 @@ def compiled_here(modules) -> bool:
     helper runs it in its own first run (both parts' sweeps call the d1 table)."""
     hits = misses = 0
     for d in _dispatchers(modules):
-        if d.py_func.__module__ not in modules:
-            continue
         hits += sum(d.stats.cache_hits.values())
         misses += sum(d.stats.cache_misses.values())
     return hits == 0 and misses > 0
 
 
-def part_key(part: int) -> dict | None:
-    """What part ``part``'s sweep lines depend on: the sha256 of numba's code files (``.nbc``,
-    one per compiled signature) of the kernel its sweeps call (:data:`PART_ENTRIES`; another
-    kernel compiled on its own, say by a test of a law, does not matter), and one sha256 of the
-    sources of what :func:`lines` calls (the import closure of ``sim.run`` and ``params``,
-    paper.toml, this file), the versions of Python, numpy, numba and llvmlite and the host
-    CPU (name and features).  None while no kernel of the part has a cache file."""
+@lru_cache(maxsize=None)
+def _sources_digest() -> str:
+    """sha256 of the sources of what :func:`lines` calls (the import closure of ``sim.run``
+    and ``params``, paper.toml, this file), the versions of Python, numpy, numba and llvmlite
+    and the host CPU (name and features); once per process."""
+    import llvmlite
     import numba
     import numpy as np
+    from llvmlite import binding
 
     from hsea_analysis._sources import module_source_hash, source_file
 
+    h = hashlib.sha256()
+    h.update(module_source_hash("hsea_analysis.sim.run", "hsea_analysis.params",
+                                parents=False).encode())
+    h.update((source_file("hsea_analysis.params").parent.parent / "paper.toml").read_bytes())
+    h.update(Path(__file__).read_bytes())
+    # numba keeps its cache across an llvmlite upgrade, and a folder copied to another CPU
+    # loads the code of another file: both would make a record of other code
+    h.update(f"{sys.version} {np.__version__} {numba.__version__} {llvmlite.__version__} "
+             f"{binding.get_host_cpu_name()} {binding.get_host_cpu_features().flatten()}"
+             .encode())
+    return h.hexdigest()
+
+
+def part_key(part: int) -> dict | None:
+    """What part ``part``'s sweep lines depend on: the sha256 of numba's code files (``.nbc``,
+    one per compiled signature) of the kernel its sweeps call (:data:`PART_ENTRIES`; another
+    kernel compiled on its own, say by a test of a law, does not matter), and
+    :func:`_sources_digest`.  None while that kernel has no code file."""
     import importlib
 
     mod, name = PART_ENTRIES[part]
@@ -110,20 +128,7 @@ def part_key(part: int) -> dict | None:
             for path in index.parent.glob(index.stem + ".*.nbc")}
     if not code:
         return None
-    h = hashlib.sha256()
-    h.update(module_source_hash("hsea_analysis.sim.run", "hsea_analysis.params",
-                                parents=False).encode())
-    h.update((source_file("hsea_analysis.params").parent.parent / "paper.toml").read_bytes())
-    h.update(Path(__file__).read_bytes())
-    import llvmlite
-    from llvmlite import binding
-
-    # numba keeps its cache across an llvmlite upgrade, and a folder copied to another CPU
-    # loads the code of another file: both would make a record of other code
-    h.update(f"{sys.version} {np.__version__} {numba.__version__} {llvmlite.__version__} "
-             f"{binding.get_host_cpu_name()} {binding.get_host_cpu_features().flatten()}"
-             .encode())
-    return {"sources": h.hexdigest(), "code": dict(sorted(code.items()))}
+    return {"sources": _sources_digest(), "code": dict(sorted(code.items()))}
 
 
 def _holds(key: dict, part: int) -> bool:

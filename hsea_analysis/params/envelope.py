@@ -28,8 +28,8 @@ __all__ = [
     "Assumption",
     "check_envelopes",
     "envelope_points",
-    "parse_envelope",
     "in_range",
+    "parse_envelope",
     "read_range",
     "stroke_force_bound",
 ]
